@@ -1,0 +1,1 @@
+//! Pair interaction laws (being written). See the module docs once filled in.

@@ -1,0 +1,78 @@
+//! `sim-core`: the discrete-element model of dense non-Brownian suspensions of
+//! Chèvremont, Chareyre & Bodiguel, Phys. Rev. Fluids 4, 064302 (2019).
+//!
+//! Public API: [`Params`] → [`Simulation`] → [`RunResult`]. A simulation is
+//! advanced in chunks ([`Simulation::advance`]) so that a caller can report
+//! progress and checkpoint ([`Simulation::checkpoint`] / [`Simulation::restore`])
+//! between chunks. The library does no I/O of its own.
+//!
+//! Units: see [`params`] (a = η = γ̇ = 1).
+
+pub mod laws;
+pub mod outcome;
+pub mod params;
+
+pub use outcome::{Estimate, Outcome, RunResult};
+pub use params::{Control, ParamError, Params};
+
+/// Version of the physics. Bump it whenever the output of a simulation changes
+/// for the same parameters (laws, integration, measurement, statistics): the
+/// campaign store keys results on it, and the golden tests in
+/// `sim-core/tests/golden.rs` fail until it is bumped.
+pub const MODEL_VERSION: &str = "1";
+
+/// Errors of the simulation library.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A parameter is out of range.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A checkpoint could not be decoded.
+    #[error("checkpoint is unreadable: {0}")]
+    Checkpoint(String),
+    /// A checkpoint written by another model version.
+    #[error("checkpoint is from model version {found}, this is {expected}")]
+    CheckpointVersion { found: String, expected: String },
+}
+
+/// The stage a simulation is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Compressing the dilute random packing to the target solid fraction / pressure.
+    Preparing,
+    /// Shearing, waiting for the end of the transient.
+    Transient,
+    /// Shearing and accumulating steady-state averages.
+    Averaging,
+    /// Finished: [`Simulation::result`] is available.
+    Done,
+}
+
+/// A snapshot of where a run is, for progress bars.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Progress {
+    /// Current stage.
+    pub phase: Phase,
+    /// Strain sheared so far (0 while preparing).
+    pub strain: f64,
+    /// Strain budget.
+    pub max_strain: f64,
+    /// Time steps so far.
+    pub steps: u64,
+    /// Current relative standard error of μ, once averaging.
+    pub rel_err_mu: Option<f64>,
+    /// Current relative standard error of φ, once averaging.
+    pub rel_err_phi: Option<f64>,
+}
+
+impl Progress {
+    /// Fraction of the work done, in [0, 1], counting preparation as 5 % of the budget.
+    pub fn fraction(&self) -> f64 {
+        match self.phase {
+            Phase::Preparing => 0.0,
+            Phase::Done => 1.0,
+            _ => (0.05 + 0.95 * self.strain / self.max_strain).clamp(0.0, 1.0),
+        }
+    }
+}

@@ -1,0 +1,118 @@
+//! What a simulation reports: the physics outcome and the steady-state averages.
+//!
+//! All observables are dimensionless (stresses in units of η γ̇, lengths in a).
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A time average with its standard error (block averaging, Flyvbjerg–Petersen).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Time average over the steady window.
+    pub mean: f64,
+    /// Standard error of the mean, from the plateau of the blocking analysis.
+    pub sem: f64,
+}
+
+impl Estimate {
+    /// |sem / mean|, or infinity when the mean is zero.
+    pub fn rel_err(&self) -> f64 {
+        if self.mean == 0.0 {
+            f64::INFINITY
+        } else {
+            (self.sem / self.mean).abs()
+        }
+    }
+}
+
+/// The physics outcome of a run. It is a result, not a failure: only `Steady`
+/// rows enter the fits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Transient detected and over, averages within the target relative error.
+    Steady,
+    /// Strain budget spent before the target error (averages may still be reported).
+    NotSteady,
+    /// Blow-up: NaN, particles lost through the walls, runaway overlaps.
+    Unstable,
+}
+
+impl Outcome {
+    /// The name stored in the campaign database.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::Steady => "steady",
+            Outcome::NotSteady => "not_steady",
+            Outcome::Unstable => "unstable",
+        }
+    }
+}
+
+/// Names of the observables in [`RunResult::observables`] (stable: the store and
+/// the fits key on them).
+pub mod names {
+    /// Macroscopic friction μ = τ/P_p (bulk virial, particle stress).
+    pub const MU: &str = "mu";
+    /// Contact contribution μ_C = σ^C_xy / P_p (normal + tangential contact).
+    pub const MU_C: &str = "mu_c";
+    /// Contact normal part of μ_C.
+    pub const MU_CN: &str = "mu_cn";
+    /// Contact tangential part of μ_C.
+    pub const MU_CT: &str = "mu_ct";
+    /// Normal lubrication part μ_L^N.
+    pub const MU_LN: &str = "mu_ln";
+    /// Shear lubrication part μ_L^S.
+    pub const MU_LS: &str = "mu_ls";
+    /// μ_L = μ_L^N + μ_L^S.
+    pub const MU_L: &str = "mu_l";
+    /// Bulk solid fraction φ.
+    pub const PHI: &str = "phi";
+    /// Measured viscous number I_v = η γ̇_measured / P_p.
+    pub const IV: &str = "iv";
+    /// Relative viscosity η_r = σ_xy / (η γ̇_measured) = μ / I_v.
+    pub const ETA_R: &str = "eta_r";
+    /// Bulk particle pressure P_p = −σ_yy (units η γ̇).
+    pub const P_P: &str = "p_p";
+    /// Bulk shear stress τ = σ_xy (units η γ̇).
+    pub const TAU: &str = "tau";
+    /// Shear stress σ_yx (differs from σ_xy by lubrication torques).
+    pub const TAU_YX: &str = "tau_yx";
+    /// Measured shear rate in the bulk slab (units of the nominal γ̇).
+    pub const GAMMA_DOT: &str = "gamma_dot";
+    /// Inertial (kinetic) stress share |σ^K_xy| / |σ_xy|.
+    pub const INERTIAL_FRAC: &str = "inertial_frac";
+    /// Wall normal traction P_wall (units η γ̇).
+    pub const P_WALL: &str = "p_wall";
+    /// Wall shear traction τ_wall (units η γ̇).
+    pub const TAU_WALL: &str = "tau_wall";
+    /// Share of the lubrication shear stress carried by the tangential (shear) lubrication force.
+    pub const LUB_SHEAR_SHARE: &str = "lub_shear_share";
+    /// Mean number of asperity contacts per mobile particle.
+    pub const Z_CONTACT: &str = "z_contact";
+    /// Wall gap H (units of a).
+    pub const GAP: &str = "gap";
+}
+
+/// Everything one finished simulation reports.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// [`crate::MODEL_VERSION`] of the code that produced it.
+    pub model_version: String,
+    /// Physics outcome.
+    pub outcome: Outcome,
+    /// Human-readable reason for the outcome.
+    pub reason: String,
+    /// Total strain sheared (after preparation).
+    pub strain: f64,
+    /// Strain at which the transient was declared over, if it was.
+    pub transient_strain: Option<f64>,
+    /// Time steps taken, preparation included.
+    pub steps: u64,
+    /// Time step, in units of 1/γ̇.
+    pub dt: f64,
+    /// Number of samples in the average.
+    pub samples: u64,
+    /// Steady-state averages with standard errors, keyed by [`names`].
+    pub observables: BTreeMap<String, Estimate>,
+}

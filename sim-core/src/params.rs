@@ -1,0 +1,289 @@
+//! Simulation inputs in the paper's dimensionless groups, and their conversion
+//! to internal units.
+//!
+//! # Internal unit system
+//! Every quantity inside `sim-core` is expressed in the units
+//! - length: the mean particle radius `a` (so `a = 1`),
+//! - viscosity: the fluid viscosity `η_f` (so `η = 1`),
+//! - time: the inverse nominal shear rate `1/γ̇` (so `γ̇ = 1`, strain = time).
+//!
+//! Consequences (Chèvremont et al. 2019, §II E):
+//! - stress unit `η γ̇`, so the imposed particle pressure is `P_p = 1 / I_v`;
+//! - the normal stiffness `k_n = a E` equals `E/(η γ̇)` in these units;
+//! - the density follows from the particle Stokes number `St = ρ a² γ̇ / η`, so `ρ = St`.
+//!
+//! Conversion happens only here (input) and in [`crate::outcome`] (output, where
+//! every observable is dimensionless anyway).
+
+use serde::{Deserialize, Serialize};
+
+/// Random close packing of monodisperse spheres; no imposed-volume run may ask
+/// for a solid fraction above it (the paper's φ_m ≤ 0.63, Eq. 13).
+pub const PHI_RCP: f64 = 0.64;
+
+/// All inputs of one simulation. Flat, so that a campaign point is a table of
+/// key = value overrides on top of the defaults. Every field has a default with
+/// its source; [`Params::validate`] names the key and the allowed range of any
+/// value out of range.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Number of mobile spheres. Default 5000 (§II D).
+    pub n: usize,
+    /// Cell length in the flow direction x, in units of a. Default 30 (§II D).
+    pub lx: f64,
+    /// Cell length in the vorticity direction z, in units of a. Default 30 (§II D).
+    pub lz: f64,
+    /// Relative standard deviation of the Gaussian radius distribution. Default 0.05 (§II D).
+    pub polydispersity: f64,
+
+    /// Imposed viscous number I_v = η γ̇ / P_p (imposed-pressure run, servo on the wall gap).
+    /// Exactly one of `iv` and `phi` must be given.
+    pub iv: Option<f64>,
+    /// Imposed solid fraction (imposed-volume run, fixed wall gap).
+    pub phi: Option<f64>,
+
+    /// Microscopic (contact) friction coefficient μ_m of Eq. 5. Default 0.4 (Fig. 1).
+    pub mu_m: f64,
+    /// Roughness ϵ: asperity contact starts at a lubrication gap h < ε = ϵ a. Default 0.02 (§II E).
+    pub roughness: f64,
+    /// Contact stiffness as E/(η γ̇) (k_n = a E). Default 1e6: Fig. 1 shows the
+    /// rigid plateau above 1e6. Ignored when `e_over_pp` is given.
+    pub e_over_eta_gd: f64,
+    /// Contact stiffness as the elastic number E/P_p (imposed-pressure runs only).
+    /// When given, it overrides `e_over_eta_gd` with `E/(ηγ̇) = e_over_pp / I_v`.
+    pub e_over_pp: Option<f64>,
+    /// Tangential to normal stiffness ratio k_s/k_n. Not given in the paper; Yade's
+    /// Lubrication examples use its "poisson" ratio 0.3 for this (physics memo §1).
+    pub ks_over_kn: f64,
+    /// Asperity spring stiffness relative to k_n (physics memo §2, Yade's `keps`, default 1).
+    pub keps: f64,
+    /// Particle Stokes number St = ρ a² γ̇ / η. Default 1e-2: the paper's range is
+    /// 1e-5 – 1e-2 with inertial stress below 1 % (§II E).
+    pub stokes: f64,
+    /// Lubrication neighbour cutoff on the surface gap, in units of a. The paper's
+    /// Delaunay graph reaches "order 1.5a" in centre distance (§II C); the memo
+    /// recommends a gap cutoff ≈ a (§1). Default 1.0.
+    pub lub_cutoff: f64,
+    /// θ of the implicit normal lubrication scheme (memo §2), in [0.5, 1].
+    /// Default 1 (backward Euler: a positive root always exists).
+    pub theta: f64,
+    /// Safety factor C on the automatic time step (memo §3). Default 0.3.
+    pub dt_safety: f64,
+    /// Skin of the neighbour list, in units of a: the list is rebuilt when some
+    /// particle moved more than skin/2. Default 0.3.
+    pub skin: f64,
+
+    /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4). Default 0.02.
+    pub servo_gain: f64,
+    /// Integral gain of the servo, per unit strain. Default 0.1·G.
+    pub servo_integral: f64,
+    /// Strain constant of the exponential moving average of the wall pressure. Default 0.05.
+    pub servo_filter_strain: f64,
+    /// Thickness of the excluded layer next to each wall for bulk averages, in a. Default 3 (memo §4).
+    pub bulk_margin: f64,
+
+    /// Relative standard error of μ and φ at which a run stops as steady. Default 0.02.
+    pub target_rel_err: f64,
+    /// Strain of each averaging window used to detect the end of the transient. Default 1.
+    pub transient_window: f64,
+    /// Relative drift between successive windows below which the transient is over. Default 0.01 (memo §5).
+    pub transient_tol: f64,
+    /// Minimum averaging strain after the transient. Default 5.
+    pub min_average_strain: f64,
+    /// Strain budget: the run ends `not_steady` when it is spent. Default 30.
+    pub max_strain: f64,
+    /// Strain between two samples of the observables. Default 0.01.
+    pub sample_strain: f64,
+
+    /// Random seed (placement, radii).
+    pub seed: u64,
+    /// Threads for the pair-force stage (results are identical for any count). Default 1.
+    pub threads: usize,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            n: 5000,
+            lx: 30.0,
+            lz: 30.0,
+            polydispersity: 0.05,
+            iv: None,
+            phi: None,
+            mu_m: 0.4,
+            roughness: 0.02,
+            e_over_eta_gd: 1e6,
+            e_over_pp: None,
+            ks_over_kn: 0.3,
+            keps: 1.0,
+            stokes: 1e-2,
+            lub_cutoff: 1.0,
+            theta: 1.0,
+            dt_safety: 0.3,
+            skin: 0.3,
+            servo_gain: 0.02,
+            servo_integral: 0.002,
+            servo_filter_strain: 0.05,
+            bulk_margin: 3.0,
+            target_rel_err: 0.02,
+            transient_window: 1.0,
+            transient_tol: 0.01,
+            min_average_strain: 5.0,
+            max_strain: 30.0,
+            sample_strain: 0.01,
+            seed: 1,
+            threads: 1,
+        }
+    }
+}
+
+/// A parameter outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("parameter `{key}` = {value}: {allowed}")]
+pub struct ParamError {
+    /// The offending key, as written in a job or campaign file.
+    pub key: String,
+    /// The value given, as text.
+    pub value: String,
+    /// The allowed range or the rule broken.
+    pub allowed: String,
+}
+
+fn err(key: &str, value: impl std::fmt::Display, allowed: &str) -> ParamError {
+    ParamError { key: key.into(), value: value.to_string(), allowed: allowed.into() }
+}
+
+fn range(key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), ParamError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(err(key, v, allowed))
+    }
+}
+
+/// How the wall gap is driven.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Control {
+    /// Servo on the wall gap to keep P_p = 1/I_v (internal units).
+    ImposedPressure { iv: f64 },
+    /// Fixed wall gap chosen so that the mobile spheres fill φ of the cell between the walls.
+    ImposedVolume { phi: f64 },
+}
+
+impl Params {
+    /// Checks every value; the first violation names its key and allowed range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.n < 20 || self.n > 2_000_000 {
+            return Err(err("n", self.n, "must be in [20, 2000000]"));
+        }
+        range("lx", self.lx, 6.0, 1e4, "must be in [6, 1e4] (units of a)")?;
+        range("lz", self.lz, 6.0, 1e4, "must be in [6, 1e4] (units of a)")?;
+        range("polydispersity", self.polydispersity, 0.0, 0.2, "must be in [0, 0.2]")?;
+        match (self.iv, self.phi) {
+            (Some(_), Some(_)) => {
+                return Err(err("iv/phi", "both", "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)"))
+            }
+            (None, None) => {
+                return Err(err("iv/phi", "none", "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)"))
+            }
+            (Some(iv), None) => range("iv", iv, 1e-6, 100.0, "must be in [1e-6, 100]")?,
+            (None, Some(phi)) => range(
+                "phi",
+                phi,
+                0.01,
+                PHI_RCP,
+                "must be in [0.01, 0.64] (above random close packing no steady shear exists)",
+            )?,
+        }
+        range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
+        range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;
+        range("e_over_eta_gd", self.e_over_eta_gd, 10.0, 1e12, "must be in [10, 1e12]")?;
+        if let Some(e) = self.e_over_pp {
+            if self.iv.is_none() {
+                return Err(err("e_over_pp", e, "only valid with `iv` (imposed pressure); use `e_over_eta_gd`"));
+            }
+            range("e_over_pp", e, 10.0, 1e12, "must be in [10, 1e12]")?;
+        }
+        range("ks_over_kn", self.ks_over_kn, 0.0, 2.0, "must be in [0, 2]")?;
+        range("keps", self.keps, 1e-3, 1e3, "must be in [1e-3, 1e3]")?;
+        range("stokes", self.stokes, 1e-7, 1.0, "must be in [1e-7, 1]")?;
+        range("lub_cutoff", self.lub_cutoff, 0.05, 3.0, "must be in [0.05, 3] (units of a)")?;
+        range("theta", self.theta, 0.5, 1.0, "must be in [0.5, 1]")?;
+        range("dt_safety", self.dt_safety, 0.01, 1.0, "must be in [0.01, 1]")?;
+        range("skin", self.skin, 0.01, 2.0, "must be in [0.01, 2] (units of a)")?;
+        range("servo_gain", self.servo_gain, 0.0, 1.0, "must be in [0, 1]")?;
+        range("servo_integral", self.servo_integral, 0.0, 1.0, "must be in [0, 1]")?;
+        range("servo_filter_strain", self.servo_filter_strain, 1e-4, 10.0, "must be in [1e-4, 10]")?;
+        range("bulk_margin", self.bulk_margin, 0.0, 20.0, "must be in [0, 20] (units of a)")?;
+        range("target_rel_err", self.target_rel_err, 1e-4, 1.0, "must be in [1e-4, 1]")?;
+        range("transient_window", self.transient_window, 0.01, 100.0, "must be in [0.01, 100]")?;
+        range("transient_tol", self.transient_tol, 1e-5, 1.0, "must be in [1e-5, 1]")?;
+        range("min_average_strain", self.min_average_strain, 0.0, 1e4, "must be in [0, 1e4]")?;
+        range("max_strain", self.max_strain, 0.01, 1e5, "must be in [0.01, 1e5]")?;
+        range("sample_strain", self.sample_strain, 1e-5, 1.0, "must be in [1e-5, 1]")?;
+        if self.sample_strain > self.max_strain {
+            return Err(err("sample_strain", self.sample_strain, "must not exceed `max_strain`"));
+        }
+        if self.threads == 0 || self.threads > 1024 {
+            return Err(err("threads", self.threads, "must be in [1, 1024]"));
+        }
+        Ok(())
+    }
+
+    /// The boundary control this run uses (after validation).
+    pub fn control(&self) -> Control {
+        match (self.iv, self.phi) {
+            (Some(iv), _) => Control::ImposedPressure { iv },
+            (None, Some(phi)) => Control::ImposedVolume { phi },
+            (None, None) => Control::ImposedVolume { phi: 0.5 },
+        }
+    }
+
+    /// E/(η γ̇), i.e. k_n/a in internal units.
+    pub fn stiffness(&self) -> f64 {
+        match (self.e_over_pp, self.iv) {
+            (Some(e), Some(iv)) => e / iv,
+            _ => self.e_over_eta_gd,
+        }
+    }
+
+    /// Parses a job file (TOML or JSON text already decoded into a `serde_json::Value`).
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, serde_json::Error> {
+        serde_json::from_value(v.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_need_a_control() {
+        let p = Params::default();
+        assert_eq!(p.validate().unwrap_err().key, "iv/phi");
+        let p = Params { iv: Some(1e-2), ..Params::default() };
+        p.validate().unwrap();
+    }
+
+    #[test]
+    fn phi_above_rcp_is_rejected_with_its_key() {
+        let p = Params { phi: Some(0.7), ..Params::default() };
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.key, "phi");
+        assert!(e.allowed.contains("0.64"));
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let v = serde_json::json!({"iv": 0.1, "viscosity": -1.0});
+        let e = Params::from_json(&v).unwrap_err().to_string();
+        assert!(e.contains("viscosity"), "{e}");
+    }
+
+    #[test]
+    fn elastic_number_converts_to_internal_stiffness() {
+        let p = Params { iv: Some(1e-3), e_over_pp: Some(1e4), ..Params::default() };
+        assert_eq!(p.stiffness(), 1e7);
+    }
+}

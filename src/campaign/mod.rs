@@ -1,0 +1,1 @@
+//! Campaign files (being written by the campaign work): see ARCHITECTURE.md.
