@@ -11,9 +11,11 @@
 pub mod laws;
 pub mod outcome;
 pub mod params;
+pub mod sim;
 
 pub use outcome::{Estimate, Outcome, RunResult};
 pub use params::{Control, ParamError, Params};
+pub use sim::{Simulation, StageTimings};
 
 /// Version of the physics. Bump it whenever the output of a simulation changes
 /// for the same parameters (laws, integration, measurement, statistics): the
