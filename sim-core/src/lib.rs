@@ -8,10 +8,18 @@
 //!
 //! Units: see [`params`] (a = η = γ̇ = 1).
 
+pub mod boundary;
 pub mod laws;
+pub mod measure;
+pub mod neighbours;
 pub mod outcome;
 pub mod params;
+pub mod prepare;
+pub mod rng;
 pub mod sim;
+pub mod state;
+pub mod stats;
+pub mod step;
 
 pub use outcome::{Estimate, Outcome, RunResult};
 pub use params::{Control, ParamError, Params};

@@ -74,9 +74,11 @@ pub struct Params {
     /// particle moved more than skin/2. Default 0.3.
     pub skin: f64,
 
-    /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4). Default 0.02.
+    /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4 suggests 1e-3–1e-2;
+    /// 0.1 measured to settle a 300-sphere cell within ~2 strain units without overshoot
+    /// from I_v = 1e-3 to 1). Default 0.1.
     pub servo_gain: f64,
-    /// Integral gain of the servo, per unit strain. Default 0.1·G.
+    /// Integral gain of the servo, per unit strain. Default 0.01 (0.1·G).
     pub servo_integral: f64,
     /// Strain constant of the exponential moving average of the wall pressure. Default 0.05.
     pub servo_filter_strain: f64,
@@ -122,8 +124,8 @@ impl Default for Params {
             theta: 1.0,
             dt_safety: 0.3,
             skin: 0.3,
-            servo_gain: 0.02,
-            servo_integral: 0.002,
+            servo_gain: 0.1,
+            servo_integral: 0.01,
             servo_filter_strain: 0.05,
             bulk_margin: 3.0,
             target_rel_err: 0.02,

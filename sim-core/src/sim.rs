@@ -1,9 +1,28 @@
 //! The simulation driver: preparation → shear → steady-state averages.
-//! TEMPORARY PLACEHOLDER BODY: the API is final, the physics is being written.
+//!
+//! Phases (see [`Phase`]): `Preparing` compresses the dilute random packing
+//! to the target solid fraction (§II D); `Transient` shears until the means of
+//! μ and φ over successive windows agree (memo §5); `Averaging` accumulates
+//! until the relative standard errors of μ and φ are below the target, or the
+//! strain budget is spent.
 
-use crate::outcome::{Outcome, RunResult};
+use crate::boundary::{Boundary, Plates};
+use crate::laws::{self, LawParams};
+use crate::measure::{self, Sample, Slab, VirialAcc};
+use crate::neighbours::{Neighbours, PairFinder, Skin};
+use crate::outcome::{names, Estimate, Outcome, RunResult};
+use crate::prepare;
+use crate::state::{Cell, Kind, PairStore, Particles};
+use crate::stats;
+use crate::step::{self, Timers, STAGES};
 use crate::{Params, Phase, Progress, SimError, MODEL_VERSION};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Coordination number assumed for the elastic time-step bound (memo §3:
+/// z ≈ 6 contacts; 8 leaves room for denser transients).
+pub const Z_ELASTIC: f64 = 8.0;
 
 /// Wall-clock seconds spent in each named stage of the step.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -12,29 +31,124 @@ pub struct StageTimings {
     pub stages: Vec<(String, f64)>,
 }
 
+/// Scratch that is not part of the physical state (not checkpointed).
+#[derive(Default)]
+struct Scratch {
+    finder: Neighbours,
+    keys: Vec<(u32, u32)>,
+    buf: Vec<Option<(laws::PairForces, crate::state::V3, f64)>>,
+    pool: Option<rayon::ThreadPool>,
+    timers: Timers,
+}
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch { timers: self.timers.clone(), ..Scratch::default() }
+    }
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scratch").field("timers", &self.timers).finish()
+    }
+}
+
 /// One simulation: all state, plain data. Advance it with [`Simulation::advance`].
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Simulation {
     params: Params,
+    parts: Particles,
+    cell: Cell,
+    n_mobile: usize,
+    pairs: PairStore,
+    skin: Skin,
+    boundary: Boundary,
+    phase: Phase,
+    /// Time since the start of shear (= strain, γ̇ = 1).
     strain: f64,
     steps: u64,
     dt: f64,
-    phase: Phase,
+    /// Steps between samples.
+    sample_every: u64,
+    /// Samples since shear started.
+    samples: Vec<Sample>,
+    /// Index in `samples` where averaging started.
+    average_from: Option<usize>,
+    transient_strain: Option<f64>,
+    rel_err: (Option<f64>, Option<f64>),
     result: Option<RunResult>,
     #[serde(skip)]
-    timings: StageTimings,
+    scratch: Scratch,
 }
 
 impl Simulation {
     /// Validates the parameters and builds the initial dilute random packing.
     pub fn new(params: Params) -> Result<Self, SimError> {
         params.validate()?;
-        Ok(Simulation { params, strain: 0.0, steps: 0, dt: 1e-3, phase: Phase::Transient, result: None, timings: StageTimings::default() })
+        let density = params.stokes; // ρ = St in units a = η = γ̇ = 1
+        let (parts, cell) = prepare::initial_state(&params, density);
+        let n_mobile = params.n;
+        let law = LawParams::from_params(&params);
+        let (mut m_min, mut i_min, mut r_min) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        for k in 0..n_mobile {
+            m_min = m_min.min(1.0 / parts.inv_mass[k]);
+            i_min = i_min.min(1.0 / parts.inv_inertia[k]);
+            r_min = r_min.min(parts.radius[k]);
+        }
+        let lim = laws::dt_limits(&law, m_min, i_min, r_min, Z_ELASTIC);
+        let dt = params.dt_safety * lim.min();
+        let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
+        let target = prepare::gap_for_phi(prepare::solid_volume(&parts.radius[..n_mobile]), cell.area(), prepare::compression_target(&params));
+        let mut sim = Simulation {
+            params,
+            parts,
+            cell,
+            n_mobile,
+            pairs: PairStore::default(),
+            skin: Skin::default(),
+            boundary: Boundary::Plates(Plates::compressing(target)),
+            phase: Phase::Preparing,
+            strain: 0.0,
+            steps: 0,
+            dt,
+            sample_every,
+            samples: Vec::new(),
+            average_from: None,
+            transient_strain: None,
+            rel_err: (None, None),
+            result: None,
+            scratch: Scratch::default(),
+        };
+        sim.make_pool();
+        Ok(sim)
+    }
+
+    fn make_pool(&mut self) {
+        if self.params.threads > 1 && self.scratch.pool.is_none() {
+            self.scratch.pool = rayon::ThreadPoolBuilder::new().num_threads(self.params.threads).build().ok();
+        }
+    }
+
+    /// Changes the number of threads of the pair stage. Results do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.params.threads = threads.max(1);
+        self.scratch.pool = None;
+        self.make_pool();
     }
 
     /// The parameters this run was built from.
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// Number of mobile spheres plus plate spheres.
+    pub fn bodies(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Number of pairs currently listed.
+    pub fn pair_count(&self) -> usize {
+        self.pairs.pairs.len()
     }
 
     /// Runs at most `max_steps` time steps (fewer if the run finishes) and returns the progress.
@@ -44,34 +158,220 @@ impl Simulation {
             if self.phase == Phase::Done {
                 break;
             }
-            self.steps += 1;
-            self.strain += self.dt;
-            if self.strain >= self.params.max_strain {
-                self.phase = Phase::Done;
-                self.result = Some(RunResult {
-                    model_version: MODEL_VERSION.into(),
-                    outcome: Outcome::NotSteady,
-                    reason: "placeholder".into(),
-                    strain: self.strain,
-                    transient_strain: None,
-                    steps: self.steps,
-                    dt: self.dt,
-                    samples: 0,
-                    observables: Default::default(),
-                });
-            }
+            self.step();
         }
         self.progress()
     }
 
+    /// One time step: the stages of [`crate::step`] in order.
+    fn step(&mut self) {
+        let law = LawParams::from_params(&self.params);
+        let shear = self.phase != Phase::Preparing;
+        let sampling = shear && self.steps % self.sample_every == 0;
+        let reach = self.params.lub_cutoff + self.params.skin;
+        let mut t = Instant::now();
+
+        // 1. neighbours
+        if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin) {
+            let sc = &mut self.scratch;
+            sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
+            self.pairs.rebuild(&sc.keys);
+            self.skin.reference.clone_from(&self.parts.pos);
+            self.skin.builds += 1;
+        }
+        t = self.scratch.timers.stamp(0, t);
+
+        // 2. pair forces
+        let slab = Slab::bulk(&self.cell, self.params.bulk_margin);
+        let mut acc = VirialAcc::default();
+        let ps = step::pair_forces(
+            &mut self.parts,
+            &self.cell,
+            &mut self.pairs.pairs,
+            &law,
+            self.params.lub_cutoff,
+            self.dt,
+            if sampling { Some((&slab, &mut acc)) } else { None },
+            self.scratch.pool.as_ref(),
+            &mut self.scratch.buf,
+            self.n_mobile,
+        );
+        t = self.scratch.timers.stamp(1, t);
+
+        // 3. boundary
+        let Boundary::Plates(plates) = &mut self.boundary;
+        plates.read_tractions(&self.parts, &self.cell, self.n_mobile);
+        let compressed = plates.control(&self.params, &self.cell, self.dt);
+        t = self.scratch.timers.stamp(2, t);
+
+        // 4. observe
+        if sampling {
+            let mut s = measure::sample(&acc, &self.parts, &self.cell, &slab, self.n_mobile);
+            s.p_wall = plates.p_wall;
+            s.tau_wall = plates.tau_wall;
+            self.samples.push(s);
+        }
+        t = self.scratch.timers.stamp(3, t);
+
+        // 5. integrate
+        step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
+        plates.move_plates(&mut self.parts, &mut self.cell, self.n_mobile, self.dt);
+        self.scratch.timers.stamp(4, t);
+
+        self.steps += 1;
+        if shear {
+            self.strain += self.dt;
+        }
+        if compressed {
+            let Boundary::Plates(plates) = &mut self.boundary;
+            plates.start_shear(&self.params);
+            self.phase = Phase::Transient;
+        }
+        if let Some(why) = self.instability(ps) {
+            self.finish(Outcome::Unstable, why);
+            return;
+        }
+        if sampling {
+            self.check_progress();
+        }
+    }
+
+    fn instability(&self, ps: step::PairStats) -> Option<String> {
+        if ps.non_finite {
+            return Some(format!("non-finite force at step {}", self.steps));
+        }
+        if ps.min_gap < -0.2 {
+            return Some(format!("runaway overlap {:.3}a at step {} (stiffness too low for the load?)", -ps.min_gap, self.steps));
+        }
+        if self.steps % 64 == 0 {
+            let (lo, hi) = (self.cell.y_bottom - 1.0, self.cell.y_top + 1.0);
+            if let Some(k) = (0..self.n_mobile).find(|&k| {
+                let x = &self.parts.pos[k];
+                !(x.y > lo && x.y < hi) || !x.iter().all(|c| c.is_finite())
+            }) {
+                return Some(format!("particle {k} left the cell through a plate at step {}", self.steps));
+            }
+            if self.cell.gap() < 4.0 || !self.cell.gap().is_finite() {
+                return Some(format!("plate gap collapsed to {:.3}a", self.cell.gap()));
+            }
+        }
+        None
+    }
+
+    /// Samples per window of `transient_window` strain.
+    fn window(&self) -> usize {
+        ((self.params.transient_window / self.params.sample_strain).round() as usize).max(8)
+    }
+
+    /// End-of-transient and stopping tests, at every completed window.
+    fn check_progress(&mut self) {
+        let w = self.window();
+        let n = self.samples.len();
+        if n % w != 0 {
+            if self.strain >= self.params.max_strain {
+                self.finish_budget();
+            }
+            return;
+        }
+        match self.phase {
+            Phase::Transient if n >= 2 * w => {
+                let mu: Vec<f64> = self.samples.iter().map(|s| s.tau_total() / s.p_total()).collect();
+                let phi: Vec<f64> = self.samples.iter().map(|s| s.phi).collect();
+                let flat = stats::windows_agree(&mu[n - 2 * w..n - w], &mu[n - w..], self.params.transient_tol)
+                    && stats::windows_agree(&phi[n - 2 * w..n - w], &phi[n - w..], self.params.transient_tol);
+                let Boundary::Plates(plates) = &self.boundary;
+                let servo_ok = match self.params.iv {
+                    Some(iv) => ((plates.p_filtered * iv) - 1.0).abs() < 0.05,
+                    None => true,
+                };
+                if flat && servo_ok {
+                    self.phase = Phase::Averaging;
+                    self.average_from = Some(n);
+                    self.transient_strain = Some(self.strain);
+                }
+            }
+            Phase::Averaging => {
+                let from = self.average_from.unwrap_or(0);
+                let window = &self.samples[from..];
+                let (mu, phi) = mu_phi(window);
+                self.rel_err = (Some(mu.rel_err()), Some(phi.rel_err()));
+                let averaged = self.strain - self.transient_strain.unwrap_or(0.0);
+                if averaged >= self.params.min_average_strain
+                    && mu.rel_err() < self.params.target_rel_err
+                    && phi.rel_err() < self.params.target_rel_err
+                {
+                    self.finish(Outcome::Steady, format!("relative errors μ {:.3} φ {:.3} after {averaged:.2} strain of averaging", mu.rel_err(), phi.rel_err()));
+                    return;
+                }
+            }
+            _ => {}
+        }
+        if self.strain >= self.params.max_strain {
+            self.finish_budget();
+        }
+    }
+
+    fn finish_budget(&mut self) {
+        let why = match self.phase {
+            Phase::Transient => format!("strain budget {} spent before the end of the transient", self.params.max_strain),
+            _ => {
+                let (e_mu, e_phi) = self.rel_err;
+                format!(
+                    "strain budget {} spent with relative errors μ {:.3} φ {:.3} (target {})",
+                    self.params.max_strain,
+                    e_mu.unwrap_or(f64::NAN),
+                    e_phi.unwrap_or(f64::NAN),
+                    self.params.target_rel_err
+                )
+            }
+        };
+        self.finish(Outcome::NotSteady, why);
+    }
+
+    fn finish(&mut self, outcome: Outcome, reason: String) {
+        // Averages over the averaging window, or the second half of the run
+        // when the transient never ended (flagged by the outcome).
+        let from = self.average_from.unwrap_or(self.samples.len() / 2);
+        let window = &self.samples[from.min(self.samples.len())..];
+        let observables = if window.len() >= 8 { observables(window) } else { BTreeMap::new() };
+        self.result = Some(RunResult {
+            model_version: MODEL_VERSION.into(),
+            outcome,
+            reason,
+            strain: self.strain,
+            transient_strain: self.transient_strain,
+            steps: self.steps,
+            dt: self.dt,
+            samples: window.len() as u64,
+            observables,
+        });
+        self.phase = Phase::Done;
+    }
+
     /// Where the run is.
     pub fn progress(&self) -> Progress {
-        Progress { phase: self.phase, strain: self.strain, max_strain: self.params.max_strain, steps: self.steps, rel_err_mu: None, rel_err_phi: None }
+        Progress {
+            phase: self.phase,
+            strain: self.strain,
+            max_strain: self.params.max_strain,
+            steps: self.steps,
+            rel_err_mu: self.rel_err.0,
+            rel_err_phi: self.rel_err.1,
+        }
     }
 
     /// The result, once [`Phase::Done`].
     pub fn result(&self) -> Option<&RunResult> {
         self.result.as_ref()
+    }
+
+    /// Runs to the end, calling `progress` every `chunk` steps.
+    pub fn run(&mut self, chunk: u64, mut progress: impl FnMut(&Progress)) -> RunResult {
+        while self.phase != Phase::Done {
+            let p = self.advance(chunk);
+            progress(&p);
+        }
+        self.result.clone().expect("a finished run has a result")
     }
 
     /// Full state as bytes (model version, particles, pair histories, servo, statistics).
@@ -90,7 +390,9 @@ impl Simulation {
         if found != MODEL_VERSION {
             return Err(SimError::CheckpointVersion { found, expected: MODEL_VERSION.into() });
         }
-        postcard::from_bytes(&bytes[nul + 1..]).map_err(|e| SimError::Checkpoint(e.to_string()))
+        let mut sim: Simulation = postcard::from_bytes(&bytes[nul + 1..]).map_err(|e| SimError::Checkpoint(e.to_string()))?;
+        sim.make_pool();
+        Ok(sim)
     }
 
     /// Time step, in units of 1/γ̇.
@@ -99,7 +401,84 @@ impl Simulation {
     }
 
     /// Per-stage wall-clock timings since construction (or restore).
-    pub fn timings(&self) -> &StageTimings {
-        &self.timings
+    pub fn timings(&self) -> StageTimings {
+        StageTimings { stages: STAGES.iter().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect() }
     }
+
+    /// Number of neighbour-list builds so far.
+    pub fn neighbour_builds(&self) -> u64 {
+        self.skin.builds
+    }
+
+    /// The samples recorded since shear started (for diagnostics and plots).
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Current nominal solid fraction between the plates.
+    pub fn nominal_phi(&self) -> f64 {
+        prepare::phi_for_gap(prepare::solid_volume(&self.parts.radius[..self.n_mobile]), self.cell.area(), self.cell.gap())
+    }
+
+    /// Read access to the particle state (positions, velocities …).
+    pub fn particles(&self) -> &Particles {
+        &self.parts
+    }
+
+    /// Read access to the cell.
+    pub fn cell(&self) -> &Cell {
+        &self.cell
+    }
+
+    /// Mobile sphere count.
+    pub fn n_mobile(&self) -> usize {
+        self.parts.kind.iter().filter(|k| **k == Kind::Mobile).count()
+    }
+}
+
+fn series(w: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<f64> {
+    w.iter().map(f).collect()
+}
+
+fn mu_phi(w: &[Sample]) -> (Estimate, Estimate) {
+    let tau = series(w, Sample::tau_total);
+    let p = series(w, Sample::p_total);
+    (stats::ratio(&tau, &p), stats::estimate(&series(w, |s| s.phi)))
+}
+
+/// The steady-state observables of a window of samples (names in [`names`]).
+pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
+    let part = |k: usize| series(w, move |s| s.tau[k]);
+    let (cn, ct, ln, ls) = (part(0), part(1), part(2), part(3));
+    let tau = series(w, Sample::tau_total);
+    let p = series(w, Sample::p_total);
+    let gd = series(w, |s| s.gamma_dot);
+    let mut o = BTreeMap::new();
+    let mut put = |k: &str, e: Estimate| {
+        o.insert(k.to_string(), e);
+    };
+    put(names::MU, stats::ratio(&tau, &p));
+    put(names::MU_C, stats::ratio_of_sums(&[&cn, &ct], &p));
+    put(names::MU_CN, stats::ratio(&cn, &p));
+    put(names::MU_CT, stats::ratio(&ct, &p));
+    put(names::MU_LN, stats::ratio(&ln, &p));
+    put(names::MU_LS, stats::ratio(&ls, &p));
+    put(names::MU_L, stats::ratio_of_sums(&[&ln, &ls], &p));
+    put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
+    put(names::IV, stats::ratio(&gd, &p));
+    put(names::ETA_R, stats::ratio(&tau, &gd));
+    put(names::P_P, stats::estimate(&p));
+    put(names::TAU, stats::estimate(&tau));
+    put(names::TAU_YX, stats::estimate(&series(w, |s| s.tau_yx)));
+    put(names::GAMMA_DOT, stats::estimate(&gd));
+    let kin = series(w, |s| s.tau_kin);
+    let frac = stats::ratio(&kin, &tau);
+    put(names::INERTIAL_FRAC, Estimate { mean: frac.mean.abs(), sem: frac.sem });
+    put(names::P_WALL, stats::estimate(&series(w, |s| s.p_wall)));
+    put(names::TAU_WALL, stats::estimate(&series(w, |s| s.tau_wall)));
+    let lub: Vec<f64> = ln.iter().zip(&ls).map(|(a, b)| a + b).collect();
+    put(names::LUB_SHEAR_SHARE, stats::ratio(&ls, &lub));
+    put(names::Z_CONTACT, stats::estimate(&series(w, |s| s.z)));
+    put(names::GAP, stats::estimate(&series(w, |s| s.gap)));
+    o
 }

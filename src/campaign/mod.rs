@@ -1,1 +1,183 @@
-//! Campaign files (being written by the campaign work): see ARCHITECTURE.md.
+//! Campaign files: a TOML description of a set of simulations, checked key by
+//! key and expanded into [`Point`]s, each with a canonical key and a seed.
+//!
+//! This module is pure: it reads the file it is given and writes nothing.
+//!
+//! # Format (version 1)
+//!
+//! ```toml
+//! version = 1                 # required: the format version
+//! name = "paper"              # required: letters, digits, `_ - . +`
+//! description = "Chèvremont et al. 2019, Figs. 1 and 4–9"   # optional, free text
+//!
+//! # Execution settings (optional)
+//! max_attempts = 3            # runs killed by infrastructure are retried up to this many times (default 3)
+//! checkpoint_minutes = 5      # wall-clock minutes between checkpoints (default 5)
+//! replicas = 1                # seeds per point, numbered 0, 1, … (default 1; a block may override)
+//!
+//! # Simulation parameters for every point: any key of `sim_core::Params`
+//! # except `seed` (seeds derive from the point key and the replica).
+//! [base]
+//! n = 5000
+//! lx = 30
+//! lz = 30
+//! target_rel_err = 0.02
+//! max_strain = 30
+//!
+//! # One or more blocks. Each has a name, optional overrides of simulation
+//! # parameters (plain `key = value` lines right after `[[block]]`) and its axes.
+//! [[block]]
+//! name = "main"
+//! max_strain = 50             # override for this block only
+//! [block.grid]                # full product, first axis outermost
+//! iv = { logspace = [-4, 1, 11] }             # 10^-4 … 10^1 in 11 values
+//! mu_m = [0.0, 0.1, 0.2, 0.3, 0.36, 0.4, 0.5, 0.57, 0.8, 1.0]
+//!
+//! [[block]]
+//! name = "stiffness"
+//! mu_m = 0.4
+//! [block.grid]
+//! phi = [0.45, 0.52, 0.56]
+//! e_over_eta_gd = { logspace = [4, 8, 5] }
+//!
+//! [[block]]
+//! name = "paired"
+//! replicas = 3                # three seeds of each point of this block
+//! [block.zip]                 # zipped lists: equal lengths, taken element by element
+//! iv = [1e-3, 1e-2, 1e-1]
+//! max_strain = [60, 40, 20]
+//! [block.grid]                # may be combined with zip and points: product of all
+//! mu_m = [0.0, 0.4]
+//!
+//! [[block]]
+//! name = "extra"
+//! points = [                  # explicit points
+//!     { iv = 1e-3, mu_m = 0.25 },
+//!     { phi = 0.5, mu_m = 0.25, roughness = 0.01 },
+//! ]
+//! ```
+//!
+//! ## Axes
+//! An axis is a simulation parameter with a number (one value), a list
+//! `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` (10^from …
+//! 10^to, `count` values evenly spaced in the exponent) or `{ linspace = [from,
+//! to, count] }`. Generated values are rounded to 12 significant digits so that
+//! they read as written and do not depend on the platform's `powf`; for integer
+//! parameters (`n`) they are rounded to integers.
+//!
+//! A block's points are the product of its factors in the order they are
+//! written: every `grid` axis is one factor, the `zip` table is one factor (its
+//! lists taken element by element), the `points` list is one factor. A block
+//! without any is a single point. Replicas are the outermost loop of a block,
+//! so replica 0 of every point comes first. Blocks follow in file order.
+//!
+//! ## Precedence
+//! `sim_core::Params::default()` < `[base]` < block overrides < axis values. A
+//! key cannot be unset: `iv`, `phi` and `e_over_pp` (which are absent by
+//! default) belong in the blocks that use them. Every point needs exactly one
+//! of `iv` (imposed pressure) and `phi` (imposed volume).
+//!
+//! ## Checks
+//! Every key is checked: unknown keys, wrong types, values out of range (each
+//! expanded point goes through [`sim_core::Params::validate`]), empty axes and
+//! tables, zip lists of unequal length, an axis given twice in a block, both or
+//! neither of `iv` and `phi`, duplicate points (identical canonical parameters
+//! and replica, anywhere in the campaign). Each error names the file, the line
+//! and column of the offending key, the key, its value and what is allowed:
+//!
+//! ```text
+//! campaigns/x.toml:12:1: key `mu_m` = -1: must be in [0, 10] (block `main`, point iv = 0.01, mu_m = -1)
+//! ```
+//!
+//! ## Identity
+//! A point's [`Point::key`] is the hex SHA-256 of [`canonical_text`] of its
+//! parameters, its replica and `sim_core::MODEL_VERSION` (see [`point_key`]);
+//! its seed is derived from that key ([`seed_from_key`]). Keys do not depend on
+//! key order, number spelling, `threads`, or the block a point is in.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+mod error;
+mod expand;
+mod key;
+mod raw;
+
+pub use error::CampaignError;
+pub use key::{canonical_text, point_key, seed_from_key, NOT_IN_KEY};
+
+/// The campaign format version this code reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A campaign file, checked and expanded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Campaign {
+    pub name: String,
+    /// The file it was read from (as given).
+    pub path: PathBuf,
+    /// Format version (always [`FORMAT_VERSION`] once loaded).
+    pub version: u32,
+    pub settings: Settings,
+    /// Every run, in file order, then replica, then axis product order.
+    pub points: Vec<Point>,
+}
+
+/// Campaign-level execution settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Attempts per point before an infrastructure failure is final. Default 3.
+    pub max_attempts: u32,
+    /// Wall-clock minutes between checkpoints of a running point. Default 5.
+    pub checkpoint_minutes: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { max_attempts: 3, checkpoint_minutes: 5.0 }
+    }
+}
+
+/// One simulation of a campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Hex SHA-256 identity ([`point_key`] of `params` and `replica`).
+    pub key: String,
+    /// Replica number, from 0.
+    pub replica: u32,
+    /// Name of the block it comes from.
+    pub block: String,
+    /// Full parameters, `seed` filled in from the key.
+    pub params: sim_core::Params,
+    /// The axis values that define this point within its block, for display.
+    pub coords: BTreeMap<String, f64>,
+}
+
+impl Point {
+    /// Short text for displays: `main iv=0.01 mu_m=0.4 #0`.
+    pub fn label(&self) -> String {
+        let mut s = self.block.clone();
+        for (k, v) in &self.coords {
+            s.push_str(&format!(" {k}={}", key::display_f64(*v)));
+        }
+        s.push_str(&format!(" #{}", self.replica));
+        s
+    }
+}
+
+/// Reads, checks and expands the campaign file at `path`.
+pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| CampaignError::Io { path: path.to_owned(), source })?;
+    parse(&text, path)
+}
+
+/// Checks and expands campaign text; `path` is only used in messages and in
+/// [`Campaign::path`].
+pub fn parse(text: &str, path: &Path) -> Result<Campaign, CampaignError> {
+    let mut c = expand::Reader::new(text, path).read()?;
+    c.path = path.to_owned();
+    Ok(c)
+}
+
+#[cfg(test)]
+mod tests;

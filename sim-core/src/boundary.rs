@@ -1,0 +1,143 @@
+//! The boundary stage: kinematics of the rough plates and the pressure servo.
+//!
+//! Plates move at ∓V/2 in x with V = γ̇ (H − 2a) (H − 2a is the height open to
+//! the mobile spheres, so the nominal shear rate stays γ̇ = 1 as H changes,
+//! §II D). In y they are fixed (imposed volume) or driven by the servo
+//! (imposed pressure, memo §4):
+//!
+//!   dH/dt = −γ̇ H (G e + G_I ∫e dγ),  e = clamp((P* − P̄)/P*, −1, 1),
+//!
+//! with P̄ an exponential moving average of the wall traction P_wall over a
+//! strain `servo_filter_strain`. Both plates move symmetrically.
+//!
+//! The boundary is an enum so that a fully periodic Lees–Edwards cell with a
+//! servo on its height can be added beside the plates.
+
+use crate::params::{Control, Params};
+use crate::prepare::PLATE_EXCLUSION;
+use crate::state::{Cell, Kind, Particles, V3};
+use serde::{Deserialize, Serialize};
+
+/// Driving mode of the plates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Drive {
+    /// Compression before shear: dH/dt = −rate·H until H ≤ target, no shear.
+    Compress { target_gap: f64, rate: f64 },
+    /// Shear at fixed gap.
+    FixedGap,
+    /// Shear with the pressure servo on the gap.
+    Servo { p_target: f64 },
+}
+
+/// State of the rough-plate boundary (plain data, checkpointed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plates {
+    /// Current drive.
+    pub drive: Drive,
+    /// Plate velocity in x: top +vx, bottom −vx.
+    pub vx: f64,
+    /// Rate of change of the gap dH/dt (top moves +dH/2, bottom −dH/2).
+    pub dh_dt: f64,
+    /// Filtered wall pressure P̄.
+    pub p_filtered: f64,
+    /// Integral of the servo error over strain.
+    pub integral: f64,
+    /// Instantaneous wall normal traction of the last step (units η γ̇).
+    pub p_wall: f64,
+    /// Instantaneous wall shear traction of the last step.
+    pub tau_wall: f64,
+}
+
+/// The swappable boundary (enum dispatch; Lees–Edwards planned).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Boundary {
+    /// Two rough rigid plates bounding the cell in y.
+    Plates(Plates),
+}
+
+impl Plates {
+    /// Plates at rest, about to compress to `target_gap`.
+    pub fn compressing(target_gap: f64) -> Self {
+        Plates {
+            drive: Drive::Compress { target_gap, rate: 2.0 },
+            vx: 0.0,
+            dh_dt: 0.0,
+            p_filtered: 0.0,
+            integral: 0.0,
+            p_wall: 0.0,
+            tau_wall: 0.0,
+        }
+    }
+
+    /// Switches from compression to shear with the drive the parameters ask for.
+    pub fn start_shear(&mut self, p: &Params) {
+        self.drive = match p.control() {
+            Control::ImposedVolume { .. } => Drive::FixedGap,
+            Control::ImposedPressure { iv } => Drive::Servo { p_target: 1.0 / iv },
+        };
+        self.p_filtered = self.p_wall;
+    }
+
+    /// Reads the wall tractions from the forces the mobile spheres put on the
+    /// plate spheres this step: P_wall = (F_y^top − F_y^bottom)/(2A),
+    /// τ_wall = (F_x^bottom − F_x^top)/(2A).
+    pub fn read_tractions(&mut self, parts: &Particles, cell: &Cell, first_plate: usize) {
+        let (mut top, mut bot) = (V3::zeros(), V3::zeros());
+        for k in first_plate..parts.len() {
+            match parts.kind[k] {
+                Kind::Top => top += parts.force[k],
+                Kind::Bottom => bot += parts.force[k],
+                Kind::Mobile => {}
+            }
+        }
+        let a2 = 2.0 * cell.area();
+        self.p_wall = (top.y - bot.y) / a2;
+        self.tau_wall = (bot.x - top.x) / a2;
+    }
+
+    /// Updates the plate velocities for the next step (servo, shear speed).
+    /// Returns true when a compression stage has reached its target.
+    pub fn control(&mut self, p: &Params, cell: &Cell, dt: f64) -> bool {
+        let h = cell.gap();
+        match self.drive {
+            Drive::Compress { target_gap, rate } => {
+                self.vx = 0.0;
+                if h <= target_gap {
+                    self.dh_dt = 0.0;
+                    return true;
+                }
+                self.dh_dt = -(rate * h).min((h - target_gap) / dt);
+            }
+            Drive::FixedGap => {
+                self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
+                self.dh_dt = 0.0;
+            }
+            Drive::Servo { p_target } => {
+                self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
+                let alpha = (dt / p.servo_filter_strain).min(1.0);
+                self.p_filtered += alpha * (self.p_wall - self.p_filtered);
+                let e = ((p_target - self.p_filtered) / p_target).clamp(-1.0, 1.0);
+                self.integral = (self.integral + e * dt).clamp(-10.0, 10.0);
+                self.dh_dt = -h * (p.servo_gain * e + p.servo_integral * self.integral);
+            }
+        }
+        false
+    }
+
+    /// Moves the plate spheres with their prescribed velocities and the plate planes with them.
+    pub fn move_plates(&self, parts: &mut Particles, cell: &mut Cell, first_plate: usize, dt: f64) {
+        let half = 0.5 * self.dh_dt;
+        for k in first_plate..parts.len() {
+            let v = match parts.kind[k] {
+                Kind::Top => V3::new(self.vx, half, 0.0),
+                Kind::Bottom => V3::new(-self.vx, -half, 0.0),
+                Kind::Mobile => continue,
+            };
+            parts.vel[k] = v;
+            parts.pos[k] += v * dt;
+            cell.wrap(&mut parts.pos[k]);
+        }
+        cell.y_top += half * dt;
+        cell.y_bottom -= half * dt;
+    }
+}

@@ -1,0 +1,56 @@
+//! Rolling and twisting lubrication torques, Eqs. 8–9 of Chèvremont et al.
+//! (2019) (Jeffrey & Onishi; Marzougui et al. 2015), applied only for `h < a`
+//! (as Yade's `Lubrication` law; beyond it `ln(a/h) < 0`).
+//!
+//! With `a = (r₁+r₂)/2`, `h` the film gap and `ω = ω₂ − ω₁` (γ̇):
+//! - rolling (Eq. 8): `T_r = π η a³ (3/2 + (63/500) h/a) ln(a/h) ω_r`,
+//!   `ω_r = ω − (ω·n) n`;
+//! - twisting (Eq. 9): `T_t = π η a² h ln(a/h) (ω·n) n`.
+//!
+//! Both are couples (η γ̇ a³): `+T` on particle 1, `−T` on particle 2, so they
+//! dissipate `−T·ω ≤ 0` and carry no net moment.
+//!
+//! Eq. 8 uses 3/2 as in the seed paper and Yade's `Lubrication` law; Yade's
+//! older FlowEngine uses 3/20 (memo §1, flagged for a sensitivity check).
+
+use super::V3;
+
+/// `(c_r, c_t)`: rolling (Eq. 8) and twisting (Eq. 9) coefficients, units η a³,
+/// or `(0, 0)` when `h ≥ a`.
+#[inline]
+pub(crate) fn coefficients(eta: f64, a: f64, h: f64) -> (f64, f64) {
+    if h >= a {
+        return (0.0, 0.0);
+    }
+    let log = (a / h).ln();
+    let pa2 = std::f64::consts::PI * eta * a * a;
+    (pa2 * a * (1.5 + 0.126 * h / a) * log, pa2 * h * log)
+}
+
+/// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`.
+#[inline]
+pub(crate) fn torque(eta: f64, a: f64, h: f64, n: V3, omega: V3) -> V3 {
+    let (cr, ct) = coefficients(eta, a, h);
+    if cr == 0.0 {
+        return V3::zeros();
+    }
+    let wn = omega.dot(&n);
+    (omega - n * wn) * cr + n * (wn * ct)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_values_and_cutoff() {
+        // π (3/2 + 0.126·0.02) ln 50 = 18.465944858282; twisting π·0.02·ln 50.
+        let (cr, ct) = coefficients(1.0, 1.0, 0.02);
+        assert!((cr - 18.465_944_858_282).abs() < 1e-10, "{cr}");
+        assert!((ct - std::f64::consts::PI * 0.02 * 50f64.ln()).abs() < 1e-14);
+        assert_eq!(coefficients(1.0, 1.0, 1.0), (0.0, 0.0));
+        let n = V3::new(0.0, 0.0, 1.0);
+        let t = torque(1.0, 1.0, 0.02, n, V3::new(1.0, 0.0, 2.0));
+        assert!((t - V3::new(cr, 0.0, 2.0 * ct)).norm() < 1e-12);
+    }
+}

@@ -1,0 +1,147 @@
+//! One time step as an ordered list of named stages, each timed:
+//!
+//! 1. `neighbours` — rebuild the pair list when some body moved more than skin/2;
+//! 2. `pair_forces` — the laws on every listed pair within the cutoff, forces
+//!    and torques accumulated in pair order (fixed order: identical bits for
+//!    any thread count), plus the virial sums on sampling steps;
+//! 3. `boundary` — wall tractions, servo, plate velocities;
+//! 4. `observe` — on sampling steps, complete the sample (stresses, φ, γ̇);
+//! 5. `integrate` — leapfrog for the mobile spheres (Eq. 1), plates moved kinematically.
+//!
+//! Forces at step n use positions x(t_n) and velocities v(t_n − dt/2).
+
+use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin};
+use crate::measure::{Slab, VirialAcc};
+use crate::state::{Cell, Pair, Particles, V3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Names of the stages, in order.
+pub const STAGES: [&str; 5] = ["neighbours", "pair_forces", "boundary", "observe", "integrate"];
+
+/// Accumulated wall-clock time per stage.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timers {
+    /// Seconds per stage, indexed like [`STAGES`].
+    pub seconds: [f64; 5],
+}
+
+impl Timers {
+    /// Adds the time since `t0` to stage `k` and returns now.
+    #[inline]
+    pub fn stamp(&mut self, k: usize, t0: Instant) -> Instant {
+        let now = Instant::now();
+        self.seconds[k] += (now - t0).as_secs_f64();
+        now
+    }
+}
+
+/// Per-step diagnostics of the pair stage.
+#[derive(Clone, Copy, Debug)]
+pub struct PairStats {
+    /// Smallest geometric gap seen (negative: overlap), units of a.
+    pub min_gap: f64,
+    /// A force or torque was not finite.
+    pub non_finite: bool,
+}
+
+#[inline]
+fn one_pair(parts: &Particles, cell: &Cell, pair: &mut Pair, law: &LawParams, cutoff: f64, dt: f64) -> Option<(PairForces, V3, f64)> {
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    let d = cell.delta(&parts.pos[i], &parts.pos[j]);
+    let dist = d.norm();
+    let gap = dist - parts.radius[i] - parts.radius[j];
+    if gap > cutoff {
+        if pair.hist.initialised {
+            pair.hist = PairHistory::new();
+        }
+        return None;
+    }
+    let geom = PairGeom { n: d / dist, gap, r1: parts.radius[i], r2: parts.radius[j] };
+    let kin = PairKin { v1: parts.vel[i], v2: parts.vel[j], w1: parts.spin[i], w2: parts.spin[j] };
+    Some((laws::interact(&geom, &kin, &mut pair.hist, law, dt), d, gap))
+}
+
+/// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
+#[allow(clippy::too_many_arguments)]
+pub fn pair_forces(
+    parts: &mut Particles,
+    cell: &Cell,
+    pairs: &mut [Pair],
+    law: &LawParams,
+    cutoff: f64,
+    dt: f64,
+    mut sampling: Option<(&Slab, &mut VirialAcc)>,
+    pool: Option<&rayon::ThreadPool>,
+    buf: &mut Vec<Option<(PairForces, V3, f64)>>,
+    n_mobile: usize,
+) -> PairStats {
+    for f in parts.force.iter_mut() {
+        *f = V3::zeros();
+    }
+    for t in parts.torque.iter_mut() {
+        *t = V3::zeros();
+    }
+    let mut stats = PairStats { min_gap: f64::INFINITY, non_finite: false };
+    let mut apply = |parts: &mut Particles, pair: &Pair, r: &(PairForces, V3, f64)| {
+        let (f, d, gap) = r;
+        let (i, j) = (pair.i as usize, pair.j as usize);
+        let tot = f.total();
+        parts.force[i] += tot;
+        parts.force[j] -= tot;
+        parts.torque[i] += f.t1;
+        parts.torque[j] += f.t2;
+        stats.min_gap = stats.min_gap.min(*gap);
+        if let Some((slab, acc)) = sampling.as_mut() {
+            let yi = parts.pos[i].y;
+            let w = slab.fraction(yi, yi + d.y);
+            if w > 0.0 {
+                acc.add([&f.f_cn, &f.f_ct, &f.f_ln, &f.f_ls], d, w);
+            }
+            if f.in_contact {
+                acc.contacts += 1;
+            }
+        }
+    };
+    match pool {
+        None => {
+            for pair in pairs.iter_mut() {
+                if let Some(r) = one_pair(parts, cell, pair, law, cutoff, dt) {
+                    apply(parts, pair, &r);
+                }
+            }
+        }
+        Some(pool) => {
+            let ro: &Particles = parts;
+            buf.resize(pairs.len(), None);
+            pool.install(|| {
+                pairs.par_iter_mut().zip(buf.par_iter_mut()).with_min_len(256).for_each(|(pair, out)| {
+                    *out = one_pair(ro, cell, pair, law, cutoff, dt);
+                });
+            });
+            for (pair, r) in pairs.iter().zip(buf.iter()) {
+                if let Some(r) = r {
+                    apply(parts, pair, r);
+                }
+            }
+        }
+    }
+    stats.non_finite = parts.force[..n_mobile].iter().chain(&parts.torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
+    stats
+}
+
+/// Stage 5: leapfrog (kick then drift) for the mobile spheres `0..n_mobile`.
+pub fn integrate(parts: &mut Particles, cell: &Cell, n_mobile: usize, dt: f64) {
+    for k in 0..n_mobile {
+        let f = parts.force[k];
+        let t = parts.torque[k];
+        let (im, ii) = (parts.inv_mass[k], parts.inv_inertia[k]);
+        parts.vel[k] += f * (im * dt);
+        parts.spin[k] += t * (ii * dt);
+        let v = parts.vel[k];
+        let x = &mut parts.pos[k];
+        *x += v * dt;
+        cell.wrap(x);
+    }
+}

@@ -1,0 +1,773 @@
+//! Reading a campaign tree: checking every key, expanding the blocks into points.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Display;
+use std::path::Path;
+
+use sim_core::{ParamError, Params};
+
+use super::error::{line_col, CampaignError};
+use super::key::{display_f64, point_key, seed_from_key};
+use super::raw::{self, Key, Raw, Span};
+use super::{Campaign, Point, Settings, FORMAT_VERSION};
+
+/// Most points one campaign may expand to (a typo in a count should not eat memory).
+const MAX_POINTS: usize = 1_000_000;
+/// Most values one range axis may generate.
+const MAX_RANGE_COUNT: i64 = 10_000;
+/// Significant digits kept by `logspace` / `linspace`, so that generated values
+/// (hence keys) do not depend on the platform's `powf` in the last ulp, and read
+/// as written: `linspace = [0.1, 0.3, 3]` gives 0.2, not 0.20000000000000004.
+const RANGE_DIGITS: usize = 12;
+
+const TOP_KEYS: &str =
+    "version, name, description, max_attempts, checkpoint_minutes, replicas, [base], [[block]]";
+const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a simulation parameter";
+const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
+
+/// A number as written: integers stay integers (for integer parameters such as `n`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Scalar {
+    Int(i64),
+    Float(f64),
+}
+
+impl Scalar {
+    fn json(self) -> serde_json::Value {
+        match self {
+            Scalar::Int(i) => serde_json::Value::from(i),
+            Scalar::Float(x) => serde_json::Value::from(x),
+        }
+    }
+    fn as_f64(self) -> f64 {
+        match self {
+            Scalar::Int(i) => i as f64,
+            Scalar::Float(x) => x,
+        }
+    }
+}
+
+impl Display for Scalar {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Scalar::Int(i) => write!(f, "{i}"),
+            Scalar::Float(x) => f.write_str(&display_f64(*x)),
+        }
+    }
+}
+
+/// One `key = value` of simulation parameters, with where it was written.
+#[derive(Clone, Debug)]
+struct Setting {
+    key: String,
+    value: Scalar,
+    span: Span,
+}
+
+/// A factor of a block's product: the list of assignments it contributes.
+type Factor = Vec<Vec<Setting>>;
+
+struct Block {
+    name: String,
+    /// Where the block is (its `name` key, or its first key).
+    loc: Span,
+    replicas: u32,
+    overrides: Vec<Setting>,
+    factors: Vec<Factor>,
+}
+
+/// The kind of value a `Params` field takes, found by asking serde.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    Float,
+    Unsigned,
+    Integer,
+    Other,
+}
+
+impl Kind {
+    fn describe(self) -> &'static str {
+        match self {
+            Kind::Float => "a number",
+            Kind::Unsigned => "a non-negative integer",
+            Kind::Integer => "an integer",
+            Kind::Other => "a value of another type",
+        }
+    }
+}
+
+/// Names of every `Params` field (including those that default to `None`).
+fn param_keys() -> Vec<String> {
+    match serde_json::to_value(Params::default()) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Whether `{key: value}` alone deserializes into `Params`.
+fn accepts(key: &str, value: serde_json::Value) -> bool {
+    let mut m = serde_json::Map::new();
+    m.insert(key.to_owned(), value);
+    serde_json::from_value::<Params>(serde_json::Value::Object(m)).is_ok()
+}
+
+fn kind(key: &str) -> Kind {
+    if accepts(key, serde_json::json!(0.5)) {
+        Kind::Float
+    } else if accepts(key, serde_json::json!(-1)) {
+        Kind::Integer
+    } else if accepts(key, serde_json::json!(1)) {
+        Kind::Unsigned
+    } else {
+        Kind::Other
+    }
+}
+
+/// Edit distance, for "did you mean" hints.
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (row[j + 1] + 1).min(row[j] + 1).min(prev + usize::from(ca != *cb));
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+fn suggestion<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    let best = candidates
+        .into_iter()
+        .map(|c| (distance(name, c), c))
+        .filter(|(d, c)| *d <= 2.max(c.len() / 4))
+        .min();
+    match best {
+        Some((_, c)) => format!(" (did you mean `{c}`?)"),
+        None => String::new(),
+    }
+}
+
+/// Rounds to [`RANGE_DIGITS`] significant digits.
+fn round_sig(x: f64) -> f64 {
+    let s = format!("{:.*e}", RANGE_DIGITS - 1, x);
+    s.parse().unwrap_or(x)
+}
+
+fn valid_name(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= 64
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || "_-.+".contains(c))
+}
+
+fn coords_text(settings: &[&Setting]) -> String {
+    settings.iter().map(|s| format!("{} = {}", s.key, s.value)).collect::<Vec<_>>().join(", ")
+}
+
+pub(crate) struct Reader<'a> {
+    file: String,
+    text: &'a str,
+    params: Vec<String>,
+}
+
+type R<T> = Result<T, CampaignError>;
+
+impl<'a> Reader<'a> {
+    pub(crate) fn new(text: &'a str, path: &Path) -> Self {
+        Reader { file: path.display().to_string(), text, params: param_keys() }
+    }
+
+    fn line(&self, span: &Span) -> usize {
+        line_col(self.text, span.start).0
+    }
+
+    fn invalid(&self, span: &Span, key: &str, value: impl Display, allowed: impl Into<String>) -> CampaignError {
+        self.invalid_in(span, key, value, allowed, String::new())
+    }
+
+    fn invalid_in(
+        &self,
+        span: &Span,
+        key: &str,
+        value: impl Display,
+        allowed: impl Into<String>,
+        context: String,
+    ) -> CampaignError {
+        let (line, column) = line_col(self.text, span.start);
+        CampaignError::Invalid {
+            file: self.file.clone(),
+            line,
+            column,
+            key: key.to_owned(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+            context,
+        }
+    }
+
+    fn wrong_type(&self, key: &Key, v: &Raw, expected: &str) -> CampaignError {
+        self.invalid(&key.span, &key.name, v, format!("wrong type: expected {expected}, found {}", v.type_name()))
+    }
+
+    fn syntax(&self, e: toml::de::Error) -> CampaignError {
+        let (line, column) = line_col(self.text, e.span().map_or(0, |s| s.start));
+        CampaignError::Syntax { file: self.file.clone(), line, column, message: e.message().trim().to_owned() }
+    }
+
+    fn int_in(&self, key: &Key, v: &Raw, lo: i64, hi: i64) -> R<i64> {
+        match v {
+            Raw::Int(i) if (lo..=hi).contains(i) => Ok(*i),
+            Raw::Int(_) => Err(self.invalid(&key.span, &key.name, v, format!("must be an integer in [{lo}, {hi}]"))),
+            _ => Err(self.wrong_type(key, v, &format!("an integer in [{lo}, {hi}]"))),
+        }
+    }
+
+    fn string(&self, key: &Key, v: &Raw) -> R<String> {
+        match v {
+            Raw::Str(s) => Ok(s.clone()),
+            _ => Err(self.wrong_type(key, v, "a string")),
+        }
+    }
+
+    fn name(&self, key: &Key, v: &Raw) -> R<String> {
+        let s = self.string(key, v)?;
+        if valid_name(&s) {
+            Ok(s)
+        } else {
+            Err(self.invalid(&key.span, &key.name, v, "must be 1–64 characters of letters, digits, `_`, `-`, `.`, `+`"))
+        }
+    }
+
+    /// A number as a scalar: finite, and of the kind `Params` takes for `key`.
+    fn scalar(&self, key: &Key, param: &str, v: &Raw, hint: &str) -> R<Scalar> {
+        let s = match v {
+            Raw::Int(i) => Scalar::Int(*i),
+            Raw::Float(x) if x.is_finite() => Scalar::Float(*x),
+            Raw::Float(_) => return Err(self.invalid(&key.span, param, v, "must be a finite number")),
+            _ => return Err(self.wrong_type_param(key, param, v, hint)),
+        };
+        if accepts(param, s.json()) {
+            Ok(s)
+        } else {
+            Err(self.wrong_type_param(key, param, v, hint))
+        }
+    }
+
+    fn wrong_type_param(&self, key: &Key, param: &str, v: &Raw, hint: &str) -> CampaignError {
+        let k = kind(param);
+        let mut allowed = format!("wrong type: expected {}, found {}", k.describe(), v.type_name());
+        if matches!(v, Raw::Array(_) | Raw::Table(_)) {
+            allowed.push_str(hint);
+        }
+        self.invalid(&key.span, param, v, allowed)
+    }
+
+    /// Checks that `key` names a simulation parameter that a file may set.
+    fn param_name(&self, key: &Key, v: &Raw, allowed_here: &str) -> R<()> {
+        if key.name == "seed" {
+            return Err(self.invalid(
+                &key.span,
+                "seed",
+                v,
+                "seeds derive from each point's key and replica; remove `seed` and use `replicas` for more seeds",
+            ));
+        }
+        if !self.params.contains(&key.name) {
+            let hint = suggestion(&key.name, self.params.iter().map(String::as_str));
+            return Err(self.invalid(
+                &key.span,
+                &key.name,
+                v,
+                format!("unknown key{hint}; allowed here: {allowed_here} ({})", self.params.join(", ")),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A `key = value` override (in `[base]` or a block).
+    fn setting(&self, key: &Key, v: &Raw, allowed_here: &str) -> R<Setting> {
+        self.param_name(key, v, allowed_here)?;
+        let value = self.scalar(
+            key,
+            &key.name,
+            v,
+            "; an override takes one value: put lists under `grid`, `zip` or `points` of a [[block]]",
+        )?;
+        Ok(Setting { key: key.name.clone(), value, span: key.span.clone() })
+    }
+
+    /// The values of one axis, as settings located at the axis key.
+    fn axis(&self, key: &Key, v: &Raw) -> R<Vec<Setting>> {
+        self.param_name(key, v, "simulation parameters")?;
+        if key.name == "threads" {
+            return Err(self.invalid(
+                &key.span,
+                "threads",
+                v,
+                "`threads` does not change the physics, so it cannot be an axis; set it in [base] or the block",
+            ));
+        }
+        let at = |value| Setting { key: key.name.clone(), value, span: key.span.clone() };
+        match v {
+            Raw::Int(_) | Raw::Float(_) => Ok(vec![at(self.scalar(key, &key.name, v, "")?)]),
+            Raw::Array(items) => {
+                if items.is_empty() {
+                    return Err(self.invalid(&key.span, &key.name, v, "empty axis: an axis needs at least one value"));
+                }
+                items.iter().map(|item| Ok(at(self.scalar(key, &key.name, item, "")?))).collect()
+            }
+            Raw::Table(entries) => {
+                let [(form, args)] = entries.as_slice() else {
+                    return Err(self.invalid(&key.span, &key.name, v, AXIS_FORMS));
+                };
+                let values = self.range(key, form, args)?;
+                let int = matches!(kind(&key.name), Kind::Integer | Kind::Unsigned);
+                values
+                    .into_iter()
+                    .map(|x| {
+                        let s = if int { Scalar::Int(x.round() as i64) } else { Scalar::Float(x) };
+                        if !accepts(&key.name, s.json()) {
+                            return Err(self.invalid(
+                                &form.span,
+                                &key.name,
+                                s,
+                                format!("generated value is not {}", kind(&key.name).describe()),
+                            ));
+                        }
+                        Ok(at(s))
+                    })
+                    .collect()
+            }
+            _ => Err(self.invalid(&key.span, &key.name, v, format!("wrong type: {AXIS_FORMS}"))),
+        }
+    }
+
+    /// `logspace = [a, b, n]` → 10^a … 10^b in n values; `linspace = [a, b, n]` → a … b.
+    fn range(&self, axis: &Key, form: &Key, args: &Raw) -> R<Vec<f64>> {
+        let name = format!("{}.{}", axis.name, form.name);
+        let log = match form.name.as_str() {
+            "logspace" => true,
+            "linspace" => false,
+            _ => {
+                let hint = suggestion(&form.name, ["logspace", "linspace"]);
+                return Err(self.invalid(&form.span, &name, args, format!("unknown range{hint}: {AXIS_FORMS}")));
+            }
+        };
+        let shape = format!("`{} = [from, to, count]` with from, to numbers and count an integer in [1, {MAX_RANGE_COUNT}]", form.name);
+        let Raw::Array(items) = args else {
+            return Err(self.invalid(&form.span, &name, args, format!("wrong type: expected {shape}")));
+        };
+        let num = |r: &Raw| match r {
+            Raw::Int(i) => Some(*i as f64),
+            Raw::Float(x) if x.is_finite() => Some(*x),
+            _ => None,
+        };
+        let (a, b, n) = match items.as_slice() {
+            [a, b, n] => match (num(a), num(b), n) {
+                (Some(a), Some(b), Raw::Int(n)) => (a, b, *n),
+                _ => return Err(self.invalid(&form.span, &name, args, format!("expected {shape}"))),
+            },
+            _ => return Err(self.invalid(&form.span, &name, args, format!("expected {shape}"))),
+        };
+        if !(1..=MAX_RANGE_COUNT).contains(&n) {
+            return Err(self.invalid(
+                &form.span,
+                &name,
+                args,
+                format!("the count (third number) must be an integer in [1, {MAX_RANGE_COUNT}]"),
+            ));
+        }
+        if log && (a.abs() > 300.0 || b.abs() > 300.0) {
+            return Err(self.invalid(&form.span, &name, args, "logspace takes exponents of 10, in [-300, 300]"));
+        }
+        let values = (0..n)
+            .map(|i| {
+                let t = if n == 1 { a } else { a + (b - a) * (i as f64) / ((n - 1) as f64) };
+                round_sig(if log { 10f64.powf(round_sig(t)) } else { t })
+            })
+            .collect();
+        Ok(values)
+    }
+
+    fn axes_table(&self, key: &Key, v: &Raw) -> R<Vec<(Key, Vec<Setting>)>> {
+        let Raw::Table(entries) = v else {
+            return Err(self.wrong_type(key, v, &format!("a table of axes, e.g. `[block.{}]` with `mu_m = [0, 0.5]`", key.name)));
+        };
+        if entries.is_empty() {
+            return Err(self.invalid(&key.span, &key.name, v, format!("empty `{}`: give at least one axis", key.name)));
+        }
+        entries.iter().map(|(k, a)| Ok((k.clone(), self.axis(k, a)?))).collect()
+    }
+
+    fn points(&self, key: &Key, v: &Raw) -> R<Factor> {
+        let Raw::Array(items) = v else {
+            return Err(self.wrong_type(key, v, "a list of tables, e.g. `points = [{ iv = 0.01, mu_m = 0.4 }]`"));
+        };
+        if items.is_empty() {
+            return Err(self.invalid(&key.span, "points", v, "empty `points`: give at least one point"));
+        }
+        items
+            .iter()
+            .map(|item| {
+                let Raw::Table(entries) = item else {
+                    return Err(self.wrong_type(key, item, "a table such as `{ iv = 0.01, mu_m = 0.4 }` for each point"));
+                };
+                if entries.is_empty() {
+                    return Err(self.invalid(&key.span, "points", item, "a point needs at least one `key = value`"));
+                }
+                entries
+                    .iter()
+                    .map(|(k, x)| {
+                        let mut s = self.axis(k, x)?;
+                        if s.len() != 1 {
+                            return Err(self.invalid(&k.span, &k.name, x, "a point gives one value per key; use `grid` or `zip` for lists"));
+                        }
+                        Ok(s.remove(0))
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn block(&self, v: &Raw, block_key: &Key, replicas: u32) -> R<Block> {
+        let Raw::Table(entries) = v else {
+            return Err(self.wrong_type(block_key, v, "a table: write each block as `[[block]]`"));
+        };
+        let loc = entries
+            .iter()
+            .find(|(k, _)| k.name == "name")
+            .or(entries.first())
+            .map_or(block_key.span.clone(), |(k, _)| k.span.clone());
+        let mut block = Block { name: String::new(), loc, replicas, overrides: Vec::new(), factors: Vec::new() };
+        let mut name = None;
+        // Which factor set each axis, to refuse an axis given twice.
+        let mut axis_at: HashMap<String, Span> = HashMap::new();
+        let mut claim = |s: &Setting, this: &Self| -> R<()> {
+            if let Some(prev) = axis_at.get(&s.key) {
+                return Err(this.invalid(
+                    &s.span,
+                    &s.key,
+                    s.value,
+                    format!("`{}` is already an axis of this block (line {})", s.key, this.line(prev)),
+                ));
+            }
+            axis_at.insert(s.key.clone(), s.span.clone());
+            Ok(())
+        };
+        for (k, x) in entries {
+            match k.name.as_str() {
+                "name" => name = Some(self.name(k, x)?),
+                "description" => {
+                    self.string(k, x)?;
+                }
+                "replicas" => block.replicas = self.int_in(k, x, 1, 1000)? as u32,
+                "grid" => {
+                    for (_, values) in self.axes_table(k, x)? {
+                        claim(&values[0], self)?;
+                        block.factors.push(values.into_iter().map(|s| vec![s]).collect());
+                    }
+                }
+                "zip" => {
+                    let axes = self.axes_table(k, x)?;
+                    let (first, n) = (&axes[0].0, axes[0].1.len());
+                    for (ak, values) in &axes {
+                        if values.len() != n {
+                            return Err(self.invalid(
+                                &ak.span,
+                                &ak.name,
+                                format!("{} values", values.len()),
+                                format!(
+                                    "zip axes must have equal lengths: `{}` (line {}) has {n} values",
+                                    first.name,
+                                    self.line(&first.span)
+                                ),
+                            ));
+                        }
+                        if let Some(s) = values.first() {
+                            claim(s, self)?;
+                        }
+                    }
+                    block.factors.push((0..n).map(|i| axes.iter().map(|(_, vals)| vals[i].clone()).collect()).collect());
+                }
+                "points" => {
+                    let pts = self.points(k, x)?;
+                    // A key may appear in many points of the list: claim it once.
+                    let mut firsts: Vec<&Setting> = Vec::new();
+                    for s in pts.iter().flatten() {
+                        if !firsts.iter().any(|f| f.key == s.key) {
+                            firsts.push(s);
+                        }
+                    }
+                    for s in firsts {
+                        claim(s, self)?;
+                    }
+                    block.factors.push(pts);
+                }
+                _ => {
+                    let s = self.setting(k, x, BLOCK_KEYS).map_err(|e| self.block_unknown(e, k, x))?;
+                    block.overrides.push(s);
+                }
+            }
+        }
+        block.name = match name {
+            Some(n) => n,
+            None => {
+                return Err(self.invalid(&block.loc, "name", "(missing)", "every [[block]] needs a `name` (e.g. `name = \"main\"`)"))
+            }
+        };
+        Ok(block)
+    }
+
+    /// Rewords an unknown-parameter error in a block to list the block keys too.
+    fn block_unknown(&self, e: CampaignError, k: &Key, x: &Raw) -> CampaignError {
+        if self.params.contains(&k.name) || k.name == "seed" {
+            return e;
+        }
+        let hint = suggestion(
+            &k.name,
+            ["name", "description", "replicas", "grid", "zip", "points"]
+                .into_iter()
+                .chain(self.params.iter().map(String::as_str)),
+        );
+        self.invalid(
+            &k.span,
+            &k.name,
+            x,
+            format!("unknown key in a [[block]]{hint}; allowed: {BLOCK_KEYS} ({})", self.params.join(", ")),
+        )
+    }
+
+    pub(crate) fn read(&self) -> R<Campaign> {
+        let top = raw::parse(self.text).map_err(|e| self.syntax(e))?;
+        let start = 0..0;
+        let find = |name: &str| top.iter().find(|(k, _)| k.name == name);
+
+        let version = match find("version") {
+            None => {
+                return Err(self.invalid(
+                    &start,
+                    "version",
+                    "(missing)",
+                    format!("required: the campaign format version, `version = {FORMAT_VERSION}`"),
+                ))
+            }
+            Some((k, v)) => match v {
+                Raw::Int(i) if *i == i64::from(FORMAT_VERSION) => FORMAT_VERSION,
+                Raw::Int(_) => {
+                    return Err(self.invalid(
+                        &k.span,
+                        "version",
+                        v,
+                        format!("unsupported format version: this sweep reads `version = {FORMAT_VERSION}`"),
+                    ))
+                }
+                _ => return Err(self.wrong_type(k, v, &format!("the integer {FORMAT_VERSION}"))),
+            },
+        };
+        let name = match find("name") {
+            None => {
+                return Err(self.invalid(&start, "name", "(missing)", "required: the campaign name, e.g. `name = \"paper\"`"))
+            }
+            Some((k, v)) => self.name(k, v)?,
+        };
+
+        let mut settings = Settings::default();
+        let mut replicas = 1u32;
+        let mut base = Vec::new();
+        let mut block_raws: Vec<(&Key, &Raw)> = Vec::new();
+        for (k, v) in &top {
+            match k.name.as_str() {
+                "version" | "name" => {}
+                "description" => {
+                    self.string(k, v)?;
+                }
+                "max_attempts" => settings.max_attempts = self.int_in(k, v, 1, 100)? as u32,
+                "checkpoint_minutes" => {
+                    let m = match v {
+                        Raw::Int(i) => *i as f64,
+                        Raw::Float(x) => *x,
+                        _ => return Err(self.wrong_type(k, v, "a number of minutes in (0, 1440]")),
+                    };
+                    if !(m > 0.0 && m <= 1440.0) {
+                        return Err(self.invalid(&k.span, &k.name, v, "must be a number of minutes in (0, 1440]"));
+                    }
+                    settings.checkpoint_minutes = m;
+                }
+                "replicas" => replicas = self.int_in(k, v, 1, 1000)? as u32,
+                "base" => {
+                    let Raw::Table(entries) = v else {
+                        return Err(self.wrong_type(k, v, "a table `[base]` of simulation parameters"));
+                    };
+                    for (pk, pv) in entries {
+                        base.push(self.setting(pk, pv, "simulation parameters")?);
+                    }
+                }
+                "block" => match v {
+                    Raw::Array(items) => block_raws.extend(items.iter().map(|b| (k, b))),
+                    _ => return Err(self.wrong_type(k, v, "an array of tables: write each block as `[[block]]`")),
+                },
+                other => {
+                    let mut allowed = format!("unknown key{}", suggestion(other, TOP_KEYS.split(", ").map(|s| s.trim_matches(['[', ']']))));
+                    if self.params.iter().any(|p| p == other) {
+                        allowed.push_str("; simulation parameters go in [base] or in a [[block]]");
+                    }
+                    allowed.push_str(&format!("; allowed at the top level: {TOP_KEYS}"));
+                    return Err(self.invalid(&k.span, other, v, allowed));
+                }
+            }
+        }
+        if block_raws.is_empty() {
+            return Err(self.invalid(
+                &start,
+                "block",
+                "(missing)",
+                "a campaign needs at least one `[[block]]` with a `name` and its axes",
+            ));
+        }
+        let mut blocks: Vec<Block> = Vec::new();
+        for (k, b) in block_raws {
+            let block = self.block(b, k, replicas)?;
+            if let Some(prev) = blocks.iter().find(|p| p.name == block.name) {
+                return Err(self.invalid(
+                    &block.loc,
+                    "name",
+                    format!("{:?}", block.name),
+                    format!("block names must be unique: `{}` is already used at line {}", prev.name, self.line(&prev.loc)),
+                ));
+            }
+            blocks.push(block);
+        }
+        let points = self.expand(&base, &blocks)?;
+        Ok(Campaign { name, path: Default::default(), version, settings, points })
+    }
+
+    fn expand(&self, base: &[Setting], blocks: &[Block]) -> R<Vec<Point>> {
+        let mut total: usize = 0;
+        for b in blocks {
+            let n = b.factors.iter().try_fold(b.replicas as usize, |acc, f| acc.checked_mul(f.len()));
+            total = match n.and_then(|n| total.checked_add(n)) {
+                Some(t) if t <= MAX_POINTS => t,
+                _ => {
+                    return Err(self.invalid(
+                        &b.loc,
+                        "block",
+                        format!("{:?}", b.name),
+                        format!("the campaign expands to more than {MAX_POINTS} points"),
+                    ))
+                }
+            };
+        }
+        let defaults = match serde_json::to_value(Params::default()) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => serde_json::Map::new(),
+        };
+        let mut points = Vec::with_capacity(total);
+        // key → (index in `points`, location)
+        let mut seen: HashMap<String, (usize, Span)> = HashMap::new();
+        for block in blocks {
+            let combos = product(&block.factors);
+            for replica in 0..block.replicas {
+                for combo in &combos {
+                    let mut json = defaults.clone();
+                    let mut from: HashMap<&str, (usize, &Setting)> = HashMap::new();
+                    for (i, s) in base.iter().chain(&block.overrides).chain(combo.iter().copied()).enumerate() {
+                        json.insert(s.key.clone(), s.value.json());
+                        from.insert(&s.key, (i, s));
+                    }
+                    let loc = combo.last().map_or(block.loc.clone(), |s| s.span.clone());
+                    let context = if combo.is_empty() {
+                        format!(" (block `{}`)", block.name)
+                    } else {
+                        format!(" (block `{}`, point {})", block.name, coords_text(combo))
+                    };
+                    let mut params: Params = serde_json::from_value(serde_json::Value::Object(json)).map_err(|e| {
+                        self.invalid_in(&loc, "params", "?", format!("cannot build the parameters: {e}"), context.clone())
+                    })?;
+                    if let Err(e) = params.validate() {
+                        return Err(self.param_error(e, &from, block, context));
+                    }
+                    let key = point_key(&params, replica);
+                    params.seed = seed_from_key(&key);
+                    if let Some((first, first_loc)) = seen.get(&key) {
+                        let p: &Point = &points[*first];
+                        let what = if p.coords.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" ({})", p.coords.iter().map(|(k, v)| format!("{k} = {}", display_f64(*v))).collect::<Vec<_>>().join(", "))
+                        };
+                        let last = combo.last().map_or("block", |s| s.key.as_str());
+                        return Err(self.invalid_in(
+                            &loc,
+                            last,
+                            combo.last().map_or(String::from("-"), |s| s.value.to_string()),
+                            format!(
+                                "duplicate point: same parameters and replica {replica} as the point of block `{}`{what} at line {}; every point must be distinct (use `replicas` for repeats)",
+                                p.block,
+                                self.line(first_loc)
+                            ),
+                            context,
+                        ));
+                    }
+                    seen.insert(key.clone(), (points.len(), loc));
+                    let coords = combo.iter().map(|s| (s.key.clone(), s.value.as_f64())).collect::<BTreeMap<_, _>>();
+                    points.push(Point { key, replica, block: block.name.clone(), params, coords });
+                }
+            }
+        }
+        Ok(points)
+    }
+
+    /// Locates a `Params::validate` error at the key that set the value.
+    fn param_error(
+        &self,
+        e: ParamError,
+        from: &HashMap<&str, (usize, &Setting)>,
+        block: &Block,
+        context: String,
+    ) -> CampaignError {
+        if e.key == "iv/phi" {
+            return match (from.get("iv"), from.get("phi")) {
+                (Some(iv), Some(phi)) => {
+                    let (later, other) = if iv.0 > phi.0 { (iv.1, phi.1) } else { (phi.1, iv.1) };
+                    self.invalid_in(
+                        &later.span,
+                        &later.key,
+                        later.value,
+                        format!("{}; `{}` is also set (line {})", e.allowed, other.key, self.line(&other.span)),
+                        context,
+                    )
+                }
+                _ => self.invalid_in(&block.loc, "iv/phi", "(missing)", e.allowed, context),
+            };
+        }
+        match from.get(e.key.as_str()) {
+            Some((_, s)) => self.invalid_in(&s.span, &e.key, &e.value, e.allowed, context),
+            None => {
+                // The value is a default; the conflict comes from another key
+                // (e.g. `sample_strain` > `max_strain`): point at the block.
+                self.invalid_in(&block.loc, &e.key, format!("{} (default)", e.value), e.allowed, context)
+            }
+        }
+    }
+}
+
+/// The full product of the factors, first factor outermost.
+fn product(factors: &[Factor]) -> Vec<Vec<&Setting>> {
+    let mut combos: Vec<Vec<&Setting>> = vec![Vec::new()];
+    for f in factors {
+        combos = combos
+            .iter()
+            .flat_map(|c| {
+                f.iter().map(move |assign| {
+                    let mut next = c.clone();
+                    next.extend(assign.iter());
+                    next
+                })
+            })
+            .collect();
+    }
+    combos
+}

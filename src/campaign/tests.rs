@@ -1,0 +1,228 @@
+//! Unit tests of campaign parsing and expansion.
+
+use super::*;
+
+fn p(text: &str) -> Campaign {
+    match parse(text, Path::new("t.toml")) {
+        Ok(c) => c,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn fail(text: &str) -> CampaignError {
+    match parse(text, Path::new("t.toml")) {
+        Ok(c) => panic!("expected an error, got {} points", c.points.len()),
+        Err(e) => e,
+    }
+}
+
+fn coord(pt: &Point, k: &str) -> f64 {
+    pt.coords[k]
+}
+
+const HEAD: &str = "version = 1\nname = \"t\"\n";
+
+#[test]
+fn grid_is_a_full_product_first_axis_outermost() {
+    let c = p(&format!("{HEAD}[[block]]\nname = \"a\"\n[block.grid]\niv = [0.01, 0.1, 1]\nmu_m = [0, 0.5]\n"));
+    assert_eq!(c.points.len(), 6);
+    let got: Vec<(f64, f64)> = c.points.iter().map(|p| (coord(p, "iv"), coord(p, "mu_m"))).collect();
+    assert_eq!(got, [(0.01, 0.0), (0.01, 0.5), (0.1, 0.0), (0.1, 0.5), (1.0, 0.0), (1.0, 0.5)]);
+    assert_eq!(c.points[3].params.iv, Some(0.1));
+    assert_eq!(c.points[3].params.mu_m, 0.5);
+    assert!(c.points.iter().all(|p| p.block == "a" && p.replica == 0));
+    assert_eq!(c.settings, Settings { max_attempts: 3, checkpoint_minutes: 5.0 });
+    assert_eq!(c.version, 1);
+    assert_eq!(c.path, Path::new("t.toml"));
+}
+
+#[test]
+fn zip_pairs_lists_element_by_element() {
+    let c = p(&format!(
+        "{HEAD}[[block]]\nname = \"a\"\n[block.zip]\niv = [0.001, 0.01]\nmax_strain = [60, 40]\n[block.grid]\nmu_m = [0, 1]\n"
+    ));
+    let got: Vec<(f64, f64, f64)> =
+        c.points.iter().map(|p| (coord(p, "iv"), p.params.max_strain, coord(p, "mu_m"))).collect();
+    assert_eq!(got, [(0.001, 60.0, 0.0), (0.001, 60.0, 1.0), (0.01, 40.0, 0.0), (0.01, 40.0, 1.0)]);
+}
+
+#[test]
+fn explicit_points_and_single_point_blocks() {
+    let c = p(&format!(
+        "{HEAD}[[block]]\nname = \"a\"\npoints = [{{ iv = 0.01 }}, {{ phi = 0.5, roughness = 0.01 }}]\n\
+         [[block]]\nname = \"one\"\niv = 0.3\n"
+    ));
+    assert_eq!(c.points.len(), 3);
+    assert_eq!(c.points[0].params.iv, Some(0.01));
+    assert_eq!(c.points[1].params.phi, Some(0.5));
+    assert_eq!(c.points[1].params.iv, None);
+    assert_eq!(c.points[1].params.roughness, 0.01);
+    assert_eq!(c.points[1].coords.len(), 2);
+    assert_eq!(c.points[2].block, "one");
+    assert!(c.points[2].coords.is_empty());
+}
+
+#[test]
+fn logspace_and_linspace() {
+    let c = p(&format!(
+        "{HEAD}[[block]]\nname = \"a\"\n[block.grid]\niv = {{ logspace = [-4, 1, 11] }}\nmu_m = {{ linspace = [0.1, 0.3, 3] }}\n"
+    ));
+    let ivs: Vec<f64> = c.points.iter().step_by(3).map(|p| coord(p, "iv")).collect();
+    assert_eq!(ivs.len(), 11);
+    assert_eq!(ivs[0], 1e-4);
+    assert_eq!(ivs[2], 1e-3);
+    assert_eq!(ivs[1], 0.000316227766017);
+    assert_eq!(ivs[10], 10.0);
+    let mus: Vec<f64> = c.points[..3].iter().map(|p| coord(p, "mu_m")).collect();
+    assert_eq!(mus, [0.1, 0.2, 0.3]);
+    // One value: the start.
+    let c = p(&format!("{HEAD}[[block]]\nname = \"a\"\niv = 0.1\ngrid.mu_m = {{ linspace = [0.25, 9, 1] }}\n"));
+    assert_eq!(c.points.len(), 1);
+    assert_eq!(c.points[0].params.mu_m, 0.25);
+}
+
+#[test]
+fn integer_ranges_round_to_integers() {
+    let c = p(&format!("{HEAD}[[block]]\nname = \"a\"\niv = 0.1\ngrid.n = {{ logspace = [2, 3, 3] }}\n"));
+    let ns: Vec<usize> = c.points.iter().map(|p| p.params.n).collect();
+    assert_eq!(ns, [100, 316, 1000]);
+}
+
+#[test]
+fn precedence_defaults_base_block_axis() {
+    let c = p(&format!(
+        "{HEAD}[base]\nstokes = 0.001\nmu_m = 0.1\nroughness = 0.03\n\
+         [[block]]\nname = \"a\"\nmu_m = 0.2\nroughness = 0.04\n[block.grid]\niv = [0.1]\nroughness = [0.05]\n"
+    ));
+    let q = &c.points[0].params;
+    assert_eq!(q.polydispersity, sim_core::Params::default().polydispersity); // default
+    assert_eq!(q.stokes, 0.001); // base
+    assert_eq!(q.mu_m, 0.2); // block over base
+    assert_eq!(q.roughness, 0.05); // axis over block over base
+}
+
+#[test]
+fn replicas_are_outermost_with_distinct_keys_and_seeds() {
+    let c = p(&format!("{HEAD}replicas = 2\n[[block]]\nname = \"a\"\ngrid.iv = [0.1, 1]\n[[block]]\nname = \"b\"\nreplicas = 1\niv = 0.5\n"));
+    let got: Vec<(u32, f64)> = c.points[..4].iter().map(|p| (p.replica, coord(p, "iv"))).collect();
+    assert_eq!(got, [(0, 0.1), (0, 1.0), (1, 0.1), (1, 1.0)]);
+    assert_eq!(c.points.len(), 5);
+    assert_ne!(c.points[0].key, c.points[2].key);
+    assert_ne!(c.points[0].params.seed, c.points[2].params.seed);
+    for pt in &c.points {
+        assert_eq!(pt.key, point_key(&pt.params, pt.replica));
+        assert_eq!(pt.params.seed, seed_from_key(&pt.key));
+    }
+}
+
+#[test]
+fn keys_do_not_depend_on_spelling_order_or_threads() {
+    let a = p(&format!("{HEAD}[base]\nlx = 30\nthreads = 1\n[[block]]\nname = \"a\"\nmu_m = 0.4\niv = 1e-2\n"));
+    let b = p(&format!("{HEAD}[base]\nthreads = 2\n[[block]]\nname = \"other\"\niv = 0.010\nlx = 30.0\n"));
+    assert_eq!(a.points[0].key, b.points[0].key);
+    assert_eq!(a.points[0].params.seed, b.points[0].params.seed);
+    assert_eq!(b.points[0].params.threads, 2);
+}
+
+#[test]
+fn settings_are_read() {
+    let c = p(&format!("{HEAD}max_attempts = 5\ncheckpoint_minutes = 0.5\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert_eq!(c.settings, Settings { max_attempts: 5, checkpoint_minutes: 0.5 });
+}
+
+#[test]
+fn order_is_deterministic() {
+    let t = format!("{HEAD}[[block]]\nname = \"a\"\n[block.grid]\nmu_m = [0.5, 0]\niv = {{ logspace = [-2, 0, 3] }}\n");
+    let a = p(&t);
+    let b = p(&t);
+    assert_eq!(a, b);
+    assert_eq!(coord(&a.points[0], "mu_m"), 0.5);
+}
+
+fn invalid(e: &CampaignError) -> (usize, &str, &str) {
+    match e {
+        CampaignError::Invalid { line, key, allowed, .. } => (*line, key.as_str(), allowed.as_str()),
+        other => panic!("not an Invalid error: {other}"),
+    }
+}
+
+#[test]
+fn errors_name_line_key_and_range() {
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\n[block.grid]\niv = [0.1]\nmu_m = [0, -1]\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (7, "mu_m"));
+    assert!(allowed.contains("[0, 10]"));
+    let text = e.to_string();
+    assert!(text.starts_with("t.toml:7:1: key `mu_m` = -1: must be in [0, 10]"), "{text}");
+    assert!(text.contains("block `a`"), "{text}");
+}
+
+#[test]
+fn base_errors_point_at_base() {
+    let e = fail(&format!("{HEAD}[base]\nstokes = -1\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert_eq!(invalid(&e).0, 4);
+    assert_eq!(invalid(&e).1, "stokes");
+}
+
+#[test]
+fn both_iv_and_phi_names_the_later_key() {
+    let e = fail(&format!("{HEAD}[base]\niv = 0.1\n[[block]]\nname = \"a\"\nphi = 0.5\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (7, "phi"));
+    assert!(allowed.contains("line 4"), "{allowed}");
+}
+
+#[test]
+fn an_axis_given_twice_is_refused() {
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.iv = [1]\nzip.iv = [2]\n"));
+    assert_eq!(invalid(&e).0, 6);
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.mu_m = [1]\npoints = [{{ iv = 1 }}, {{ iv = 2, mu_m = 3 }}]\n"));
+    assert_eq!(invalid(&e).1, "mu_m");
+}
+
+#[test]
+fn wrong_types_say_what_is_expected() {
+    let e = fail(&format!("{HEAD}[base]\nn = 5000.5\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert!(invalid(&e).2.contains("non-negative integer"), "{e}");
+    let e = fail(&format!("{HEAD}[base]\nmu_m = \"high\"\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert!(invalid(&e).2.contains("expected a number, found a string"), "{e}");
+    let e = fail(&format!("{HEAD}[base]\nmu_m = nan\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert!(invalid(&e).2.contains("finite"), "{e}");
+}
+
+#[test]
+fn unknown_keys_get_suggestions() {
+    let e = fail(&format!("{HEAD}[base]\nmu_n = 0.1\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert!(invalid(&e).2.contains("did you mean `mu_m`"), "{e}");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nrgid.iv = 1\n"));
+    assert!(invalid(&e).2.contains("did you mean `grid`"), "{e}");
+}
+
+#[test]
+fn seed_cannot_be_set() {
+    let e = fail(&format!("{HEAD}[base]\nseed = 3\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert_eq!(invalid(&e).1, "seed");
+}
+
+#[test]
+fn syntax_errors_have_a_line() {
+    let e = fail("version = 1\nname = \"t\"\n[base\n");
+    assert!(matches!(e, CampaignError::Syntax { line: 3, .. }), "{e}");
+    assert!(e.to_string().starts_with("t.toml:3:"), "{e}");
+}
+
+#[test]
+fn duplicate_points_across_blocks() {
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.iv = [0.1, 1]\n[[block]]\nname = \"b\"\ngrid.iv = [1e0]\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (8, "iv"));
+    assert!(allowed.contains("block `a`") && allowed.contains("line 5"), "{allowed}");
+}
+
+#[test]
+fn block_names_are_required_and_unique() {
+    let e = fail(&format!("{HEAD}[[block]]\niv = 1\n"));
+    assert_eq!(invalid(&e).1, "name");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\niv = 1\n[[block]]\nname = \"a\"\niv = 2\n"));
+    assert_eq!(invalid(&e).0, 7);
+}

@@ -1,0 +1,111 @@
+//! Where a campaign's store, checkpoints and lock live.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+/// The database path: `--db`, else `$SWEEP_DB`, else `sweep.db` beside the
+/// campaign file (or in the current directory when there is none).
+pub fn db_path(flag: Option<&Path>, campaign: Option<&Path>) -> PathBuf {
+    if let Some(p) = flag {
+        return p.to_path_buf();
+    }
+    if let Some(p) = std::env::var_os("SWEEP_DB").filter(|s| !s.is_empty()) {
+        return PathBuf::from(p);
+    }
+    match campaign.and_then(Path::parent) {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join("sweep.db"),
+        _ => PathBuf::from("sweep.db"),
+    }
+}
+
+/// The data directory beside the database: `<db>.d/`.
+pub fn data_dir(db: &Path) -> PathBuf {
+    let mut s = db.as_os_str().to_owned();
+    s.push(".d");
+    PathBuf::from(s)
+}
+
+/// The checkpoint file of a point: `<db>.d/checkpoints/<key>.ckpt`.
+pub fn checkpoint_path(db: &Path, key: &str) -> PathBuf {
+    data_dir(db).join("checkpoints").join(format!("{key}.ckpt"))
+}
+
+/// The coordinator lock of a store: an `flock`ed file `<db>.d/lock` holding the
+/// pid and host of the coordinator. The kernel releases it when the process
+/// dies, however it dies, so a stale lock never blocks a relaunch.
+#[derive(Debug)]
+pub struct CoordinatorLock {
+    _file: File,
+}
+
+/// Why the lock could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error("another coordinator is running on this store ({holder}); lock file {path}")]
+    Held { holder: String, path: PathBuf },
+    #[error("cannot create the lock file {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+impl CoordinatorLock {
+    /// Takes the lock of the store at `db` without waiting.
+    pub fn acquire(db: &Path) -> Result<CoordinatorLock, LockError> {
+        use std::io::{Read, Seek, Write};
+        use std::os::unix::io::AsRawFd;
+        let path = data_dir(db).join("lock");
+        let io = |source| LockError::Io { path: path.clone(), source };
+        std::fs::create_dir_all(data_dir(db)).map_err(io)?;
+        let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+        // SAFETY: flock on a file descriptor we own.
+        let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+        if rc != 0 {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            let holder = if holder.trim().is_empty() { "unknown pid".to_string() } else { holder.trim().to_string() };
+            return Err(LockError::Held { holder, path });
+        }
+        file.set_len(0).map_err(io)?;
+        file.rewind().map_err(io)?;
+        write!(file, "pid {} on {}", std::process::id(), hostname()).map_err(io)?;
+        file.flush().map_err(io)?;
+        Ok(CoordinatorLock { _file: file })
+    }
+}
+
+/// This machine's host name.
+pub fn hostname() -> String {
+    let mut buf = [0u8; 256];
+    // SAFETY: the buffer is valid for its length; gethostname NUL-terminates on success.
+    let rc = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
+    if rc != 0 {
+        return "unknown".into();
+    }
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    String::from_utf8_lossy(&buf[..end]).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn db_defaults_beside_the_campaign() {
+        if std::env::var_os("SWEEP_DB").is_none() {
+            assert_eq!(db_path(None, Some(Path::new("a/b/c.toml"))), PathBuf::from("a/b/sweep.db"));
+            assert_eq!(db_path(None, Some(Path::new("c.toml"))), PathBuf::from("sweep.db"));
+        }
+        assert_eq!(db_path(Some(Path::new("x.db")), None), PathBuf::from("x.db"));
+        assert_eq!(checkpoint_path(Path::new("d/s.db"), "ab"), PathBuf::from("d/s.db.d/checkpoints/ab.ckpt"));
+    }
+
+    #[test]
+    fn lock_refuses_a_second_holder_and_frees_on_drop() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("s.db");
+        let a = CoordinatorLock::acquire(&db).unwrap();
+        let e = CoordinatorLock::acquire(&db).unwrap_err();
+        assert!(e.to_string().contains(&format!("pid {}", std::process::id())), "{e}");
+        drop(a);
+        CoordinatorLock::acquire(&db).unwrap();
+    }
+}

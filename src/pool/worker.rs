@@ -1,0 +1,225 @@
+//! The worker process: runs one point with `sim_core`, reports on stdout,
+//! checkpoints atomically. See [`super::protocol`] for the protocol.
+
+use super::protocol::{Faults, Job, Msg, EXIT_INVALID};
+use sim_core::{Phase, Simulation};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Set by SIGTERM / SIGINT (async-signal-safe: an atomic store only).
+static SIGNALLED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_sig: libc::c_int) {
+    SIGNALLED.store(true, Ordering::SeqCst);
+}
+
+fn install_signal_handlers() {
+    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGTERM, handler);
+        libc::signal(libc::SIGINT, handler);
+    }
+}
+
+/// Worker settings (from the command line).
+#[derive(Clone, Debug)]
+pub struct WorkerConfig {
+    pub checkpoint: PathBuf,
+    pub checkpoint_every: Duration,
+    pub progress_every: Duration,
+}
+
+/// Writes `bytes` to `path` atomically: temporary file beside it, fsync, rename, fsync of the directory.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+fn emit(msg: &Msg) {
+    let line = serde_json::to_string(msg).expect("protocol messages serialise");
+    let mut out = std::io::stdout().lock();
+    // A closed stdout means the coordinator is gone; the stdin watcher stops us.
+    let _ = writeln!(out, "{line}");
+    let _ = out.flush();
+}
+
+/// Runs the worker; returns its exit status.
+pub fn run(cfg: &WorkerConfig) -> u8 {
+    install_signal_handlers();
+    let stop = Arc::new(AtomicBool::new(false));
+    let stdin = std::io::stdin();
+    let mut first = String::new();
+    if let Err(e) = stdin.lock().read_line(&mut first) {
+        emit(&Msg::Error { error: format!("cannot read the job from stdin: {e}") });
+        return 1;
+    }
+    let job: Job = match serde_json::from_str(first.trim()) {
+        Ok(j) => j,
+        Err(e) => {
+            emit(&Msg::Error { error: format!("the job line is not valid: {e}") });
+            return 1;
+        }
+    };
+    {
+        // End of stdin = the coordinator is gone: checkpoint and exit.
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut sink = String::new();
+            let mut lock = std::io::stdin().lock();
+            while matches!(lock.read_line(&mut sink), Ok(n) if n > 0) {
+                sink.clear();
+            }
+            stop.store(true, Ordering::SeqCst);
+        });
+    }
+    let faults = match std::env::var("SWEEP_TEST_FAULT") {
+        Ok(t) => match Faults::parse(&t) {
+            Ok(f) => f,
+            Err(e) => {
+                emit(&Msg::Error { error: e });
+                return 1;
+            }
+        },
+        Err(_) => Faults::default(),
+    };
+
+    let (mut sim, restored) = match std::fs::read(&cfg.checkpoint) {
+        Ok(bytes) => match Simulation::restore(&bytes) {
+            Ok(s) if s.params() == &job.params => (s, true),
+            Ok(_) => {
+                eprintln!("checkpoint {} is of other parameters; starting afresh", cfg.checkpoint.display());
+                match fresh(&job) {
+                    Some(s) => (s, false),
+                    None => return EXIT_INVALID,
+                }
+            }
+            Err(e) => {
+                eprintln!("checkpoint {} is unusable ({e}); starting afresh", cfg.checkpoint.display());
+                match fresh(&job) {
+                    Some(s) => (s, false),
+                    None => return EXIT_INVALID,
+                }
+            }
+        },
+        Err(_) => match fresh(&job) {
+            Some(s) => (s, false),
+            None => return EXIT_INVALID,
+        },
+    };
+    let start_steps = sim.progress().steps;
+    emit(&Msg::Hello { key: job.key.clone(), pid: std::process::id(), restored, steps: start_steps });
+
+    let checkpoint = |sim: &Simulation| -> Result<(), String> {
+        let bytes = sim.checkpoint();
+        write_atomic(&cfg.checkpoint, &bytes).map_err(|e| format!("cannot write checkpoint {}: {e}", cfg.checkpoint.display()))?;
+        let p = sim.progress();
+        emit(&Msg::Checkpoint { steps: p.steps, strain: p.strain, bytes: bytes.len() as u64 });
+        Ok(())
+    };
+    let stopped = || SIGNALLED.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst);
+
+    let mut chunk: u64 = 1;
+    let mut last_ckpt = Instant::now();
+    let mut last_progress = Instant::now();
+    let mut paused = false;
+    loop {
+        if stopped() {
+            let p = sim.progress();
+            if let Err(e) = checkpoint(&sim) {
+                emit(&Msg::Error { error: e });
+                return 1;
+            }
+            emit(&Msg::Interrupted { steps: p.steps, strain: p.strain });
+            return 0;
+        }
+        if paused {
+            std::thread::sleep(Duration::from_millis(10));
+            continue;
+        }
+        let steps = sim.progress().steps;
+        let mut n = chunk;
+        if let Some(k) = faults.chunk_steps {
+            n = n.min(k);
+        }
+        for limit in [faults.panic_after_steps, faults.pause_after_steps].into_iter().flatten() {
+            if steps < limit {
+                n = n.min(limit - steps);
+            }
+        }
+        let t = Instant::now();
+        let p = sim.advance(n.max(1));
+        let took = t.elapsed();
+        // Chunks of ~20–100 ms: quick to stop, cheap to report.
+        if took < Duration::from_millis(20) {
+            chunk = (chunk * 2).min(1 << 24);
+        } else if took > Duration::from_millis(100) {
+            chunk = (chunk / 2).max(1);
+        }
+        if let Some(ms) = faults.sleep_ms_per_chunk {
+            std::thread::sleep(Duration::from_millis(ms));
+        }
+        if p.phase == Phase::Done {
+            match sim.result() {
+                Some(r) => emit(&Msg::Result { result: r.clone() }),
+                None => {
+                    emit(&Msg::Error { error: "simulation is done but reports no result".into() });
+                    return 1;
+                }
+            }
+            return 0;
+        }
+        if let Some(limit) = faults.panic_after_steps {
+            if p.steps >= limit {
+                panic!("SWEEP_TEST_FAULT: injected panic at step {} (panic_after_steps:{limit})", p.steps);
+            }
+        }
+        if let Some(limit) = faults.pause_after_steps {
+            if start_steps < limit && p.steps >= limit {
+                if let Err(e) = checkpoint(&sim) {
+                    emit(&Msg::Error { error: e });
+                    return 1;
+                }
+                eprintln!("SWEEP_TEST_FAULT: paused at step {} (pause_after_steps:{limit})", p.steps);
+                paused = true;
+                continue;
+            }
+        }
+        if last_progress.elapsed() >= cfg.progress_every {
+            emit(&Msg::Progress { fraction: p.fraction(), progress: p });
+            last_progress = Instant::now();
+        }
+        if last_ckpt.elapsed() >= cfg.checkpoint_every {
+            if let Err(e) = checkpoint(&sim) {
+                emit(&Msg::Error { error: e });
+                return 1;
+            }
+            last_ckpt = Instant::now();
+        }
+    }
+}
+
+fn fresh(job: &Job) -> Option<Simulation> {
+    match Simulation::new(job.params.clone()) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            emit(&Msg::Invalid { error: e.to_string() });
+            None
+        }
+    }
+}

@@ -1,0 +1,381 @@
+//! A small declarative figure (points with error bars, lines, log or linear axes)
+//! rendered by `plotters` to SVG and PNG with the embedded DejaVu Sans font.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+/// DejaVu Sans (free licence), embedded so that no system font is needed.
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The bytes are a valid TTF shipped with the crate; a failure would only
+        // lose the text, which the tests of the report would catch.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// Marker shapes for data.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    /// Open circle.
+    Circle,
+    /// Open square.
+    Square,
+    /// Open triangle.
+    Triangle,
+    /// Cross (×).
+    Cross,
+}
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Style {
+    /// Markers, with vertical error bars when the series has them.
+    Points(Marker),
+    /// A solid line.
+    Line,
+    /// A dashed line.
+    Dashed,
+    /// A dotted line.
+    Dotted,
+}
+
+/// One series.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text (None: no legend entry).
+    pub label: Option<String>,
+    /// Colour.
+    pub colour: RGBColor,
+    /// Style.
+    pub style: Style,
+    /// (x, y).
+    pub pts: Vec<(f64, f64)>,
+    /// Standard error of each y (empty: none).
+    pub err: Vec<f64>,
+}
+
+/// A figure.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File stem.
+    pub name: String,
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis label.
+    pub xlabel: String,
+    /// y-axis label.
+    pub ylabel: String,
+    /// Logarithmic x axis.
+    pub xlog: bool,
+    /// Logarithmic y axis.
+    pub ylog: bool,
+    /// Forced x range (else from the data points).
+    pub xrange: Option<(f64, f64)>,
+    /// Forced y range (else from the data points).
+    pub yrange: Option<(f64, f64)>,
+    /// Series, drawn in order.
+    pub series: Vec<Series>,
+    /// Where the legend goes.
+    pub legend: SeriesLabelPosition,
+}
+
+/// The palette (Okabe–Ito, colour-blind safe), one colour per μ_m group.
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(120, 120, 120),
+];
+
+/// Grey for literature curves.
+pub const GREY: RGBColor = RGBColor(90, 90, 90);
+
+fn ok(v: f64, log: bool) -> bool {
+    v.is_finite() && (!log || v > 0.0)
+}
+
+fn span(vals: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|&v| ok(v, log)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return None;
+    }
+    Some(if log {
+        let (a, b) = (lo.log10(), hi.log10());
+        let pad = ((b - a) * 0.06).max(0.15);
+        (10f64.powf(a - pad), 10f64.powf(b + pad))
+    } else {
+        let pad = ((hi - lo) * 0.06).max(1e-3 * hi.abs().max(1e-12));
+        (lo - pad, hi + pad)
+    })
+}
+
+impl Figure {
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let data: Vec<&Series> = self.series.iter().filter(|s| matches!(s.style, Style::Points(_))).collect();
+        let src: Vec<&Series> = if data.iter().any(|s| !s.pts.is_empty()) { data } else { self.series.iter().collect() };
+        let x = self.xrange.or_else(|| span(src.iter().flat_map(|s| s.pts.iter().map(|p| p.0)), self.xlog)).unwrap_or((1e-3, 1.0));
+        let y = self.yrange.or_else(|| {
+            span(
+                src.iter().flat_map(|s| {
+                    s.pts.iter().enumerate().flat_map(move |(i, p)| {
+                        let e = s.err.get(i).copied().unwrap_or(0.0);
+                        [p.1, p.1 - e, p.1 + e]
+                    })
+                }),
+                self.ylog,
+            )
+        });
+        (x, y.unwrap_or((1e-3, 1.0)))
+    }
+}
+
+/// Splits a line into the runs of points inside the ranges (so that diverging
+/// curves are cut at the frame instead of drawn across the figure).
+fn runs(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64), xlog: bool, ylog: bool) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: &(f64, f64)| ok(p.0, xlog) && ok(p.1, ylog) && p.0 >= x.0 && p.0 <= x.1 && p.1 >= y.0 && p.1 <= y.1;
+    let mut out: Vec<Vec<(f64, f64)>> = vec![];
+    let mut cur = vec![];
+    for p in pts {
+        if inside(p) {
+            cur.push(*p);
+        } else if !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out.into_iter().filter(|r| r.len() >= 2).collect()
+}
+
+/// Tick label: plain for moderate values, 10^k style otherwise.
+pub fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-2..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+        if s.is_empty() || s == "-" { "0".into() } else { s }
+    } else {
+        let e = a.log10().round();
+        if (a.log10() - e).abs() < 1e-6 {
+            format!("{}10{}", if v < 0.0 { "-" } else { "" }, superscript(e as i32))
+        } else {
+            format!("{v:.0e}")
+        }
+    }
+}
+
+fn superscript(e: i32) -> String {
+    e.to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            _ => '⁹',
+        })
+        .collect()
+}
+
+type DrawResult<T> = Result<T, String>;
+
+fn e2s<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
+
+macro_rules! with_chart {
+    ($builder:expr, $fig:expr, $x:expr, $y:expr, |$chart:ident| $body:block) => {{
+        match ($fig.xlog, $fig.ylog) {
+            (false, false) => {
+                let mut $chart = $builder.build_cartesian_2d($x.0..$x.1, $y.0..$y.1).map_err(e2s)?;
+                $body
+            }
+            (true, false) => {
+                let mut $chart = $builder.build_cartesian_2d(($x.0..$x.1).log_scale(), $y.0..$y.1).map_err(e2s)?;
+                $body
+            }
+            (false, true) => {
+                let mut $chart = $builder.build_cartesian_2d($x.0..$x.1, ($y.0..$y.1).log_scale()).map_err(e2s)?;
+                $body
+            }
+            (true, true) => {
+                let mut $chart =
+                    $builder.build_cartesian_2d(($x.0..$x.1).log_scale(), ($y.0..$y.1).log_scale()).map_err(e2s)?;
+                $body
+            }
+        }
+    }};
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(e2s)?;
+    let (x, y) = fig.ranges();
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(&fig.title, ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(68);
+    let (xlog, ylog) = (fig.xlog, fig.ylog);
+    with_chart!(builder, fig, x, y, |chart| {
+        chart
+            .configure_mesh()
+            .x_desc(fig.xlabel.as_str())
+            .y_desc(fig.ylabel.as_str())
+            .axis_desc_style(("sans-serif", 18))
+            .label_style(("sans-serif", 14))
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .light_line_style(RGBColor(238, 238, 238))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .draw()
+            .map_err(e2s)?;
+        for s in &fig.series {
+            let c = s.colour;
+            match s.style {
+                Style::Points(m) => {
+                    let pts: Vec<(usize, (f64, f64))> =
+                        s.pts.iter().copied().enumerate().filter(|(_, p)| ok(p.0, xlog) && ok(p.1, ylog)).collect();
+                    // Error bars: a vertical segment with caps, clipped to the frame.
+                    for (i, p) in &pts {
+                        let Some(&e) = s.err.get(*i) else { continue };
+                        if !(e.is_finite() && e > 0.0) {
+                            continue;
+                        }
+                        let lo = (p.1 - e).max(if ylog { y.0 } else { f64::NEG_INFINITY }).max(y.0);
+                        let hi = (p.1 + e).min(y.1);
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(vec![(p.0, lo), (p.0, hi)], c.stroke_width(1))))
+                            .map_err(e2s)?;
+                    }
+                    let style = c.stroke_width(2);
+                    let xy: Vec<(f64, f64)> = pts.iter().map(|(_, p)| *p).collect();
+                    let ann = match m {
+                        Marker::Circle => chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, style))),
+                        Marker::Square => chart.draw_series(xy.iter().map(|&p| {
+                            EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)
+                        })),
+                        Marker::Triangle => chart.draw_series(xy.iter().map(|&p| TriangleMarker::new(p, 5, style))),
+                        Marker::Cross => chart.draw_series(xy.iter().map(|&p| Cross::new(p, 4, style))),
+                    }
+                    .map_err(e2s)?;
+                    if let Some(l) = &s.label {
+                        ann.label(l.as_str()).legend(move |(px, py)| -> DynElement<'static, DB, (i32, i32)> {
+                            match m {
+                                Marker::Circle => Circle::new((px + 10, py), 4, style).into_dyn(),
+                                Marker::Square => Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], style).into_dyn(),
+                                Marker::Triangle => TriangleMarker::new((px + 10, py), 5, style).into_dyn(),
+                                Marker::Cross => Cross::new((px + 10, py), 4, style).into_dyn(),
+                            }
+                        });
+                    }
+                }
+                Style::Line | Style::Dashed | Style::Dotted => {
+                    let st = s.style;
+                    let style = c.stroke_width(if st == Style::Dotted { 2 } else { 2 });
+                    let mut first = true;
+                    for run in runs(&s.pts, x, y, xlog, ylog) {
+                        let ann = match st {
+                            Style::Line => chart.draw_series(LineSeries::new(run, style)),
+                            Style::Dashed => chart.draw_series(DashedLineSeries::new(run, 9, 6, style)),
+                            _ => chart.draw_series(DashedLineSeries::new(run, 2, 4, style)),
+                        }
+                        .map_err(e2s)?;
+                        if first {
+                            if let Some(l) = &s.label {
+                                ann.label(l.as_str()).legend(move |(px, py)| -> DynElement<'static, DB, (i32, i32)> {
+                                    match st {
+                                        Style::Line => PathElement::new(vec![(px, py), (px + 20, py)], style).into_dyn(),
+                                        Style::Dashed => (EmptyElement::at((px, py))
+                                            + PathElement::new(vec![(0, 0), (8, 0)], style)
+                                            + PathElement::new(vec![(12, 0), (20, 0)], style))
+                                        .into_dyn(),
+                                        _ => (EmptyElement::at((px, py))
+                                            + PathElement::new(vec![(0, 0), (2, 0)], style)
+                                            + PathElement::new(vec![(6, 0), (8, 0)], style)
+                                            + PathElement::new(vec![(12, 0), (14, 0)], style)
+                                            + PathElement::new(vec![(18, 0), (20, 0)], style))
+                                        .into_dyn(),
+                                    }
+                                });
+                            }
+                            first = false;
+                        }
+                    }
+                }
+            }
+        }
+        if fig.series.iter().any(|s| s.label.is_some()) {
+            chart
+                .configure_series_labels()
+                .position(fig.legend.clone())
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(180, 180, 180))
+                .label_font(("sans-serif", 13))
+                .margin(8)
+                .draw()
+                .map_err(e2s)?;
+        }
+    });
+    root.present().map_err(e2s)?;
+    Ok(())
+}
+
+/// Pixel size of the figures.
+pub const SIZE: (u32, u32) = (900, 640);
+
+/// Renders `fig` to `dir/<name>.svg` and `dir/<name>.png`.
+pub fn render(fig: &Figure, dir: &Path) -> Result<(PathBuf, PathBuf), String> {
+    register_font();
+    let svg = dir.join(format!("{}.svg", fig.name));
+    let png = dir.join(format!("{}.png", fig.name));
+    draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), fig)?;
+    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), fig)?;
+    Ok((svg, png))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_tick_labels() {
+        assert_eq!(tick(0.1), "0.1");
+        assert_eq!(tick(1e-4), "10⁻⁴");
+        assert_eq!(tick(1.0), "1");
+        assert_eq!(tick(0.0), "0");
+    }
+
+    #[test]
+    fn report_runs_cut_at_the_frame() {
+        let pts: Vec<(f64, f64)> = (0..10).map(|i| (i as f64, if i == 5 { 100.0 } else { 1.0 })).collect();
+        let r = runs(&pts, (0.0, 10.0), (0.0, 2.0), false, false);
+        assert_eq!(r.len(), 2);
+        assert_eq!(r[0].len(), 5);
+    }
+}

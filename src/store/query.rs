@@ -1,0 +1,229 @@
+//! Read-only aggregate queries for `sweep status`: everything is counted in SQL
+//! (indexes on `points(campaign_id, state)`), so a store of 100 000 points
+//! answers in well under a second.
+
+use super::{json_err, Store, StoreError};
+use serde::Serialize;
+use sqlx::Row;
+use std::collections::BTreeMap;
+
+/// Counts and timings of one campaign.
+#[derive(Clone, Debug, Serialize)]
+pub struct CampaignSummary {
+    #[serde(skip)]
+    pub id: i64,
+    pub name: String,
+    pub path: String,
+    pub version: u32,
+    pub axes: Vec<String>,
+    pub workers: u32,
+    /// Points in the current file, by state.
+    pub states: BTreeMap<String, i64>,
+    /// Results of points in the current file, by outcome.
+    pub outcomes: BTreeMap<String, i64>,
+    /// Points in the store that are not in the current file.
+    pub not_in_file: i64,
+    /// Mean wall seconds of the finished points.
+    pub mean_wall_seconds: Option<f64>,
+    /// Estimated seconds to finish the pending / stale / running points with `workers` workers.
+    pub eta_seconds: Option<f64>,
+}
+
+/// One cell of the status grid: points at (a, b), aggregated over the other axes.
+#[derive(Clone, Debug, Serialize)]
+pub struct GridCell {
+    pub a: Option<f64>,
+    pub b: Option<f64>,
+    pub state: String,
+    pub outcome: Option<String>,
+    pub count: i64,
+}
+
+/// A running point with its last reported progress.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunningPoint {
+    pub key: String,
+    pub coords: serde_json::Value,
+    pub fraction: Option<f64>,
+    pub phase: Option<String>,
+    pub strain: Option<f64>,
+    pub max_strain: Option<f64>,
+    pub progress_at: Option<String>,
+    pub worker_pid: Option<i64>,
+    pub attempts: i64,
+}
+
+/// A failed point with its last error lines.
+#[derive(Clone, Debug, Serialize)]
+pub struct FailedPoint {
+    pub key: String,
+    pub coords: serde_json::Value,
+    pub attempts: i64,
+    pub last_error: Option<String>,
+}
+
+impl Store {
+    /// Summaries of every campaign, or of the one named.
+    pub async fn summaries(&self, campaign: Option<&str>) -> Result<Vec<CampaignSummary>, StoreError> {
+        if let Some(name) = campaign {
+            self.campaign_id(name).await?;
+        }
+        let rows = sqlx::query(
+            "SELECT id, name, path, version, axes, workers FROM campaigns WHERE (?1 IS NULL OR name = ?1) ORDER BY name",
+        )
+        .bind(campaign)
+        .fetch_all(self.pool())
+        .await?;
+        let mut out = Vec::new();
+        for r in rows {
+            let id: i64 = r.try_get(0)?;
+            let axes: String = r.try_get(4)?;
+            let mut s = CampaignSummary {
+                id,
+                name: r.try_get(1)?,
+                path: r.try_get(2)?,
+                version: r.try_get::<i64, _>(3)? as u32,
+                axes: serde_json::from_str(&axes).map_err(json_err("axes"))?,
+                workers: r.try_get::<i64, _>(5)?.max(1) as u32,
+                states: BTreeMap::new(),
+                outcomes: BTreeMap::new(),
+                not_in_file: 0,
+                mean_wall_seconds: None,
+                eta_seconds: None,
+            };
+            for r in sqlx::query("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file")
+                .bind(id)
+                .fetch_all(self.pool())
+                .await?
+            {
+                let n: i64 = r.try_get(2)?;
+                if r.try_get::<i64, _>(1)? == 1 {
+                    *s.states.entry(r.try_get(0)?).or_insert(0) += n;
+                } else {
+                    s.not_in_file += n;
+                }
+            }
+            for r in sqlx::query(
+                "SELECT r.outcome, COUNT(*) FROM results r JOIN points p ON p.id = r.point_id \
+                 WHERE r.campaign_id = ? AND p.in_file = 1 GROUP BY r.outcome",
+            )
+            .bind(id)
+            .fetch_all(self.pool())
+            .await?
+            {
+                s.outcomes.insert(r.try_get(0)?, r.try_get(1)?);
+            }
+            s.mean_wall_seconds = sqlx::query_scalar("SELECT AVG(wall_seconds) FROM results WHERE campaign_id = ?")
+                .bind(id)
+                .fetch_one(self.pool())
+                .await?;
+            if let Some(mean) = s.mean_wall_seconds {
+                let left: f64 = ["pending", "stale"].iter().map(|k| *s.states.get(*k).unwrap_or(&0) as f64).sum();
+                let running: f64 = sqlx::query_scalar(
+                    "SELECT COALESCE(SUM(1.0 - COALESCE(fraction, 0.0)), 0.0) FROM points WHERE campaign_id = ? AND state = 'running'",
+                )
+                .bind(id)
+                .fetch_one(self.pool())
+                .await?;
+                s.eta_seconds = Some((left + running) * mean / f64::from(s.workers));
+            }
+            out.push(s);
+        }
+        Ok(out)
+    }
+
+    /// The grid of a campaign over two axes (values read from the coords JSON),
+    /// counted per (a, b, state, outcome) for the points in the current file.
+    pub async fn grid(&self, campaign_id: i64, axis_a: &str, axis_b: Option<&str>) -> Result<Vec<GridCell>, StoreError> {
+        let pa = format!("$.\"{}\"", axis_a.replace('"', ""));
+        let pb = axis_b.map(|b| format!("$.\"{}\"", b.replace('"', "")));
+        let rows = sqlx::query(
+            "SELECT json_extract(p.coords, ?1) AS a, CASE WHEN ?2 IS NULL THEN NULL ELSE json_extract(p.coords, ?2) END AS b, \
+             p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
+             WHERE p.campaign_id = ?3 AND p.in_file = 1 GROUP BY a, b, p.state, r.outcome",
+        )
+        .bind(pa)
+        .bind(pb)
+        .bind(campaign_id)
+        .fetch_all(self.pool())
+        .await?;
+        rows.into_iter()
+            .map(|r| {
+                Ok(GridCell {
+                    a: r.try_get(0)?,
+                    b: r.try_get(1)?,
+                    state: r.try_get(2)?,
+                    outcome: r.try_get(3)?,
+                    count: r.try_get(4)?,
+                })
+            })
+            .collect()
+    }
+
+    /// Running points of a campaign (at most `limit`).
+    pub async fn running(&self, campaign_id: i64, limit: i64) -> Result<Vec<RunningPoint>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT point_key, coords, fraction, phase, strain, max_strain, progress_at, worker_pid, attempts FROM points \
+             WHERE campaign_id = ? AND state = 'running' ORDER BY id LIMIT ?",
+        )
+        .bind(campaign_id)
+        .bind(limit)
+        .fetch_all(self.pool())
+        .await?;
+        rows.into_iter()
+            .map(|r| {
+                let coords: String = r.try_get(1)?;
+                Ok(RunningPoint {
+                    key: r.try_get(0)?,
+                    coords: serde_json::from_str(&coords).map_err(json_err("coords"))?,
+                    fraction: r.try_get(2)?,
+                    phase: r.try_get(3)?,
+                    strain: r.try_get(4)?,
+                    max_strain: r.try_get(5)?,
+                    progress_at: r.try_get(6)?,
+                    worker_pid: r.try_get(7)?,
+                    attempts: r.try_get(8)?,
+                })
+            })
+            .collect()
+    }
+
+    /// Failed points of a campaign in the current file (at most `limit`).
+    pub async fn failed(&self, campaign_id: i64, limit: i64) -> Result<Vec<FailedPoint>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT point_key, coords, attempts, last_error FROM points \
+             WHERE campaign_id = ? AND state = 'failed' AND in_file = 1 ORDER BY id LIMIT ?",
+        )
+        .bind(campaign_id)
+        .bind(limit)
+        .fetch_all(self.pool())
+        .await?;
+        rows.into_iter()
+            .map(|r| {
+                let coords: String = r.try_get(1)?;
+                Ok(FailedPoint {
+                    key: r.try_get(0)?,
+                    coords: serde_json::from_str(&coords).map_err(json_err("coords"))?,
+                    attempts: r.try_get(2)?,
+                    last_error: r.try_get(3)?,
+                })
+            })
+            .collect()
+    }
+
+    /// Exit classes of the attempts of a campaign, counted (for tests and `status --json`).
+    pub async fn attempt_classes(&self, campaign_id: i64) -> Result<BTreeMap<String, i64>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT COALESCE(a.exit_class, 'running'), COUNT(*) FROM attempts a JOIN points p ON p.id = a.point_id \
+             WHERE p.campaign_id = ? GROUP BY 1",
+        )
+        .bind(campaign_id)
+        .fetch_all(self.pool())
+        .await?;
+        let mut out = BTreeMap::new();
+        for r in rows {
+            out.insert(r.try_get(0)?, r.try_get(1)?);
+        }
+        Ok(out)
+    }
+}

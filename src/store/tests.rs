@@ -1,0 +1,157 @@
+//! Unit tests of the store against a real SQLite file in a temporary directory.
+use super::ops::*;
+use super::*;
+
+fn spec(keys: &[&str]) -> CampaignSpec {
+    let params = sim_core::Params { iv: Some(0.01), n: 50, lx: 8.0, lz: 8.0, ..Default::default() };
+    let params = serde_json::to_string(&serde_json::to_value(&params).unwrap()).unwrap();
+    CampaignSpec {
+        name: "c".into(),
+        path: "c.toml".into(),
+        version: 1,
+        axes: vec!["iv".into()],
+        max_attempts: 2,
+        workers: 1,
+        points: keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| PointSpec {
+                key: k.to_string(),
+                replica: 0,
+                block: "main".into(),
+                coords: format!("{{\"iv\":{}}}", 0.01 * (i + 1) as f64),
+                params: params.clone(),
+                invalid: None,
+            })
+            .collect(),
+    }
+}
+
+fn result() -> sim_core::RunResult {
+    let mut observables = std::collections::BTreeMap::new();
+    observables.insert("mu".to_string(), sim_core::Estimate { mean: 0.1 + 1e-17, sem: 0.003 });
+    observables.insert("iv".to_string(), sim_core::Estimate { mean: 0.0123456789012345, sem: 1e-4 });
+    sim_core::RunResult {
+        model_version: sim_core::MODEL_VERSION.into(),
+        outcome: sim_core::Outcome::Steady,
+        reason: "ok".into(),
+        strain: 1.0 / 3.0,
+        transient_strain: Some(0.1),
+        steps: 123,
+        dt: 1e-3,
+        samples: 10,
+        observables,
+    }
+}
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap()
+}
+
+#[test]
+fn store_sync_adds_only_new_points_and_keeps_removed_ones() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let r = store.sync_campaign(&spec(&["a", "b"])).await.unwrap();
+        assert_eq!((r.added, r.known, r.not_in_file), (2, 0, 0));
+        let r = store.sync_campaign(&spec(&["b", "c"])).await.unwrap();
+        assert_eq!((r.added, r.known, r.not_in_file), (1, 1, 1));
+        let run: Vec<String> = store.runnable(r.campaign_id).await.unwrap().into_iter().map(|p| p.key).collect();
+        assert_eq!(run, ["b", "c"]);
+        let states = store.point_states("c").await.unwrap();
+        assert_eq!(states.len(), 3, "removed points stay in the store");
+    });
+}
+
+#[test]
+fn store_result_roundtrip_is_exact_and_never_duplicated() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let r = store.sync_campaign(&spec(&["a"])).await.unwrap();
+        let p = store.runnable(r.campaign_id).await.unwrap().remove(0);
+        let params: sim_core::Params = serde_json::from_str(&p.params).unwrap();
+        let res = result();
+        for _ in 0..2 {
+            let att = store.start_attempt(p.id, Some(1), "h", false).await.unwrap();
+            let nr = NewResult { point_id: p.id, attempt_id: att, attempt_seconds: 1.5, params: &params, result: &res };
+            store.finish_with_result(&nr).await.unwrap();
+        }
+        let rows = store.results(Some("c")).await.unwrap();
+        assert_eq!(rows.len(), 1, "UNIQUE on the point keeps one result");
+        assert_eq!(rows[0].result, res, "observables round-trip bit for bit");
+        assert_eq!(rows[0].params, params);
+        assert_eq!(rows[0].git_revision, crate::GIT_REVISION);
+        assert!(store.runnable(r.campaign_id).await.unwrap().is_empty());
+        let s = store.summaries(None).await.unwrap();
+        assert_eq!(s[0].states.get("done"), Some(&1));
+        assert_eq!(s[0].outcomes.get("steady"), Some(&1));
+    });
+}
+
+#[test]
+fn store_recover_stale_closes_open_attempts() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let r = store.sync_campaign(&spec(&["a", "b"])).await.unwrap();
+        let p = store.runnable(r.campaign_id).await.unwrap().remove(0);
+        store.start_attempt(p.id, Some(42), "h", false).await.unwrap();
+        assert_eq!(store.recover_stale().await.unwrap(), ["a"]);
+        let classes = store.attempt_classes(r.campaign_id).await.unwrap();
+        assert_eq!(classes.get("stale"), Some(&1));
+        assert_eq!(store.runnable(r.campaign_id).await.unwrap().len(), 2);
+    });
+}
+
+#[test]
+fn store_failures_count_and_fail_the_point() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let r = store.sync_campaign(&spec(&["a"])).await.unwrap();
+        let p = store.runnable(r.campaign_id).await.unwrap().remove(0);
+        let att = store.start_attempt(p.id, None, "h", false).await.unwrap();
+        let end = AttemptEnd {
+            class: "panic".into(),
+            detail: "exit code 101".into(),
+            stderr_tail: "boom".into(),
+            seconds: 0.1,
+            next_state: "failed",
+            counts_as_failure: true,
+            last_error: Some("panic: boom".into()),
+        };
+        assert_eq!(store.end_attempt(p.id, att, &end).await.unwrap(), 1);
+        let f = store.failed(r.campaign_id, 10).await.unwrap();
+        assert_eq!(f[0].last_error.as_deref(), Some("panic: boom"));
+        assert_eq!(store.reset_failed(r.campaign_id).await.unwrap(), 1);
+    });
+}
+
+#[test]
+fn store_save_fit_assigns_increasing_ids() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let a = store.save_fit(Some("c"), "mu_iv", "{\"x\":1}", &["k1".into()]).await.unwrap();
+        let b = store.save_fit(None, "phi_iv", "{}", &[]).await.unwrap();
+        assert_eq!((a, b), (1, 2));
+    });
+}
+
+#[test]
+fn store_open_existing_refuses_missing_file() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("none.db");
+        assert!(matches!(Store::open_existing(&p).await, Err(StoreError::NotFound(_))));
+        assert!(!p.exists());
+    });
+}
+
+#[test]
+fn store_timestamps_are_rfc3339() {
+    assert_eq!(rfc3339(0, 0), "1970-01-01T00:00:00.000Z");
+    assert_eq!(rfc3339(1_797_195_060, 5), "2026-12-13T20:51:00.005Z");
+}
