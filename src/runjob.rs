@@ -1,15 +1,148 @@
-//! `sweep run`: one simulation from a job file (being written).
-use anyhow::Result;
-use std::path::PathBuf;
+//! `sweep run`: one simulation from a job file, with a progress bar, periodic
+//! checkpoints (resumed when present) and the steady-state averages as JSON.
+//!
+//! A job file is TOML whose keys are those of `sim_core::Params` (see
+//! `sim-core/src/params.rs`); `--set key=value` overrides them.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use sim_core::{Params, Phase, Simulation};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Arguments of `sweep run`.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Job file: TOML with the keys of sim-core's `Params`.
+    /// Job file: TOML with the keys of sim-core's `Params` (e.g. `iv = 0.01`, `mu_m = 0.4`, `n = 1000`).
     pub job: PathBuf,
+    /// Override a key: `--set iv=0.1 --set n=500`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where to write the result JSON (default: the job path with `.result.json`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Checkpoint file: resumed from if it exists, rewritten every `--checkpoint-seconds`.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, default_value_t = 300.0)]
+    pub checkpoint_seconds: f64,
+    /// Threads of the pair stage (overrides the job's `threads`; results do not depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
-/// Entry point of `sweep run`.
-pub fn main(_a: RunArgs) -> Result<u8> {
-    anyhow::bail!("not yet")
+/// Reads a job file (TOML) and the `--set` overrides into validated `Params`.
+/// Errors name the file and the key.
+pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let mut v = serde_json::to_value(table)?;
+    for s in set {
+        let (k, val) = s.split_once('=').with_context(|| format!("--set {s}: expected KEY=VALUE"))?;
+        let parsed: toml::Value = format!("x = {val}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| t.get("x").cloned())
+            .unwrap_or_else(|| toml::Value::String(val.to_string()));
+        v[k.trim()] = serde_json::to_value(parsed)?;
+    }
+    let p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    p.validate().map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    Ok(p)
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+/// Entry point of `sweep run`. Exit code 0 when steady, 3 otherwise.
+pub fn main(a: RunArgs) -> Result<u8> {
+    let mut params = load_job(&a.job, &a.set)?;
+    if let Some(t) = a.threads {
+        params.threads = t;
+    }
+    let mut sim = match &a.checkpoint {
+        Some(c) if c.exists() => {
+            let bytes = std::fs::read(c).with_context(|| format!("cannot read checkpoint {}", c.display()))?;
+            let mut s = Simulation::restore(&bytes).with_context(|| format!("checkpoint {}", c.display()))?;
+            if s.params() != &params {
+                // A checkpoint only continues the job it was written for.
+                let mut without_threads = s.params().clone();
+                without_threads.threads = params.threads;
+                if without_threads != params {
+                    bail!("checkpoint {} was written for other parameters than {}", c.display(), a.job.display());
+                }
+            }
+            s.set_threads(params.threads);
+            eprintln!("resuming from {} at strain {:.3}", c.display(), s.progress().strain);
+            s
+        }
+        _ => Simulation::new(params.clone()).map_err(|e| anyhow::anyhow!("{}: {}", a.job.display(), e))?,
+    };
+    let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {msg} (ETA {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let chunk = 200u64;
+    let mut last_ckpt = Instant::now();
+    let t0 = Instant::now();
+    loop {
+        let p = sim.advance(chunk);
+        bar.set_position((p.fraction() * 1000.0) as u64);
+        let err = match (p.rel_err_mu, p.rel_err_phi) {
+            (Some(m), Some(f)) => format!(" err μ {:.1}% φ {:.1}%", 100.0 * m, 100.0 * f),
+            _ => String::new(),
+        };
+        bar.set_message(format!("{:?} strain {:.2}/{:.0}{err}", p.phase, p.strain, p.max_strain));
+        if p.phase == Phase::Done {
+            break;
+        }
+        if let Some(c) = &a.checkpoint {
+            if last_ckpt.elapsed() >= Duration::from_secs_f64(a.checkpoint_seconds) {
+                write_atomic(c, &sim.checkpoint())?;
+                last_ckpt = Instant::now();
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let result = sim.result().context("finished without a result")?.clone();
+    let out = a.out.clone().unwrap_or_else(|| a.job.with_extension("result.json"));
+    let doc = serde_json::json!({
+        "params": sim.params(),
+        "result": result,
+        "wall_seconds": t0.elapsed().as_secs_f64(),
+        "git_revision": crate::GIT_REVISION,
+        "model_version": sim_core::MODEL_VERSION,
+    });
+    write_atomic(&out, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    if let Some(c) = &a.checkpoint {
+        let _ = std::fs::remove_file(c);
+    }
+    let get = |k: &str| result.observables.get(k).map(|e| format!("{:.4} ± {:.4}", e.mean, e.sem)).unwrap_or_else(|| "-".into());
+    eprintln!(
+        "{}: {} ({})\n  μ = {}  φ = {}  I_v = {}  η_r = {}\n  result written to {}",
+        a.job.display(),
+        result.outcome.as_str(),
+        result.reason,
+        get("mu"),
+        get("phi"),
+        get("iv"),
+        get("eta_r"),
+        out.display()
+    );
+    Ok(if result.outcome == sim_core::Outcome::Steady { 0 } else { 3 })
 }

@@ -135,6 +135,7 @@ fn bad_fixtures_fail_with_their_error() {
             Ok(c) => failures.push(format!("{}: loaded ({} points)", f.display(), c.points.len())),
             Err(e) => {
                 let msg = e.to_string();
+                println!("{msg}");
                 let at = format!("{}:{line}:", f.display());
                 if !msg.contains(&expect) || !msg.starts_with(&at) || e.line() != Some(line) {
                     failures.push(format!("{}:\n  expected {at} … {expect}\n  got      {msg}", f.display()));

@@ -21,13 +21,19 @@ use serde::{Deserialize, Serialize};
 /// Driving mode of the plates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Drive {
-    /// Compression before shear: dH/dt = −rate·H until H ≤ target, no shear.
-    Compress { target_gap: f64, rate: f64 },
+    /// Compression before shear: dH/dt = −rate·H until H ≤ target or, for
+    /// imposed pressure, until the wall pressure reaches `p_stop`; no shear.
+    Compress { target_gap: f64, rate: f64, p_stop: f64 },
     /// Shear at fixed gap.
     FixedGap,
     /// Shear with the pressure servo on the gap.
     Servo { p_target: f64 },
 }
+
+/// Strain rate of the preparation's compression, |dH/dt|/H, in units of γ̇.
+/// Fast enough to cost less than one unit of shear, slow enough that the
+/// lubrication stresses it creates stay far below the contact stiffness.
+pub const COMPRESSION_RATE: f64 = 2.0;
 
 /// State of the rough-plate boundary (plain data, checkpointed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,10 +62,11 @@ pub enum Boundary {
 }
 
 impl Plates {
-    /// Plates at rest, about to compress to `target_gap`.
-    pub fn compressing(target_gap: f64) -> Self {
+    /// Plates at rest, about to compress to `target_gap` at the strain rate
+    /// [`COMPRESSION_RATE`], stopping early if the wall pressure reaches `p_stop`.
+    pub fn compressing(target_gap: f64, p_stop: f64) -> Self {
         Plates {
-            drive: Drive::Compress { target_gap, rate: 2.0 },
+            drive: Drive::Compress { target_gap, rate: COMPRESSION_RATE, p_stop },
             vx: 0.0,
             dh_dt: 0.0,
             p_filtered: 0.0,
@@ -75,7 +82,6 @@ impl Plates {
             Control::ImposedVolume { .. } => Drive::FixedGap,
             Control::ImposedPressure { iv } => Drive::Servo { p_target: 1.0 / iv },
         };
-        self.p_filtered = self.p_wall;
     }
 
     /// Reads the wall tractions from the forces the mobile spheres put on the
@@ -100,9 +106,11 @@ impl Plates {
     pub fn control(&mut self, p: &Params, cell: &Cell, dt: f64) -> bool {
         let h = cell.gap();
         match self.drive {
-            Drive::Compress { target_gap, rate } => {
+            Drive::Compress { target_gap, rate, p_stop } => {
                 self.vx = 0.0;
-                if h <= target_gap {
+                let alpha = (dt / p.servo_filter_strain).min(1.0);
+                self.p_filtered += alpha * (self.p_wall - self.p_filtered);
+                if h <= target_gap || self.p_filtered >= p_stop {
                     self.dh_dt = 0.0;
                     return true;
                 }

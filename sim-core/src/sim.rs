@@ -99,6 +99,7 @@ impl Simulation {
         let dt = params.dt_safety * lim.min();
         let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
         let target = prepare::gap_for_phi(prepare::solid_volume(&parts.radius[..n_mobile]), cell.area(), prepare::compression_target(&params));
+        let p_stop = prepare::compression_pressure_stop(&params);
         let mut sim = Simulation {
             params,
             parts,
@@ -106,7 +107,7 @@ impl Simulation {
             n_mobile,
             pairs: PairStore::default(),
             skin: Skin::default(),
-            boundary: Boundary::Plates(Plates::compressing(target)),
+            boundary: Boundary::Plates(Plates::compressing(target, p_stop)),
             phase: Phase::Preparing,
             strain: 0.0,
             steps: 0,

@@ -104,6 +104,11 @@ fn param_keys() -> Vec<String> {
     }
 }
 
+/// The parameter names a file may set, for messages (`seed` is derived).
+fn settable(params: &[String]) -> String {
+    params.iter().filter(|p| *p != "seed").cloned().collect::<Vec<_>>().join(", ")
+}
+
 /// Whether `{key: value}` alone deserializes into `Params`.
 fn accepts(key: &str, value: serde_json::Value) -> bool {
     let mut m = serde_json::Map::new();
@@ -142,11 +147,11 @@ fn distance(a: &str, b: &str) -> usize {
 fn suggestion<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
     let best = candidates
         .into_iter()
-        .map(|c| (distance(name, c), c))
-        .filter(|(d, c)| *d <= 2.max(c.len() / 4))
+        .map(|c| (distance(name, c), !(c.starts_with(name) || name.starts_with(c)), c))
+        .filter(|(d, _, c)| *d <= 2.max(c.len() / 4))
         .min();
     match best {
-        Some((_, c)) => format!(" (did you mean `{c}`?)"),
+        Some((_, _, c)) => format!(" (did you mean `{c}`?)"),
         None => String::new(),
     }
 }
@@ -281,7 +286,7 @@ impl<'a> Reader<'a> {
                 &key.span,
                 &key.name,
                 v,
-                format!("unknown key{hint}; allowed here: {allowed_here} ({})", self.params.join(", ")),
+                format!("unknown key{hint}; allowed here: {allowed_here} ({})", settable(&self.params)),
             ));
         }
         Ok(())
@@ -352,7 +357,11 @@ impl<'a> Reader<'a> {
             "logspace" => true,
             "linspace" => false,
             _ => {
-                let hint = suggestion(&form.name, ["logspace", "linspace"]);
+                let hint = match form.name.get(..3) {
+                    Some("log") => " (did you mean `logspace`?)".to_owned(),
+                    Some("lin") => " (did you mean `linspace`?)".to_owned(),
+                    _ => suggestion(&form.name, ["logspace", "linspace"]),
+                };
                 return Err(self.invalid(&form.span, &name, args, format!("unknown range{hint}: {AXIS_FORMS}")));
             }
         };
@@ -536,7 +545,7 @@ impl<'a> Reader<'a> {
             &k.span,
             &k.name,
             x,
-            format!("unknown key in a [[block]]{hint}; allowed: {BLOCK_KEYS} ({})", self.params.join(", ")),
+            format!("unknown key in a [[block]]{hint}; allowed: {BLOCK_KEYS} ({})", settable(&self.params)),
         )
     }
 
@@ -607,7 +616,14 @@ impl<'a> Reader<'a> {
                 }
                 "block" => match v {
                     Raw::Array(items) => block_raws.extend(items.iter().map(|b| (k, b))),
-                    _ => return Err(self.wrong_type(k, v, "an array of tables: write each block as `[[block]]`")),
+                    _ => {
+                        return Err(self.invalid(
+                            &k.span,
+                            "block",
+                            v,
+                            format!("wrong type: found {}; write each block as `[[block]]` (an array of tables)", v.type_name()),
+                        ))
+                    }
                 },
                 other => {
                     let mut allowed = format!("unknown key{}", suggestion(other, TOP_KEYS.split(", ").map(|s| s.trim_matches(['[', ']']))));

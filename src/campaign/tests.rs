@@ -226,3 +226,10 @@ fn block_names_are_required_and_unique() {
     let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\niv = 1\n[[block]]\nname = \"a\"\niv = 2\n"));
     assert_eq!(invalid(&e).0, 7);
 }
+
+#[test]
+fn dates_are_a_wrong_type_not_a_crash() {
+    let e = fail(&format!("{HEAD}[base]\nmu_m = 1979-05-27\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert_eq!(e.line(), Some(4), "{e}");
+    println!("{e}");
+}

@@ -229,13 +229,13 @@ macro_rules! with_chart {
     }};
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<()>
+fn draw<'a, DB: DrawingBackend + 'a>(root: &'a DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(e2s)?;
     let (x, y) = fig.ranges();
-    let mut builder = ChartBuilder::on(&root);
+    let mut builder = ChartBuilder::on(root);
     builder
         .caption(&fig.title, ("sans-serif", 22))
         .margin(14)
@@ -285,19 +285,18 @@ where
                     }
                     .map_err(e2s)?;
                     if let Some(l) = &s.label {
-                        ann.label(l.as_str()).legend(move |(px, py)| -> DynElement<'static, DB, (i32, i32)> {
-                            match m {
-                                Marker::Circle => Circle::new((px + 10, py), 4, style).into_dyn(),
-                                Marker::Square => Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], style).into_dyn(),
-                                Marker::Triangle => TriangleMarker::new((px + 10, py), 5, style).into_dyn(),
-                                Marker::Cross => Cross::new((px + 10, py), 4, style).into_dyn(),
-                            }
-                        });
+                        let ann = ann.label(l.as_str());
+                        match m {
+                            Marker::Circle => ann.legend(move |(px, py)| Circle::new((px + 10, py), 4, style)),
+                            Marker::Square => ann.legend(move |(px, py)| Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], style)),
+                            Marker::Triangle => ann.legend(move |(px, py)| TriangleMarker::new((px + 10, py), 5, style)),
+                            Marker::Cross => ann.legend(move |(px, py)| Cross::new((px + 10, py), 4, style)),
+                        };
                     }
                 }
                 Style::Line | Style::Dashed | Style::Dotted => {
                     let st = s.style;
-                    let style = c.stroke_width(if st == Style::Dotted { 2 } else { 2 });
+                    let style = c.stroke_width(2);
                     let mut first = true;
                     for run in runs(&s.pts, x, y, xlog, ylog) {
                         let ann = match st {
@@ -308,21 +307,15 @@ where
                         .map_err(e2s)?;
                         if first {
                             if let Some(l) = &s.label {
-                                ann.label(l.as_str()).legend(move |(px, py)| -> DynElement<'static, DB, (i32, i32)> {
-                                    match st {
-                                        Style::Line => PathElement::new(vec![(px, py), (px + 20, py)], style).into_dyn(),
-                                        Style::Dashed => (EmptyElement::at((px, py))
-                                            + PathElement::new(vec![(0, 0), (8, 0)], style)
-                                            + PathElement::new(vec![(12, 0), (20, 0)], style))
-                                        .into_dyn(),
-                                        _ => (EmptyElement::at((px, py))
-                                            + PathElement::new(vec![(0, 0), (2, 0)], style)
-                                            + PathElement::new(vec![(6, 0), (8, 0)], style)
-                                            + PathElement::new(vec![(12, 0), (14, 0)], style)
-                                            + PathElement::new(vec![(18, 0), (20, 0)], style))
-                                        .into_dyn(),
-                                    }
-                                });
+                                let ann = ann.label(l.as_str());
+                                let seg = move |a: i32, b: i32| PathElement::new(vec![(a, 0), (b, 0)], style);
+                                match st {
+                                    Style::Dashed => ann.legend(move |(px, py)| EmptyElement::at((px, py)) + seg(0, 8) + seg(12, 20)),
+                                    Style::Dotted => ann.legend(move |(px, py)| {
+                                        EmptyElement::at((px, py)) + seg(0, 2) + seg(6, 8) + seg(12, 14) + seg(18, 20)
+                                    }),
+                                    _ => ann.legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 20, py)], style)),
+                                };
                             }
                             first = false;
                         }
@@ -354,8 +347,8 @@ pub fn render(fig: &Figure, dir: &Path) -> Result<(PathBuf, PathBuf), String> {
     register_font();
     let svg = dir.join(format!("{}.svg", fig.name));
     let png = dir.join(format!("{}.png", fig.name));
-    draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), fig)?;
-    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), fig)?;
+    draw(&SVGBackend::new(&svg, SIZE).into_drawing_area(), fig)?;
+    draw(&BitMapBackend::new(&png, SIZE).into_drawing_area(), fig)?;
     Ok((svg, png))
 }
 

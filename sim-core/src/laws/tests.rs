@@ -95,7 +95,6 @@ fn squeeze_error(theta: f64, steps: usize) -> f64 {
 #[test]
 fn squeeze_film_decays_exponentially() {
     let err = squeeze_error(0.5, 1000);
-    eprintln!("SQ {err} {} {}", squeeze_error(1.0,100), squeeze_error(1.0,200));
     assert!(err < 1e-6, "θ = 0.5: relative error {err}");
     // Backward Euler is first order: halving dt halves the error.
     let e1 = squeeze_error(1.0, 100);
@@ -108,8 +107,8 @@ fn squeeze_film_decays_exponentially() {
 /// Memo §8: at rest under a load, u = ε − F/k_ε and the surface deflection is F/k.
 #[test]
 fn resting_gap_under_load() {
-    for &theta in &[1.0, 0.5] {
-        let p = LawParams { theta, ..params(1e4) };
+    for &(theta, keps) in &[(1.0, 1.0), (0.5, 2.5)] {
+        let p = LawParams { theta, keps, ..params(1e4) };
         let load = 100.0;
         let mut hist = squeeze_history(0.1, load);
         let mut last = None;
@@ -142,6 +141,10 @@ fn fresh_pair_initialisation() {
     assert!(hist.u > 0.0 && hist.u < p.eps && f.in_contact);
     let fy = f.total().y;
     assert!(fy < 0.0 && fy.is_finite(), "overlapping new pair pushes 1 along −n: {fy}");
+    // The first step is backward Euler whatever θ.
+    let mut fresh = PairHistory::new();
+    let half = LawParams { theta: 0.5, ..p };
+    assert_eq!(interact(&gm, &at_rest(), &mut fresh, &half, 1e-5), f);
 }
 
 /// Relaxes a static pair until u is converged, returning its history.
@@ -184,6 +187,17 @@ fn coulomb_threshold() {
         let expect = 40.0 - ks * v * dt * m as f64;
         assert!((f.f_ct.z - expect).abs() < 1e-9, "elastic unloading {} vs {expect}", f.f_ct.z);
     }
+    // Closing while sliding: the film carries a large share of the normal load,
+    // and the cap still uses the contact part only.
+    let fast = PairKin { v2: V3::new(0.0, 0.0, 10.0), ..at_rest() };
+    for m in 1..=20 {
+        let closing = PairGeom { gap: -5e-4 * m as f64, ..gm };
+        let f = interact(&closing, &fast, &mut hist, &p, dt);
+        if m > 3 {
+            assert!(f.f_ln.norm() > 0.1 * f.f_cn.norm(), "film force too small to test: {}", f.f_ln.norm());
+        }
+        assert!((f.f_ct.norm() / (p.mu_m * f.f_cn.norm()) - 1.0).abs() < 1e-14, "cap uses F_C only");
+    }
     let apart = PairGeom { gap: 0.5, ..gm };
     for _ in 0..200 {
         interact(&apart, &at_rest(), &mut hist, &p, dt);
@@ -192,8 +206,7 @@ fn coulomb_threshold() {
     assert!(!f.in_contact && f.f_ct == V3::zeros() && hist.fs_contact == V3::zeros());
 }
 
-/// Eq. 4: a pair in contact turning as a rigid body keeps |F_C,n| and |F_C,s|
-/// and its shear force co-rotates; v_s = 0 so no shear lubrication either.
+/// Co-rotation error of the shear contact force of a pair turning rigidly.
 fn rigid_rotation_error(dt: f64) -> f64 {
     let p = params(1e4);
     let (r1, r2) = (1.0, 1.1);
@@ -201,7 +214,7 @@ fn rigid_rotation_error(dt: f64) -> f64 {
     let x1 = V3::new(0.3, -0.2, 0.1);
     let x2 = x1 + n0 * (r1 + r2 + 0.005);
     let mut hist = relaxed(&geom(x1, x2, r1, r2), &p);
-    // A tangential force at half the Coulomb cap (F_C = 100·(1 − ...) here).
+    // A tangential force at half the Coulomb cap.
     let t0 = n0.cross(&V3::z()).normalize();
     let fc = p.keps * p.e_modulus * 2.0 * r1 * r2 / (r1 + r2) * (p.eps - hist.u);
     hist.fs_contact = t0 * (0.5 * p.mu_m * fc);
@@ -226,14 +239,16 @@ fn rigid_rotation_error(dt: f64) -> f64 {
     worst
 }
 
+/// Eq. 4: a pair in contact turning as a rigid body keeps |F_C,n| and |F_C,s|
+/// and its shear force co-rotates; v_s = 0 so no shear lubrication either.
 #[test]
 fn rigid_rotation_corotates_contact_forces() {
     let e1 = rigid_rotation_error(2e-3);
     let e2 = rigid_rotation_error(1e-3);
-    eprintln!("ROT {e1} {e2}");
     // Dropping the twist about n would give an O(1) error here.
-    assert!(e2 < 1e-3, "direction error {e2}");
-    assert!(e2 < 0.6 * e1 || e2 < 1e-9, "no convergence with dt: {e1} → {e2}");
+    // Second order in dt (about 2e-8 at dt = 1e-3 over 1.8 rad).
+    assert!(e2 < 1e-6, "direction error {e2}");
+    assert!(e2 < 0.35 * e1, "no second-order convergence with dt: {e1} → {e2}");
 }
 
 /// Deterministic generator for the random-pair tests (SplitMix64).
@@ -404,8 +419,7 @@ fn implicit_matches_explicit_oracle() {
         let imp2 = normal_history(NormalScheme::Implicit, theta, 5e-4);
         let d1 = max_diff(&imp1, &exp1);
         let d2 = max_diff(&imp2, &exp2);
-        eprintln!("IMP {theta} {d1:?} {d2:?}");
-        assert!(d1.0 < 2e-2 && d1.1 < 2e-2, "θ = {theta}: {d1:?}");
+        assert!(d1.0 < 1e-2 && d1.1 < 1e-2, "θ = {theta}: {d1:?}");
         assert!(d2.0 < 0.6 * d1.0 && d2.1 < 0.6 * d1.1, "θ = {theta}: no convergence {d1:?} → {d2:?}");
     }
 }

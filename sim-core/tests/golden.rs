@@ -1,0 +1,56 @@
+//! Golden-number regression test. The numbers in `tests/golden/golden.json`
+//! were produced by the model version recorded beside them. If the physics
+//! output changes, this test fails: bump `sim_core::MODEL_VERSION` (results in
+//! campaign stores are keyed on it) and regenerate with
+//! `UPDATE_GOLDEN=1 cargo test -p sim-core --test golden`.
+
+use sim_core::{Params, Simulation, MODEL_VERSION};
+use std::collections::BTreeMap;
+
+fn golden_case() -> BTreeMap<String, f64> {
+    let p = Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, ..Params::default() };
+    let mut sim = Simulation::new(p).unwrap();
+    sim.advance(8000);
+    let parts = sim.particles();
+    let n = sim.params().n;
+    let mut m = BTreeMap::new();
+    m.insert("sum_x".into(), parts.pos[..n].iter().map(|x| x.x).sum());
+    m.insert("sum_y".into(), parts.pos[..n].iter().map(|x| x.y).sum());
+    m.insert("sum_v2".into(), parts.vel[..n].iter().map(|v| v.norm_squared()).sum());
+    m.insert("sum_spin2".into(), parts.spin[..n].iter().map(|v| v.norm_squared()).sum());
+    m.insert("gap".into(), sim.cell().gap());
+    m.insert("pairs".into(), sim.pair_count() as f64);
+    m.insert("strain".into(), sim.progress().strain);
+    if let Some(s) = sim.samples().last() {
+        m.insert("last_tau".into(), s.tau_total());
+        m.insert("last_p".into(), s.p_total());
+    }
+    m
+}
+
+#[test]
+fn golden_numbers_match_the_model_version() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden.json");
+    let got = golden_case();
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        let doc = serde_json::json!({ "model_version": MODEL_VERSION, "values": got });
+        std::fs::write(path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
+        return;
+    }
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).expect("golden file")).unwrap();
+    let version = doc["model_version"].as_str().unwrap();
+    assert_eq!(
+        version, MODEL_VERSION,
+        "golden numbers are from model version {version}: regenerate them with UPDATE_GOLDEN=1 after an intended physics change"
+    );
+    let want: BTreeMap<String, f64> = serde_json::from_value(doc["values"].clone()).unwrap();
+    assert_eq!(want.keys().collect::<Vec<_>>(), got.keys().collect::<Vec<_>>());
+    for (k, w) in &want {
+        let g = got[k];
+        let tol = 1e-9 * w.abs().max(1e-12);
+        assert!(
+            (g - w).abs() <= tol,
+            "golden `{k}`: {g} != {w}. The physics output changed: bump sim_core::MODEL_VERSION and regenerate (UPDATE_GOLDEN=1)."
+        );
+    }
+}

@@ -1,0 +1,98 @@
+//! End-to-end checks of one simulation: the servo reaches its pressure, the
+//! run is deterministic for any thread count, and checkpoint → restore →
+//! continue is bit-identical to an uninterrupted run.
+
+use sim_core::outcome::names;
+use sim_core::{Outcome, Params, Phase, Simulation};
+
+/// A small, fast system: 200 spheres in an 8a × 8a cell, soft enough
+/// (E/(ηγ̇) = 1e5, E/P_p = 1e4 at I_v = 0.1) for a larger time step.
+fn small(iv: f64) -> Params {
+    Params {
+        n: 200,
+        lx: 8.0,
+        lz: 8.0,
+        iv: Some(iv),
+        e_over_eta_gd: 1e5,
+        target_rel_err: 0.05,
+        min_average_strain: 3.0,
+        max_strain: 14.0,
+        seed: 7,
+        ..Params::default()
+    }
+}
+
+fn state_bits(sim: &Simulation) -> Vec<u64> {
+    let p = sim.particles();
+    p.pos.iter().chain(&p.vel).chain(&p.spin).flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>()).collect()
+}
+
+#[test]
+fn imposed_pressure_reaches_target_and_is_steady() {
+    let iv = 0.1;
+    let mut sim = Simulation::new(small(iv)).unwrap();
+    let r = sim.run(5000, |_| {});
+    assert_eq!(r.outcome, Outcome::Steady, "{}", r.reason);
+    let o = &r.observables;
+    let p = o[names::P_P].mean;
+    assert!((p * iv - 1.0).abs() < 0.05, "bulk P_p = {p}, target {}", 1.0 / iv);
+    let pw = o[names::P_WALL].mean;
+    assert!((pw / p - 1.0).abs() < 0.05, "wall traction {pw} vs bulk {p}");
+    let tw = o[names::TAU_WALL].mean;
+    let tau = o[names::TAU].mean;
+    assert!((tw / tau - 1.0).abs() < 0.1, "wall shear {tw} vs bulk {tau}");
+    let mu = o[names::MU];
+    let phi = o[names::PHI];
+    assert!(mu.rel_err() < 0.05 && phi.rel_err() < 0.05);
+    // Loose physical bounds at I_v ~ 0.1 (paper Fig. 5–6: μ ≈ 1, φ ≈ 0.45).
+    assert!(mu.mean > 0.4 && mu.mean < 2.5, "μ = {mu:?}");
+    assert!(phi.mean > 0.35 && phi.mean < 0.58, "φ = {phi:?}");
+    // The stress split adds up.
+    let parts = o[names::MU_C].mean + o[names::MU_L].mean;
+    assert!((parts / mu.mean - 1.0).abs() < 1e-9);
+    assert!(o[names::INERTIAL_FRAC].mean < 0.05);
+}
+
+#[test]
+fn same_seed_same_bits_for_any_thread_count() {
+    let mut p = small(0.3);
+    p.n = 120;
+    let mut a = Simulation::new(p.clone()).unwrap();
+    let mut b = Simulation::new(p.clone()).unwrap();
+    p.threads = 2;
+    let mut c = Simulation::new(p).unwrap();
+    for s in [&mut a, &mut b, &mut c] {
+        s.advance(6000);
+    }
+    assert_ne!(a.progress().phase, Phase::Preparing, "test should reach shear");
+    assert_eq!(state_bits(&a), state_bits(&b));
+    assert_eq!(state_bits(&a), state_bits(&c));
+    assert_eq!(a.samples(), c.samples());
+    let mut d = Simulation::new(Params { seed: 8, ..small(0.3) }).unwrap();
+    d.advance(10);
+    assert_ne!(state_bits(&a), state_bits(&d));
+}
+
+#[test]
+fn checkpoint_restore_continue_is_bit_identical() {
+    let mut p = small(0.3);
+    p.n = 120;
+    let mut straight = Simulation::new(p.clone()).unwrap();
+    straight.advance(7000);
+    let mut first = Simulation::new(p).unwrap();
+    first.advance(4321);
+    let bytes = first.checkpoint();
+    drop(first);
+    let mut resumed = Simulation::restore(&bytes).unwrap();
+    resumed.advance(7000 - 4321);
+    assert_eq!(straight.checkpoint(), resumed.checkpoint());
+}
+
+#[test]
+fn checkpoint_of_another_model_version_is_refused() {
+    let sim = Simulation::new(Params { n: 30, lx: 6.0, lz: 6.0, iv: Some(1.0), ..Params::default() }).unwrap();
+    let mut bytes = sim.checkpoint();
+    bytes[0] ^= 0x55;
+    assert!(Simulation::restore(&bytes).is_err());
+    assert!(Simulation::restore(b"garbage").is_err());
+}

@@ -1,0 +1,584 @@
+//! The coordinator: the only writer of the store. It syncs the campaign into
+//! the store, runs the runnable points in a pool of worker processes, stores
+//! their results and attempts, retries infrastructure failures and stops
+//! cleanly on SIGINT / SIGTERM.
+
+use super::paths::{checkpoint_path, hostname, CoordinatorLock};
+use super::protocol::{Job, Msg};
+use crate::campaign::Campaign;
+use crate::store::ops::{AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
+use crate::store::Store;
+use anyhow::{Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::collections::{HashMap, VecDeque};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+use tokio::process::{ChildStdin, Command};
+use tokio::signal::unix::{signal, SignalKind};
+use tokio::sync::mpsc;
+
+/// Lines of a worker's stderr kept for the attempt record.
+const STDERR_TAIL_LINES: usize = 20;
+/// Interval between progress writes to the store.
+const PROGRESS_FLUSH: Duration = Duration::from_secs(2);
+/// Interval between WAL checkpoints during a launch.
+const WAL_CHECKPOINT: Duration = Duration::from_secs(300);
+/// Time workers get to checkpoint and exit after SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(60);
+
+/// How a launch is run (from the command line).
+#[derive(Clone, Debug)]
+pub struct LaunchConfig {
+    pub db: PathBuf,
+    pub workers: usize,
+    pub checkpoint_seconds: f64,
+    pub progress_seconds: f64,
+    pub summary_seconds: f64,
+    pub retry_failed: bool,
+    pub bars: bool,
+}
+
+/// What a launch did.
+#[derive(Clone, Debug, Default)]
+pub struct LaunchReport {
+    pub finished: usize,
+    pub failed: usize,
+    pub interrupted_by: Option<i32>,
+}
+
+/// The store's view of a campaign.
+pub fn campaign_spec(c: &Campaign, workers: usize) -> Result<CampaignSpec> {
+    let mut axes: Vec<String> = Vec::new();
+    let mut points = Vec::with_capacity(c.points.len());
+    for p in &c.points {
+        for k in p.coords.keys() {
+            if !axes.iter().any(|a| a == k) {
+                axes.push(k.clone());
+            }
+        }
+        let params = serde_json::to_string(&serde_json::to_value(&p.params)?)?;
+        points.push(PointSpec {
+            key: p.key.clone(),
+            replica: p.replica,
+            block: p.block.clone(),
+            coords: serde_json::to_string(&p.coords)?,
+            params,
+            invalid: p.params.validate().err().map(|e| e.to_string()),
+        });
+    }
+    // Display order: the paper's grid (I_v or φ down, μ_m across) first.
+    axes.sort_by_key(|a| match a.as_str() {
+        "iv" => 0,
+        "phi" => 1,
+        "mu_m" => 2,
+        _ => 3,
+    });
+    Ok(CampaignSpec {
+        name: c.name.clone(),
+        path: c.path.display().to_string(),
+        version: c.version,
+        axes,
+        max_attempts: c.settings.max_attempts.max(1),
+        workers: workers as u32,
+        points,
+    })
+}
+
+/// `iv=0.01 mu_m=0.4` from a coords JSON object.
+pub fn coords_label(coords: &str) -> String {
+    match serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(coords) {
+        Ok(m) if !m.is_empty() => m.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "),
+        _ => "(single point)".into(),
+    }
+}
+
+enum Event {
+    Line(usize, Msg),
+    BadLine(usize, String),
+    Exit(usize, std::io::Result<std::process::ExitStatus>, String),
+}
+
+struct Slot {
+    point: QueuedPoint,
+    params: sim_core::Params,
+    attempt_id: i64,
+    pid: Option<u32>,
+    started: Instant,
+    _stdin: Option<ChildStdin>,
+    terminal: Option<Msg>,
+    progress: Option<(sim_core::Progress, f64)>,
+    progress_dirty: bool,
+    bar: Option<ProgressBar>,
+}
+
+struct Ui {
+    multi: Option<MultiProgress>,
+    overall: Option<ProgressBar>,
+    total: usize,
+    done: usize,
+}
+
+impl Ui {
+    fn line(&self, text: &str) {
+        match &self.multi {
+            Some(m) => {
+                let _ = m.println(text);
+            }
+            None => eprintln!("{text}"),
+        }
+    }
+}
+
+fn kill(pid: Option<u32>, sig: i32) {
+    if let Some(pid) = pid {
+        // SAFETY: sending a signal to a child process we spawned.
+        unsafe {
+            libc::kill(pid as libc::pid_t, sig);
+        }
+    }
+}
+
+fn exit_class(status: &std::io::Result<std::process::ExitStatus>) -> (String, String) {
+    use std::os::unix::process::ExitStatusExt;
+    match status {
+        Err(e) => ("protocol".into(), format!("cannot wait for the worker: {e}")),
+        Ok(s) => match (s.code(), s.signal()) {
+            (_, Some(libc::SIGKILL)) => ("killed".into(), "killed by SIGKILL".into()),
+            (_, Some(sig)) => ("signal".into(), format!("killed by signal {sig}")),
+            (Some(101), _) => ("panic".into(), "panicked (exit status 101)".into()),
+            (Some(0), _) => ("protocol".into(), "exited 0 without a terminal message".into()),
+            (Some(c), _) => ("exit_code".into(), format!("exit status {c}")),
+            (None, None) => ("protocol".into(), "unknown exit status".into()),
+        },
+    }
+}
+
+/// Runs a campaign to completion (or until interrupted).
+pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchReport> {
+    let _lock = CoordinatorLock::acquire(&cfg.db)?;
+    let store = Store::open(&cfg.db).await?;
+    let spec = campaign_spec(campaign, cfg.workers)?;
+    let sync = store.sync_campaign(&spec).await?;
+    let stale = store.recover_stale().await?;
+    if !stale.is_empty() {
+        eprintln!(
+            "{} point(s) were left running by a coordinator that is gone: marked stale, resuming them",
+            stale.len()
+        );
+    }
+    if cfg.retry_failed {
+        let n = store.reset_failed(sync.campaign_id).await?;
+        if n > 0 {
+            eprintln!("{n} failed point(s) put back to pending (--retry-failed)");
+        }
+    }
+    remove_finished_checkpoints(&store, &cfg.db, &campaign.name).await;
+    let mut queue: VecDeque<QueuedPoint> = store.runnable(sync.campaign_id).await?.into();
+    eprintln!(
+        "campaign `{}`: {} point(s) in the file ({} new{}), {} to run now with {} worker(s); store {}",
+        campaign.name,
+        spec.points.len(),
+        sync.added,
+        if sync.not_in_file > 0 { format!(", {} in the store but not in the file", sync.not_in_file) } else { String::new() },
+        queue.len(),
+        cfg.workers,
+        cfg.db.display()
+    );
+    let mut report = LaunchReport::default();
+    if queue.is_empty() {
+        store.close().await;
+        return Ok(report);
+    }
+
+    let exe = std::env::current_exe().context("cannot find the sweep executable to spawn workers")?;
+    let host = hostname();
+    let max_attempts = spec.max_attempts;
+    let multi = if cfg.bars { Some(MultiProgress::with_draw_target(ProgressDrawTarget::stderr())) } else { None };
+    let overall = multi.as_ref().map(|m| {
+        let b = m.add(ProgressBar::new(queue.len() as u64));
+        b.set_style(
+            ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points  {elapsed} elapsed, ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b.set_prefix("overall");
+        b
+    });
+    let mut ui = Ui { multi, overall, total: queue.len(), done: 0 };
+
+    let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
+    let mut slots: HashMap<usize, Slot> = HashMap::new();
+    let mut next_slot = 0usize;
+    let mut sigint = signal(SignalKind::interrupt())?;
+    let mut sigterm = signal(SignalKind::terminate())?;
+    let mut stopping: Option<(i32, Instant)> = None;
+    let mut tick = tokio::time::interval(Duration::from_millis(250));
+    let mut last_flush = Instant::now();
+    let mut last_wal = Instant::now();
+    let mut last_summary = Instant::now();
+    let launch_start = Instant::now();
+
+    loop {
+        while stopping.is_none() && slots.len() < cfg.workers {
+            let Some(point) = queue.pop_front() else { break };
+            let slot = next_slot;
+            next_slot += 1;
+            match spawn_worker(&exe, &cfg.db, cfg, &point, slot, tx.clone()).await {
+                Ok((pid, stdin, params, restored)) => {
+                    let attempt_id = store.start_attempt(point.id, pid, &host, restored).await?;
+                    let bar = ui.multi.as_ref().map(|m| {
+                        let b = m.insert_from_back(1, ProgressBar::new(1000));
+                        b.set_style(
+                            ProgressStyle::with_template("{prefix:>8} [{bar:40}] {percent:>3}% {msg}")
+                                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                                .progress_chars("=> "),
+                        );
+                        b.set_prefix(point.key.chars().take(8).collect::<String>());
+                        b.set_message(coords_label(&point.coords));
+                        b
+                    });
+                    slots.insert(
+                        slot,
+                        Slot {
+                            point,
+                            params,
+                            attempt_id,
+                            pid,
+                            started: Instant::now(),
+                            _stdin: Some(stdin),
+                            terminal: None,
+                            progress: None,
+                            progress_dirty: false,
+                            bar,
+                        },
+                    );
+                }
+                Err(e) => {
+                    // Cannot even start a worker (bad params JSON, exec failure): fail the point.
+                    let attempt_id = store.start_attempt(point.id, None, &host, false).await?;
+                    let end = AttemptEnd {
+                        class: "spawn".into(),
+                        detail: format!("{e:#}"),
+                        stderr_tail: String::new(),
+                        seconds: 0.0,
+                        next_state: "failed",
+                        counts_as_failure: true,
+                        last_error: Some(format!("cannot start a worker: {e:#}")),
+                    };
+                    store.end_attempt(point.id, attempt_id, &end).await?;
+                    report.failed += 1;
+                    ui.line(&format!("failed {} {}: cannot start a worker: {e:#}", short(&point.key), coords_label(&point.coords)));
+                }
+            }
+        }
+        if slots.is_empty() && (queue.is_empty() || stopping.is_some()) {
+            break;
+        }
+        tokio::select! {
+            ev = rx.recv() => {
+                let Some(ev) = ev else { break };
+                handle_event(ev, &store, &mut slots, &mut queue, &mut ui, &mut report, max_attempts, stopping.is_some(), &cfg.db).await?;
+            }
+            _ = sigint.recv() => on_signal(libc::SIGINT, &mut stopping, &slots, &ui),
+            _ = sigterm.recv() => on_signal(libc::SIGTERM, &mut stopping, &slots, &ui),
+            _ = tick.tick() => {
+                for s in slots.values() {
+                    if let (Some(bar), Some((p, f))) = (&s.bar, &s.progress) {
+                        bar.set_position((f * 1000.0) as u64);
+                        bar.set_message(format!("{}  {:?}  strain {:.3}/{}", coords_label(&s.point.coords), p.phase, p.strain, p.max_strain).to_lowercase());
+                    }
+                }
+                if last_flush.elapsed() >= PROGRESS_FLUSH {
+                    flush_progress(&store, &mut slots).await?;
+                    last_flush = Instant::now();
+                }
+                if last_wal.elapsed() >= WAL_CHECKPOINT {
+                    let _ = store.checkpoint_wal().await;
+                    last_wal = Instant::now();
+                }
+                if ui.multi.is_none() && cfg.summary_seconds > 0.0 && last_summary.elapsed().as_secs_f64() >= cfg.summary_seconds {
+                    summary(&ui, slots.len(), queue.len(), launch_start);
+                    last_summary = Instant::now();
+                }
+                if let Some((_, since)) = stopping {
+                    if since.elapsed() > STOP_GRACE {
+                        for s in slots.values() { kill(s.pid, libc::SIGKILL); }
+                    }
+                }
+            }
+        }
+    }
+    report.interrupted_by = stopping.map(|(sig, _)| sig);
+    if let Some(o) = &ui.overall {
+        o.finish_and_clear();
+    }
+    if ui.multi.is_none() {
+        summary(&ui, 0, queue.len(), launch_start);
+    }
+    store.close().await;
+    Ok(report)
+}
+
+fn short(key: &str) -> String {
+    key.chars().take(12).collect()
+}
+
+fn summary(ui: &Ui, running: usize, queued: usize, start: Instant) {
+    let el = start.elapsed().as_secs_f64();
+    let eta = if ui.done > 0 { format!("{:.0} s", el / ui.done as f64 * (ui.total - ui.done.min(ui.total)) as f64) } else { "?".into() };
+    ui.line(&format!(
+        "[{:.0} s] {}/{} finished, {} running, {} queued, ETA {}",
+        el, ui.done, ui.total, running, queued, eta
+    ));
+}
+
+fn on_signal(sig: i32, stopping: &mut Option<(i32, Instant)>, slots: &HashMap<usize, Slot>, ui: &Ui) {
+    match stopping {
+        None => {
+            ui.line(&format!(
+                "{}: asking {} worker(s) to checkpoint and exit; run `sweep launch` again to resume (again to kill them now)",
+                if sig == libc::SIGINT { "interrupted" } else { "terminated" },
+                slots.len()
+            ));
+            for s in slots.values() {
+                kill(s.pid, libc::SIGTERM);
+            }
+            *stopping = Some((sig, Instant::now()));
+        }
+        Some(_) => {
+            ui.line("second signal: killing the workers (their last checkpoints remain)");
+            for s in slots.values() {
+                kill(s.pid, libc::SIGKILL);
+            }
+        }
+    }
+}
+
+async fn spawn_worker(
+    exe: &Path,
+    db: &Path,
+    cfg: &LaunchConfig,
+    point: &QueuedPoint,
+    slot: usize,
+    tx: mpsc::UnboundedSender<Event>,
+) -> Result<(Option<u32>, ChildStdin, sim_core::Params, bool)> {
+    let params: sim_core::Params = serde_json::from_str(&point.params).context("stored parameters are not valid")?;
+    let ckpt = checkpoint_path(db, &point.key);
+    let restored = ckpt.exists();
+    let mut child = Command::new(exe)
+        .arg("worker")
+        .arg("--checkpoint")
+        .arg(&ckpt)
+        .arg("--checkpoint-seconds")
+        .arg(cfg.checkpoint_seconds.to_string())
+        .arg("--progress-seconds")
+        .arg(cfg.progress_seconds.to_string())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("cannot spawn {}", exe.display()))?;
+    let pid = child.id();
+    let mut stdin = child.stdin.take().context("worker stdin")?;
+    let stdout = child.stdout.take().context("worker stdout")?;
+    let stderr = child.stderr.take().context("worker stderr")?;
+    let mut line = serde_json::to_string(&Job { key: point.key.clone(), params: params.clone() })?;
+    line.push('\n');
+    // A worker that dies at once shows up as its exit below; ignore the write error.
+    let _ = stdin.write_all(line.as_bytes()).await;
+    let _ = stdin.flush().await;
+    tokio::spawn(async move {
+        let err_task = tokio::spawn(async move {
+            let mut tail: VecDeque<String> = VecDeque::new();
+            let mut lines = BufReader::new(stderr).lines();
+            while let Ok(Some(l)) = lines.next_line().await {
+                if tail.len() == STDERR_TAIL_LINES {
+                    tail.pop_front();
+                }
+                tail.push_back(l);
+            }
+            Vec::from(tail).join("\n")
+        });
+        let mut lines = BufReader::new(stdout).lines();
+        while let Ok(Some(l)) = lines.next_line().await {
+            let ev = match serde_json::from_str::<Msg>(&l) {
+                Ok(m) => Event::Line(slot, m),
+                Err(_) => Event::BadLine(slot, l),
+            };
+            let _ = tx.send(ev);
+        }
+        let status = child.wait().await;
+        let tail = err_task.await.unwrap_or_default();
+        let _ = tx.send(Event::Exit(slot, status, tail));
+    });
+    Ok((pid, stdin, params, restored))
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn handle_event(
+    ev: Event,
+    store: &Store,
+    slots: &mut HashMap<usize, Slot>,
+    queue: &mut VecDeque<QueuedPoint>,
+    ui: &mut Ui,
+    report: &mut LaunchReport,
+    max_attempts: u32,
+    stopping: bool,
+    db: &Path,
+) -> Result<()> {
+    match ev {
+        Event::BadLine(slot, l) => {
+            if let Some(s) = slots.get(&slot) {
+                ui.line(&format!("worker {} printed a non-protocol line: {l}", short(&s.point.key)));
+            }
+        }
+        Event::Line(slot, msg) => {
+            let Some(s) = slots.get_mut(&slot) else { return Ok(()) };
+            match msg {
+                Msg::Progress { progress, fraction } => {
+                    s.progress = Some((progress, fraction));
+                    s.progress_dirty = true;
+                }
+                Msg::Hello { .. } | Msg::Checkpoint { .. } => {}
+                Msg::Result { result } => {
+                    let secs = s.started.elapsed().as_secs_f64();
+                    let nr = NewResult {
+                        point_id: s.point.id,
+                        attempt_id: s.attempt_id,
+                        attempt_seconds: secs,
+                        params: &s.params,
+                        result: &result,
+                    };
+                    let inserted = store.finish_with_result(&nr).await?;
+                    if !inserted {
+                        ui.line(&format!("point {} already had a result: kept the first", short(&s.point.key)));
+                    }
+                    ui.done += 1;
+                    report.finished += 1;
+                    if let Some(o) = &ui.overall {
+                        o.inc(1);
+                    }
+                    ui.line(&format!(
+                        "done   {} {}: {} (strain {:.3}, {:.1} s)",
+                        short(&s.point.key),
+                        coords_label(&s.point.coords),
+                        result.outcome.as_str(),
+                        result.strain,
+                        secs
+                    ));
+                    s.terminal = Some(Msg::Result { result });
+                }
+                m @ (Msg::Interrupted { .. } | Msg::Invalid { .. } | Msg::Error { .. }) => s.terminal = Some(m),
+            }
+        }
+        Event::Exit(slot, status, tail) => {
+            let Some(s) = slots.remove(&slot) else { return Ok(()) };
+            if let Some(b) = &s.bar {
+                b.finish_and_clear();
+            }
+            let secs = s.started.elapsed().as_secs_f64();
+            let key = short(&s.point.key);
+            let label = coords_label(&s.point.coords);
+            let ckpt = checkpoint_path(db, &s.point.key);
+            let mut end = AttemptEnd {
+                class: String::new(),
+                detail: String::new(),
+                stderr_tail: tail.clone(),
+                seconds: secs,
+                next_state: "pending",
+                counts_as_failure: false,
+                last_error: None,
+            };
+            match s.terminal {
+                Some(Msg::Result { .. }) => {
+                    let _ = std::fs::remove_file(&ckpt);
+                    return Ok(());
+                }
+                Some(Msg::Interrupted { steps, .. }) => {
+                    end.class = "interrupted".into();
+                    end.detail = format!("checkpointed at step {steps}");
+                }
+                Some(Msg::Invalid { error }) => {
+                    end.class = "invalid".into();
+                    end.detail = error.clone();
+                    end.next_state = "failed";
+                    end.last_error = Some(format!("invalid parameters: {error}"));
+                }
+                _ if stopping && matches!(&status, Ok(st) if std::os::unix::process::ExitStatusExt::signal(st).is_some()) => {
+                    end.class = "interrupted".into();
+                    end.detail = "stopped by a signal during shutdown".into();
+                }
+                other => {
+                    let (class, detail) = exit_class(&status);
+                    end.class = class;
+                    end.detail = match other {
+                        Some(Msg::Error { error }) => format!("{detail}: {error}"),
+                        _ => detail,
+                    };
+                    end.counts_as_failure = true;
+                    let failures = s.point.failures + 1;
+                    let last_lines: Vec<&str> = tail.lines().rev().take(5).collect::<Vec<_>>().into_iter().rev().collect();
+                    end.last_error = Some(format!("{}; attempt {failures}/{max_attempts}\n{}", end.detail, last_lines.join("\n")));
+                    end.next_state = if failures >= max_attempts { "failed" } else { "pending" };
+                }
+            }
+            let failures = store.end_attempt(s.point.id, s.attempt_id, &end).await?;
+            match (end.class.as_str(), end.next_state) {
+                ("interrupted", _) => {}
+                (_, "failed") => {
+                    report.failed += 1;
+                    ui.done += 1;
+                    if let Some(o) = &ui.overall {
+                        o.inc(1);
+                    }
+                    ui.line(&format!("FAILED {key} {label}: {} ({} attempt(s))", end.detail, failures));
+                }
+                _ => {
+                    ui.line(&format!(
+                        "retry  {key} {label}: {} (attempt {failures}/{max_attempts}); resuming from its checkpoint",
+                        end.detail
+                    ));
+                    let mut p = s.point;
+                    p.failures = failures;
+                    if !stopping {
+                        queue.push_back(p);
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Result<()> {
+    let mut ups = Vec::new();
+    for s in slots.values_mut() {
+        if let (true, Some((p, f))) = (s.progress_dirty, &s.progress) {
+            let phase = serde_json::to_value(p.phase)?.as_str().unwrap_or("").to_string();
+            ups.push(ProgressUpdate { point_id: s.point.id, fraction: *f, phase, strain: p.strain, max_strain: p.max_strain });
+            s.progress_dirty = false;
+        }
+    }
+    store.record_progress(&ups).await?;
+    Ok(())
+}
+
+async fn remove_finished_checkpoints(store: &Store, db: &Path, campaign: &str) {
+    let Ok(states) = store.point_states(campaign).await else { return };
+    for (key, (state, _)) in states {
+        if state == "done" {
+            let p = checkpoint_path(db, &key);
+            if p.exists() {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+    }
+}
+
+/// Whether stderr is a terminal (progress bars) or not (plain lines).
+pub fn stderr_is_tty() -> bool {
+    std::io::stderr().is_terminal()
+}

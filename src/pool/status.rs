@@ -1,0 +1,236 @@
+//! `sweep status` and `sweep plan` rendering.
+
+use super::coordinator::coords_label;
+use super::paths::checkpoint_path;
+use crate::campaign::Campaign;
+use crate::store::query::{CampaignSummary, FailedPoint, GridCell, RunningPoint};
+use crate::store::{Store, StoreError};
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write;
+use std::path::Path;
+
+/// Largest number of distinct values per axis drawn as a grid.
+const MAX_GRID: usize = 40;
+
+/// Everything `sweep status` shows about one campaign.
+#[derive(Debug, Serialize)]
+pub struct CampaignStatus {
+    #[serde(flatten)]
+    pub summary: CampaignSummary,
+    pub grid_axes: Vec<String>,
+    pub grid: Vec<GridCell>,
+    pub running: Vec<RunningPoint>,
+    pub failures: Vec<FailedPoint>,
+    pub attempts: BTreeMap<String, i64>,
+}
+
+/// Collects the status of every campaign (or of one).
+pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<CampaignStatus>, StoreError> {
+    let mut out = Vec::new();
+    for s in store.summaries(campaign).await? {
+        let axes: Vec<String> = s.axes.iter().take(2).cloned().collect();
+        let grid = match axes.first() {
+            Some(a) => store.grid(s.id, a, axes.get(1).map(String::as_str)).await?,
+            None => Vec::new(),
+        };
+        let running = store.running(s.id, 50).await?;
+        let failures = store.failed(s.id, 20).await?;
+        let attempts = store.attempt_classes(s.id).await?;
+        out.push(CampaignStatus { summary: s, grid_axes: axes, grid, running, failures, attempts });
+    }
+    Ok(out)
+}
+
+fn num(x: Option<f64>) -> String {
+    match x {
+        Some(v) => format!("{v}"),
+        None => "—".into(),
+    }
+}
+
+fn duration(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..=59 => format!("{s}s"),
+        60..=3599 => format!("{}m {}s", s / 60, s % 60),
+        _ => format!("{}h {}m", s / 3600, s % 3600 / 60),
+    }
+}
+
+/// Cell mark: ▶ running, ✗ failed or unstable, · pending, ~ not steady, ✓ steady.
+fn mark(cells: &[&GridCell]) -> char {
+    let has = |f: &dyn Fn(&GridCell) -> bool| cells.iter().any(|c| f(c));
+    if has(&|c| c.state == "running") {
+        '▶'
+    } else if has(&|c| c.state == "failed" || c.outcome.as_deref() == Some("unstable")) {
+        '✗'
+    } else if has(&|c| c.state == "pending" || c.state == "stale") {
+        '·'
+    } else if has(&|c| c.outcome.as_deref() == Some("not_steady")) {
+        '~'
+    } else {
+        '✓'
+    }
+}
+
+/// Human-readable status text.
+pub fn render(all: &[CampaignStatus]) -> String {
+    let mut o = String::new();
+    if all.is_empty() {
+        o.push_str("no campaigns in this store\n");
+    }
+    for c in all {
+        let s = &c.summary;
+        let total: i64 = s.states.values().sum();
+        let _ = writeln!(o, "campaign `{}` ({}, version {}): {} point(s)", s.name, s.path, s.version, total);
+        let states: Vec<String> = ["done", "running", "pending", "stale", "failed"]
+            .iter()
+            .filter_map(|k| s.states.get(*k).map(|n| (k, n)))
+            .map(|(k, n)| {
+                if *k == "done" && !s.outcomes.is_empty() {
+                    let oc: Vec<String> = s.outcomes.iter().map(|(o, n)| format!("{o} {n}")).collect();
+                    format!("{k} {n} ({})", oc.join(", "))
+                } else {
+                    format!("{k} {n}")
+                }
+            })
+            .collect();
+        let _ = write!(o, "  {}", states.join(" · "));
+        if s.not_in_file > 0 {
+            let _ = write!(o, " · {} not in the current file", s.not_in_file);
+        }
+        o.push('\n');
+        match (s.eta_seconds, s.mean_wall_seconds) {
+            (Some(eta), Some(mean)) if eta > 0.0 => {
+                let _ = writeln!(o, "  ETA {} ({} worker(s), {} per point)", duration(eta), s.workers, duration(mean));
+            }
+            _ => {}
+        }
+        render_grid(&mut o, c);
+        if !c.running.is_empty() {
+            let _ = writeln!(o, "  running:");
+            for r in &c.running {
+                let _ = writeln!(
+                    o,
+                    "    {}  {}  {}  strain {}/{}  {:.0}%  (attempt {}, pid {}, updated {})",
+                    &r.key[..r.key.len().min(12)],
+                    coords_label(&r.coords.to_string()),
+                    r.phase.as_deref().unwrap_or("starting"),
+                    r.strain.map(|x| format!("{x:.3}")).unwrap_or_else(|| "0".into()),
+                    num(r.max_strain),
+                    r.fraction.unwrap_or(0.0) * 100.0,
+                    r.attempts,
+                    r.worker_pid.map(|p| p.to_string()).unwrap_or_else(|| "?".into()),
+                    r.progress_at.as_deref().unwrap_or("—"),
+                );
+            }
+        }
+        if !c.failures.is_empty() {
+            let _ = writeln!(o, "  failures:");
+            for f in &c.failures {
+                let _ = writeln!(o, "    {}  {}  ({} attempt(s))", &f.key[..f.key.len().min(12)], coords_label(&f.coords.to_string()), f.attempts);
+                for l in f.last_error.as_deref().unwrap_or("").lines() {
+                    let _ = writeln!(o, "      | {l}");
+                }
+            }
+        }
+    }
+    o
+}
+
+fn render_grid(o: &mut String, c: &CampaignStatus) {
+    let Some(a_name) = c.grid_axes.first() else { return };
+    let a_vals: BTreeSet<_> = c.grid.iter().map(|g| OrdF(g.a)).collect();
+    let b_vals: BTreeSet<_> = c.grid.iter().map(|g| OrdF(g.b)).collect();
+    if a_vals.len() > MAX_GRID || b_vals.len() > MAX_GRID {
+        let _ = writeln!(o, "  (grid too large to draw: {} × {} values)", a_vals.len(), b_vals.len());
+        return;
+    }
+    let b_name = c.grid_axes.get(1).map(String::as_str).unwrap_or("");
+    let _ = writeln!(o, "  grid {a_name}{}  (✓ steady, ~ not_steady, ✗ failed/unstable, ▶ running, · pending)", if b_name.is_empty() { String::new() } else { format!(" × {b_name}") });
+    let width = a_vals.iter().map(|v| num(v.0).len()).max().unwrap_or(1).max(a_name.len());
+    let cols: Vec<String> = b_vals.iter().map(|v| num(v.0)).collect();
+    let _ = write!(o, "    {:>width$} ", if b_name.is_empty() { "" } else { b_name });
+    for cname in &cols {
+        let _ = write!(o, " {cname:>w$}", w = cname.len().max(1));
+    }
+    o.push('\n');
+    for a in &a_vals {
+        let _ = write!(o, "    {:>width$} ", num(a.0));
+        for (b, cname) in b_vals.iter().zip(&cols) {
+            let cells: Vec<&GridCell> = c.grid.iter().filter(|g| OrdF(g.a) == *a && OrdF(g.b) == *b).collect();
+            let m = if cells.is_empty() { ' ' } else { mark(&cells) };
+            let _ = write!(o, " {:>w$}", m, w = cname.len().max(1));
+        }
+        o.push('\n');
+    }
+}
+
+/// Total order on optional floats for grid axes (None first).
+#[derive(Clone, Copy, Debug)]
+struct OrdF(Option<f64>);
+impl PartialEq for OrdF {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for OrdF {}
+impl PartialOrd for OrdF {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for OrdF {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        match (self.0, o.0) {
+            (None, None) => std::cmp::Ordering::Equal,
+            (None, _) => std::cmp::Ordering::Less,
+            (_, None) => std::cmp::Ordering::Greater,
+            (Some(a), Some(b)) => a.total_cmp(&b),
+        }
+    }
+}
+
+/// One line of `sweep plan`.
+#[derive(Debug, Serialize)]
+pub struct PlanRow {
+    pub key: String,
+    pub replica: u32,
+    pub block: String,
+    /// `new`, `done`, `resumable`, `failed` or `invalid`.
+    pub status: String,
+    pub coords: BTreeMap<String, f64>,
+    pub attempts: u32,
+}
+
+/// Classifies every point of a campaign against the store at `db` (which is
+/// not created if missing).
+pub async fn plan(campaign: &Campaign, db: &Path) -> Result<Vec<PlanRow>, StoreError> {
+    let states = if db.exists() { Store::open_existing(db).await?.point_states(&campaign.name).await? } else { Default::default() };
+    Ok(campaign
+        .points
+        .iter()
+        .map(|p| {
+            let (state, attempts) = states.get(&p.key).cloned().unwrap_or_else(|| ("new".into(), 0));
+            let status = if p.params.validate().is_err() {
+                "invalid"
+            } else {
+                match state.as_str() {
+                    "done" => "done",
+                    "failed" => "failed",
+                    _ if attempts > 0 || checkpoint_path(db, &p.key).exists() => "resumable",
+                    _ => "new",
+                }
+            };
+            PlanRow {
+                key: p.key.clone(),
+                replica: p.replica,
+                block: p.block.clone(),
+                status: status.into(),
+                coords: p.coords.clone(),
+                attempts,
+            }
+        })
+        .collect())
+}
