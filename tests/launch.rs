@@ -2,7 +2,7 @@
 //! binary against a real SQLite file in a temporary directory, with faults
 //! injected through the worker's test hook `SWEEP_TEST_FAULT` (see
 //! `sweep::pool::protocol`). Campaigns are tiny (n = 50, lx = lz = 8,
-//! max_strain = 0.5) so the set runs in well under two minutes.
+//! max_strain = 0.3, E/(ηγ̇) = 1e4) so the set runs in well under two minutes.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_sweep");
 /// Step at which the pause / panic hooks fire: early in any tiny run.
 const FAULT_STEP: u64 = 20;
-/// Slows a tiny run to a few seconds (≈ chunks of 5 steps, 15 ms sleep each) without changing its result.
-const SLOW: &str = "sleep_ms_per_chunk:15,chunk_steps:5";
+/// Slows a tiny run to a few seconds (chunks of 10 steps, 10 ms sleep each) without changing its result.
+const SLOW: &str = "sleep_ms_per_chunk:10,chunk_steps:10";
 const TIMEOUT: Duration = Duration::from_secs(90);
 
 struct Env {
@@ -196,7 +196,7 @@ fn editing_a_campaign_adds_only_the_new_points_and_keeps_removed_ones() {
     let env = Env::new();
     let c = env.campaign("tiny.toml", &[("mu_m = [0.0, 0.4]", "mu_m = [0.0]")]);
     ok(&env.launch(&c, None));
-    let c = env.campaign("tiny.toml", &[("iv = [0.01, 0.1]", "iv = [0.01, 0.03]")]);
+    let c = env.campaign("tiny.toml", &[("iv = [0.1, 0.3]", "iv = [0.1, 0.2]")]);
     let plan = env.plan(&c);
     let count = |s: &str| plan.iter().filter(|p| p["status"] == s).count();
     assert_eq!((count("done"), count("new")), (1, 3), "{plan:?}");
@@ -232,6 +232,7 @@ fn worker_killed_with_sigkill_resumes_from_its_checkpoint_bit_for_bit() {
     assert!(err.contains("killed by SIGKILL") && err.contains("resuming from its checkpoint"), "{err}");
     let status = env.status();
     assert_eq!((attempts(&status, "killed"), attempts(&status, "ok")), (1, 1), "{status}");
+    assert_eq!(status[0]["restored_attempts"], 1, "the second attempt restored the checkpoint");
     assert_eq!(results(&env.export()), want, "resumed result equals the uninterrupted one exactly");
 }
 
@@ -341,7 +342,7 @@ fn coordinator_throughput() {
     let env = Env::new();
     let c = env.campaign(
         "tiny.toml",
-        &[("max_strain = 0.5", "max_strain = 0.01"), ("iv = [0.01, 0.1]", "iv = { logspace = [-4, 0, 50] }"), ("mu_m = [0.0, 0.4]", "mu_m = [0.0, 0.1, 0.2, 0.3]"), ("min_average_strain = 0.1", "min_average_strain = 0.0"), ("transient_window = 0.1", "transient_window = 0.01")],
+        &[("max_strain = 0.3", "max_strain = 0.01"), ("iv = [0.1, 0.3]", "iv = { logspace = [-1, 0, 50] }"), ("mu_m = [0.0, 0.4]", "mu_m = [0.0, 0.1, 0.2, 0.3]"), ("min_average_strain = 0.1", "min_average_strain = 0.0"), ("transient_window = 0.1", "transient_window = 0.01")],
     );
     let t = Instant::now();
     ok(&env.launch(&c, None));

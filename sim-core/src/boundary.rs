@@ -5,10 +5,12 @@
 //! §II D). In y they are fixed (imposed volume) or driven by the servo
 //! (imposed pressure, memo §4):
 //!
-//!   dH/dt = −γ̇ H (G e + G_I ∫e dγ),  e = clamp((P* − P̄)/P*, −1, 1),
+//!   dH/dt = −γ̇ H (G e + G_I ∫e dγ),  e = max((P* − P̄)/P*, −4),
 //!
 //! with P̄ an exponential moving average of the wall traction P_wall over a
-//! strain `servo_filter_strain`. Both plates move symmetrically.
+//! strain `servo_filter_strain`. Both plates move symmetrically. e ≤ 1 since
+//! P̄ ≥ 0; a tighter symmetric clamp would bias the mean pressure upwards,
+//! because pressure spikes are larger than dips.
 //!
 //! The boundary is an enum so that a fully periodic Lees–Edwards cell with a
 //! servo on its height can be added beside the plates.
@@ -110,7 +112,10 @@ impl Plates {
                 self.vx = 0.0;
                 let alpha = (dt / p.servo_filter_strain).min(1.0);
                 self.p_filtered += alpha * (self.p_wall - self.p_filtered);
-                if h <= target_gap || self.p_filtered >= p_stop {
+                // The pressure stop only counts near the target (h < 1.2 H_target):
+                // fast compression of a dilute packing makes transient lubrication
+                // pressure that says nothing about jamming.
+                if h <= target_gap || (h < 1.2 * target_gap && self.p_filtered >= p_stop) {
                     self.dh_dt = 0.0;
                     return true;
                 }
@@ -124,7 +129,7 @@ impl Plates {
                 self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
                 let alpha = (dt / p.servo_filter_strain).min(1.0);
                 self.p_filtered += alpha * (self.p_wall - self.p_filtered);
-                let e = ((p_target - self.p_filtered) / p_target).clamp(-1.0, 1.0);
+                let e = ((p_target - self.p_filtered) / p_target).max(-4.0);
                 self.integral = (self.integral + e * dt).clamp(-10.0, 10.0);
                 self.dh_dt = -h * (p.servo_gain * e + p.servo_integral * self.integral);
             }

@@ -78,7 +78,8 @@ pub struct Params {
     /// 0.1 measured to settle a 300-sphere cell within ~2 strain units without overshoot
     /// from I_v = 1e-3 to 1). Default 0.1.
     pub servo_gain: f64,
-    /// Integral gain of the servo, per unit strain. Default 0.01 (0.1·G).
+    /// Integral gain of the servo, per unit strain; removes the bias of the
+    /// proportional term on a skewed pressure signal. Default 0.05.
     pub servo_integral: f64,
     /// Strain constant of the exponential moving average of the wall pressure. Default 0.05.
     pub servo_filter_strain: f64,
@@ -125,7 +126,7 @@ impl Default for Params {
             dt_safety: 0.3,
             skin: 0.3,
             servo_gain: 0.1,
-            servo_integral: 0.01,
+            servo_integral: 0.05,
             servo_filter_strain: 0.05,
             bulk_margin: 3.0,
             target_rel_err: 0.02,

@@ -280,9 +280,14 @@ impl Simulation {
                 let phi: Vec<f64> = self.samples.iter().map(|s| s.phi).collect();
                 let flat = stats::windows_agree(&mu[n - 2 * w..n - w], &mu[n - w..], self.params.transient_tol)
                     && stats::windows_agree(&phi[n - 2 * w..n - w], &phi[n - w..], self.params.transient_tol);
-                let Boundary::Plates(plates) = &self.boundary;
+                // At imposed pressure the wall traction of the last window must be
+                // on target: within 5 %, or within twice its standard error.
                 let servo_ok = match self.params.iv {
-                    Some(iv) => ((plates.p_filtered * iv) - 1.0).abs() < 0.05,
+                    Some(iv) => {
+                        let pw: Vec<f64> = self.samples[n - w..].iter().map(|s| s.p_wall * iv).collect();
+                        let e = stats::estimate(&pw);
+                        (e.mean - 1.0).abs() <= 0.05f64.max(2.0 * e.sem)
+                    }
                     None => true,
                 };
                 if flat && servo_ok {

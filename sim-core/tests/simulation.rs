@@ -62,9 +62,12 @@ fn same_seed_same_bits_for_any_thread_count() {
     p.threads = 2;
     let mut c = Simulation::new(p).unwrap();
     for s in [&mut a, &mut b, &mut c] {
-        s.advance(6000);
+        while s.progress().phase == Phase::Preparing {
+            s.advance(1000);
+        }
+        s.advance(3000);
     }
-    assert_ne!(a.progress().phase, Phase::Preparing, "test should reach shear");
+    assert_eq!(a.progress().steps, c.progress().steps);
     assert_eq!(state_bits(&a), state_bits(&b));
     assert_eq!(state_bits(&a), state_bits(&c));
     assert_eq!(a.samples(), c.samples());
@@ -78,13 +81,20 @@ fn checkpoint_restore_continue_is_bit_identical() {
     let mut p = small(0.3);
     p.n = 120;
     let mut straight = Simulation::new(p.clone()).unwrap();
-    straight.advance(7000);
+    let mut prep = 0;
+    while straight.progress().phase == Phase::Preparing {
+        straight.advance(100);
+        prep += 100;
+    }
+    let total = prep + 3000;
+    straight.advance(3000);
     let mut first = Simulation::new(p).unwrap();
-    first.advance(4321);
+    first.advance(prep + 1234); // stop in the middle of shear
     let bytes = first.checkpoint();
     drop(first);
     let mut resumed = Simulation::restore(&bytes).unwrap();
-    resumed.advance(7000 - 4321);
+    resumed.advance(total - prep - 1234);
+    assert!(!straight.samples().is_empty());
     assert_eq!(straight.checkpoint(), resumed.checkpoint());
 }
 

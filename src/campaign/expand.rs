@@ -20,8 +20,7 @@ const MAX_RANGE_COUNT: i64 = 10_000;
 /// as written: `linspace = [0.1, 0.3, 3]` gives 0.2, not 0.20000000000000004.
 const RANGE_DIGITS: usize = 12;
 
-const TOP_KEYS: &str =
-    "version, name, description, max_attempts, checkpoint_minutes, replicas, [base], [[block]]";
+const TOP_KEYS: &str = "version, name, description, max_attempts, checkpoint_minutes, replicas, [base], [[block]]";
 const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a simulation parameter";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
@@ -163,9 +162,7 @@ fn round_sig(x: f64) -> f64 {
 }
 
 fn valid_name(s: &str) -> bool {
-    !s.is_empty()
-        && s.len() <= 64
-        && s.chars().all(|c| c.is_ascii_alphanumeric() || "_-.+".contains(c))
+    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || "_-.+".contains(c))
 }
 
 fn coords_text(settings: &[&Setting]) -> String {
@@ -219,7 +216,12 @@ impl<'a> Reader<'a> {
 
     fn syntax(&self, e: toml::de::Error) -> CampaignError {
         let (line, column) = line_col(self.text, e.span().map_or(0, |s| s.start));
-        CampaignError::Syntax { file: self.file.clone(), line, column, message: e.message().trim().to_owned() }
+        let mut message = e.message().trim().to_owned();
+        if message.contains("$__toml_private_datetime") {
+            // A date parsed fine but has no place in a campaign (no key takes one).
+            message = "a date or time is not a valid value in a campaign file".to_owned();
+        }
+        CampaignError::Syntax { file: self.file.clone(), line, column, message }
     }
 
     fn int_in(&self, key: &Key, v: &Raw, lo: i64, hi: i64) -> R<i64> {
@@ -365,7 +367,10 @@ impl<'a> Reader<'a> {
                 return Err(self.invalid(&form.span, &name, args, format!("unknown range{hint}: {AXIS_FORMS}")));
             }
         };
-        let shape = format!("`{} = [from, to, count]` with from, to numbers and count an integer in [1, {MAX_RANGE_COUNT}]", form.name);
+        let shape = format!(
+            "`{} = [from, to, count]` with from, to numbers and count an integer in [1, {MAX_RANGE_COUNT}]",
+            form.name
+        );
         let Raw::Array(items) = args else {
             return Err(self.invalid(&form.span, &name, args, format!("wrong type: expected {shape}")));
         };
@@ -403,7 +408,11 @@ impl<'a> Reader<'a> {
 
     fn axes_table(&self, key: &Key, v: &Raw) -> R<Vec<(Key, Vec<Setting>)>> {
         let Raw::Table(entries) = v else {
-            return Err(self.wrong_type(key, v, &format!("a table of axes, e.g. `[block.{}]` with `mu_m = [0, 0.5]`", key.name)));
+            return Err(self.wrong_type(
+                key,
+                v,
+                &format!("a table of axes, e.g. `[block.{}]` with `mu_m = [0, 0.5]`", key.name),
+            ));
         };
         if entries.is_empty() {
             return Err(self.invalid(&key.span, &key.name, v, format!("empty `{}`: give at least one axis", key.name)));
@@ -422,7 +431,11 @@ impl<'a> Reader<'a> {
             .iter()
             .map(|item| {
                 let Raw::Table(entries) = item else {
-                    return Err(self.wrong_type(key, item, "a table such as `{ iv = 0.01, mu_m = 0.4 }` for each point"));
+                    return Err(self.wrong_type(
+                        key,
+                        item,
+                        "a table such as `{ iv = 0.01, mu_m = 0.4 }` for each point",
+                    ));
                 };
                 if entries.is_empty() {
                     return Err(self.invalid(&key.span, "points", item, "a point needs at least one `key = value`"));
@@ -432,7 +445,12 @@ impl<'a> Reader<'a> {
                     .map(|(k, x)| {
                         let mut s = self.axis(k, x)?;
                         if s.len() != 1 {
-                            return Err(self.invalid(&k.span, &k.name, x, "a point gives one value per key; use `grid` or `zip` for lists"));
+                            return Err(self.invalid(
+                                &k.span,
+                                &k.name,
+                                x,
+                                "a point gives one value per key; use `grid` or `zip` for lists",
+                            ));
                         }
                         Ok(s.remove(0))
                     })
@@ -499,7 +517,9 @@ impl<'a> Reader<'a> {
                             claim(s, self)?;
                         }
                     }
-                    block.factors.push((0..n).map(|i| axes.iter().map(|(_, vals)| vals[i].clone()).collect()).collect());
+                    block
+                        .factors
+                        .push((0..n).map(|i| axes.iter().map(|(_, vals)| vals[i].clone()).collect()).collect());
                 }
                 "points" => {
                     let pts = self.points(k, x)?;
@@ -524,7 +544,12 @@ impl<'a> Reader<'a> {
         block.name = match name {
             Some(n) => n,
             None => {
-                return Err(self.invalid(&block.loc, "name", "(missing)", "every [[block]] needs a `name` (e.g. `name = \"main\"`)"))
+                return Err(self.invalid(
+                    &block.loc,
+                    "name",
+                    "(missing)",
+                    "every [[block]] needs a `name` (e.g. `name = \"main\"`)",
+                ))
             }
         };
         Ok(block)
@@ -578,7 +603,12 @@ impl<'a> Reader<'a> {
         };
         let name = match find("name") {
             None => {
-                return Err(self.invalid(&start, "name", "(missing)", "required: the campaign name, e.g. `name = \"paper\"`"))
+                return Err(self.invalid(
+                    &start,
+                    "name",
+                    "(missing)",
+                    "required: the campaign name, e.g. `name = \"paper\"`",
+                ))
             }
             Some((k, v)) => self.name(k, v)?,
         };
@@ -621,12 +651,18 @@ impl<'a> Reader<'a> {
                             &k.span,
                             "block",
                             v,
-                            format!("wrong type: found {}; write each block as `[[block]]` (an array of tables)", v.type_name()),
+                            format!(
+                                "wrong type: found {}; write each block as `[[block]]` (an array of tables)",
+                                v.type_name()
+                            ),
                         ))
                     }
                 },
                 other => {
-                    let mut allowed = format!("unknown key{}", suggestion(other, TOP_KEYS.split(", ").map(|s| s.trim_matches(['[', ']']))));
+                    let mut allowed = format!(
+                        "unknown key{}",
+                        suggestion(other, TOP_KEYS.split(", ").map(|s| s.trim_matches(['[', ']'])))
+                    );
                     if self.params.iter().any(|p| p == other) {
                         allowed.push_str("; simulation parameters go in [base] or in a [[block]]");
                     }
@@ -651,7 +687,11 @@ impl<'a> Reader<'a> {
                     &block.loc,
                     "name",
                     format!("{:?}", block.name),
-                    format!("block names must be unique: `{}` is already used at line {}", prev.name, self.line(&prev.loc)),
+                    format!(
+                        "block names must be unique: `{}` is already used at line {}",
+                        prev.name,
+                        self.line(&prev.loc)
+                    ),
                 ));
             }
             blocks.push(block);
@@ -700,7 +740,13 @@ impl<'a> Reader<'a> {
                         format!(" (block `{}`, point {})", block.name, coords_text(combo))
                     };
                     let mut params: Params = serde_json::from_value(serde_json::Value::Object(json)).map_err(|e| {
-                        self.invalid_in(&loc, "params", "?", format!("cannot build the parameters: {e}"), context.clone())
+                        self.invalid_in(
+                            &loc,
+                            "params",
+                            "?",
+                            format!("cannot build the parameters: {e}"),
+                            context.clone(),
+                        )
                     })?;
                     if let Err(e) = params.validate() {
                         return Err(self.param_error(e, &from, block, context));
@@ -712,7 +758,14 @@ impl<'a> Reader<'a> {
                         let what = if p.coords.is_empty() {
                             String::new()
                         } else {
-                            format!(" ({})", p.coords.iter().map(|(k, v)| format!("{k} = {}", display_f64(*v))).collect::<Vec<_>>().join(", "))
+                            format!(
+                                " ({})",
+                                p.coords
+                                    .iter()
+                                    .map(|(k, v)| format!("{k} = {}", display_f64(*v)))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )
                         };
                         let last = combo.last().map_or("block", |s| s.key.as_str());
                         return Err(self.invalid_in(

@@ -42,9 +42,7 @@ pub(crate) fn display_f64(x: f64) -> String {
 /// `name=value` lines, each ending in `\n`; `seed`, `threads` and `None` fields omitted.
 pub fn canonical_text(params: &Params) -> String {
     let value = serde_json::to_value(params).expect("Params serializes to a JSON object");
-    let serde_json::Value::Object(map) = value else {
-        unreachable!("Params serializes to a JSON object")
-    };
+    let serde_json::Value::Object(map) = value else { unreachable!("Params serializes to a JSON object") };
     let mut fields: Vec<(String, String)> = map
         .into_iter()
         .filter(|(k, _)| !NOT_IN_KEY.contains(&k.as_str()))
@@ -115,10 +113,27 @@ mod tests {
         Params { iv: Some(1e-2), ..Params::default() }
     }
 
-    /// Golden: the canonical text of the defaults with `iv = 0.01`. If this
-    /// fails, either `Params` gained or lost a field or changed a default (then
-    /// every key changes: update the golden string knowingly), or the text
-    /// rules broke (a bug: stored results would no longer be found).
+    /// Every field given explicitly (through serde, so that a new `Params`
+    /// field shows up as a failing golden string rather than a compile error),
+    /// so that changes of the defaults do not move the golden text.
+    fn golden_params() -> Params {
+        serde_json::from_value(serde_json::json!({
+            "n": 5000, "lx": 30.0, "lz": 30.0, "polydispersity": 0.05,
+            "iv": 0.01, "mu_m": 0.4, "roughness": 0.02, "e_over_eta_gd": 1e6,
+            "ks_over_kn": 0.3, "keps": 1.0, "stokes": 1e-2, "lub_cutoff": 1.0,
+            "theta": 1.0, "dt_safety": 0.3, "skin": 0.3, "servo_gain": 0.02,
+            "servo_integral": 0.002, "servo_filter_strain": 0.05, "bulk_margin": 3.0,
+            "target_rel_err": 0.02, "transient_window": 1.0, "transient_tol": 0.01,
+            "min_average_strain": 5.0, "max_strain": 30.0, "sample_strain": 0.01,
+            "seed": 1, "threads": 1
+        }))
+        .expect("the golden parameters are valid Params")
+    }
+
+    /// Golden: the canonical text of fixed parameters. If this fails, either
+    /// `Params` gained or lost a field (then every key changes: update the golden
+    /// string and key knowingly), or the text rules broke (a bug: stored results
+    /// would no longer be found).
     #[test]
     fn canonical_text_is_stable() {
         let golden = "\
@@ -148,16 +163,16 @@ theta=1.0
 transient_tol=0.01
 transient_window=1.0
 ";
-        assert_eq!(canonical_text(&base()), golden);
+        assert_eq!(canonical_text(&golden_params()), golden);
     }
 
     /// Golden: the key of that point, replica 0, under model version "1".
     #[test]
     fn point_key_is_stable() {
-        let text = canonical_text(&base());
+        let text = canonical_text(&golden_params());
         assert_eq!(key_of(&text, 0, "1"), GOLDEN_KEY);
         assert_eq!(seed_from_key(GOLDEN_KEY), GOLDEN_SEED);
-        assert_eq!(point_key(&base(), 0), key_of(&text, 0, sim_core::MODEL_VERSION));
+        assert_eq!(point_key(&golden_params(), 0), key_of(&text, 0, sim_core::MODEL_VERSION));
         assert_ne!(key_of(&text, 0, "2"), GOLDEN_KEY);
     }
     // Computed independently: `sha256(golden text + "replica=0\nmodel_version=1\n")`
@@ -218,8 +233,7 @@ transient_window=1.0
     #[test]
     fn seeds_differ_per_replica() {
         let p = base();
-        let seeds: std::collections::BTreeSet<u64> =
-            (0..100).map(|r| seed_from_key(&point_key(&p, r))).collect();
+        let seeds: std::collections::BTreeSet<u64> = (0..100).map(|r| seed_from_key(&point_key(&p, r))).collect();
         assert_eq!(seeds.len(), 100);
     }
 }

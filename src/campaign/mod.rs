@@ -95,6 +95,11 @@
 //! its seed is derived from that key ([`seed_from_key`]). Keys do not depend on
 //! key order, number spelling, `threads`, or the block a point is in.
 
+// A `CampaignError` carries the whole message (file, key, value, rule, context):
+// it is built at most once per load and reported to the user, so its size does
+// not matter and boxing it would only make it harder to match on.
+#![allow(clippy::result_large_err)]
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -166,8 +171,7 @@ impl Point {
 
 /// Reads, checks and expands the campaign file at `path`.
 pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| CampaignError::Io { path: path.to_owned(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io { path: path.to_owned(), source })?;
     parse(&text, path)
 }
 

@@ -176,7 +176,9 @@ fn both_iv_and_phi_names_the_later_key() {
 fn an_axis_given_twice_is_refused() {
     let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.iv = [1]\nzip.iv = [2]\n"));
     assert_eq!(invalid(&e).0, 6);
-    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.mu_m = [1]\npoints = [{{ iv = 1 }}, {{ iv = 2, mu_m = 3 }}]\n"));
+    let e = fail(&format!(
+        "{HEAD}[[block]]\nname = \"a\"\ngrid.mu_m = [1]\npoints = [{{ iv = 1 }}, {{ iv = 2, mu_m = 3 }}]\n"
+    ));
     assert_eq!(invalid(&e).1, "mu_m");
 }
 
@@ -213,7 +215,8 @@ fn syntax_errors_have_a_line() {
 
 #[test]
 fn duplicate_points_across_blocks() {
-    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.iv = [0.1, 1]\n[[block]]\nname = \"b\"\ngrid.iv = [1e0]\n"));
+    let e =
+        fail(&format!("{HEAD}[[block]]\nname = \"a\"\ngrid.iv = [0.1, 1]\n[[block]]\nname = \"b\"\ngrid.iv = [1e0]\n"));
     let (line, key, allowed) = invalid(&e);
     assert_eq!((line, key), (8, "iv"));
     assert!(allowed.contains("block `a`") && allowed.contains("line 5"), "{allowed}");
@@ -231,5 +234,24 @@ fn block_names_are_required_and_unique() {
 fn dates_are_a_wrong_type_not_a_crash() {
     let e = fail(&format!("{HEAD}[base]\nmu_m = 1979-05-27\n[[block]]\nname = \"a\"\niv = 1\n"));
     assert_eq!(e.line(), Some(4), "{e}");
-    println!("{e}");
+    assert!(e.to_string().contains("a date or time is not a valid value"), "{e}");
+}
+
+/// The example at the top of `mod.rs` is a valid campaign.
+#[test]
+fn documented_example_parses() {
+    let src = include_str!("mod.rs");
+    let start = src.find("//! ```toml\n").expect("example start") + "//! ```toml\n".len();
+    let end = start + src[start..].find("//! ```\n").expect("example end");
+    let text: String = src[start..end]
+        .lines()
+        .map(|l| l.strip_prefix("//! ").or_else(|| l.strip_prefix("//!")).unwrap_or(l))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let c = p(&text);
+    assert_eq!(c.name, "paper");
+    assert_eq!(c.points.len(), 110 + 15 + 18 + 2);
+    let paired: Vec<_> = c.points.iter().filter(|p| p.block == "paired").collect();
+    assert_eq!(paired[0].params.max_strain, 60.0);
+    assert_eq!(paired.iter().filter(|p| p.replica == 2).count(), 6);
 }

@@ -204,10 +204,11 @@ mod tests {
             }
         }
         // Gallier corrected: μ_h/I_v → 1 + [η]φ (Einstein) at dilute φ, i.e. > 1.
-        let iv = 1e4;
+        let iv = 1e8;
         let g = Correlation::Gallier;
         let ratio = g.mu_h(iv) / iv;
-        assert!((ratio - (1.0 + 2.4 * g.phi(iv))).abs() < 1e-3, "{ratio}");
+        let phi = g.phi(iv);
+        assert!(((ratio - 1.0) / phi - 2.4).abs() < 0.01, "{ratio} {phi}");
         // LG as printed: contact term ≈ 0.3 + 0.585/0.158 ≈ 4.0 at φ → 0 (memo §6.4).
         assert!((Correlation::LecampionGaragash.mu_c(1e8) - (0.3 + 0.585 / 0.158)).abs() < 0.01);
     }

@@ -258,3 +258,35 @@ pub fn render_table(an: &Analysis) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_store_roundtrip_saves_every_fit_with_its_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("s.db");
+        tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap().block_on(async {
+            crate::store::Store::open(&db).await.unwrap().close().await;
+        });
+        let rows = synthetic::rows(&synthetic::SynthSpec::paper_default());
+        let an = analyse(&rows, &FitOptions::default(), None);
+        let ids = store_io::save(&db, &an).unwrap();
+        assert_eq!(ids.len(), an.all_fits().len());
+        assert!(ids.windows(2).all(|w| w[1] > w[0]));
+        assert!(store_io::load(&db, None).unwrap().is_empty());
+        let j: serde_json::Value = serde_json::from_str(&store_io::fit_json(&an, an.all_fits()[0]).unwrap()).unwrap();
+        assert_eq!(j["provenance"]["git_revision"], crate::GIT_REVISION);
+        assert!(!j["fit"]["row_keys"].as_array().unwrap().is_empty());
+    }
+
+    #[test]
+    fn fit_table_shows_ours_beside_the_paper() {
+        let rows = synthetic::rows(&synthetic::SynthSpec::paper_default());
+        let t = render_table(&analyse(&rows, &FitOptions::default(), None));
+        assert!(t.contains("paper  0.6301") && t.contains("mu_star") && t.contains("eq14_contact"), "{t}");
+        let t = render_table(&analyse(&[], &FitOptions::default(), None));
+        assert!(t.contains("skipped: no rows at all"), "{t}");
+    }
+}

@@ -105,6 +105,7 @@ struct Slot {
     point: QueuedPoint,
     params: sim_core::Params,
     attempt_id: i64,
+    restored: bool,
     pid: Option<u32>,
     started: Instant,
     _stdin: Option<ChildStdin>,
@@ -246,6 +247,7 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                             point,
                             params,
                             attempt_id,
+                            restored,
                             pid,
                             started: Instant::now(),
                             _stdin: Some(stdin),
@@ -442,7 +444,13 @@ async fn handle_event(
                     s.progress = Some((progress, fraction));
                     s.progress_dirty = true;
                 }
-                Msg::Hello { .. } | Msg::Checkpoint { .. } => {}
+                Msg::Hello { restored, .. } => {
+                    if restored != s.restored {
+                        s.restored = restored;
+                        store.set_attempt_restored(s.attempt_id, restored).await?;
+                    }
+                }
+                Msg::Checkpoint { .. } => {}
                 Msg::Result { result } => {
                     let secs = s.started.elapsed().as_secs_f64();
                     let nr = NewResult {
@@ -520,8 +528,7 @@ async fn handle_event(
                     };
                     end.counts_as_failure = true;
                     let failures = s.point.failures + 1;
-                    let last_lines: Vec<&str> = tail.lines().rev().take(5).collect::<Vec<_>>().into_iter().rev().collect();
-                    end.last_error = Some(format!("{}; attempt {failures}/{max_attempts}\n{}", end.detail, last_lines.join("\n")));
+                    end.last_error = Some(format!("{}; attempt {failures}/{max_attempts}\n{}", end.detail, error_lines(&tail)));
                     end.next_state = if failures >= max_attempts { "failed" } else { "pending" };
                 }
             }
@@ -551,6 +558,16 @@ async fn handle_event(
         }
     }
     Ok(())
+}
+
+/// The lines of a worker's stderr worth showing: a panic's message if there is
+/// one (backtraces bury it), else the last five lines.
+fn error_lines(tail: &str) -> String {
+    let lines: Vec<&str> = tail.lines().collect();
+    if let Some(i) = lines.iter().position(|l| l.contains("panicked at")) {
+        return lines[i..(i + 2).min(lines.len())].join("\n");
+    }
+    lines[lines.len().saturating_sub(5)..].join("\n")
 }
 
 async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Result<()> {

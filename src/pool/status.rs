@@ -22,7 +22,10 @@ pub struct CampaignStatus {
     pub grid: Vec<GridCell>,
     pub running: Vec<RunningPoint>,
     pub failures: Vec<FailedPoint>,
+    /// Attempts by exit class (`running` for open ones).
     pub attempts: BTreeMap<String, i64>,
+    /// Attempts that resumed from a checkpoint.
+    pub restored_attempts: i64,
 }
 
 /// Collects the status of every campaign (or of one).
@@ -37,7 +40,8 @@ pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<Campai
         let running = store.running(s.id, 50).await?;
         let failures = store.failed(s.id, 20).await?;
         let attempts = store.attempt_classes(s.id).await?;
-        out.push(CampaignStatus { summary: s, grid_axes: axes, grid, running, failures, attempts });
+        let restored_attempts = store.restored_attempts(s.id).await?;
+        out.push(CampaignStatus { summary: s, grid_axes: axes, grid, running, failures, attempts, restored_attempts });
     }
     Ok(out)
 }

@@ -344,7 +344,7 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             xrange: iv_range,
             yrange: None,
             series: s,
-            legend: SeriesLabelPosition::UpperLeft,
+            legend: SeriesLabelPosition::LowerRight,
         });
     }
 

@@ -352,6 +352,19 @@ impl Store {
         Ok(id)
     }
 
+    /// Corrects an attempt's `restored` flag from the worker's `hello` (the
+    /// worker may have found its checkpoint unusable and started afresh).
+    pub async fn set_attempt_restored(&self, attempt_id: i64, restored: bool) -> Result<(), StoreError> {
+        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
+        sqlx::query("UPDATE attempts SET restored = ? WHERE id = ?")
+            .bind(i64::from(restored))
+            .bind(attempt_id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
     /// Writes the progress of running points (one transaction for all).
     pub async fn record_progress(&self, updates: &[ProgressUpdate]) -> Result<(), StoreError> {
         if updates.is_empty() {

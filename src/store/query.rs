@@ -211,6 +211,16 @@ impl Store {
             .collect()
     }
 
+    /// Attempts of a campaign that resumed from a checkpoint.
+    pub async fn restored_attempts(&self, campaign_id: i64) -> Result<i64, StoreError> {
+        Ok(sqlx::query_scalar(
+            "SELECT COUNT(*) FROM attempts a JOIN points p ON p.id = a.point_id WHERE p.campaign_id = ? AND a.restored = 1",
+        )
+        .bind(campaign_id)
+        .fetch_one(self.pool())
+        .await?)
+    }
+
     /// Exit classes of the attempts of a campaign, counted (for tests and `status --json`).
     pub async fn attempt_classes(&self, campaign_id: i64) -> Result<BTreeMap<String, i64>, StoreError> {
         let rows = sqlx::query(

@@ -191,12 +191,8 @@ pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawP
     // Pair parameters.
     let a = 0.5 * (r1 + r2);
     let kn = p.e_modulus * 2.0 * r1 * r2 / (r1 + r2);
-    let film = normal::FilmLaw {
-        k: kn,
-        k_eps: p.keps * kn,
-        eps: p.eps,
-        nu: 1.5 * std::f64::consts::PI * p.eta * a * a,
-    };
+    let film =
+        normal::FilmLaw { k: kn, k_eps: p.keps * kn, eps: p.eps, nu: 1.5 * std::f64::consts::PI * p.eta * a * a };
 
     // Normal: film gap, then the split of the normal force.
     let mut theta = p.theta;

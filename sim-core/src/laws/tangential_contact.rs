@@ -35,7 +35,14 @@ pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
     };
     // Twist about n (r ⊥ n): r cos φ + (n × r) sin φ.
     if twist != 0.0 {
-        let (s, co) = twist.sin_cos();
+        // Per-step twists are tiny (dt·ω ~ 1e-5): Taylor terms to O(φ⁴) are exact
+        // to rounding there and avoid sin_cos in the hot loop.
+        let (s, co) = if twist.abs() < 1e-3 {
+            let t2 = twist * twist;
+            (twist * (1.0 - t2 / 6.0), 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0))
+        } else {
+            twist.sin_cos()
+        };
         r = r * co + n.cross(&r) * s;
     }
     r -= n * n.dot(&r);
