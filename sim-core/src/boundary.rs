@@ -130,7 +130,12 @@ impl Plates {
                 let alpha = (dt / p.servo_filter_strain).min(1.0);
                 self.p_filtered += alpha * (self.p_wall - self.p_filtered);
                 let e = ((p_target - self.p_filtered) / p_target).max(-4.0);
-                self.integral = (self.integral + e * dt).clamp(-10.0, 10.0);
+                // Anti-windup: integrate only near the target, and cap the integral
+                // action at 2 % of H per unit strain (it only removes a bias).
+                if e.abs() < 0.2 {
+                    let cap = if p.servo_integral > 0.0 { 0.02 / p.servo_integral } else { 0.0 };
+                    self.integral = (self.integral + e * dt).clamp(-cap, cap);
+                }
                 self.dh_dt = -h * (p.servo_gain * e + p.servo_integral * self.integral);
             }
         }

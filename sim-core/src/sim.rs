@@ -278,8 +278,8 @@ impl Simulation {
             Phase::Transient if n >= 2 * w => {
                 let mu: Vec<f64> = self.samples.iter().map(|s| s.tau_total() / s.p_total()).collect();
                 let phi: Vec<f64> = self.samples.iter().map(|s| s.phi).collect();
-                let flat = stats::windows_agree(&mu[n - 2 * w..n - w], &mu[n - w..], self.params.transient_tol)
-                    && stats::windows_agree(&phi[n - 2 * w..n - w], &phi[n - w..], self.params.transient_tol);
+                let tol = self.params.transient_tol;
+                let flat = stats::windows_agree(&mu[w..], w, tol) && stats::windows_agree(&phi[w..], w, tol);
                 // At imposed pressure the wall traction of the last window must be
                 // on target: within 5 %, or within twice its standard error.
                 let servo_ok = match self.params.iv {

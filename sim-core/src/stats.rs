@@ -61,20 +61,27 @@ pub fn ratio_of_sums(a: &[&[f64]], b: &[f64]) -> Estimate {
     ratio(&s, b)
 }
 
-/// The end-of-transient test: the means of the last two windows of every
-/// watched series differ by less than `tol` relative, or by less than twice
-/// their combined standard error (a drift the noise cannot resolve). Small
+/// The end-of-transient test on a series `x` (the first window after the
+/// start of shear already dropped): the means of its last two windows of `w`
+/// samples differ by less than `tol` relative, or by less than twice the
+/// standard error of a difference of two window means. That error comes from
+/// blocking the whole series and scaling to one window (σ_w = SE_all·√(n/w)):
+/// a single window is too short to estimate its own correlation time. Small
 /// systems fluctuate by more than 1 % per unit strain, so the pure relative
 /// test of the memo would never end; the statistical clause keeps it honest.
-pub fn windows_agree(prev: &[f64], last: &[f64], tol: f64) -> bool {
-    let (a, b) = (estimate(prev), estimate(last));
-    let diff = (a.mean - b.mean).abs();
-    let scale = 0.5 * (a.mean.abs() + b.mean.abs());
+pub fn windows_agree(x: &[f64], w: usize, tol: f64) -> bool {
+    let n = x.len();
+    if n < 2 * w || w == 0 {
+        return false;
+    }
+    let (a, b) = (mean(&x[n - 2 * w..n - w]), mean(&x[n - w..]));
+    let diff = (a - b).abs();
     if !diff.is_finite() {
         return false;
     }
-    let se = (a.sem.powi(2) + b.sem.powi(2)).sqrt();
-    diff <= tol * scale || (se.is_finite() && diff <= 2.0 * se)
+    let scale = 0.5 * (a.abs() + b.abs());
+    let se_w = block_sem(x) * (n as f64 / w as f64).sqrt();
+    diff <= tol * scale || (se_w.is_finite() && diff <= 2.0 * std::f64::consts::SQRT_2 * se_w)
 }
 
 #[cfg(test)]
@@ -120,10 +127,15 @@ mod tests {
     #[test]
     fn drifting_windows_disagree_and_flat_ones_agree() {
         let mut r = Rng::new(9);
-        let flat1: Vec<f64> = (0..100).map(|_| 1.0 + 0.01 * r.normal()).collect();
-        let flat2: Vec<f64> = (0..100).map(|_| 1.0 + 0.01 * r.normal()).collect();
-        let up: Vec<f64> = (0..100).map(|_| 1.1 + 0.01 * r.normal()).collect();
-        assert!(windows_agree(&flat1, &flat2, 0.01));
-        assert!(!windows_agree(&flat1, &up, 0.01));
+        let flat: Vec<f64> = (0..400).map(|_| 1.0 + 0.01 * r.normal()).collect();
+        let mut step = flat.clone();
+        for v in &mut step[300..] {
+            *v += 0.1;
+        }
+        assert!(windows_agree(&flat, 100, 0.001));
+        assert!(!windows_agree(&step, 100, 0.01));
+        // Noisy but flat: the statistical clause accepts it even with a tiny tolerance.
+        let noisy: Vec<f64> = (0..400).map(|_| 1.0 + 0.3 * r.normal()).collect();
+        assert!(windows_agree(&noisy, 100, 1e-4));
     }
 }

@@ -10,7 +10,10 @@ use std::collections::BTreeMap;
 fn golden_case() -> BTreeMap<String, f64> {
     let p = Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, ..Params::default() };
     let mut sim = Simulation::new(p).unwrap();
-    sim.advance(8000);
+    while sim.progress().phase == sim_core::Phase::Preparing {
+        sim.advance(500);
+    }
+    sim.advance(3000);
     let parts = sim.particles();
     let n = sim.params().n;
     let mut m = BTreeMap::new();

@@ -5,18 +5,21 @@
 use sim_core::outcome::names;
 use sim_core::{Outcome, Params, Phase, Simulation};
 
-/// A small, fast system: 200 spheres in an 8a × 8a cell, soft enough
-/// (E/(ηγ̇) = 1e5, E/P_p = 1e4 at I_v = 0.1) for a larger time step.
+/// A small, fast system: 400 spheres in a 10a × 10a cell, soft enough
+/// (E/(ηγ̇) = 3e4, E/P_p = 3e3 at I_v = 0.1) and heavy enough (St = 0.02)
+/// for a large time step; 2 % transient tolerance for its large fluctuations.
 fn small(iv: f64) -> Params {
     Params {
-        n: 200,
-        lx: 8.0,
-        lz: 8.0,
+        n: 400,
+        lx: 10.0,
+        lz: 10.0,
         iv: Some(iv),
-        e_over_eta_gd: 1e5,
+        e_over_eta_gd: 3e4,
+        stokes: 0.02,
         target_rel_err: 0.05,
+        transient_tol: 0.02,
         min_average_strain: 3.0,
-        max_strain: 14.0,
+        max_strain: 16.0,
         seed: 7,
         ..Params::default()
     }

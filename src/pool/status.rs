@@ -48,8 +48,27 @@ pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<Campai
 
 fn num(x: Option<f64>) -> String {
     match x {
-        Some(v) => format!("{v}"),
+        Some(v) => short_num(v),
         None => "—".into(),
+    }
+}
+
+/// A number in at most 4 significant digits (`0.0001778`, `0.3`, `1.2e-7`).
+fn short_num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if (-4..6).contains(&mag) {
+        let decimals = (3 - mag).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{v:.3e}")
     }
 }
 
@@ -193,6 +212,20 @@ impl Ord for OrdF {
             (_, None) => std::cmp::Ordering::Greater,
             (Some(a), Some(b)) => a.total_cmp(&b),
         }
+    }
+}
+
+/// One line of `sweep plan`.
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn axis_values_are_short() {
+        use super::short_num;
+        assert_eq!(short_num(0.30000000000000004), "0.3");
+        assert_eq!(short_num(0.00017782794100389227), "0.0001778");
+        assert_eq!(short_num(5.623413251903491), "5.623");
+        assert_eq!(short_num(1000.0), "1000");
+        assert_eq!(short_num(1e-7), "1.000e-7");
     }
 }
 
