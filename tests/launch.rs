@@ -348,5 +348,48 @@ fn coordinator_throughput() {
     ok(&env.launch(&c, None));
     let dt = t.elapsed().as_secs_f64();
     let n = state(&env.status(), "done");
+    let export = env.export();
+    let worker_seconds: f64 = export["rows"].as_array().unwrap().iter().map(|r| r["wall_seconds"].as_f64().unwrap()).sum();
     eprintln!("coordinator: {n} trivial points in {dt:.2} s with -j 2 = {:.1} points/s", n as f64 / dt);
+    eprintln!(
+        "workers busy {worker_seconds:.2} s in all (process start to result line); coordinator overhead ≈ {:.1} ms per point",
+        (dt - worker_seconds / 2.0) / n as f64 * 1e3
+    );
+}
+
+/// Runs `sweep worker` directly with one job line; returns (exit code, protocol lines).
+fn run_worker(dir: &Path, job: &Value) -> (Option<i32>, Vec<Value>) {
+    use std::io::Write;
+    let mut child = Command::new(BIN)
+        .args(["worker", "--checkpoint-seconds", "0.1", "--checkpoint"])
+        .arg(dir.join("w.ckpt"))
+        .env_remove("SWEEP_TEST_FAULT")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn worker");
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "{job}").unwrap();
+    // Keep stdin open until the worker is done: closing it would ask for a checkpoint-and-exit.
+    let out = child.wait_with_output().expect("worker output");
+    drop(stdin);
+    let lines = String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    (out.status.code(), lines)
+}
+
+#[test]
+fn worker_protocol_reports_results_and_rejects_invalid_params_without_retry() {
+    let env = Env::new();
+    let params = serde_json::json!({"n": 50, "lx": 8, "lz": 8, "iv": 0.3, "mu_m": 0.4, "max_strain": 0.05,
+        "e_over_eta_gd": 1e4, "min_average_strain": 0.0, "transient_window": 0.01, "sample_strain": 0.01, "seed": 7});
+    let (code, lines) = run_worker(env.dir.path(), &serde_json::json!({"key": "k", "params": params}));
+    assert_eq!(code, Some(0), "{lines:?}");
+    assert_eq!(lines.first().map(|l| l["type"].clone()), Some("hello".into()));
+    assert_eq!(lines.last().map(|l| l["type"].clone()), Some("result".into()), "{lines:?}");
+
+    let bad = serde_json::json!({"n": 50, "lx": 8, "lz": 8, "phi": 0.9});
+    let (code, lines) = run_worker(env.dir.path(), &serde_json::json!({"key": "k2", "params": bad}));
+    assert_eq!(code, Some(4));
+    assert_eq!(lines.last().map(|l| l["type"].clone()), Some("invalid".into()), "{lines:?}");
 }

@@ -35,7 +35,12 @@ pub enum Drive {
 /// Strain rate of the preparation's compression, |dH/dt|/H, in units of γ̇.
 /// Fast enough to cost less than one unit of shear, slow enough that the
 /// lubrication stresses it creates stay far below the contact stiffness.
-pub const COMPRESSION_RATE: f64 = 2.0;
+pub const COMPRESSION_RATE: f64 = 1.0;
+
+/// The compression slows down as the wall pressure approaches E/1000 (in
+/// η γ̇): a contact then carries ~4 P a² ≈ k_n ε/5, a fraction of the roughness
+/// as overlap. rate_eff = rate / (1 + P̄ / (E/1000)).
+pub const COMPRESSION_PRESSURE_SCALE: f64 = 1e-3;
 
 /// State of the rough-plate boundary (plain data, checkpointed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -119,7 +124,8 @@ impl Plates {
                     self.dh_dt = 0.0;
                     return true;
                 }
-                self.dh_dt = -(rate * h).min((h - target_gap) / dt);
+                let slow = 1.0 + self.p_filtered.max(0.0) / (COMPRESSION_PRESSURE_SCALE * p.stiffness());
+                self.dh_dt = -(rate * h / slow).min((h - target_gap) / dt);
             }
             Drive::FixedGap => {
                 self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);

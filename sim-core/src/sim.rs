@@ -242,7 +242,17 @@ impl Simulation {
             return Some(format!("non-finite force at step {}", self.steps));
         }
         if ps.min_gap < -0.2 {
-            return Some(format!("runaway overlap {:.3}a at step {} (stiffness too low for the load?)", -ps.min_gap, self.steps));
+            let (i, j) = ps.min_pair;
+            let kind = |k: u32| format!("{:?}", self.parts.kind[k as usize]).to_lowercase();
+            return Some(format!(
+                "runaway overlap {:.3}a between spheres {i} ({}) and {j} ({}) at step {}, {:?} phase, nominal φ {:.3} (stiffness too low for the load?)",
+                -ps.min_gap,
+                kind(i),
+                kind(j),
+                self.steps,
+                self.phase,
+                self.nominal_phi()
+            ));
         }
         if self.steps % 64 == 0 {
             let (lo, hi) = (self.cell.y_bottom - 1.0, self.cell.y_top + 1.0);
@@ -409,6 +419,12 @@ impl Simulation {
     /// Per-stage wall-clock timings since construction (or restore).
     pub fn timings(&self) -> StageTimings {
         StageTimings { stages: STAGES.iter().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect() }
+    }
+
+    /// Instantaneous and filtered wall pressure (units η γ̇).
+    pub fn wall_pressure(&self) -> (f64, f64) {
+        let Boundary::Plates(p) = &self.boundary;
+        (p.p_wall, p.p_filtered)
     }
 
     /// Number of neighbour-list builds so far.

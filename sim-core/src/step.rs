@@ -42,6 +42,8 @@ impl Timers {
 pub struct PairStats {
     /// Smallest geometric gap seen (negative: overlap), units of a.
     pub min_gap: f64,
+    /// The pair with the smallest gap.
+    pub min_pair: (u32, u32),
     /// A force or torque was not finite.
     pub non_finite: bool,
 }
@@ -83,7 +85,7 @@ pub fn pair_forces(
     for t in parts.torque.iter_mut() {
         *t = V3::zeros();
     }
-    let mut stats = PairStats { min_gap: f64::INFINITY, non_finite: false };
+    let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false };
     let mut apply = |parts: &mut Particles, pair: &Pair, r: &(PairForces, V3, f64)| {
         let (f, d, gap) = r;
         let (i, j) = (pair.i as usize, pair.j as usize);
@@ -92,7 +94,10 @@ pub fn pair_forces(
         parts.force[j] -= tot;
         parts.torque[i] += f.t1;
         parts.torque[j] += f.t2;
-        stats.min_gap = stats.min_gap.min(*gap);
+        if *gap < stats.min_gap {
+            stats.min_gap = *gap;
+            stats.min_pair = (pair.i, pair.j);
+        }
         if let Some((slab, acc)) = sampling.as_mut() {
             let yi = parts.pos[i].y;
             let w = slab.fraction(yi, yi + d.y);

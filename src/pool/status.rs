@@ -215,7 +215,6 @@ impl Ord for OrdF {
     }
 }
 
-/// One line of `sweep plan`.
 #[cfg(test)]
 mod tests {
     #[test]
