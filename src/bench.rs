@@ -1,7 +1,9 @@
 //! `sweep bench`: throughput of the simulation on fixed reference systems.
 //!
-//! For each N: a paper-like cell (30a × 30a, plates, imposed volume φ = 0.5,
-//! μ_m = 0.4, ϵ = 0.02, E/(ηγ̇) = 1e6, St = 1e-2) is prepared (not timed), then
+//! For each N: a cell of the paper's shape scaled to N (L_x = L_z = 30a at
+//! N = 5000, ∝ N^{1/3}, so the plate gap is ≈ 55a for every N; plates,
+//! imposed volume φ = 0.5, μ_m = 0.4, ϵ = 0.02, E/(ηγ̇) = 1e6, St = 1e-2)
+//! is prepared (not timed), then
 //! `--steps` shear steps are timed. Reported: particle-steps per second
 //! (mobile spheres × steps / s), wall seconds per unit strain, per-stage
 //! timings, and the cost per particle-step relative to the smallest N of the
@@ -62,12 +64,16 @@ pub struct BenchRow {
 
 /// Prepares and times one system.
 pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> Result<BenchRow> {
-    let p = Params { n, phi: Some(phi), stokes, threads, max_strain: 1e5, ..Params::default() };
+    let l = 30.0 * (n as f64 / 5000.0).cbrt();
+    let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, ..Params::default() };
     let mut sim = Simulation::new(p)?;
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
     }
     sim.advance(200); // warm-up
+    if let Some(r) = sim.result() {
+        anyhow::bail!("N = {n}: the reference system ended during preparation: {}", r.reason);
+    }
     let before = sim.timings();
     let t0 = Instant::now();
     sim.advance(steps);

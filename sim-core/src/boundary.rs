@@ -37,9 +37,10 @@ pub enum Drive {
 /// lubrication stresses it creates stay far below the contact stiffness.
 pub const COMPRESSION_RATE: f64 = 1.0;
 
-/// The compression slows down as the wall pressure approaches E/1000 (in
-/// η γ̇): a contact then carries ~4 P a² ≈ k_n ε/5, a fraction of the roughness
-/// as overlap. rate_eff = rate / (1 + P̄ / (E/1000)).
+/// The compression slows down as the wall pressure approaches P_cap = E/1000
+/// (in η γ̇; a contact then carries ~4 P a² ≈ k_n ε/5, a fraction of the
+/// roughness as overlap): rate_eff = rate · max(1 − P̄/P_cap, 0.02). A packing
+/// that jams below the target stalls, and the driver reports it.
 pub const COMPRESSION_PRESSURE_SCALE: f64 = 1e-3;
 
 /// State of the rough-plate boundary (plain data, checkpointed).
@@ -124,8 +125,8 @@ impl Plates {
                     self.dh_dt = 0.0;
                     return true;
                 }
-                let slow = 1.0 + self.p_filtered.max(0.0) / (COMPRESSION_PRESSURE_SCALE * p.stiffness());
-                self.dh_dt = -(rate * h / slow).min((h - target_gap) / dt);
+                let factor = (1.0 - self.p_filtered / (COMPRESSION_PRESSURE_SCALE * p.stiffness())).max(0.02);
+                self.dh_dt = -(rate * h * factor).min((h - target_gap) / dt);
             }
             Drive::FixedGap => {
                 self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);

@@ -1,7 +1,8 @@
 //! The simulation driver: preparation → shear → steady-state averages.
 //!
 //! Phases (see [`Phase`]): `Preparing` compresses the dilute random packing
-//! to the target solid fraction (§II D); `Transient` shears until the means of
+//! to the target solid fraction (§II D), without friction so that targets above
+//! frictional random loose packing can be reached; `Transient` shears until the means of
 //! μ and φ over successive windows agree (memo §5); `Averaging` accumulates
 //! until the relative standard errors of μ and φ are below the target, or the
 //! strain budget is spent.
@@ -23,6 +24,10 @@ use std::time::Instant;
 /// Coordination number assumed for the elastic time-step bound (memo §3:
 /// z ≈ 6 contacts; 8 leaves room for denser transients).
 pub const Z_ELASTIC: f64 = 8.0;
+
+/// Preparation (compression) that takes longer than this (units 1/γ̇; the
+/// compression itself needs ln(φ/0.19)/rate ≲ 1.2) has jammed below its target.
+pub const PREPARATION_TIME_LIMIT: f64 = 20.0;
 
 /// Wall-clock seconds spent in each named stage of the step.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -166,8 +171,14 @@ impl Simulation {
 
     /// One time step: the stages of [`crate::step`] in order.
     fn step(&mut self) {
-        let law = LawParams::from_params(&self.params);
         let shear = self.phase != Phase::Preparing;
+        let mut law = LawParams::from_params(&self.params);
+        if !shear {
+            // Frictionless compression: a frictional packing jams statically
+            // near random loose packing (φ ≈ 0.55 for μ_m = 0.4), below many
+            // targets that steady shear reaches; friction is switched on with shear.
+            law.mu_m = 0.0;
+        }
         let sampling = shear && self.steps % self.sample_every == 0;
         let reach = self.params.lub_cutoff + self.params.skin;
         let mut t = Instant::now();
@@ -238,6 +249,13 @@ impl Simulation {
     }
 
     fn instability(&self, ps: step::PairStats) -> Option<String> {
+        if self.phase == Phase::Preparing && self.steps as f64 * self.dt > PREPARATION_TIME_LIMIT {
+            return Some(format!(
+                "jammed during preparation: the packing stalled at nominal φ {:.3} below the target {:.3}",
+                self.nominal_phi(),
+                prepare::compression_target(&self.params)
+            ));
+        }
         if ps.non_finite {
             return Some(format!("non-finite force at step {}", self.steps));
         }

@@ -232,20 +232,31 @@ pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawP
     hist.n_prev = n;
 
     // Shear lubrication.
-    let f_ls = v_s * lub_shear::coefficient(p.eta, a, h);
+    // Tangential dashpots see the film gap floored at TANGENTIAL_GAP_FLOOR·ε:
+    // under loads above k_ε ε the film collapses towards 0 and ln(1/h) would
+    // make these explicit dashpots unstable (see `dt_limits`).
+    let h_t = h.max(TANGENTIAL_GAP_FLOOR * p.eps);
+    let f_ls = v_s * lub_shear::coefficient(p.eta, a, h_t);
 
     // Torques: lever arms of the tangential forces, then the couples.
     let nxf = n.cross(&(f_ct + f_ls));
     let mut t1 = nxf * l1;
     let mut t2 = nxf * l2;
     if p.torques {
-        let tr = lub_torques::torque(p.eta, a, h, n, kin.w2 - kin.w1);
+        let tr = lub_torques::torque(p.eta, a, h_t, n, kin.w2 - kin.w1);
         t1 += tr;
         t2 -= tr;
     }
 
     PairForces { f_cn: n * (-f_c), f_ct, f_ln: n * (f_c - f_tot), f_ls, t1, t2, in_contact }
 }
+
+/// Floor of the gap seen by the shear-lubrication force and the rolling and
+/// twisting torques, relative to ε. The film of the normal law may collapse
+/// towards zero when a pair carries more than k_ε ε (memo §2); Eqs. 7–9 then
+/// grow like ln(1/h) and would break the explicit stability bound. With the
+/// paper's rigid contacts h stays near ε, so the floor changes nothing there.
+pub const TANGENTIAL_GAP_FLOOR: f64 = 0.1;
 
 /// Stable time-step bounds for one particle, without the safety factor C
 /// (memo §3). Internal units (1/γ̇).
@@ -283,8 +294,9 @@ pub fn dt_limits(p: &LawParams, m: f64, i: f64, a: f64, z: f64) -> DtLimits {
     let kn = p.e_modulus * a;
     let ks = p.ks_over_kn * kn;
     let nu = 1.5 * std::f64::consts::PI * p.eta * a * a;
-    let ct = lub_shear::coefficient(p.eta, a, p.eps);
-    let (cr, _) = lub_torques::coefficients(p.eta, a, p.eps);
+    let h_min = TANGENTIAL_GAP_FLOOR * p.eps;
+    let ct = lub_shear::coefficient(p.eta, a, h_min);
+    let (cr, _) = lub_torques::coefficients(p.eta, a, h_min);
     let rolling_damping = if p.torques && cr > 0.0 { i / (z * cr) } else { f64::INFINITY };
     let explicit_normal = match p.normal {
         NormalScheme::Implicit => None,

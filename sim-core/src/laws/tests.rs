@@ -346,7 +346,7 @@ fn lubrication_dissipates() {
         let p_shear = f.f_ls.dot(&(k.v1 - k.v2)) + (arm * l1).dot(&k.w1) + (arm * l2).dot(&k.w2);
         let dv = k.v2 - k.v1 - (k.w1 * l1 + k.w2 * l2).cross(&n);
         let vs = dv - n * n.dot(&dv);
-        let ct = lub_shear::coefficient(1.0, a, pair.hist.u);
+        let ct = lub_shear::coefficient(1.0, a, pair.hist.u.max(TANGENTIAL_GAP_FLOOR * p.eps));
         let expect = -ct * vs.norm_squared();
         assert!(p_shear <= 1e-12 * expect.abs(), "shear lubrication generates power {p_shear}");
         assert!((p_shear - expect).abs() <= 1e-10 * expect.abs().max(1e-300), "{p_shear} vs {expect}");
@@ -425,8 +425,8 @@ fn implicit_matches_explicit_oracle() {
 }
 
 /// Memo §3 bounds for the defaults (St = 1e-2, E = 1e6, ϵ = 0.02, z = 6), by hand:
-/// m = (4π/3)·0.01, I = 0.4 m; √(m/(6·1.3e6)); √(I/(6·3e5)); c_t(0.02) = 11.50222,
-/// 1/(6 c_t (1/m + 1/I)); c_r(0.02) = 18.46594, I/(6 c_r); explicit min(m ε/(6ν), 2ν/k_n).
+/// m = (4π/3)·0.01, I = 0.4 m; √(m/(6·1.3e6)); √(I/(6·3e5)); c_t at the floor h = 0.1ε = 0.002:
+/// 18.585, 1/(6 c_t (1/m + 1/I)); c_r(0.002) = 29.291, I/(6 c_r); explicit min(m ε/(6ν), 2ν/k_n).
 #[test]
 fn dt_limits_for_the_defaults() {
     let mut p = LawParams::from_params(&crate::Params::default());
@@ -436,8 +436,8 @@ fn dt_limits_for_the_defaults() {
     let close = |x: f64, y: f64| (x / y - 1.0).abs() < 1e-9;
     assert!(close(d.elastic, 7.328194765622871e-05), "{d:?}");
     assert!(close(d.rotational_elastic, 9.648016727443567e-05), "{d:?}");
-    assert!(close(d.shear_damping, 1.734153275496654e-4), "{d:?}");
-    assert!(close(d.rolling_damping, 1.5122577396512019e-4), "{d:?}");
+    assert!(close(d.shear_damping, 0.00010732872673729866), "{d:?}");
+    assert!(close(d.rolling_damping, 9.533876382486409e-05), "{d:?}");
     assert_eq!(d.explicit_normal, None);
     assert_eq!(d.min(), d.elastic);
     p.normal = NormalScheme::Explicit;
