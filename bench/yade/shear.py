@@ -1,0 +1,288 @@
+# -*- coding: utf-8 -*-
+# Reference run of the sweep benchmark case in Yade-DEM (2023.02a), written for
+# this project (see docs/benchmarks.md). Run with
+#
+#   OMP_NUM_THREADS=1 yade -n -x bench/yade/shear.py --n 1000 --dt 1.6e-5 --out y.json
+#
+# Units: a = eta = gammadot = 1 (as sim-core's internal units, params.rs), so
+# that the density is rho = St, the Young modulus is E/(eta gammadot), and the
+# time step passes through unchanged. Yade's conventions are mapped here:
+#   - Ip2_FrictMat_FrictMat_LubricationPhys: kn = E * 2 r1 r2/(r1+r2), ks = poisson * kn,
+#     nu = (3/2) pi eta a^2, asperity spring keps * kn: same as sim-core with
+#     poisson = ks_over_kn = 0.3, keps = 1.
+#   - asperity contact at film gap u < 2 * eps * a  ->  eps_yade = roughness / 2.
+#   - neighbour set: created at centre distance < f (r1+r2), dropped at gap > MaxDist * a;
+#     f = 1 + cutoff/2 and MaxDist = cutoff reproduce sim-core's gap cutoff (lub_cutoff).
+#   - stresses from Law2_ScGeom_ImplicitLubricationPhys.getTotalStresses() (tension
+#     positive, so P = -sigma_yy); utils.getStress() has the opposite sign for this law
+#     (checked once at the end and reported as sign_check).
+# Boundary: fully periodic Lees-Edwards cell (O.cell.velGrad), imposed volume.
+import sys, json, math, time, random, argparse
+
+ap = argparse.ArgumentParser(prog="shear.py")
+ap.add_argument("--n", type=int, default=1000, help="number of spheres")
+ap.add_argument("--phi", type=float, default=0.5, help="imposed solid fraction")
+ap.add_argument("--mu-m", type=float, default=0.4, help="contact friction coefficient")
+ap.add_argument("--roughness", type=float, default=0.02, help="sweep's roughness: contact below film gap roughness*a")
+ap.add_argument("--e-over-eta-gd", type=float, default=1e6, help="E/(eta gammadot); kn = E a")
+ap.add_argument("--stokes", type=float, default=1e-2, help="St = rho a^2 gammadot / eta")
+ap.add_argument("--ks-over-kn", type=float, default=0.3)
+ap.add_argument("--keps", type=float, default=1.0)
+ap.add_argument("--poly", type=float, default=0.05, help="relative std of the Gaussian radius distribution (clipped at 3 sigma)")
+ap.add_argument("--cutoff", type=float, default=1.0, help="lubrication gap cutoff, units of a")
+ap.add_argument("--verlet", type=float, default=0.15, help="collider sweep distance, units of a")
+ap.add_argument("--theta", type=float, default=1.0)
+ap.add_argument("--dt", type=float, required=True, help="fixed time step, units of 1/gammadot (take sweep's)")
+ap.add_argument("--compress-rate", type=float, default=5.0, help="compression strain rate to reach phi, units of gammadot")
+ap.add_argument("--phi0", type=float, default=0.25, help="solid fraction of the random initial cloud")
+ap.add_argument("--warm-steps", type=int, default=500, help="shear steps before the timed window")
+ap.add_argument("--timed-steps", type=int, default=2000, help="steps of the timed window")
+ap.add_argument("--transient", type=float, default=0.0, help="strain sheared (untimed, unsampled) after the timed window before averaging")
+ap.add_argument("--average", type=float, default=0.0, help="strain of the averaging window (0: throughput only)")
+ap.add_argument("--sample-strain", type=float, default=0.01)
+ap.add_argument("--blocks", type=int, default=10, help="blocks for the standard errors")
+ap.add_argument("--seed", type=int, default=1)
+ap.add_argument("--out", default="", help="JSON output path (also printed)")
+args = ap.parse_args(sys.argv[1:])
+
+t_start = time.time()
+
+
+def yade_version():
+	try:
+		import yade.config
+		return str(yade.config.version)
+	except Exception:
+		return "?"
+
+
+rng = random.Random(args.seed)
+a = 1.0
+eta = 1.0
+gd = 1.0
+rho = args.stokes * eta / (a * a * gd)
+E = args.e_over_eta_gd * eta * gd  # kn = E * a  (stress unit eta*gd, length unit a)
+eps_yade = 0.5 * args.roughness
+f_detect = 1.0 + 0.5 * args.cutoff
+
+# --- radii and a random cloud in a tall periodic box (own random sequential addition)
+r = [1.0 + args.poly * max(-3.0, min(3.0, rng.gauss(0.0, 1.0))) for _ in range(args.n)]
+m = sum(r) / len(r)
+r = [x / m for x in r]
+vs = sum(4.0 / 3.0 * math.pi * x**3 for x in r)
+L = (vs / args.phi)**(1.0 / 3.0)  # final cubic cell
+H0 = L * args.phi / args.phi0  # initial height (y), same x, z
+cs = 2.0 * max(r) + 1e-9
+nx, ny, nz = int(L // cs), int(H0 // cs), int(L // cs)
+grid = {}
+pos = []
+
+
+def cell_of(p):
+	return (int(p[0] / L * nx) % nx, int(p[1] / H0 * ny) % ny, int(p[2] / L * nz) % nz)
+
+
+def free(p, ri):
+	c = cell_of(p)
+	for dx in (-1, 0, 1):
+		for dy in (-1, 0, 1):
+			for dz in (-1, 0, 1):
+				for j in grid.get(((c[0] + dx) % nx, (c[1] + dy) % ny, (c[2] + dz) % nz), ()):
+					q = pos[j]
+					d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
+					d[0] -= L * round(d[0] / L)
+					d[1] -= H0 * round(d[1] / H0)
+					d[2] -= L * round(d[2] / L)
+					if d[0]**2 + d[1]**2 + d[2]**2 < (ri + r[j])**2:
+						return False
+	return True
+
+
+order = sorted(range(args.n), key=lambda k: -r[k])
+placed_r = [0.0] * args.n
+for k in order:
+	for attempt in range(100000):
+		p = (rng.random() * L, rng.random() * H0, rng.random() * L)
+		if free(p, r[k]):
+			break
+	else:
+		raise SystemExit("could not place sphere %d" % k)
+	grid.setdefault(cell_of(p), []).append(len(pos))
+	pos.append(p)
+	placed_r[len(pos) - 1] = r[k]
+r = placed_r
+
+# --- scene
+O.periodic = True
+O.cell.hSize = Matrix3(L, 0, 0, 0, H0, 0, 0, 0, L)
+mat = O.materials.append(FrictMat(young=E, poisson=args.ks_over_kn, density=rho, frictionAngle=math.atan(args.mu_m)))
+O.bodies.append([sphere(Vector3(*p), ri, material=mat) for p, ri in zip(pos, r)])
+
+law = Law2_ScGeom_ImplicitLubricationPhys(
+        activateTangencialLubrication=True,
+        activateTwistLubrication=True,
+        activateRollLubrication=True,
+        resolution=0,
+        theta=args.theta,
+        MaxDist=args.cutoff,
+        label="law"
+)
+O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=f_detect)], verletDist=-args.verlet, allowBiggerThanPeriod=False),
+        InteractionLoop(
+                [Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=f_detect)],
+                [Ip2_FrictMat_FrictMat_LubricationPhys(eta=eta, eps=eps_yade, keps=args.keps)],
+                [law],
+        ),
+        NewtonIntegrator(damping=0.0),
+]
+O.dt = args.dt
+
+# --- compression to phi (fixed dt, cell height shrinks at the given rate)
+O.cell.velGrad = Matrix3(0, 0, 0, 0, -args.compress_rate, 0, 0, 0, 0)
+steps_compress = 0
+target_h = L
+while O.cell.hSize[1, 1] > target_h * (1.0 + args.compress_rate * args.dt):
+	n_est = int(math.log(O.cell.hSize[1, 1] / target_h) / (args.compress_rate * args.dt))
+	n_run = max(1, min(2000, n_est))
+	O.run(n_run, True)
+	steps_compress += n_run
+# last bit: exact height by one step at the needed rate
+rate_last = math.log(O.cell.hSize[1, 1] / target_h) / args.dt
+O.cell.velGrad = Matrix3(0, 0, 0, 0, -rate_last, 0, 0, 0, 0)
+O.run(1, True)
+steps_compress += 1
+O.cell.velGrad = Matrix3(0, gd, 0, 0, 0, 0, 0, 0, 0)
+O.cell.trsf = Matrix3.Identity
+phi_now = vs / O.cell.volume
+t_prepared = time.time()
+
+
+def flip_if_needed():
+	if abs(O.cell.hSize[0, 1] / O.cell.hSize[1, 1]) > 0.5:
+		flipCell()
+
+
+def stresses():
+	nc, sc, nl, sl = law.getTotalStresses()[:4]
+	return nc, sc, nl, sl
+
+
+# --- warm-up, then timed window (sampling engine off; flips every 1000 steps)
+def run_chunks(nsteps, chunk=1000):
+	done = 0
+	while done < nsteps:
+		k = min(chunk, nsteps - done)
+		O.run(k, True)
+		flip_if_needed()
+		done += k
+
+
+run_chunks(args.warm_steps)
+n_inter = len([i for i in O.interactions if i.isReal])
+c0, w0 = time.process_time(), time.time()
+run_chunks(args.timed_steps)
+cpu = time.process_time() - c0
+wall = time.time() - w0
+n_inter_end = len([i for i in O.interactions if i.isReal])
+contacts = len([i for i in O.interactions if i.isReal and i.phys.contact])
+out = {
+        "code": "yade " + yade_version(),
+        "n": args.n,
+        "phi_imposed": phi_now,
+        "cell": [O.cell.hSize[0, 0], O.cell.hSize[1, 1], O.cell.hSize[2, 2]],
+        "dt": O.dt,
+        "yade_eps": eps_yade,
+        "yade_young": E,
+        "yade_density": rho,
+        "max_dist": args.cutoff,
+        "interaction_detection_factor": f_detect,
+        "prepare_steps": steps_compress,
+        "prepare_wall_s": t_prepared - t_start,
+        "timed_steps": args.timed_steps,
+        "interactions": [n_inter, n_inter_end],
+        "asperity_contacts_per_particle": 2.0 * contacts / args.n,
+        "cpu_s": cpu,
+        "wall_s": wall,
+        "particle_steps_per_cpu_s": args.n * args.timed_steps / cpu,
+        "particle_steps_per_wall_s": args.n * args.timed_steps / wall,
+        "wall_s_per_strain": wall / (args.timed_steps * O.dt * gd),
+        "cpu_s_per_strain": cpu / (args.timed_steps * O.dt * gd),
+}
+
+
+def dump():
+	txt = json.dumps(out, indent=2)
+	if args.out:
+		with open(args.out, "w") as fh:
+			fh.write(txt + "\n")
+	return txt
+
+
+dump()
+
+# --- steady-state averages (optional)
+if args.average > 0:
+	every = max(1, int(round(args.sample_strain / (O.dt * gd))))
+	run_chunks(int(round(args.transient / (O.dt * gd))), chunk=every)
+	n_samples = int(round(args.average / args.sample_strain))
+	S = {"tau": [], "p": [], "tau_c": [], "tau_ln": [], "tau_ls": [], "tau_kin": [], "p_c": []}
+	w1 = time.time()
+	for s in range(n_samples):
+		O.run(every, True)
+		flip_if_needed()
+		nc, sc, nl, sl = stresses()
+		tot = nc + sc + nl + sl
+		kin = getTotalDynamicStress()
+		S["tau"].append(tot[0, 1])
+		S["p"].append(-tot[1, 1])
+		S["tau_c"].append((nc + sc)[0, 1])
+		S["tau_ln"].append(nl[0, 1])
+		S["tau_ls"].append(sl[0, 1])
+		S["p_c"].append(-(nc + sc)[1, 1])
+		S["tau_kin"].append(kin[0, 1])
+	w_avg = time.time() - w1
+
+	def blocks(xs, nb):
+		k = len(xs) // nb
+		return [sum(xs[i * k:(i + 1) * k]) / k for i in range(nb)]
+
+	def est(xs):
+		nb = args.blocks
+		b = blocks(xs, nb)
+		mean = sum(xs[:nb * (len(xs) // nb)]) / (nb * (len(xs) // nb))
+		var = sum((x - mean)**2 for x in b) / (nb - 1)
+		return {"mean": mean, "sem": math.sqrt(var / nb)}
+
+	def ratio(xs, ys):
+		nb = args.blocks
+		bx, by = blocks(xs, nb), blocks(ys, nb)
+		R = sum(bx) / sum(by)
+		# delta method on block means
+		d = [x - R * y for x, y in zip(bx, by)]
+		my = sum(by) / nb
+		var = sum(v * v for v in d) / (nb - 1)
+		return {"mean": R, "sem": math.sqrt(var / nb) / abs(my)}
+
+	out["average"] = {
+	        "transient_strain": args.transient,
+	        "averaged_strain": n_samples * every * O.dt * gd,
+	        "samples": n_samples,
+	        "blocks": args.blocks,
+	        "wall_s": w_avg,
+	        "eta_r": est(S["tau"]),  # sigma_xy / (eta gammadot), contact + lubrication
+	        "p_p": est(S["p"]),
+	        "mu": ratio(S["tau"], S["p"]),
+	        "mu_c": ratio(S["tau_c"], S["p"]),
+	        "mu_ln": ratio(S["tau_ln"], S["p"]),
+	        "mu_ls": ratio(S["tau_ls"], S["p"]),
+	        "iv": ratio([gd * eta] * n_samples, S["p"]),
+	        "phi": {"mean": phi_now, "sem": 0.0},
+	        "tau_kin_over_tau": ratio(S["tau_kin"], S["tau"]),
+	}
+	nc, sc, nl, sl = stresses()
+	g = getStress()
+	out["sign_check"] = {"law_total_xy": (nc + sc + nl + sl)[0, 1], "getStress_xy": g[0, 1], "law_total_yy": (nc + sc + nl + sl)[1, 1], "getStress_yy": g[1, 1]}
+
+print("RESULT " + dump())
