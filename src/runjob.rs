@@ -2,7 +2,10 @@
 //! checkpoints (resumed when present) and the steady-state averages as JSON.
 //!
 //! A job file is TOML whose keys are those of `sim_core::Params` (see
-//! `sim-core/src/params.rs`); `--set key=value` overrides them.
+//! `sim-core/src/params.rs`); `--set key=value` overrides them. A `[raw]` table
+//! of SI values (`viscosity`, `shear_rate`, `density`, `radius`,
+//! `youngs_modulus`, optional `pressure`) may replace the dimensionless groups
+//! `iv`, `stokes`, `e_over_eta_gd` (`sim_core::RawInputs`).
 
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -39,7 +42,8 @@ pub struct RunArgs {
 /// Errors name the file and the key.
 pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let raw = table.remove("raw");
     let mut v = serde_json::to_value(table)?;
     for s in set {
         let (k, val) = s.split_once('=').with_context(|| format!("--set {s}: expected KEY=VALUE"))?;
@@ -50,7 +54,12 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
             .unwrap_or_else(|| toml::Value::String(val.to_string()));
         v[k.trim()] = serde_json::to_value(parsed)?;
     }
-    let p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let mut p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    if let Some(raw) = raw {
+        let raw: sim_core::RawInputs =
+            raw.try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: table `raw`: {}", path.display(), e))?;
+        raw.apply(&mut p).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    }
     p.validate().map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
     Ok(p)
 }

@@ -257,6 +257,55 @@ impl Params {
     }
 }
 
+/// Dimensional inputs (SI units), converted to the dimensionless groups of
+/// [`Params`]: I_v = η γ̇ / P_p, St = ρ a² γ̇ / η, E/(η γ̇). Lengths in the
+/// simulation stay in units of the mean radius a.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawInputs {
+    /// Fluid viscosity η_f [Pa s].
+    pub viscosity: f64,
+    /// Nominal shear rate γ̇ [1/s].
+    pub shear_rate: f64,
+    /// Particle density ρ [kg/m³].
+    pub density: f64,
+    /// Mean particle radius a [m].
+    pub radius: f64,
+    /// Contact modulus E [Pa] (k_n = a E).
+    pub youngs_modulus: f64,
+    /// Imposed particle pressure P_p [Pa]; omit for an imposed-volume run (`phi`).
+    pub pressure: Option<f64>,
+}
+
+impl RawInputs {
+    /// Writes the groups into `p` (iv when a pressure is given, stokes, e_over_eta_gd).
+    /// Every raw value must be finite and positive.
+    pub fn apply(&self, p: &mut Params) -> Result<(), ParamError> {
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(&format!("raw.{k}"), v, "must be finite and > 0 (SI units)"))
+            }
+        };
+        pos("viscosity", self.viscosity)?;
+        pos("shear_rate", self.shear_rate)?;
+        pos("density", self.density)?;
+        pos("radius", self.radius)?;
+        pos("youngs_modulus", self.youngs_modulus)?;
+        let visc_stress = self.viscosity * self.shear_rate;
+        if let Some(pp) = self.pressure {
+            pos("pressure", pp)?;
+            p.iv = Some(visc_stress / pp);
+            p.phi = None;
+        }
+        p.stokes = self.density * self.radius * self.radius * self.shear_rate / self.viscosity;
+        p.e_over_eta_gd = self.youngs_modulus / visc_stress;
+        p.e_over_pp = None;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,6 +331,18 @@ mod tests {
         let v = serde_json::json!({"iv": 0.1, "viscosity": -1.0});
         let e = Params::from_json(&v).unwrap_err().to_string();
         assert!(e.contains("viscosity"), "{e}");
+    }
+
+    #[test]
+    fn raw_inputs_convert_to_groups_and_reject_negative_viscosity() {
+        let raw = RawInputs { viscosity: 1e-3, shear_rate: 10.0, density: 2500.0, radius: 1e-4, youngs_modulus: 1e9, pressure: Some(1.0) };
+        let mut p = Params::default();
+        raw.apply(&mut p).unwrap();
+        assert!((p.iv.unwrap() - 1e-2).abs() < 1e-15);
+        assert!((p.stokes - 2500.0 * 1e-8 * 10.0 / 1e-3).abs() < 1e-12);
+        assert!((p.e_over_eta_gd - 1e11).abs() < 1.0);
+        let bad = RawInputs { viscosity: -1.0, ..raw };
+        assert_eq!(bad.apply(&mut p).unwrap_err().key, "raw.viscosity");
     }
 
     #[test]

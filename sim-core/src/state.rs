@@ -100,12 +100,14 @@ impl Cell {
         self.lx * self.lz
     }
 
-    /// Minimum-image separation x_j − x_i in the periodic directions.
+    /// Minimum-image separation x_j − x_i in the periodic directions. Both
+    /// positions are wrapped into [0, L), so one correction suffices (a branch
+    /// instead of `round`, which is a libm call and showed at 5 % in profiles).
     #[inline]
     pub fn delta(&self, xi: &V3, xj: &V3) -> V3 {
         let mut d = xj - xi;
-        d.x -= self.lx * (d.x / self.lx).round();
-        d.z -= self.lz * (d.z / self.lz).round();
+        d.x = min_image(d.x, self.lx);
+        d.z = min_image(d.z, self.lz);
         d
     }
 
@@ -114,6 +116,19 @@ impl Cell {
     pub fn wrap(&self, p: &mut V3) {
         p.x -= self.lx * (p.x / self.lx).floor();
         p.z -= self.lz * (p.z / self.lz).floor();
+    }
+}
+
+/// Minimum image of a separation `d` with |d| < 2L along a period L.
+#[inline]
+fn min_image(d: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    if d > h {
+        d - l
+    } else if d < -h {
+        d + l
+    } else {
+        d
     }
 }
 

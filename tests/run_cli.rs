@@ -1,0 +1,58 @@
+//! `sweep run` through the real binary: bad input fails cleanly, naming the
+//! file and the key; a tiny job writes its result.
+
+use std::process::Command;
+
+fn sweep() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sweep"))
+}
+
+fn job(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn invalid_parameters_exit_non_zero_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("phi.toml", "phi = 0.7\n", "phi"),
+        ("both.toml", "phi = 0.5\niv = 0.1\n", "iv/phi"),
+        ("unknown.toml", "iv = 0.1\nviscosity = 1.0\n", "viscosity"),
+        ("stokes.toml", "iv = 0.1\nstokes = -1\n", "stokes"),
+        (
+            "raw.toml",
+            "[raw]\nviscosity = -1e-3\nshear_rate = 1\ndensity = 1000\nradius = 1e-4\nyoungs_modulus = 1e9\npressure = 10\n",
+            "raw.viscosity",
+        ),
+        ("syntax.toml", "iv = = 0.1\n", "syntax.toml"),
+    ];
+    for (name, text, key) in cases {
+        let p = job(dir.path(), name, text);
+        let out = sweep().arg("run").arg(&p).arg("--quiet").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(name), "{name}: message must name the file: {err}");
+        assert!(err.contains(key), "{name}: message must name `{key}`: {err}");
+        assert!(!p.with_extension("result.json").exists());
+    }
+}
+
+#[test]
+fn a_tiny_job_writes_its_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = job(
+        dir.path(),
+        "tiny.toml",
+        "iv = 0.3\nn = 50\nlx = 8\nlz = 8\ne_over_eta_gd = 1e4\nstokes = 0.02\nmax_strain = 0.4\nsample_strain = 0.01\n",
+    );
+    let out = sweep().args(["run", "--quiet", "--set", "mu_m=0.5"]).arg(&p).output().unwrap();
+    let code = out.status.code();
+    assert!(code == Some(0) || code == Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.with_extension("result.json")).unwrap()).unwrap();
+    assert_eq!(doc["params"]["mu_m"], 0.5);
+    assert_eq!(doc["result"]["model_version"], sim_core::MODEL_VERSION);
+    let outcome = doc["result"]["outcome"].as_str().unwrap();
+    assert!(["steady", "not_steady", "unstable"].contains(&outcome));
+}
