@@ -4,10 +4,10 @@
 //! - 0: success;
 //! - 1: error (bad input, I/O, database): the message names the file, key and allowed range;
 //! - 2: command-line usage error (from clap);
-//! - 3: `sweep run` finished but the outcome is not `steady` (result still written).
+//! - 3: `sweep run` finished but the outcome is not `steady` (result still written);
+//! - 4: `sweep launch` finished with some points failed (after their retries);
+//! - 130 / 143: `sweep launch` interrupted by SIGINT / SIGTERM (workers checkpointed).
 //!
-//! Ownership of the subcommands (for parallel work): `run`, `bench` → runjob/bench;
-//! `launch`, `plan`, `status`, `export`, `worker` → pool/store; `fit` → fit/report.
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -16,7 +16,7 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "sweep", version = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("SWEEP_GIT_REVISION"), ")"),
     about = "DEM campaigns of dense suspensions and their constitutive laws",
-    after_help = "Exit codes: 0 ok; 1 error (bad input, I/O, database); 2 usage; 3 `run` finished not steady.")]
+    after_help = "Exit codes: 0 ok; 1 error (bad input, I/O, database); 2 usage; 3 `run` finished not steady; 4 `launch` had failed points; 130/143 `launch` interrupted (SIGINT/SIGTERM).")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,

@@ -18,9 +18,19 @@ fn regenerate_fixture() {
 
 #[test]
 fn fit_fixture_is_the_generator_output() {
+    // Compare what the fits read (control parameters and observables), not the
+    // whole Params: a change of an unrelated default must not break the fixture.
     let stored = read_rows_file(&fixture(), None).expect("fixture readable");
-    assert_eq!(stored, rows(&SynthSpec::paper_default()), "run the ignored test regenerate_fixture");
+    let generated = rows(&SynthSpec::paper_default());
+    let view = |r: &sweep::store::ResultRow| {
+        (r.point_key.clone(), r.params.iv, r.params.phi, r.params.mu_m, r.result.outcome, r.result.observables.clone())
+    };
     assert_eq!(stored.len(), 24);
+    assert_eq!(
+        stored.iter().map(view).collect::<Vec<_>>(),
+        generated.iter().map(view).collect::<Vec<_>>(),
+        "run the ignored test regenerate_fixture"
+    );
 }
 
 const FIGURES: [&str; 10] = [

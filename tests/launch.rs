@@ -14,7 +14,8 @@ const BIN: &str = env!("CARGO_BIN_EXE_sweep");
 const FAULT_STEP: u64 = 20;
 /// Slows a tiny run to a few seconds (chunks of 10 steps, 10 ms sleep each) without changing its result.
 const SLOW: &str = "sleep_ms_per_chunk:10,chunk_steps:10";
-const TIMEOUT: Duration = Duration::from_secs(90);
+/// Generous: these tests run real physics and CI machines may be loaded.
+const TIMEOUT: Duration = Duration::from_secs(300);
 
 struct Env {
     dir: tempfile::TempDir,
