@@ -13,7 +13,7 @@ use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
 use crate::outcome::{names, Estimate, Outcome, RunResult};
 use crate::prepare;
-use crate::state::{Cell, Kind, PairStore, Particles};
+use crate::state::{Cell, PairStore, Particles};
 use crate::stats;
 use crate::step::{self, Timers, STAGES};
 use crate::{Params, Phase, Progress, SimError, MODEL_VERSION};
@@ -470,9 +470,9 @@ impl Simulation {
         &self.cell
     }
 
-    /// Mobile sphere count.
+    /// Mobile sphere count (they are the first `n_mobile` bodies).
     pub fn n_mobile(&self) -> usize {
-        self.parts.kind.iter().filter(|k| **k == Kind::Mobile).count()
+        self.n_mobile
     }
 }
 

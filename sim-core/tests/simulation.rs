@@ -47,9 +47,15 @@ fn imposed_pressure_reaches_target_and_is_steady() {
     let mu = o[names::MU];
     let phi = o[names::PHI];
     assert!(mu.rel_err() < 0.05 && phi.rel_err() < 0.05);
-    // Loose physical bounds at I_v ~ 0.1 (paper Fig. 5–6: μ ≈ 1, φ ≈ 0.45).
-    assert!(mu.mean > 0.4 && mu.mean < 2.5, "μ = {mu:?}");
-    assert!(phi.mean > 0.35 && phi.mean < 0.58, "φ = {phi:?}");
+    // The paper's own laws at the measured I_v (μ_m = 0.4): Eq. 14 (corrected,
+    // memo §6) for μ and Eq. 15 with Eq. 13 for φ. Loose tolerances (25 % and
+    // 8 %): 400 spheres between walls are far from the paper's 5000.
+    let iv_m = o[names::IV].mean;
+    let phi_m = 0.6301 - 0.0794 * (1.0 - (-0.4f64 / 0.4032).exp());
+    let phi_eq15 = phi_m / (1.0 + iv_m.sqrt());
+    let mu_eq14 = 0.36 + (0.7 - 0.36) / (1.0 + 0.0133 / iv_m) + iv_m * (1.0 - phi_eq15).powf(-2.5);
+    assert!((mu.mean / mu_eq14 - 1.0).abs() < 0.25, "μ = {mu:?} vs Eq. 14 {mu_eq14} at I_v = {iv_m}");
+    assert!((phi.mean / phi_eq15 - 1.0).abs() < 0.08, "φ = {phi:?} vs Eq. 15 {phi_eq15} at I_v = {iv_m}");
     // The stress split adds up.
     let parts = o[names::MU_C].mean + o[names::MU_L].mean;
     assert!((parts / mu.mean - 1.0).abs() < 1e-9);
