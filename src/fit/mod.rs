@@ -97,8 +97,16 @@ pub fn main(a: FitArgs) -> Result<u8> {
 /// Reads a JSON array of [`ResultRow`], keeping those of `campaign` if given.
 pub fn read_rows_file(path: &Path, campaign: Option<&str>) -> Result<Vec<ResultRow>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let rows: Vec<ResultRow> =
-        serde_json::from_str(&text).with_context(|| format!("{}: expected a JSON array of result rows", path.display()))?;
+    // Either a plain array of rows or the document of `sweep export --format json`
+    // (`{"units": …, "rows": [...]}`, rows with an extra `coords` field).
+    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let v = match v {
+        serde_json::Value::Object(mut m) if m.contains_key("rows") => m.remove("rows").unwrap_or_default(),
+        other => other,
+    };
+    let rows: Vec<ResultRow> = serde_json::from_value(v).with_context(|| {
+        format!("{}: expected a JSON array of result rows or a `sweep export --format json` document", path.display())
+    })?;
     Ok(match campaign {
         Some(c) => rows.into_iter().filter(|r| r.campaign == c).collect(),
         None => rows,
