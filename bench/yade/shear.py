@@ -72,10 +72,13 @@ r = [x / m for x in r]
 vs = sum(4.0 / 3.0 * math.pi * x**3 for x in r)
 L = (vs / args.phi)**(1.0 / 3.0)  # final cubic cell
 H0 = L * args.phi / args.phi0  # initial height (y), same x, z
-cs = 2.0 * max(r) + 1e-9
+GAP0 = 0.05  # minimum initial surface gap (a)
+cs = 2.0 * max(r) + GAP0 + 1e-9
 nx, ny, nz = int(L // cs), int(H0 // cs), int(L // cs)
 grid = {}
 pos = []
+order = sorted(range(args.n), key=lambda k: -r[k])
+placed_r = [0.0] * args.n  # radius of pos[j]
 
 
 def cell_of(p):
@@ -93,13 +96,11 @@ def free(p, ri):
 					d[0] -= L * round(d[0] / L)
 					d[1] -= H0 * round(d[1] / H0)
 					d[2] -= L * round(d[2] / L)
-					if d[0]**2 + d[1]**2 + d[2]**2 < (ri + r[j])**2:
+					if d[0]**2 + d[1]**2 + d[2]**2 < (ri + placed_r[j] + GAP0)**2:
 						return False
 	return True
 
 
-order = sorted(range(args.n), key=lambda k: -r[k])
-placed_r = [0.0] * args.n
 for k in order:
 	for attempt in range(100000):
 		p = (rng.random() * L, rng.random() * H0, rng.random() * L)
