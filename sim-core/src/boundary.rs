@@ -121,7 +121,9 @@ impl Plates {
                 // The pressure stop only counts near the target (h < 1.2 H_target):
                 // fast compression of a dilute packing makes transient lubrication
                 // pressure that says nothing about jamming.
-                if h <= target_gap || (h < 1.2 * target_gap && self.p_filtered >= p_stop) {
+                // The last move lands on the target up to rounding: accept 1e-9 relative.
+                let reached = h <= target_gap * (1.0 + 1e-9);
+                if reached || (h < 1.2 * target_gap && self.p_filtered >= p_stop) {
                     self.dh_dt = 0.0;
                     return true;
                 }
@@ -164,5 +166,25 @@ impl Plates {
         }
         cell.y_top += half * dt;
         cell.y_bottom -= half * dt;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: the compression's last move lands on the target gap only up
+    /// to rounding; a strict `h <= target` never ended the preparation
+    /// (seen as "jammed … stalled at φ 0.537 below the target 0.537").
+    #[test]
+    fn compression_ends_when_the_gap_is_on_target_up_to_rounding() {
+        let p = Params { iv: Some(0.01), ..Params::default() };
+        let target = 31.7;
+        let cell = Cell { lx: 10.0, lz: 10.0, y_bottom: -1e-13, y_top: target };
+        let mut plates = Plates::compressing(target, f64::INFINITY);
+        assert!(plates.control(&p, &cell, 1e-5), "gap {} vs target {target}", cell.gap());
+        let far = Cell { y_top: target + 1.0, ..cell };
+        assert!(!plates.control(&p, &far, 1e-5));
+        assert!(plates.dh_dt < 0.0);
     }
 }

@@ -115,3 +115,4 @@ fn checkpoint_of_another_model_version_is_refused() {
     assert!(Simulation::restore(&bytes).is_err());
     assert!(Simulation::restore(b"garbage").is_err());
 }
+
