@@ -7,7 +7,7 @@
 //! forces); the force the suspension exerts on them is what the wall
 //! tractions and the servo read.
 
-use crate::laws::PairHistory;
+use crate::laws::{PairHistory, PairShape};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -133,7 +133,7 @@ fn min_image(d: f64, l: f64) -> f64 {
 }
 
 /// One entry of the pair store: a pair (i < j) within the neighbour reach and its history.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Pair {
     /// Lower index.
     pub i: u32,
@@ -141,6 +141,17 @@ pub struct Pair {
     pub j: u32,
     /// History of the laws (film gap, tangential spring …).
     pub hist: PairHistory,
+    /// Radius-only constants of the laws, filled by the pair stage on first
+    /// use. A cache: not serialised (a restored store refills it with the
+    /// same values) and ignored by `==`.
+    #[serde(skip)]
+    pub shape: PairShape,
+}
+
+impl PartialEq for Pair {
+    fn eq(&self, other: &Self) -> bool {
+        self.i == other.i && self.j == other.j && self.hist == other.hist
+    }
 }
 
 /// The pair store: sorted by (i, j), rebuilt by the neighbour stage; histories
@@ -172,7 +183,7 @@ impl PairStore {
                 Some(p) if (p.i, p.j) == (i, j) => it.next().map(|p| p.hist).unwrap_or_else(PairHistory::new),
                 _ => PairHistory::new(),
             };
-            out.push(Pair { i, j, hist });
+            out.push(Pair { i, j, hist, shape: PairShape::UNSET });
         }
         self.pairs = out;
     }

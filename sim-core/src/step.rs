@@ -10,7 +10,7 @@
 //!
 //! Forces at step n use positions x(t_n) and velocities v(t_n − dt/2).
 
-use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin};
+use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin, PairShape, StepConsts};
 use crate::measure::{Slab, VirialAcc};
 use crate::state::{Cell, Pair, Particles, V3};
 use rayon::prelude::*;
@@ -48,21 +48,41 @@ pub struct PairStats {
     pub non_finite: bool,
 }
 
-#[inline]
-fn one_pair(parts: &Particles, cell: &Cell, pair: &mut Pair, law: &LawParams, cutoff: f64, dt: f64) -> Option<(PairForces, V3, f64)> {
+/// Laws of one listed pair: `None` beyond the cutoff (the history is reset),
+/// else the forces, the separation x_j − x_i and the gap.
+#[inline(always)]
+fn one_pair(parts: &Particles, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<(PairForces, V3, f64)> {
     let (i, j) = (pair.i as usize, pair.j as usize);
+    let (r1, r2) = (parts.radius[i], parts.radius[j]);
     let d = cell.delta(&parts.pos[i], &parts.pos[j]);
-    let dist = d.norm();
-    let gap = dist - parts.radius[i] - parts.radius[j];
-    if gap > cutoff {
-        if pair.hist.initialised {
-            pair.hist = PairHistory::new();
-        }
+    let dist2 = d.norm_squared();
+    // Cheap rejection before the square root. The margin keeps it conservative
+    // under rounding; the exact test on the gap below decides.
+    let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
+    if dist2 > reach * reach {
+        reset(pair);
         return None;
     }
-    let geom = PairGeom { n: d / dist, gap, r1: parts.radius[i], r2: parts.radius[j] };
+    let dist = dist2.sqrt();
+    let gap = dist - r1 - r2;
+    if gap > cutoff {
+        reset(pair);
+        return None;
+    }
+    if !pair.shape.is_set() {
+        pair.shape = PairShape::new(r1, r2);
+    }
+    let geom = PairGeom { n: d / dist, gap, r1, r2 };
     let kin = PairKin { v1: parts.vel[i], v2: parts.vel[j], w1: parts.spin[i], w2: parts.spin[j] };
-    Some((laws::interact(&geom, &kin, &mut pair.hist, law, dt), d, gap))
+    Some((laws::interact_with(&geom, &kin, &mut pair.hist, law, sc, &pair.shape), d, gap))
+}
+
+/// A pair beyond the cutoff forgets its history.
+#[inline(always)]
+fn reset(pair: &mut Pair) {
+    if pair.hist.initialised {
+        pair.hist = PairHistory::new();
+    }
 }
 
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
@@ -86,6 +106,7 @@ pub fn pair_forces(
         *t = V3::zeros();
     }
     let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false };
+    let sc = StepConsts::new(law, dt);
     let mut apply = |parts: &mut Particles, pair: &Pair, r: &(PairForces, V3, f64)| {
         let (f, d, gap) = r;
         let (i, j) = (pair.i as usize, pair.j as usize);
@@ -112,7 +133,7 @@ pub fn pair_forces(
     match pool {
         None => {
             for pair in pairs.iter_mut() {
-                if let Some(r) = one_pair(parts, cell, pair, law, cutoff, dt) {
+                if let Some(r) = one_pair(parts, cell, pair, law, &sc, cutoff) {
                     apply(parts, pair, &r);
                 }
             }
@@ -122,7 +143,7 @@ pub fn pair_forces(
             buf.resize(pairs.len(), None);
             pool.install(|| {
                 pairs.par_iter_mut().zip(buf.par_iter_mut()).with_min_len(256).for_each(|(pair, out)| {
-                    *out = one_pair(ro, cell, pair, law, cutoff, dt);
+                    *out = one_pair(ro, cell, pair, law, &sc, cutoff);
                 });
             });
             for (pair, r) in pairs.iter().zip(buf.iter()) {

@@ -13,8 +13,16 @@
 /// `c_t(h)` of Eq. 7 (units η a), for `h > 0`.
 #[inline]
 pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
+    coefficient_ln(0.5 * std::f64::consts::PI * eta, a, h, h.ln())
+}
+
+/// `c_t(h)` of Eq. 7 from the prefactor `pref = π η / 2` and `ln_h = ln h`
+/// (shared with the torques of Eqs. 8–9): `ln((2a+h)/h) = ln(2a+h) − ln h`.
+#[inline(always)]
+pub(crate) fn coefficient_ln(pref: f64, a: f64, h: f64, ln_h: f64) -> f64 {
     let two_a = 2.0 * a;
-    0.5 * std::f64::consts::PI * eta * ((two_a + h) * ((two_a + h) / h).ln() - two_a)
+    let s = two_a + h;
+    pref * (s * (s.ln() - ln_h) - two_a)
 }
 
 #[cfg(test)]

@@ -22,18 +22,33 @@ pub(crate) fn coefficients(eta: f64, a: f64, h: f64) -> (f64, f64) {
     if h >= a {
         return (0.0, 0.0);
     }
-    let log = (a / h).ln();
-    let pa2 = std::f64::consts::PI * eta * a * a;
-    (pa2 * a * (1.5 + 0.126 * h / a) * log, pa2 * h * log)
+    coefficients_ln(eta, a, 1.0 / a, h, (a / h).ln())
 }
 
-/// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`.
-#[inline]
+/// `(c_r, c_t)` for `h < a` from `inv_a = 1/a` and `log = ln(a/h)` (the caller
+/// shares ln h with Eq. 7). `log` is floored at 0: computed as ln a − ln h it
+/// may round to a tiny negative value just below h = a, where both torques vanish.
+#[inline(always)]
+pub(crate) fn coefficients_ln(eta: f64, a: f64, inv_a: f64, h: f64, log: f64) -> (f64, f64) {
+    let log = log.max(0.0);
+    let pa2 = std::f64::consts::PI * eta * a * a;
+    (pa2 * a * (1.5 + 0.126 * h * inv_a) * log, pa2 * h * log)
+}
+
+/// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`
+/// (the hot loop uses [`coefficients_ln`] and [`torque_from`]).
+#[cfg(test)]
 pub(crate) fn torque(eta: f64, a: f64, h: f64, n: V3, omega: V3) -> V3 {
     let (cr, ct) = coefficients(eta, a, h);
     if cr == 0.0 {
         return V3::zeros();
     }
+    torque_from(cr, ct, n, omega)
+}
+
+/// Torque on particle 1 from the coefficients `(cr, ct)` of [`coefficients`].
+#[inline(always)]
+pub(crate) fn torque_from(cr: f64, ct: f64, n: V3, omega: V3) -> V3 {
     let wn = omega.dot(&n);
     (omega - n * wn) * cr + n * (wn * ct)
 }

@@ -179,23 +179,109 @@ impl PairForces {
     }
 }
 
+/// Constants of one pair that depend on the radii only (never on the law
+/// parameters or the step), so the pair store can cache them
+/// ([`crate::state::Pair::shape`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairShape {
+    /// Mean radius a = (r₁+r₂)/2 (a); 0 marks an unfilled cache entry.
+    pub a: f64,
+    /// 1/a (1/a).
+    pub inv_a: f64,
+    /// ln a, so that ln(a/h) = ln a − ln h shares ln h with Eq. 7.
+    pub ln_a: f64,
+    /// 2r₁r₂/(r₁+r₂) (a): k_n = E times this (memo §1).
+    pub two_r_red: f64,
+}
+
+impl PairShape {
+    /// The unfilled cache entry (a = 0).
+    pub const UNSET: PairShape = PairShape { a: 0.0, inv_a: 0.0, ln_a: 0.0, two_r_red: 0.0 };
+
+    /// Constants of the pair of radii `r1`, `r2`.
+    #[inline]
+    pub fn new(r1: f64, r2: f64) -> Self {
+        let a = 0.5 * (r1 + r2);
+        PairShape { a, inv_a: 1.0 / a, ln_a: a.ln(), two_r_red: 2.0 * r1 * r2 / (r1 + r2) }
+    }
+
+    /// True when filled.
+    #[inline(always)]
+    pub fn is_set(&self) -> bool {
+        self.a != 0.0
+    }
+}
+
+impl Default for PairShape {
+    fn default() -> Self {
+        Self::UNSET
+    }
+}
+
+/// Loop invariants of one step (law parameters and dt only), computed once
+/// per step instead of once per pair.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepConsts {
+    /// Time step (1/γ̇).
+    pub dt: f64,
+    /// 1/dt.
+    pub inv_dt: f64,
+    /// 1/θ of the implicit scheme.
+    pub inv_theta: f64,
+    /// (3/2)π η: the film dashpot constant is ν = this · a² (Eq. 6).
+    pub nu_per_a2: f64,
+    /// (π/2) η, the prefactor of Eq. 7.
+    pub shear_pref: f64,
+    /// Floor of the tangential lubrication gap, [`TANGENTIAL_GAP_FLOOR`] · ε (a).
+    pub h_floor: f64,
+}
+
+impl StepConsts {
+    /// Invariants of a step of length `dt` with the laws `p`.
+    #[inline]
+    pub fn new(p: &LawParams, dt: f64) -> Self {
+        StepConsts {
+            dt,
+            inv_dt: 1.0 / dt,
+            inv_theta: 1.0 / p.theta,
+            nu_per_a2: 1.5 * std::f64::consts::PI * p.eta,
+            shear_pref: 0.5 * std::f64::consts::PI * p.eta,
+            h_floor: TANGENTIAL_GAP_FLOOR * p.eps,
+        }
+    }
+}
+
 /// Interaction of one pair over one step of length `dt`: updates `hist` and
 /// returns the forces on 1 and the torques. A pure function of its arguments
 /// and `hist` (safe to call from several threads on disjoint pairs).
 #[inline]
 pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawParams, dt: f64) -> PairForces {
+    interact_with(geom, kin, hist, p, &StepConsts::new(p, dt), &PairShape::new(geom.r1, geom.r2))
+}
+
+/// [`interact`] with the step invariants `s` and the pair constants `shape`
+/// (of `geom.r1`, `geom.r2`) precomputed: the hot-loop entry point.
+#[inline(always)]
+pub fn interact_with(
+    geom: &PairGeom,
+    kin: &PairKin,
+    hist: &mut PairHistory,
+    p: &LawParams,
+    s: &StepConsts,
+    shape: &PairShape,
+) -> PairForces {
     let n = geom.n;
     let g = geom.gap;
     let (r1, r2) = (geom.r1, geom.r2);
+    let dt = s.dt;
 
     // Pair parameters.
-    let a = 0.5 * (r1 + r2);
-    let kn = p.e_modulus * 2.0 * r1 * r2 / (r1 + r2);
-    let film =
-        normal::FilmLaw { k: kn, k_eps: p.keps * kn, eps: p.eps, nu: 1.5 * std::f64::consts::PI * p.eta * a * a };
+    let a = shape.a;
+    let kn = p.e_modulus * shape.two_r_red;
+    let film = normal::FilmLaw { k: kn, k_eps: p.keps * kn, eps: p.eps, nu: s.nu_per_a2 * a * a };
 
     // Normal: film gap, then the split of the normal force.
-    let mut theta = p.theta;
+    let (mut theta, mut inv_theta) = (p.theta, s.inv_theta);
     if !hist.initialised {
         hist.u = g.max(normal::FILM_FLOOR_REL * a);
         hist.udot = 0.0;
@@ -203,9 +289,10 @@ pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawP
         hist.n_prev = n;
         hist.initialised = true;
         theta = 1.0;
+        inv_theta = 1.0;
     }
     let step = match p.normal {
-        NormalScheme::Implicit => film.step_implicit(hist.u, hist.udot, g, theta, dt),
+        NormalScheme::Implicit => film.step_implicit_inv(hist.u, hist.udot, g, theta, inv_theta, s.inv_dt),
         NormalScheme::Explicit => film.step_explicit(hist.u, g, dt),
     };
     hist.u = step.u;
@@ -235,15 +322,18 @@ pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawP
     // Tangential dashpots see the film gap floored at TANGENTIAL_GAP_FLOOR·ε:
     // under loads above k_ε ε the film collapses towards 0 and ln(1/h) would
     // make these explicit dashpots unstable (see `dt_limits`).
-    let h_t = h.max(TANGENTIAL_GAP_FLOOR * p.eps);
-    let f_ls = v_s * lub_shear::coefficient(p.eta, a, h_t);
+    // Eqs. 7–9 share ln h: ln((2a+h)/h) = ln(2a+h) − ln h, ln(a/h) = ln a − ln h.
+    let h_t = h.max(s.h_floor);
+    let ln_h = h_t.ln();
+    let f_ls = v_s * lub_shear::coefficient_ln(s.shear_pref, a, h_t, ln_h);
 
     // Torques: lever arms of the tangential forces, then the couples.
     let nxf = n.cross(&(f_ct + f_ls));
     let mut t1 = nxf * l1;
     let mut t2 = nxf * l2;
-    if p.torques {
-        let tr = lub_torques::torque(p.eta, a, h_t, n, kin.w2 - kin.w1);
+    if p.torques && h_t < a {
+        let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, shape.inv_a, h_t, shape.ln_a - ln_h);
+        let tr = lub_torques::torque_from(cr, ct, n, kin.w2 - kin.w1);
         t1 += tr;
         t2 -= tr;
     }

@@ -78,22 +78,30 @@ impl FilmLaw {
     }
 
     /// One θ-step with a fixed contact status, or `None` if no positive root exists.
-    #[inline]
+    #[cfg(test)]
     fn solve(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, dt: f64) -> Option<f64> {
+        self.solve_inv(u0, udot0, g, contact, theta, 1.0 / theta, 1.0 / dt)
+    }
+
+    /// [`Self::solve`] with `inv_theta = 1/θ` and `inv_dt = 1/dt` given: with
+    /// `q = ν/k_eff`, `b = q/(θ dt) − U` and `c = −q (u₀/dt + (1 − θ) u̇₀)/θ`.
+    #[inline(always)]
+    fn solve_inv(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, inv_theta: f64, inv_dt: f64) -> Option<f64> {
         let (ke, target) = self.target(g, contact);
-        let r = self.nu / (ke * dt);
-        let b = r / theta - target;
-        let c = -(r * u0 + (1.0 - theta) * self.nu * udot0 / ke) / theta;
+        let q = self.nu / ke;
+        let r = q * inv_dt;
+        let b = r * inv_theta - target;
+        let c = -(r * u0 + (1.0 - theta) * q * udot0) * inv_theta;
         positive_root(b, c, u0)
     }
 
     /// θ-step, falling back to backward Euler when θ < 1 has no positive root.
     /// NaN only if the state is already NaN (backward Euler always has a root).
-    #[inline]
-    fn solve_or_euler(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, dt: f64) -> f64 {
-        match self.solve(u0, udot0, g, contact, theta, dt) {
+    #[inline(always)]
+    fn solve_or_euler(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, inv_theta: f64, inv_dt: f64) -> f64 {
+        match self.solve_inv(u0, udot0, g, contact, theta, inv_theta, inv_dt) {
             Some(u) => u,
-            None if theta < 1.0 => self.solve(u0, udot0, g, contact, 1.0, dt).unwrap_or(f64::NAN),
+            None if theta < 1.0 => self.solve_inv(u0, udot0, g, contact, 1.0, 1.0, inv_dt).unwrap_or(f64::NAN),
             None => f64::NAN,
         }
     }
@@ -105,12 +113,19 @@ impl FilmLaw {
     /// that result is kept ("force once": no ping-pong). For θ = 1 the second
     /// solve is always consistent, because both branches share the value of the
     /// implicit residual at u = ε.
-    #[inline]
+    #[cfg(test)]
     pub fn step_implicit(&self, u0: f64, udot0: f64, g: f64, theta: f64, dt: f64) -> FilmStep {
+        self.step_implicit_inv(u0, udot0, g, theta, 1.0 / theta, 1.0 / dt)
+    }
+
+    /// [`Self::step_implicit`] with `inv_theta = 1/θ` and `inv_dt = 1/dt` given
+    /// (loop invariants of the pair stage).
+    #[inline(always)]
+    pub fn step_implicit_inv(&self, u0: f64, udot0: f64, g: f64, theta: f64, inv_theta: f64, inv_dt: f64) -> FilmStep {
         let contact0 = u0 < self.eps;
-        let mut u = self.solve_or_euler(u0, udot0, g, contact0, theta, dt);
+        let mut u = self.solve_or_euler(u0, udot0, g, contact0, theta, inv_theta, inv_dt);
         if (u < self.eps) != contact0 {
-            u = self.solve_or_euler(u0, udot0, g, !contact0, theta, dt);
+            u = self.solve_or_euler(u0, udot0, g, !contact0, theta, inv_theta, inv_dt);
         }
         FilmStep { u, udot: self.rate(u, g) }
     }

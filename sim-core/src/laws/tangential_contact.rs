@@ -17,7 +17,7 @@ use super::V3;
 /// taking `n_prev` to `n`, then a twist by `twist` radians about `n`
 /// (`twist = dt · n·(ω₁+ω₂)/2`). The result is projected onto the plane ⊥ `n`
 /// and rescaled to `|f|`, so a rigid rotation never changes the magnitude.
-#[inline]
+#[inline(always)]
 pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
     let mag2 = f.norm_squared();
     if mag2 == 0.0 {
@@ -28,7 +28,7 @@ pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
     let c = n_prev.dot(&n);
     let mut r = if c > -0.5 {
         let kv = k.cross(&f);
-        f + kv + k.cross(&kv) / (1.0 + c)
+        f + kv + k.cross(&kv) * (1.0 / (1.0 + c))
     } else {
         // Normal flipped by more than 120° in one step: no meaningful rotation.
         f
@@ -56,7 +56,7 @@ pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
 
 /// Adds the elastic increment `k_s v_s dt` to the (already rotated) force and
 /// caps it at `cap = μ_m F_C`, keeping its direction (sliding).
-#[inline]
+#[inline(always)]
 pub(crate) fn increment(f_rot: V3, ks: f64, v_s: V3, dt: f64, cap: f64) -> V3 {
     let f = f_rot + v_s * (ks * dt);
     let m2 = f.norm_squared();
