@@ -42,7 +42,8 @@ pub struct RunArgs {
 /// Errors name the file and the key.
 pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let mut table: toml::Table =
+        text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
     let raw = table.remove("raw");
     let mut v = serde_json::to_value(table)?;
     for s in set {
@@ -141,7 +142,9 @@ pub fn main(a: RunArgs) -> Result<u8> {
     if let Some(c) = &a.checkpoint {
         let _ = std::fs::remove_file(c);
     }
-    let get = |k: &str| result.observables.get(k).map(|e| format!("{:.4} ± {:.4}", e.mean, e.sem)).unwrap_or_else(|| "-".into());
+    let get = |k: &str| {
+        result.observables.get(k).map(|e| format!("{:.4} ± {:.4}", e.mean, e.sem)).unwrap_or_else(|| "-".into())
+    };
     eprintln!(
         "{}: {} ({})\n  μ = {}  φ = {}  I_v = {}  η_r = {}\n  result written to {}",
         a.job.display(),

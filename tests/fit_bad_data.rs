@@ -10,7 +10,11 @@ use sweep::fit::synthetic::{rows, SynthSpec};
 use sweep::fit::{analyse, FitOptions};
 
 fn why<'a>(an: &'a sweep::fit::Analysis, name: &str) -> &'a str {
-    &an.skipped.iter().find(|s| s.name.starts_with(name)).unwrap_or_else(|| panic!("{name} not skipped: {:?}", an.skipped)).why
+    &an.skipped
+        .iter()
+        .find(|s| s.name.starts_with(name))
+        .unwrap_or_else(|| panic!("{name} not skipped: {:?}", an.skipped))
+        .why
 }
 
 #[test]

@@ -23,13 +23,20 @@ fn set(r: &mut ResultRow, name: &str, mean: f64, sem: f64) {
     r.result.observables.insert(name.to_string(), Estimate { mean, sem });
 }
 
-const TRUE: PaperCoefficients = PaperCoefficients { phi0: 0.62, delta: 0.07, mu_star: 0.3, mu1: 0.33, mu2: 0.75, i0: 0.02, eta_int: 2.2, n: 0.45 };
+const TRUE: PaperCoefficients =
+    PaperCoefficients { phi0: 0.62, delta: 0.07, mu_star: 0.3, mu1: 0.33, mu2: 0.75, i0: 0.02, eta_int: 2.2, n: 0.45 };
 
 #[test]
 fn fit_phi_m_power_law_and_eq13_recover_known_coefficients() {
     // φ = φ_m(μ_m) (1 − A I_v^α) exactly (the paper's definition of φ_m), noise 5e-4 on φ.
     let (a, alpha, noise) = (0.9, 0.48, 5e-4);
-    let spec = SynthSpec { mu_ms: vec![0.0, 0.15, 0.3, 0.5, 0.8, 1.2, 2.0], ivs: logspace(1e-4, 0.1, 7), coeffs: TRUE, seed: 7, ..SynthSpec::paper_default() };
+    let spec = SynthSpec {
+        mu_ms: vec![0.0, 0.15, 0.3, 0.5, 0.8, 1.2, 2.0],
+        ivs: logspace(1e-4, 0.1, 7),
+        coeffs: TRUE,
+        seed: 7,
+        ..SynthSpec::paper_default()
+    };
     let mut rs = rows(&spec);
     let mut rng = Rng::new(99);
     for r in &mut rs {
@@ -84,14 +91,25 @@ fn fit_contact_lubrication_and_n_recover_known_coefficients() {
 #[test]
 fn fit_lubrication_with_eq15_phi_recovers_eta() {
     // With n = 1/2 the second form of the lubrication part is exact too.
-    let spec = SynthSpec { coeffs: PaperCoefficients { eta_int: 2.8, n: 0.5, ..TRUE }, ivs: logspace(1e-4, 5.0, 10), seed: 5, ..SynthSpec::paper_default() };
+    let spec = SynthSpec {
+        coeffs: PaperCoefficients { eta_int: 2.8, n: 0.5, ..TRUE },
+        ivs: logspace(1e-4, 5.0, 10),
+        seed: 5,
+        ..SynthSpec::paper_default()
+    };
     let an = analyse(&rows(&spec), &FitOptions::default(), None);
     within(an.fit(fit_names::EQ14_LUB_EQ15).unwrap(), "eta_int", 2.8, 3.0);
     within(an.fit(fit_names::EQ14_LUB).unwrap(), "eta_int", 2.8, 3.0);
 }
 
 fn contact_rows(f: impl Fn(f64) -> f64) -> Vec<ResultRow> {
-    let spec = SynthSpec { mu_ms: vec![0.5, 1.0], ivs: logspace(1e-4, 5.0, 12), rel_noise: 0.01, seed: 3, ..SynthSpec::paper_default() };
+    let spec = SynthSpec {
+        mu_ms: vec![0.5, 1.0],
+        ivs: logspace(1e-4, 5.0, 12),
+        rel_noise: 0.01,
+        seed: 3,
+        ..SynthSpec::paper_default()
+    };
     let mut rs = rows(&spec);
     let mut rng = Rng::new(1);
     for r in &mut rs {
@@ -142,7 +160,13 @@ fn fit_detects_a_wrong_lubrication_model() {
 #[test]
 fn fit_understated_errors_scale_the_standard_errors() {
     // Noise three times the reported sem: χ²_red ≈ 9, SE scaled, truth still within 3 SE.
-    let spec = SynthSpec { mu_ms: vec![0.4, 1.0], ivs: logspace(1e-4, 5.0, 12), coeffs: TRUE, seed: 21, ..SynthSpec::paper_default() };
+    let spec = SynthSpec {
+        mu_ms: vec![0.4, 1.0],
+        ivs: logspace(1e-4, 5.0, 12),
+        coeffs: TRUE,
+        seed: 21,
+        ..SynthSpec::paper_default()
+    };
     let mut rs = rows(&spec);
     let mut rng = Rng::new(8);
     for r in &mut rs {

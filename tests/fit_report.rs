@@ -51,7 +51,8 @@ fn fit_report_renders_every_figure() {
     let r = read_rows_file(&fixture(), None).unwrap();
     let an = analyse(&r, &FitOptions::default(), None);
     assert!(an.skipped.is_empty(), "{:?}", an.skipped);
-    let dir = std::env::var_os("SWEEP_REPORT_DIR").map(PathBuf::from).unwrap_or_else(|| tempfile::tempdir().unwrap().keep());
+    let dir =
+        std::env::var_os("SWEEP_REPORT_DIR").map(PathBuf::from).unwrap_or_else(|| tempfile::tempdir().unwrap().keep());
     let files = sweep::report::write_report(&dir, &an).unwrap();
     assert_eq!(files.len(), 2 * FIGURES.len() + 1);
     for f in FIGURES {
@@ -71,7 +72,9 @@ fn fit_report_renders_every_figure() {
     for f in FIGURES {
         assert!(html.contains(&format!("{f}.png")), "{f} not in the HTML");
     }
-    for needle in ["eq13_phi_m_of_mu_m", "eq14_contact", "eq15_n", "eq14_lub_measured_phi", "Provenance", "paper", "Skipped fits"] {
+    for needle in
+        ["eq13_phi_m_of_mu_m", "eq14_contact", "eq15_n", "eq14_lub_measured_phi", "Provenance", "paper", "Skipped fits"]
+    {
         assert!(html.contains(needle), "HTML lacks {needle}");
     }
 }

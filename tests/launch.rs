@@ -47,7 +47,17 @@ impl Env {
     }
     fn launch_cmd(&self, campaign: &Path, fault: Option<&str>) -> Command {
         let db = self.db();
-        let mut c = self.cmd(&["launch", "-j", "2", "--checkpoint-seconds", "0.2", "--summary-seconds", "0", "--progress-seconds", "0.05"]);
+        let mut c = self.cmd(&[
+            "launch",
+            "-j",
+            "2",
+            "--checkpoint-seconds",
+            "0.2",
+            "--summary-seconds",
+            "0",
+            "--progress-seconds",
+            "0.05",
+        ]);
         c.arg(campaign).arg("--db").arg(db);
         if let Some(f) = fault {
             c.env("SWEEP_TEST_FAULT", f);
@@ -58,7 +68,11 @@ impl Env {
         self.launch_cmd(campaign, fault).output().expect("run sweep launch")
     }
     fn spawn_launch(&self, campaign: &Path, fault: Option<&str>) -> Child {
-        self.launch_cmd(campaign, fault).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn sweep launch")
+        self.launch_cmd(campaign, fault)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn sweep launch")
     }
     fn status(&self) -> Value {
         let db = self.db();
@@ -188,7 +202,10 @@ fn launch_runs_a_tiny_campaign_to_completion_and_relaunch_runs_nothing() {
     let out = env.cmd(&["export", "--format", "csv", "--db"]).arg(env.db()).output().unwrap();
     let csv = String::from_utf8_lossy(&out.stdout);
     let header = csv.lines().next().unwrap_or("");
-    assert!(header.contains("strain [1]") && header.contains("wall_seconds [s]") && header.contains("dt [1/gamma_dot]"), "{header}");
+    assert!(
+        header.contains("strain [1]") && header.contains("wall_seconds [s]") && header.contains("dt [1/gamma_dot]"),
+        "{header}"
+    );
     assert_eq!(csv.lines().count(), 5);
 }
 
@@ -343,14 +360,21 @@ fn coordinator_throughput() {
     let env = Env::new();
     let c = env.campaign(
         "tiny.toml",
-        &[("max_strain = 0.3", "max_strain = 0.01"), ("iv = [0.1, 0.3]", "iv = { logspace = [-1, 0, 50] }"), ("mu_m = [0.0, 0.4]", "mu_m = [0.0, 0.1, 0.2, 0.3]"), ("min_average_strain = 0.1", "min_average_strain = 0.0"), ("transient_window = 0.1", "transient_window = 0.01")],
+        &[
+            ("max_strain = 0.3", "max_strain = 0.01"),
+            ("iv = [0.1, 0.3]", "iv = { logspace = [-1, 0, 50] }"),
+            ("mu_m = [0.0, 0.4]", "mu_m = [0.0, 0.1, 0.2, 0.3]"),
+            ("min_average_strain = 0.1", "min_average_strain = 0.0"),
+            ("transient_window = 0.1", "transient_window = 0.01"),
+        ],
     );
     let t = Instant::now();
     ok(&env.launch(&c, None));
     let dt = t.elapsed().as_secs_f64();
     let n = state(&env.status(), "done");
     let export = env.export();
-    let worker_seconds: f64 = export["rows"].as_array().unwrap().iter().map(|r| r["wall_seconds"].as_f64().unwrap()).sum();
+    let worker_seconds: f64 =
+        export["rows"].as_array().unwrap().iter().map(|r| r["wall_seconds"].as_f64().unwrap()).sum();
     eprintln!("coordinator: {n} trivial points in {dt:.2} s with -j 2 = {:.1} points/s", n as f64 / dt);
     eprintln!(
         "workers busy {worker_seconds:.2} s in all (process start to result line); coordinator overhead ≈ {:.1} ms per point",
@@ -375,7 +399,8 @@ fn run_worker(dir: &Path, job: &Value) -> (Option<i32>, Vec<Value>) {
     // Keep stdin open until the worker is done: closing it would ask for a checkpoint-and-exit.
     let out = child.wait_with_output().expect("worker output");
     drop(stdin);
-    let lines = String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    let lines =
+        String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
     (out.status.code(), lines)
 }
 

@@ -50,7 +50,8 @@ fn a_tiny_job_writes_its_result() {
     let out = sweep().args(["run", "--quiet", "--set", "mu_m=0.5"]).arg(&p).output().unwrap();
     let code = out.status.code();
     assert!(code == Some(0) || code == Some(3), "{}", String::from_utf8_lossy(&out.stderr));
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.with_extension("result.json")).unwrap()).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.with_extension("result.json")).unwrap()).unwrap();
     assert_eq!(doc["params"]["mu_m"], 0.5);
     assert_eq!(doc["result"]["model_version"], sim_core::MODEL_VERSION);
     let outcome = doc["result"]["outcome"].as_str().unwrap();

@@ -69,7 +69,13 @@ fn status_of_a_store_with_100k_points_is_fast() {
                     samples: 100,
                     observables: observables.clone(),
                 };
-                let nr = NewResult { point_id: q.id, attempt_id: att, attempt_seconds: 60.0, params: &params, result: &result };
+                let nr = NewResult {
+                    point_id: q.id,
+                    attempt_id: att,
+                    attempt_seconds: 60.0,
+                    params: &params,
+                    result: &result,
+                };
                 store.finish_with_result(&nr).await.unwrap();
             } else if i < DONE + 100 {
                 let end = AttemptEnd {

@@ -10,7 +10,10 @@ fn main() {
         let parsed: serde_json::Value = serde_json::from_str(val).unwrap_or(serde_json::Value::String(val.into()));
         v[k] = parsed;
     }
-    if v.get("phi").map_or(false, |x| !x.is_null()) && v.get("iv").is_some() && std::env::args().all(|a| !a.starts_with("iv=")) {
+    if v.get("phi").map_or(false, |x| !x.is_null())
+        && v.get("iv").is_some()
+        && std::env::args().all(|a| !a.starts_with("iv="))
+    {
         v["iv"] = serde_json::Value::Null;
     }
     p = serde_json::from_value(v).unwrap();
@@ -23,7 +26,8 @@ fn main() {
         let s = sim.samples();
         if s.len() > last {
             let w = &s[last..];
-            let m = |f: &dyn Fn(&sim_core::measure::Sample) -> f64| w.iter().map(|x| f(x)).sum::<f64>() / w.len() as f64;
+            let m =
+                |f: &dyn Fn(&sim_core::measure::Sample) -> f64| w.iter().map(|x| f(x)).sum::<f64>() / w.len() as f64;
             println!(
                 "{:?} strain {:.3} steps {} phi_nom {:.3} | tau {:.3} P {:.3} Pw {:.3} mu {:.3} phi {:.3} gd {:.3} z {:.2} gap {:.2} pairs {}",
                 pr.phase, pr.strain, pr.steps, sim.nominal_phi(),
@@ -41,5 +45,10 @@ fn main() {
     let r = sim.result().unwrap();
     println!("{}", serde_json::to_string_pretty(r).unwrap());
     let el = t0.elapsed().as_secs_f64();
-    println!("wall {:.1}s, {:.3e} particle-steps/s, timings {:?}", el, (sim.bodies() as f64 * r.steps as f64) / el, sim.timings());
+    println!(
+        "wall {:.1}s, {:.3e} particle-steps/s, timings {:?}",
+        el,
+        (sim.bodies() as f64 * r.steps as f64) / el,
+        sim.timings()
+    );
 }

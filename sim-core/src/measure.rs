@@ -145,7 +145,11 @@ pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mo
     }
     s.phi = solid / vol;
     let den = n * syy - sy * sy;
-    let (slope, icpt) = if n >= 2.0 && den > 0.0 { ((n * syv - sy * sv) / den, (sv - (n * syv - sy * sv) / den * sy) / n) } else { (0.0, 0.0) };
+    let (slope, icpt) = if n >= 2.0 && den > 0.0 {
+        ((n * syv - sy * sv) / den, (sv - (n * syv - sy * sv) / den * sy) / n)
+    } else {
+        (0.0, 0.0)
+    };
     s.gamma_dot = slope;
     let mut kin = 0.0;
     for k in 0..n_mobile {

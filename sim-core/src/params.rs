@@ -185,10 +185,18 @@ impl Params {
         range("polydispersity", self.polydispersity, 0.0, 0.2, "must be in [0, 0.2]")?;
         match (self.iv, self.phi) {
             (Some(_), Some(_)) => {
-                return Err(err("iv/phi", "both", "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)"))
+                return Err(err(
+                    "iv/phi",
+                    "both",
+                    "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)",
+                ))
             }
             (None, None) => {
-                return Err(err("iv/phi", "none", "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)"))
+                return Err(err(
+                    "iv/phi",
+                    "none",
+                    "give exactly one of `iv` (imposed pressure) and `phi` (imposed volume)",
+                ))
             }
             (Some(iv), None) => range("iv", iv, 1e-6, 100.0, "must be in [1e-6, 100]")?,
             (None, Some(phi)) => range(
@@ -335,7 +343,14 @@ mod tests {
 
     #[test]
     fn raw_inputs_convert_to_groups_and_reject_negative_viscosity() {
-        let raw = RawInputs { viscosity: 1e-3, shear_rate: 10.0, density: 2500.0, radius: 1e-4, youngs_modulus: 1e9, pressure: Some(1.0) };
+        let raw = RawInputs {
+            viscosity: 1e-3,
+            shear_rate: 10.0,
+            density: 2500.0,
+            radius: 1e-4,
+            youngs_modulus: 1e9,
+            pressure: Some(1.0),
+        };
         let mut p = Params::default();
         raw.apply(&mut p).unwrap();
         assert!((p.iv.unwrap() - 1e-2).abs() < 1e-15);

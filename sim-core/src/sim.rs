@@ -103,7 +103,11 @@ impl Simulation {
         let lim = laws::dt_limits(&law, m_min, i_min, r_min, Z_ELASTIC);
         let dt = params.dt_safety * lim.min();
         let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
-        let target = prepare::gap_for_phi(prepare::solid_volume(&parts.radius[..n_mobile]), cell.area(), prepare::compression_target(&params));
+        let target = prepare::gap_for_phi(
+            prepare::solid_volume(&parts.radius[..n_mobile]),
+            cell.area(),
+            prepare::compression_target(&params),
+        );
         let p_stop = prepare::compression_pressure_stop(&params);
         let mut sim = Simulation {
             params,
@@ -334,7 +338,14 @@ impl Simulation {
                     && mu.rel_err() < self.params.target_rel_err
                     && phi.rel_err() < self.params.target_rel_err
                 {
-                    self.finish(Outcome::Steady, format!("relative errors μ {:.3} φ {:.3} after {averaged:.2} strain of averaging", mu.rel_err(), phi.rel_err()));
+                    self.finish(
+                        Outcome::Steady,
+                        format!(
+                            "relative errors μ {:.3} φ {:.3} after {averaged:.2} strain of averaging",
+                            mu.rel_err(),
+                            phi.rel_err()
+                        ),
+                    );
                     return;
                 }
             }
@@ -347,7 +358,9 @@ impl Simulation {
 
     fn finish_budget(&mut self) {
         let why = match self.phase {
-            Phase::Transient => format!("strain budget {} spent before the end of the transient", self.params.max_strain),
+            Phase::Transient => {
+                format!("strain budget {} spent before the end of the transient", self.params.max_strain)
+            }
             _ => {
                 let (e_mu, e_phi) = self.rel_err;
                 format!(
@@ -424,7 +437,8 @@ impl Simulation {
         if found != MODEL_VERSION {
             return Err(SimError::CheckpointVersion { found, expected: MODEL_VERSION.into() });
         }
-        let mut sim: Simulation = postcard::from_bytes(&bytes[nul + 1..]).map_err(|e| SimError::Checkpoint(e.to_string()))?;
+        let mut sim: Simulation =
+            postcard::from_bytes(&bytes[nul + 1..]).map_err(|e| SimError::Checkpoint(e.to_string()))?;
         sim.make_pool();
         Ok(sim)
     }
@@ -436,7 +450,9 @@ impl Simulation {
 
     /// Per-stage wall-clock timings since construction (or restore).
     pub fn timings(&self) -> StageTimings {
-        StageTimings { stages: STAGES.iter().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect() }
+        StageTimings {
+            stages: STAGES.iter().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect(),
+        }
     }
 
     /// Instantaneous and filtered wall pressure (units η γ̇).
@@ -457,7 +473,11 @@ impl Simulation {
 
     /// Current nominal solid fraction between the plates.
     pub fn nominal_phi(&self) -> f64 {
-        prepare::phi_for_gap(prepare::solid_volume(&self.parts.radius[..self.n_mobile]), self.cell.area(), self.cell.gap())
+        prepare::phi_for_gap(
+            prepare::solid_volume(&self.parts.radius[..self.n_mobile]),
+            self.cell.area(),
+            self.cell.gap(),
+        )
     }
 
     /// Read access to the particle state (positions, velocities …).

@@ -51,7 +51,14 @@ pub struct PairStats {
 /// Laws of one listed pair: `None` beyond the cutoff (the history is reset),
 /// else the forces, the separation x_j − x_i and the gap.
 #[inline(always)]
-fn one_pair(parts: &Particles, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<(PairForces, V3, f64)> {
+fn one_pair(
+    parts: &Particles,
+    cell: &Cell,
+    pair: &mut Pair,
+    law: &LawParams,
+    sc: &StepConsts,
+    cutoff: f64,
+) -> Option<(PairForces, V3, f64)> {
     let (i, j) = (pair.i as usize, pair.j as usize);
     let (r1, r2) = (parts.radius[i], parts.radius[j]);
     let d = cell.delta(&parts.pos[i], &parts.pos[j]);
@@ -153,7 +160,8 @@ pub fn pair_forces(
             }
         }
     }
-    stats.non_finite = parts.force[..n_mobile].iter().chain(&parts.torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
+    stats.non_finite =
+        parts.force[..n_mobile].iter().chain(&parts.torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
     stats
 }
 

@@ -115,4 +115,3 @@ fn checkpoint_of_another_model_version_is_refused() {
     assert!(Simulation::restore(&bytes).is_err());
     assert!(Simulation::restore(b"garbage").is_err());
 }
-

@@ -280,11 +280,17 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
     ) {
         Ok(f) => Some(f),
         Err(why) => {
-            skipped.push(Skipped { name: format!("phi_m by phi_m/(1+I_v^1/2) ({tag})"), why: format!("{} (I_v <= {})", why, o.iv_max) });
+            skipped.push(Skipped {
+                name: format!("phi_m by phi_m/(1+I_v^1/2) ({tag})"),
+                why: format!("{} (I_v <= {})", why, o.iv_max),
+            });
             None
         }
     };
-    let init = boyer.as_ref().and_then(|f| f.get("phi_m")).unwrap_or_else(|| low.iter().map(|p| p.y).fold(0.5, f64::max) + 0.02);
+    let init = boyer
+        .as_ref()
+        .and_then(|f| f.get("phi_m"))
+        .unwrap_or_else(|| low.iter().map(|p| p.y).fold(0.5, f64::max) + 0.02);
     // φ_m must exceed every φ used (else 1 − φ/φ_m < 0 has no logarithm): lower bound.
     let phi_max = low.iter().map(|p| p.y).fold(0.0, f64::max);
     let pl_f = |x: &[f64; 2], p: &[f64]| p[0] * (1.0 - p[1] * x[0].powf(p[2]));
@@ -293,7 +299,14 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
         "ln(1 - phi/phi_m) = ln A + alpha ln I_v, I_v <= iv_max (residuals on phi)",
         &low,
         &[
-            spec("phi_m", init.max(phi_max + 1e-3), phi_max.max(0.2), 0.75, false, Some(laws::eq13_phi_m(mu_m, PAPER.phi0, PAPER.delta, PAPER.mu_star))),
+            spec(
+                "phi_m",
+                init.max(phi_max + 1e-3),
+                phi_max.max(0.2),
+                0.75,
+                false,
+                Some(laws::eq13_phi_m(mu_m, PAPER.phi0, PAPER.delta, PAPER.mu_star)),
+            ),
             spec("A", 1.0, 1e-3, 1e3, true, Some(1.0)),
             spec("alpha", 0.5, 0.05, 3.0, true, Some(0.5)),
         ],
@@ -302,7 +315,10 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
     ) {
         Ok(f) => Some(f),
         Err(why) => {
-            skipped.push(Skipped { name: format!("phi_m by the power law ({tag})"), why: format!("{} (I_v <= {})", why, o.iv_max) });
+            skipped.push(Skipped {
+                name: format!("phi_m by the power law ({tag})"),
+                why: format!("{} (I_v <= {})", why, o.iv_max),
+            });
             None
         }
     };
@@ -319,7 +335,10 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
         }
         Some(MethodValue { value: swy / sw, se: 1.0 / sw.sqrt() })
     };
-    let val = |f: &Option<Fit>| f.as_ref().map(|f| MethodValue { value: f.get("phi_m").unwrap_or(f64::NAN), se: f.se("phi_m").unwrap_or(f64::NAN) });
+    let val = |f: &Option<Fit>| {
+        f.as_ref()
+            .map(|f| MethodValue { value: f.get("phi_m").unwrap_or(f64::NAN), se: f.se("phi_m").unwrap_or(f64::NAN) })
+    };
     let (method, chosen) = match (val(&power_law), val(&boyer), &lowest_iv_mean) {
         (Some(v), _, _) => ("power law", v),
         (None, Some(v), _) => ("phi_m/(1+I_v^1/2) (power law failed)", v),
@@ -329,7 +348,8 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
             return None;
         }
     };
-    let vals: Vec<f64> = [val(&power_law), val(&boyer), lowest_iv_mean.clone()].into_iter().flatten().map(|m| m.value).collect();
+    let vals: Vec<f64> =
+        [val(&power_law), val(&boyer), lowest_iv_mean.clone()].into_iter().flatten().map(|m| m.value).collect();
     let spread = if vals.len() >= 2 {
         let m = vals.iter().sum::<f64>() / vals.len() as f64;
         (vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64).sqrt()
@@ -365,7 +385,13 @@ fn compare(name: &str, coefficients: &str, pts: &[(f64, Estimate)], floor: f64) 
         chi2 += ((m - e.mean) / s).powi(2);
         rel += ((m - e.mean) / e.mean).powi(2);
     }
-    Some(Comparison { name: name.into(), coefficients: coefficients.into(), n_points: pts.len(), chi2_per_point: chi2 / n, rms_rel_dev: (rel / n).sqrt() })
+    Some(Comparison {
+        name: name.into(),
+        coefficients: coefficients.into(),
+        n_points: pts.len(),
+        chi2_per_point: chi2 / n,
+        rms_rel_dev: (rel / n).sqrt(),
+    })
 }
 
 /// Runs every fit on `rows`. Never panics on bad data: what cannot be fitted is listed in
@@ -410,7 +436,17 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
             format!("no usable steady rows ({n_steady} steady, none with a finite I_v > 0 and phi)")
         };
         skipped.extend(all.iter().map(|n| Skipped { name: n.to_string(), why: why.clone() }));
-        return Analysis { options: o.clone(), provenance, paper: PAPER, groups: vec![], fits, comparisons, skipped, warnings, data };
+        return Analysis {
+            options: o.clone(),
+            provenance,
+            paper: PAPER,
+            groups: vec![],
+            fits,
+            comparisons,
+            skipped,
+            warnings,
+            data,
+        };
     }
 
     // φ_m per μ_m.
@@ -452,18 +488,34 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     // Eq. 15: φ/φ_m = 1/(1 + I_v^n), all I_v, each point with its group's φ_m.
     let pts15: Vec<Point> = data
         .iter()
-        .filter_map(|p| phi_m_of(p.mu_m).map(|pm| Point { x: [p.iv, 0.0], y: p.phi.mean / pm, sem: p.phi.sem / pm, key: p.key.clone() }))
+        .filter_map(|p| {
+            phi_m_of(p.mu_m).map(|pm| Point {
+                x: [p.iv, 0.0],
+                y: p.phi.mean / pm,
+                sem: p.phi.sem / pm,
+                key: p.key.clone(),
+            })
+        })
         .collect();
     let f15 = |x: &[f64; 2], p: &[f64]| laws::eq15_ratio(x[0], p[0]);
-    match lsq::fit(EQ15, "phi/phi_m = 1/(1 + I_v^n) (phi_m of each mu_m group, its error ignored)", &pts15, &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))], &f15, o.sem_floor) {
+    match lsq::fit(
+        EQ15,
+        "phi/phi_m = 1/(1 + I_v^n) (phi_m of each mu_m group, its error ignored)",
+        &pts15,
+        &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))],
+        &f15,
+        o.sem_floor,
+    ) {
         Ok(f) => fits.push(f),
         Err(why) => skipped.push(Skipped { name: EQ15.into(), why }),
     }
 
     // Eq. 14, contact part, frictional runs.
     let fric: Vec<&DataPoint> = data.iter().filter(|p| p.mu_m >= o.frictional_min).collect();
-    let pts_c: Vec<Point> =
-        fric.iter().filter_map(|p| p.mu_c.map(|e| Point { x: [p.iv, 0.0], y: e.mean, sem: e.sem, key: p.key.clone() })).collect();
+    let pts_c: Vec<Point> = fric
+        .iter()
+        .filter_map(|p| p.mu_c.map(|e| Point { x: [p.iv, 0.0], y: e.mean, sem: e.sem, key: p.key.clone() }))
+        .collect();
     let fc = |x: &[f64; 2], p: &[f64]| laws::mu_contact(x[0], p[0], p[1], p[2]);
     let specs_c = [
         spec("mu1", PAPER.mu1, 0.0, 3.0, false, Some(PAPER.mu1)),
@@ -471,18 +523,32 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         spec("I0", PAPER.i0, 1e-7, 100.0, true, Some(PAPER.i0)),
     ];
     if fric.is_empty() {
-        skipped.push(Skipped { name: EQ14_CONTACT.into(), why: format!("no steady rows with mu_m >= {} (--frictional-min)", o.frictional_min) });
+        skipped.push(Skipped {
+            name: EQ14_CONTACT.into(),
+            why: format!("no steady rows with mu_m >= {} (--frictional-min)", o.frictional_min),
+        });
     } else {
-        match lsq::fit(EQ14_CONTACT, "mu_C = mu1 + (mu2 - mu1)/(1 + I0/I_v), mu_m >= frictional_min", &pts_c, &specs_c, &fc, o.sem_floor) {
+        match lsq::fit(
+            EQ14_CONTACT,
+            "mu_C = mu1 + (mu2 - mu1)/(1 + I0/I_v), mu_m >= frictional_min",
+            &pts_c,
+            &specs_c,
+            &fc,
+            o.sem_floor,
+        ) {
             Ok(f) => fits.push(f),
-            Err(why) => skipped.push(Skipped { name: EQ14_CONTACT.into(), why: format!("{why} (frictional rows with mu_c)") }),
+            Err(why) => {
+                skipped.push(Skipped { name: EQ14_CONTACT.into(), why: format!("{why} (frictional rows with mu_c)") })
+            }
         }
     }
 
     // Eq. 14, lubrication part, all runs: with the measured φ, and with φ = φ_m/(1 + I_v^½).
     let lub_spec = [spec("eta_int", PAPER.eta_int, 0.01, 20.0, false, Some(PAPER.eta_int))];
-    let pts_l: Vec<Point> =
-        data.iter().filter_map(|p| p.mu_l.map(|e| Point { x: [p.iv, p.phi.mean], y: e.mean, sem: e.sem, key: p.key.clone() })).collect();
+    let pts_l: Vec<Point> = data
+        .iter()
+        .filter_map(|p| p.mu_l.map(|e| Point { x: [p.iv, p.phi.mean], y: e.mean, sem: e.sem, key: p.key.clone() }))
+        .collect();
     let fl = |x: &[f64; 2], p: &[f64]| laws::mu_lub(x[0], x[1], p[0]);
     match lsq::fit(EQ14_LUB, "mu_L = I_v (1 - phi)^(-[eta]), phi measured", &pts_l, &lub_spec, &fl, o.sem_floor) {
         Ok(f) => fits.push(f),
@@ -490,40 +556,67 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     }
     let pts_l2: Vec<Point> = data
         .iter()
-        .filter_map(|p| Some(Point { x: [p.iv, phi_m_of(p.mu_m)?], y: p.mu_l?.mean, sem: p.mu_l?.sem, key: p.key.clone() }))
+        .filter_map(|p| {
+            Some(Point { x: [p.iv, phi_m_of(p.mu_m)?], y: p.mu_l?.mean, sem: p.mu_l?.sem, key: p.key.clone() })
+        })
         .collect();
     let fl2 = |x: &[f64; 2], p: &[f64]| laws::mu_lub(x[0], x[1] * laws::eq15_ratio(x[0], 0.5), p[0]);
-    match lsq::fit(EQ14_LUB_EQ15, "mu_L = I_v (1 - phi_m/(1 + I_v^(1/2)))^(-[eta])", &pts_l2, &lub_spec, &fl2, o.sem_floor) {
+    match lsq::fit(
+        EQ14_LUB_EQ15,
+        "mu_L = I_v (1 - phi_m/(1 + I_v^(1/2)))^(-[eta])",
+        &pts_l2,
+        &lub_spec,
+        &fl2,
+        o.sem_floor,
+    ) {
         Ok(f) => fits.push(f),
-        Err(why) => skipped.push(Skipped { name: EQ14_LUB_EQ15.into(), why: format!("{why} (rows with mu_l and a phi_m)") }),
+        Err(why) => {
+            skipped.push(Skipped { name: EQ14_LUB_EQ15.into(), why: format!("{why} (rows with mu_l and a phi_m)") })
+        }
     }
 
     // Comparisons of the total μ (Eq. 14) and η_r (Eq. 16) with the frictional data.
     let contact = fits.iter().find(|f| f.name == EQ14_CONTACT).map(|f| (f.get("mu1"), f.get("mu2"), f.get("I0")));
     let eta_b = fits.iter().find(|f| f.name == EQ14_LUB_EQ15).and_then(|f| f.get("eta_int"));
     let ours = match (contact, eta_b) {
-        (Some((Some(mu1), Some(mu2), Some(i0))), Some(eta_int)) => Some(laws::PaperCoefficients { mu1, mu2, i0, eta_int, ..PAPER }),
+        (Some((Some(mu1), Some(mu2), Some(i0))), Some(eta_int)) => {
+            Some(laws::PaperCoefficients { mu1, mu2, i0, eta_int, ..PAPER })
+        }
         _ => None,
     };
     for (label, coeffs) in [("ours", ours), ("paper", Some(PAPER))] {
         let Some(c) = coeffs else {
-            skipped.push(Skipped { name: "comparison eq14 total mu (ours)".into(), why: "needs the eq14_contact and eq14_lub_eq15_phi fits".into() });
-            skipped.push(Skipped { name: "comparison eq16 eta_r (ours)".into(), why: "needs the eq14_contact and eq14_lub_eq15_phi fits".into() });
+            skipped.push(Skipped {
+                name: "comparison eq14 total mu (ours)".into(),
+                why: "needs the eq14_contact and eq14_lub_eq15_phi fits".into(),
+            });
+            skipped.push(Skipped {
+                name: "comparison eq16 eta_r (ours)".into(),
+                why: "needs the eq14_contact and eq14_lub_eq15_phi fits".into(),
+            });
             continue;
         };
         let mu_pts: Vec<(f64, Estimate)> =
             fric.iter().filter_map(|p| Some((laws::eq14_mu(p.iv, phi_m_of(p.mu_m)?, &c), p.mu?))).collect();
         match compare("eq14 total mu(I_v), frictional rows, phi_m of each group", label, &mu_pts, o.sem_floor) {
             Some(cmp) => comparisons.push(cmp),
-            None => skipped.push(Skipped { name: format!("comparison eq14 total mu ({label})"), why: "no frictional rows with mu and a phi_m".into() }),
+            None => skipped.push(Skipped {
+                name: format!("comparison eq14 total mu ({label})"),
+                why: "no frictional rows with mu and a phi_m".into(),
+            }),
         }
         let eta_pts: Vec<(f64, Estimate)> = fric
             .iter()
-            .filter_map(|p| Some((laws::eq16_eta_r(p.phi.mean, phi_m_of(p.mu_m)?, c.mu1, c.mu2, c.i0, c.eta_int), p.eta_r?)))
+            .filter_map(|p| {
+                Some((laws::eq16_eta_r(p.phi.mean, phi_m_of(p.mu_m)?, c.mu1, c.mu2, c.i0, c.eta_int), p.eta_r?))
+            })
             .collect();
         match compare("eq16 eta_r(phi), frictional rows, phi_m of each group", label, &eta_pts, o.sem_floor) {
             Some(cmp) => comparisons.push(cmp),
-            None => skipped.push(Skipped { name: format!("comparison eq16 eta_r ({label})"), why: "no frictional rows with eta_r and a phi_m".into() }),
+            None => skipped.push(Skipped {
+                name: format!("comparison eq16 eta_r ({label})"),
+                why: "no frictional rows with eta_r and a phi_m".into(),
+            }),
         }
     }
 

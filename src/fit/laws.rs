@@ -27,8 +27,16 @@ pub struct PaperCoefficients {
 }
 
 /// Values printed in the paper (§III C–E).
-pub const PAPER: PaperCoefficients =
-    PaperCoefficients { phi0: 0.6301, delta: 0.0794, mu_star: 0.4032, mu1: 0.36, mu2: 0.7, i0: 0.0133, eta_int: 2.5, n: 0.5 };
+pub const PAPER: PaperCoefficients = PaperCoefficients {
+    phi0: 0.6301,
+    delta: 0.0794,
+    mu_star: 0.4032,
+    mu1: 0.36,
+    mu2: 0.7,
+    i0: 0.0133,
+    eta_int: 2.5,
+    n: 0.5,
+};
 
 /// Eq. 13: φ_m(μ_m) = φ₀ − Δ[1 − exp(−μ_m/μ*)].
 pub fn eq13_phi_m(mu_m: f64, phi0: f64, delta: f64, mu_star: f64) -> f64 {
@@ -154,7 +162,9 @@ mod tests {
         assert!((inf - (0.6301 - 0.0794)).abs() < 1e-12);
         // Memo §5: slope at μ_m = 0 is −Δ/μ* = −0.197.
         let h = 1e-6;
-        let s = (eq13_phi_m(h, PAPER.phi0, PAPER.delta, PAPER.mu_star) - eq13_phi_m(0.0, PAPER.phi0, PAPER.delta, PAPER.mu_star)) / h;
+        let s = (eq13_phi_m(h, PAPER.phi0, PAPER.delta, PAPER.mu_star)
+            - eq13_phi_m(0.0, PAPER.phi0, PAPER.delta, PAPER.mu_star))
+            / h;
         assert!((s + 0.197).abs() < 1e-3, "{s}");
     }
 

@@ -238,7 +238,8 @@ pub fn fit(
         }
     }
     let jtj = jp.transpose() * &jp;
-    let cov = jtj.clone().try_inverse().ok_or("singular normal matrix: the parameters are not determined by these data")?;
+    let cov =
+        jtj.clone().try_inverse().ok_or("singular normal matrix: the parameters are not determined by these data")?;
     let chi2 = r.norm_squared();
     let dof = n - np;
     let red = (dof > 0).then(|| chi2 / dof as f64);
@@ -262,9 +263,9 @@ pub fn fit(
     row_keys.sort();
     row_keys.dedup();
     let flag = match red {
-        Some(x) if x > 1.0 + 3.0 * (2.0 / dof as f64).sqrt() => Some(format!(
-            "model rejected by the data: reduced chi2 = {x:.3} for {dof} dof (> 1 + 3*sqrt(2/dof))"
-        )),
+        Some(x) if x > 1.0 + 3.0 * (2.0 / dof as f64).sqrt() => {
+            Some(format!("model rejected by the data: reduced chi2 = {x:.3} for {dof} dof (> 1 + 3*sqrt(2/dof))"))
+        }
         None => Some("no degrees of freedom: errors from the input standard errors only, chi2 not testable".into()),
         _ => None,
     };
@@ -294,7 +295,12 @@ mod tests {
         (0..6)
             .map(|i| {
                 let x = i as f64;
-                Point { x: [x, 0.0], y: 2.0 + 3.0 * x + if i % 2 == 0 { 0.05 } else { -0.05 }, sem: 0.1, key: format!("k{i}") }
+                Point {
+                    x: [x, 0.0],
+                    y: 2.0 + 3.0 * x + if i % 2 == 0 { 0.05 } else { -0.05 },
+                    sem: 0.1,
+                    key: format!("k{i}"),
+                }
             })
             .collect()
     }

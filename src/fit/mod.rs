@@ -84,7 +84,8 @@ pub fn main(a: FitArgs) -> Result<u8> {
         }
     }
     if let Some(dir) = &a.report {
-        let files = crate::report::write_report(dir, &an).with_context(|| format!("writing the report into {}", dir.display()))?;
+        let files = crate::report::write_report(dir, &an)
+            .with_context(|| format!("writing the report into {}", dir.display()))?;
         eprintln!("report: {} ({} files)", dir.join("report.html").display(), files.len());
     }
     if n_fits == 0 {
@@ -140,7 +141,9 @@ mod store_io {
             let store = crate::store::Store::open_existing(db).await?;
             let mut ids = Vec::new();
             for f in an.all_fits() {
-                ids.push(store.save_fit(an.provenance.campaign.as_deref(), &f.name, &fit_json(an, f)?, &f.row_keys).await?);
+                ids.push(
+                    store.save_fit(an.provenance.campaign.as_deref(), &f.name, &fit_json(an, f)?, &f.row_keys).await?,
+                );
             }
             store.close().await;
             Ok(ids)
@@ -195,7 +198,8 @@ pub fn render_table(an: &Analysis) -> String {
             "μ_m", "n", "power law", "α", "φ_m/(1+I_v^½)", "φ at lowest I_v", "retained ± total", "spread", "Eq.13 p."
         );
         for g in &an.groups {
-            let pl = g.power_law.as_ref().map(|f| fmt_v(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
+            let pl =
+                g.power_law.as_ref().map(|f| fmt_v(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let al = g.power_law.as_ref().and_then(|f| f.get("alpha")).map(|a| format!("{a:.3}"));
             let by = g.boyer.as_ref().map(|f| fmt_v(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let lo = g.lowest_iv_mean.as_ref().map(|m| fmt_v(m.value, m.se));
@@ -220,7 +224,11 @@ pub fn render_table(an: &Analysis) -> String {
         let _ = writeln!(s, "{} — {}", f.name, f.equation);
         for p in &f.params {
             let paper = p.paper.map(|v| format!("{v}")).unwrap_or("-".into());
-            let dev = if p.se > 0.0 { p.paper.map(|v| format!("{:+.1} SE", (p.value - v) / p.se)).unwrap_or_default() } else { String::new() };
+            let dev = if p.se > 0.0 {
+                p.paper.map(|v| format!("{:+.1} SE", (p.value - v) / p.se)).unwrap_or_default()
+            } else {
+                String::new()
+            };
             let _ = writeln!(s, "  {:>8} = {:>22}   paper {:>7}   {}", p.name, fmt_v(p.value, p.se), paper, dev);
         }
         let _ = writeln!(

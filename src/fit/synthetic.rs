@@ -104,7 +104,10 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
             obs.insert(names::MU_C.to_string(), mu_c_e);
             obs.insert(names::MU_LN.to_string(), mu_ln);
             obs.insert(names::MU_LS.to_string(), mu_ls);
-            obs.insert(names::MU_L.to_string(), Estimate { mean: mu_ln.mean + mu_ls.mean, sem: mu_ln.sem.hypot(mu_ls.sem) });
+            obs.insert(
+                names::MU_L.to_string(),
+                Estimate { mean: mu_ln.mean + mu_ls.mean, sem: mu_ln.sem.hypot(mu_ls.sem) },
+            );
             obs.insert(names::MU.to_string(), mu_e);
             obs.insert(names::ETA_R.to_string(), eta_e);
             obs.insert(names::PHI.to_string(), phi_e);

@@ -183,7 +183,11 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         campaign.name,
         spec.points.len(),
         sync.added,
-        if sync.not_in_file > 0 { format!(", {} in the store but not in the file", sync.not_in_file) } else { String::new() },
+        if sync.not_in_file > 0 {
+            format!(", {} in the store but not in the file", sync.not_in_file)
+        } else {
+            String::new()
+        },
         queue.len(),
         cfg.workers,
         cfg.db.display()
@@ -272,7 +276,11 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                     };
                     store.end_attempt(point.id, attempt_id, &end).await?;
                     report.failed += 1;
-                    ui.line(&format!("failed {} {}: cannot start a worker: {e:#}", short(&point.key), coords_label(&point.coords)));
+                    ui.line(&format!(
+                        "failed {} {}: cannot start a worker: {e:#}",
+                        short(&point.key),
+                        coords_label(&point.coords)
+                    ));
                 }
             }
         }
@@ -330,7 +338,11 @@ fn short(key: &str) -> String {
 
 fn summary(ui: &Ui, running: usize, queued: usize, start: Instant) {
     let el = start.elapsed().as_secs_f64();
-    let eta = if ui.done > 0 { format!("{:.0} s", el / ui.done as f64 * (ui.total - ui.done.min(ui.total)) as f64) } else { "?".into() };
+    let eta = if ui.done > 0 {
+        format!("{:.0} s", el / ui.done as f64 * (ui.total - ui.done.min(ui.total)) as f64)
+    } else {
+        "?".into()
+    };
     ui.line(&format!(
         "[{:.0} s] {}/{} finished, {} running, {} queued, ETA {}",
         el, ui.done, ui.total, running, queued, eta
@@ -515,7 +527,9 @@ async fn handle_event(
                     end.next_state = "failed";
                     end.last_error = Some(format!("invalid parameters: {error}"));
                 }
-                _ if stopping && matches!(&status, Ok(st) if std::os::unix::process::ExitStatusExt::signal(st).is_some()) => {
+                _ if stopping
+                    && matches!(&status, Ok(st) if std::os::unix::process::ExitStatusExt::signal(st).is_some()) =>
+                {
                     end.class = "interrupted".into();
                     end.detail = "stopped by a signal during shutdown".into();
                 }
@@ -528,7 +542,8 @@ async fn handle_event(
                     };
                     end.counts_as_failure = true;
                     let failures = s.point.failures + 1;
-                    end.last_error = Some(format!("{}; attempt {failures}/{max_attempts}\n{}", end.detail, error_lines(&tail)));
+                    end.last_error =
+                        Some(format!("{}; attempt {failures}/{max_attempts}\n{}", end.detail, error_lines(&tail)));
                     end.next_state = if failures >= max_attempts { "failed" } else { "pending" };
                 }
             }
@@ -575,7 +590,13 @@ async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Resu
     for s in slots.values_mut() {
         if let (true, Some((p, f))) = (s.progress_dirty, &s.progress) {
             let phase = serde_json::to_value(p.phase)?.as_str().unwrap_or("").to_string();
-            ups.push(ProgressUpdate { point_id: s.point.id, fraction: *f, phase, strain: p.strain, max_strain: p.max_strain });
+            ups.push(ProgressUpdate {
+                point_id: s.point.id,
+                fraction: *f,
+                phase,
+                strain: p.strain,
+                max_strain: p.max_strain,
+            });
             s.progress_dirty = false;
         }
     }

@@ -61,7 +61,8 @@ const KNOWN: &[&str] = &[
 ];
 
 fn observable_names(rows: &[(ResultRow, String)]) -> Vec<String> {
-    let present: BTreeSet<&str> = rows.iter().flat_map(|(r, _)| r.result.observables.keys().map(String::as_str)).collect();
+    let present: BTreeSet<&str> =
+        rows.iter().flat_map(|(r, _)| r.result.observables.keys().map(String::as_str)).collect();
     let mut out: Vec<String> = KNOWN.iter().filter(|k| present.contains(*k)).map(|k| k.to_string()).collect();
     out.extend(present.iter().filter(|k| !KNOWN.contains(k)).map(|k| k.to_string()));
     out

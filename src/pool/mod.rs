@@ -28,8 +28,10 @@ use std::time::Duration;
 /// failed (see `sweep status`); 130 / 143 stopped by SIGINT / SIGTERM after
 /// the workers checkpointed (launch again to resume).
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Exit status: 0 done; 1 error; 4 some points failed; 130/143 interrupted by SIGINT/SIGTERM (launch again to resume).\n\
-Environment: SWEEP_DB (store path), SWEEP_CHECKPOINT_SECONDS (checkpoint interval override).")]
+#[command(
+    after_help = "Exit status: 0 done; 1 error; 4 some points failed; 130/143 interrupted by SIGINT/SIGTERM (launch again to resume).\n\
+Environment: SWEEP_DB (store path), SWEEP_CHECKPOINT_SECONDS (checkpoint interval override)."
+)]
 pub struct LaunchArgs {
     /// Campaign file (TOML).
     pub campaign: PathBuf,
@@ -126,7 +128,11 @@ pub struct WorkerArgs {
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
-    tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().context("cannot start the async runtime")
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
 }
 
 fn secs(x: f64, what: &str) -> Result<Duration> {
@@ -142,7 +148,9 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
     let db = paths::db_path(a.db.as_deref(), Some(&a.campaign));
     let workers = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let env_ckpt = match std::env::var("SWEEP_CHECKPOINT_SECONDS") {
-        Ok(v) if !v.is_empty() => Some(v.parse::<f64>().with_context(|| format!("SWEEP_CHECKPOINT_SECONDS = `{v}` is not a number"))?),
+        Ok(v) if !v.is_empty() => {
+            Some(v.parse::<f64>().with_context(|| format!("SWEEP_CHECKPOINT_SECONDS = `{v}` is not a number"))?)
+        }
         _ => None,
     };
     let checkpoint_seconds = a.checkpoint_seconds.or(env_ckpt).unwrap_or(campaign.settings.checkpoint_minutes * 60.0);

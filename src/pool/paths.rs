@@ -55,7 +55,8 @@ impl CoordinatorLock {
         let path = data_dir(db).join("lock");
         let io = |source| LockError::Io { path: path.clone(), source };
         std::fs::create_dir_all(data_dir(db)).map_err(io)?;
-        let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+        let mut file =
+            std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
         // SAFETY: flock on a file descriptor we own.
         let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
         if rc != 0 {

@@ -91,7 +91,8 @@ impl Faults {
     pub fn parse(text: &str) -> Result<Faults, String> {
         let mut f = Faults::default();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (name, value) = item.split_once(':').ok_or_else(|| format!("SWEEP_TEST_FAULT item `{item}`: want name:N"))?;
+            let (name, value) =
+                item.split_once(':').ok_or_else(|| format!("SWEEP_TEST_FAULT item `{item}`: want name:N"))?;
             let n: u64 = value.parse().map_err(|_| format!("SWEEP_TEST_FAULT item `{item}`: N must be an integer"))?;
             match name {
                 "panic_after_steps" => f.panic_after_steps = Some(n),

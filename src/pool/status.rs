@@ -152,7 +152,13 @@ pub fn render(all: &[CampaignStatus]) -> String {
         if !c.failures.is_empty() {
             let _ = writeln!(o, "  failures:");
             for f in &c.failures {
-                let _ = writeln!(o, "    {}  {}  ({} attempt(s))", &f.key[..f.key.len().min(12)], coords_label(&f.coords.to_string()), f.attempts);
+                let _ = writeln!(
+                    o,
+                    "    {}  {}  ({} attempt(s))",
+                    &f.key[..f.key.len().min(12)],
+                    coords_label(&f.coords.to_string()),
+                    f.attempts
+                );
                 for l in f.last_error.as_deref().unwrap_or("").lines() {
                     let _ = writeln!(o, "      | {l}");
                 }
@@ -171,7 +177,11 @@ fn render_grid(o: &mut String, c: &CampaignStatus) {
         return;
     }
     let b_name = c.grid_axes.get(1).map(String::as_str).unwrap_or("");
-    let _ = writeln!(o, "  grid {a_name}{}  (✓ steady, ~ not_steady, ✗ failed/unstable, ▶ running, · pending)", if b_name.is_empty() { String::new() } else { format!(" × {b_name}") });
+    let _ = writeln!(
+        o,
+        "  grid {a_name}{}  (✓ steady, ~ not_steady, ✗ failed/unstable, ▶ running, · pending)",
+        if b_name.is_empty() { String::new() } else { format!(" × {b_name}") }
+    );
     let width = a_vals.iter().map(|v| num(v.0).len()).max().unwrap_or(1).max(a_name.len());
     let cols: Vec<String> = b_vals.iter().map(|v| num(v.0)).collect();
     let _ = write!(o, "    {:>width$} ", if b_name.is_empty() { "" } else { b_name });
@@ -243,7 +253,11 @@ pub struct PlanRow {
 /// Classifies every point of a campaign against the store at `db` (which is
 /// not created if missing).
 pub async fn plan(campaign: &Campaign, db: &Path) -> Result<Vec<PlanRow>, StoreError> {
-    let states = if db.exists() { Store::open_existing(db).await?.point_states(&campaign.name).await? } else { Default::default() };
+    let states = if db.exists() {
+        Store::open_existing(db).await?.point_states(&campaign.name).await?
+    } else {
+        Default::default()
+    };
     Ok(campaign
         .points
         .iter()

@@ -127,7 +127,8 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
 
     let checkpoint = |sim: &Simulation| -> Result<(), String> {
         let bytes = sim.checkpoint();
-        write_atomic(&cfg.checkpoint, &bytes).map_err(|e| format!("cannot write checkpoint {}: {e}", cfg.checkpoint.display()))?;
+        write_atomic(&cfg.checkpoint, &bytes)
+            .map_err(|e| format!("cannot write checkpoint {}: {e}", cfg.checkpoint.display()))?;
         let p = sim.progress();
         emit(&Msg::Checkpoint { steps: p.steps, strain: p.strain, bytes: bytes.len() as u64 });
         Ok(())

@@ -63,7 +63,13 @@ impl Ctx<'_> {
     }
     fn data(&self, i: usize, marker: Marker, f: impl Fn(&DataPoint) -> Option<(f64, Estimate)>) -> Series {
         let (mu_m, pts) = &self.groups[i];
-        let mut s = Series { label: Some(format!("μm = {mu_m}")), colour: self.colour(i), style: Style::Points(marker), pts: vec![], err: vec![] };
+        let mut s = Series {
+            label: Some(format!("μm = {mu_m}")),
+            colour: self.colour(i),
+            style: Style::Points(marker),
+            pts: vec![],
+            err: vec![],
+        };
         for p in pts {
             if let Some((x, e)) = f(p) {
                 s.pts.push((x, e.mean));
@@ -115,20 +121,42 @@ fn figures(an: &Analysis) -> Vec<Figure> {
         }
         for (i, (mu_m, _)) in cx.groups.iter().enumerate() {
             if let (Some(o), Some(pm)) = (cx.ours, cx.phi_m(*mu_m)) {
-                let pts = linspace(0.01, pm * 0.995, 300).into_iter().map(|f| (f, laws::eq16_eta_r(f, pm, o.mu1, o.mu2, o.i0, 2.5))).collect();
-                s.push(line((i == 0).then(|| "Eq. 16, our μ₁, μ₂, I₀, group φm".into()), cx.colour(i), Style::Line, pts));
+                let pts = linspace(0.01, pm * 0.995, 300)
+                    .into_iter()
+                    .map(|f| (f, laws::eq16_eta_r(f, pm, o.mu1, o.mu2, o.i0, 2.5)))
+                    .collect();
+                s.push(line(
+                    (i == 0).then(|| "Eq. 16, our μ₁, μ₂, I₀, group φm".into()),
+                    cx.colour(i),
+                    Style::Line,
+                    pts,
+                ));
             }
             let pm = paper_phi_m(*mu_m);
-            let pts = linspace(0.01, pm * 0.995, 300).into_iter().map(|f| (f, laws::eq16_eta_r(f, pm, PAPER.mu1, PAPER.mu2, PAPER.i0, 2.5))).collect();
+            let pts = linspace(0.01, pm * 0.995, 300)
+                .into_iter()
+                .map(|f| (f, laws::eq16_eta_r(f, pm, PAPER.mu1, PAPER.mu2, PAPER.i0, 2.5)))
+                .collect();
             s.push(line((i == 0).then(|| "Eq. 16, paper (φm from Eq. 13)".into()), cx.colour(i), Style::Dashed, pts));
             if let Some(pm) = cx.phi_m(*mu_m) {
-                let pts = linspace(0.3, pm * 0.995, 200).into_iter().map(|f| (f, laws::krieger_dougherty(f, pm))).collect();
+                let pts =
+                    linspace(0.3, pm * 0.995, 200).into_iter().map(|f| (f, laws::krieger_dougherty(f, pm))).collect();
                 s.push(line((i == 0).then(|| "Krieger–Dougherty (1−φ/φm)⁻²".into()), cx.colour(i), Style::Dotted, pts));
             }
         }
-        s.push(line(Some("Einstein 1 + 2.5φ".into()), BLACK, Style::Dotted, linspace(0.0, 0.35, 50).into_iter().map(|f| (f, laws::einstein(f))).collect()));
+        s.push(line(
+            Some("Einstein 1 + 2.5φ".into()),
+            BLACK,
+            Style::Dotted,
+            linspace(0.0, 0.35, 50).into_iter().map(|f| (f, laws::einstein(f))).collect(),
+        ));
         let b = Correlation::Boyer;
-        s.push(line(Some(b.label().into()), GREY, Style::Dashed, cx.ivs().into_iter().map(|iv| (b.phi(iv), b.mu(iv) / iv)).collect()));
+        s.push(line(
+            Some(b.label().into()),
+            GREY,
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (b.phi(iv), b.mu(iv) / iv)).collect(),
+        ));
         figs.push(Figure {
             name: "fig4_eta_r_phi".into(),
             title: "Relative viscosity (Fig. 4)".into(),
@@ -154,15 +182,30 @@ fn figures(an: &Analysis) -> Vec<Figure> {
                 continue;
             }
             if let (Some(o), Some(pm)) = (cx.ours, cx.phi_m(*mu_m)) {
-                s.push(line(Some(format!("Eq. 14 fitted, φm({mu_m})")), cx.colour(i), Style::Line, cx.ivs().into_iter().map(|iv| (iv, laws::eq14_mu(iv, pm, &o))).collect()));
+                s.push(line(
+                    Some(format!("Eq. 14 fitted, φm({mu_m})")),
+                    cx.colour(i),
+                    Style::Line,
+                    cx.ivs().into_iter().map(|iv| (iv, laws::eq14_mu(iv, pm, &o))).collect(),
+                ));
             }
         }
         let pm = paper_phi_m(1.0);
-        s.push(line(Some("Eq. 14, paper (μm = 1)".into()), BLACK, Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, laws::eq14_mu(iv, pm, &PAPER))).collect()));
+        s.push(line(
+            Some("Eq. 14, paper (μm = 1)".into()),
+            BLACK,
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (iv, laws::eq14_mu(iv, pm, &PAPER))).collect(),
+        ));
         for (k, corr) in Correlation::ALL.iter().enumerate() {
             let st = [Style::Dotted, Style::Dashed, Style::Line][k];
             let col = [GREY, RGBColor(150, 150, 150), RGBColor(190, 190, 190)][k];
-            s.push(line(Some(corr.label().into()), col, st, cx.ivs().into_iter().map(|iv| (iv, corr.mu(iv))).collect()));
+            s.push(line(
+                Some(corr.label().into()),
+                col,
+                st,
+                cx.ivs().into_iter().map(|iv| (iv, corr.mu(iv))).collect(),
+            ));
         }
         figs.push(Figure {
             name: "fig5_mu_iv".into(),
@@ -186,13 +229,28 @@ fn figures(an: &Analysis) -> Vec<Figure> {
         }
         for (i, (mu_m, _)) in cx.groups.iter().enumerate() {
             if let Some(pm) = cx.phi_m(*mu_m) {
-                s.push(line((i == 0).then(|| "φm/(1+Iv^½), retained φm".into()), cx.colour(i), Style::Line, cx.ivs().into_iter().map(|iv| (iv, pm * laws::eq15_ratio(iv, 0.5))).collect()));
+                s.push(line(
+                    (i == 0).then(|| "φm/(1+Iv^½), retained φm".into()),
+                    cx.colour(i),
+                    Style::Line,
+                    cx.ivs().into_iter().map(|iv| (iv, pm * laws::eq15_ratio(iv, 0.5))).collect(),
+                ));
             }
             let pm = paper_phi_m(*mu_m);
-            s.push(line((i == 0).then(|| "Eqs. 13 + 15, paper".into()), cx.colour(i), Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, pm * laws::eq15_ratio(iv, 0.5))).collect()));
+            s.push(line(
+                (i == 0).then(|| "Eqs. 13 + 15, paper".into()),
+                cx.colour(i),
+                Style::Dashed,
+                cx.ivs().into_iter().map(|iv| (iv, pm * laws::eq15_ratio(iv, 0.5))).collect(),
+            ));
         }
         let b = Correlation::Boyer;
-        s.push(line(Some("Boyer et al. φm = 0.585".into()), GREY, Style::Dotted, cx.ivs().into_iter().map(|iv| (iv, b.phi(iv))).collect()));
+        s.push(line(
+            Some("Boyer et al. φm = 0.585".into()),
+            GREY,
+            Style::Dotted,
+            cx.ivs().into_iter().map(|iv| (iv, b.phi(iv))).collect(),
+        ));
         figs.push(Figure {
             name: "fig6a_phi_iv".into(),
             title: "Solid fraction (Fig. 6a)".into(),
@@ -216,9 +274,19 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             }
         }
         if let Some(n) = an.fit(fit_names::EQ15).and_then(|f| f.get("n")) {
-            s.push(line(Some(format!("1/(1+Iv^n), fitted n = {n:.3}")), BLACK, Style::Line, cx.ivs().into_iter().map(|iv| (iv, laws::eq15_ratio(iv, n))).collect()));
+            s.push(line(
+                Some(format!("1/(1+Iv^n), fitted n = {n:.3}")),
+                BLACK,
+                Style::Line,
+                cx.ivs().into_iter().map(|iv| (iv, laws::eq15_ratio(iv, n))).collect(),
+            ));
         }
-        s.push(line(Some("Eq. 15, 1/(1+Iv^½)".into()), GREY, Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, laws::eq15_ratio(iv, 0.5))).collect()));
+        s.push(line(
+            Some("Eq. 15, 1/(1+Iv^½)".into()),
+            GREY,
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (iv, laws::eq15_ratio(iv, 0.5))).collect(),
+        ));
         figs.push(Figure {
             name: "fig6b_phi_ratio_iv".into(),
             title: "Normalised solid fraction (Fig. 6b)".into(),
@@ -237,7 +305,11 @@ fn figures(an: &Analysis) -> Vec<Figure> {
     {
         let mut s = vec![];
         let g = &an.groups;
-        let mk = |label: &str, marker: Marker, colour: RGBColor, f: &dyn Fn(&crate::fit::GroupPhiM) -> Option<(f64, f64)>, dx: f64| Series {
+        let mk = |label: &str,
+                  marker: Marker,
+                  colour: RGBColor,
+                  f: &dyn Fn(&crate::fit::GroupPhiM) -> Option<(f64, f64)>,
+                  dx: f64| Series {
             label: Some(label.into()),
             colour,
             style: Style::Points(marker),
@@ -245,15 +317,41 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             err: g.iter().filter_map(|x| f(x).map(|v| v.1)).collect(),
         };
         s.push(mk("retained (power law) ± total", Marker::Circle, PALETTE[0], &|x| Some((x.phi_m, x.se)), 0.0));
-        s.push(mk("φm/(1+Iv^½) fit", Marker::Square, PALETTE[1], &|x| x.boyer.as_ref().and_then(|f| Some((f.get("phi_m")?, f.se("phi_m")?))), 0.012));
-        s.push(mk("mean φ at lowest Iv", Marker::Triangle, PALETTE[2], &|x| x.lowest_iv_mean.as_ref().map(|m| (m.value, m.se)), -0.012));
+        s.push(mk(
+            "φm/(1+Iv^½) fit",
+            Marker::Square,
+            PALETTE[1],
+            &|x| x.boyer.as_ref().and_then(|f| Some((f.get("phi_m")?, f.se("phi_m")?))),
+            0.012,
+        ));
+        s.push(mk(
+            "mean φ at lowest Iv",
+            Marker::Triangle,
+            PALETTE[2],
+            &|x| x.lowest_iv_mean.as_ref().map(|m| (m.value, m.se)),
+            -0.012,
+        ));
         let hi = g.iter().map(|x| x.mu_m).fold(1.0, f64::max) * 1.1;
         let mus = linspace(0.0, hi, 200);
         if let Some(f) = an.fit(fit_names::EQ13) {
-            let (a, b, c) = (f.get("phi0").unwrap_or(f64::NAN), f.get("Delta").unwrap_or(f64::NAN), f.get("mu_star").unwrap_or(f64::NAN));
-            s.push(line(Some("Eq. 13 fitted".into()), BLACK, Style::Line, mus.iter().map(|&m| (m, laws::eq13_phi_m(m, a, b, c))).collect()));
+            let (a, b, c) = (
+                f.get("phi0").unwrap_or(f64::NAN),
+                f.get("Delta").unwrap_or(f64::NAN),
+                f.get("mu_star").unwrap_or(f64::NAN),
+            );
+            s.push(line(
+                Some("Eq. 13 fitted".into()),
+                BLACK,
+                Style::Line,
+                mus.iter().map(|&m| (m, laws::eq13_phi_m(m, a, b, c))).collect(),
+            ));
         }
-        s.push(line(Some("Eq. 13, paper".into()), GREY, Style::Dashed, mus.iter().map(|&m| (m, paper_phi_m(m))).collect()));
+        s.push(line(
+            Some("Eq. 13, paper".into()),
+            GREY,
+            Style::Dashed,
+            mus.iter().map(|&m| (m, paper_phi_m(m))).collect(),
+        ));
         figs.push(Figure {
             name: "fig6c_phi_m_mu_m".into(),
             title: "Maximal solid fraction (Fig. 6, insert)".into(),
@@ -277,7 +375,12 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             }
         }
         let xs = logspace(1e-3, 1.0, 100);
-        s.push(line(Some("0.36 (1−φ/φm)⁻²".into()), BLACK, Style::Line, xs.iter().map(|&x| (x, 0.36 * x.powi(-2))).collect()));
+        s.push(line(
+            Some("0.36 (1−φ/φm)⁻²".into()),
+            BLACK,
+            Style::Line,
+            xs.iter().map(|&x| (x, 0.36 * x.powi(-2))).collect(),
+        ));
         s.push(line(Some("3.6 (1−φ/φm)⁻¹".into()), BLACK, Style::Dashed, xs.iter().map(|&x| (x, 3.6 / x)).collect()));
         figs.push(Figure {
             name: "fig7a_eta_r_distance".into(),
@@ -303,7 +406,12 @@ fn figures(an: &Analysis) -> Vec<Figure> {
         }
         s.push(line(Some("Iv^½".into()), BLACK, Style::Line, cx.ivs().into_iter().map(|iv| (iv, iv.sqrt())).collect()));
         if let Some(n) = an.fit(fit_names::EQ15).and_then(|f| f.get("n")) {
-            s.push(line(Some(format!("1 − 1/(1+Iv^n), n = {n:.3}")), GREY, Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, 1.0 - laws::eq15_ratio(iv, n))).collect()));
+            s.push(line(
+                Some(format!("1 − 1/(1+Iv^n), n = {n:.3}")),
+                GREY,
+                Style::Dashed,
+                cx.ivs().into_iter().map(|iv| (iv, 1.0 - laws::eq15_ratio(iv, n))).collect(),
+            ));
         }
         figs.push(Figure {
             name: "fig7b_distance_iv".into(),
@@ -332,7 +440,12 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             s.extend([a, b, c]);
         }
         if let Some(o) = cx.ours {
-            s.push(line(Some("Eq. 14 μC fitted".into()), BLACK, Style::Line, cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, o.mu1, o.mu2, o.i0))).collect()));
+            s.push(line(
+                Some("Eq. 14 μC fitted".into()),
+                BLACK,
+                Style::Line,
+                cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, o.mu1, o.mu2, o.i0))).collect(),
+            ));
         }
         figs.push(Figure {
             name: "fig8a_stress_split".into(),
@@ -355,12 +468,32 @@ fn figures(an: &Analysis) -> Vec<Figure> {
             s.push(cx.data(i, Marker::Circle, |p| Some((p.iv, p.mu_c?))));
         }
         if let Some(o) = cx.ours {
-            s.push(line(Some(format!("Eq. 14 fitted (μm ≥ {})", an.options.frictional_min)), BLACK, Style::Line, cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, o.mu1, o.mu2, o.i0))).collect()));
+            s.push(line(
+                Some(format!("Eq. 14 fitted (μm ≥ {})", an.options.frictional_min)),
+                BLACK,
+                Style::Line,
+                cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, o.mu1, o.mu2, o.i0))).collect(),
+            ));
         }
-        s.push(line(Some("Eq. 14, paper".into()), BLACK, Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, PAPER.mu1, PAPER.mu2, PAPER.i0))).collect()));
-        s.push(line(Some("Boyer = Gallier (A1, A3)".into()), GREY, Style::Dotted, cx.ivs().into_iter().map(|iv| (iv, Correlation::Boyer.mu_c(iv))).collect()));
+        s.push(line(
+            Some("Eq. 14, paper".into()),
+            BLACK,
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (iv, laws::mu_contact(iv, PAPER.mu1, PAPER.mu2, PAPER.i0))).collect(),
+        ));
+        s.push(line(
+            Some("Boyer = Gallier (A1, A3)".into()),
+            GREY,
+            Style::Dotted,
+            cx.ivs().into_iter().map(|iv| (iv, Correlation::Boyer.mu_c(iv))).collect(),
+        ));
         let lg = Correlation::LecampionGaragash;
-        s.push(line(Some("Lecampion–Garagash (A5, as printed)".into()), RGBColor(160, 160, 160), Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, lg.mu_c(iv))).collect()));
+        s.push(line(
+            Some("Lecampion–Garagash (A5, as printed)".into()),
+            RGBColor(160, 160, 160),
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (iv, lg.mu_c(iv))).collect(),
+        ));
         figs.push(Figure {
             name: "fig8b_contact".into(),
             title: "Contact contribution μC (Fig. 8, top right)".into(),
@@ -383,15 +516,33 @@ fn figures(an: &Analysis) -> Vec<Figure> {
         }
         for (i, (mu_m, _)) in cx.groups.iter().enumerate() {
             if let (Some(eta), Some(pm)) = (cx.eta_b, cx.phi_m(*mu_m)) {
-                s.push(line((i == 0).then(|| format!("Iv(1 − φm/(1+Iv^½))^−[η], [η] = {eta:.3}")), cx.colour(i), Style::Line, cx.ivs().into_iter().map(|iv| (iv, laws::mu_lub(iv, pm * laws::eq15_ratio(iv, 0.5), eta))).collect()));
+                s.push(line(
+                    (i == 0).then(|| format!("Iv(1 − φm/(1+Iv^½))^−[η], [η] = {eta:.3}")),
+                    cx.colour(i),
+                    Style::Line,
+                    cx.ivs()
+                        .into_iter()
+                        .map(|iv| (iv, laws::mu_lub(iv, pm * laws::eq15_ratio(iv, 0.5), eta)))
+                        .collect(),
+                ));
             }
         }
         let pm = paper_phi_m(1.0);
-        s.push(line(Some("Eq. 14, paper (μm = 1)".into()), BLACK, Style::Dashed, cx.ivs().into_iter().map(|iv| (iv, laws::mu_lub(iv, pm * laws::eq15_ratio(iv, 0.5), 2.5))).collect()));
+        s.push(line(
+            Some("Eq. 14, paper (μm = 1)".into()),
+            BLACK,
+            Style::Dashed,
+            cx.ivs().into_iter().map(|iv| (iv, laws::mu_lub(iv, pm * laws::eq15_ratio(iv, 0.5), 2.5))).collect(),
+        ));
         for (k, corr) in Correlation::ALL.iter().enumerate() {
             let st = [Style::Dotted, Style::Dashed, Style::Line][k];
             let col = [GREY, RGBColor(150, 150, 150), RGBColor(190, 190, 190)][k];
-            s.push(line(Some(corr.label().into()), col, st, cx.ivs().into_iter().map(|iv| (iv, corr.mu_h(iv))).collect()));
+            s.push(line(
+                Some(corr.label().into()),
+                col,
+                st,
+                cx.ivs().into_iter().map(|iv| (iv, corr.mu_h(iv))).collect(),
+            ));
         }
         figs.push(Figure {
             name: "fig8c_lubrication".into(),
@@ -461,7 +612,9 @@ A fit is flagged when χ²<sub>red</sub> &gt; 1 + 3√(2/dof).</p>\n",
     // φ_m table.
     h.push_str("<h2>φ<sub>m</sub> per μ<sub>m</sub></h2><table><tr><th>μ<sub>m</sub></th><th>n</th><th>power law φ<sub>m</sub></th><th>α</th><th>φ<sub>m</sub>/(1+I<sub>v</sub><sup>½</sup>)</th><th>mean φ at lowest I<sub>v</sub></th><th>retained</th><th>± stat</th><th>spread</th><th>± total</th><th>Eq. 13 paper</th><th class=l>method</th></tr>\n");
     for g in &an.groups {
-        let pv = |f: &Option<crate::fit::Fit>, n: &str| f.as_ref().and_then(|f| Some(format!("{} ± {}", num(f.get(n)?), num(f.se(n)?)))).unwrap_or("skipped".into());
+        let pv = |f: &Option<crate::fit::Fit>, n: &str| {
+            f.as_ref().and_then(|f| Some(format!("{} ± {}", num(f.get(n)?), num(f.se(n)?)))).unwrap_or("skipped".into())
+        };
         let _ = writeln!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=l>{}</td></tr>",
@@ -512,7 +665,15 @@ A fit is flagged when χ²<sub>red</sub> &gt; 1 + 3√(2/dof).</p>\n",
     if !an.comparisons.is_empty() {
         h.push_str("<h2>Comparisons with the data</h2><table><tr><th class=l>law</th><th class=l>coefficients</th><th>n</th><th>χ²/n</th><th>rms relative deviation</th></tr>");
         for c in &an.comparisons {
-            let _ = write!(h, "<tr><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{:.3}</td><td>{:.4}</td></tr>", esc(&c.name), esc(&c.coefficients), c.n_points, c.chi2_per_point, c.rms_rel_dev);
+            let _ = write!(
+                h,
+                "<tr><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{:.3}</td><td>{:.4}</td></tr>",
+                esc(&c.name),
+                esc(&c.coefficients),
+                c.n_points,
+                c.chi2_per_point,
+                c.rms_rel_dev
+            );
         }
         h.push_str("</table>\n");
     }

@@ -125,8 +125,12 @@ fn span(vals: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
 impl Figure {
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let data: Vec<&Series> = self.series.iter().filter(|s| matches!(s.style, Style::Points(_))).collect();
-        let src: Vec<&Series> = if data.iter().any(|s| !s.pts.is_empty()) { data } else { self.series.iter().collect() };
-        let x = self.xrange.or_else(|| span(src.iter().flat_map(|s| s.pts.iter().map(|p| p.0)), self.xlog)).unwrap_or((1e-3, 1.0));
+        let src: Vec<&Series> =
+            if data.iter().any(|s| !s.pts.is_empty()) { data } else { self.series.iter().collect() };
+        let x = self
+            .xrange
+            .or_else(|| span(src.iter().flat_map(|s| s.pts.iter().map(|p| p.0)), self.xlog))
+            .unwrap_or((1e-3, 1.0));
         let y = self.yrange.or_else(|| {
             span(
                 src.iter().flat_map(|s| {
@@ -145,7 +149,8 @@ impl Figure {
 /// Splits a line into the runs of points inside the ranges (so that diverging
 /// curves are cut at the frame instead of drawn across the figure).
 fn runs(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64), xlog: bool, ylog: bool) -> Vec<Vec<(f64, f64)>> {
-    let inside = |p: &(f64, f64)| ok(p.0, xlog) && ok(p.1, ylog) && p.0 >= x.0 && p.0 <= x.1 && p.1 >= y.0 && p.1 <= y.1;
+    let inside =
+        |p: &(f64, f64)| ok(p.0, xlog) && ok(p.1, ylog) && p.0 >= x.0 && p.0 <= x.1 && p.1 >= y.0 && p.1 <= y.1;
     let mut out: Vec<Vec<(f64, f64)>> = vec![];
     let mut cur = vec![];
     for p in pts {
@@ -169,7 +174,11 @@ pub fn tick(v: f64) -> String {
     } else if (1e-2..1e4).contains(&a) {
         let s = format!("{v:.3}");
         let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
-        if s.is_empty() || s == "-" { "0".into() } else { s }
+        if s.is_empty() || s == "-" {
+            "0".into()
+        } else {
+            s
+        }
     } else {
         let e = a.log10().round();
         if (a.log10() - e).abs() < 1e-6 {
@@ -236,11 +245,7 @@ where
     root.fill(&WHITE).map_err(e2s)?;
     let (x, y) = fig.ranges();
     let mut builder = ChartBuilder::on(root);
-    builder
-        .caption(&fig.title, ("sans-serif", 22))
-        .margin(14)
-        .x_label_area_size(50)
-        .y_label_area_size(68);
+    builder.caption(&fig.title, ("sans-serif", 22)).margin(14).x_label_area_size(50).y_label_area_size(68);
     let (xlog, ylog) = (fig.xlog, fig.ylog);
     with_chart!(builder, fig, x, y, |chart| {
         chart
@@ -270,16 +275,19 @@ where
                         let lo = (p.1 - e).max(if ylog { y.0 } else { f64::NEG_INFINITY }).max(y.0);
                         let hi = (p.1 + e).min(y.1);
                         chart
-                            .draw_series(std::iter::once(PathElement::new(vec![(p.0, lo), (p.0, hi)], c.stroke_width(1))))
+                            .draw_series(std::iter::once(PathElement::new(
+                                vec![(p.0, lo), (p.0, hi)],
+                                c.stroke_width(1),
+                            )))
                             .map_err(e2s)?;
                     }
                     let style = c.stroke_width(2);
                     let xy: Vec<(f64, f64)> = pts.iter().map(|(_, p)| *p).collect();
                     let ann = match m {
                         Marker::Circle => chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, style))),
-                        Marker::Square => chart.draw_series(xy.iter().map(|&p| {
-                            EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)
-                        })),
+                        Marker::Square => chart.draw_series(
+                            xy.iter().map(|&p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
+                        ),
                         Marker::Triangle => chart.draw_series(xy.iter().map(|&p| TriangleMarker::new(p, 5, style))),
                         Marker::Cross => chart.draw_series(xy.iter().map(|&p| Cross::new(p, 4, style))),
                     }
@@ -288,8 +296,12 @@ where
                         let ann = ann.label(l.as_str());
                         match m {
                             Marker::Circle => ann.legend(move |(px, py)| Circle::new((px + 10, py), 4, style)),
-                            Marker::Square => ann.legend(move |(px, py)| Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], style)),
-                            Marker::Triangle => ann.legend(move |(px, py)| TriangleMarker::new((px + 10, py), 5, style)),
+                            Marker::Square => {
+                                ann.legend(move |(px, py)| Rectangle::new([(px + 6, py - 4), (px + 14, py + 4)], style))
+                            }
+                            Marker::Triangle => {
+                                ann.legend(move |(px, py)| TriangleMarker::new((px + 10, py), 5, style))
+                            }
                             Marker::Cross => ann.legend(move |(px, py)| Cross::new((px + 10, py), 4, style)),
                         };
                     }
@@ -310,11 +322,14 @@ where
                                 let ann = ann.label(l.as_str());
                                 let seg = move |a: i32, b: i32| PathElement::new(vec![(a, 0), (b, 0)], style);
                                 match st {
-                                    Style::Dashed => ann.legend(move |(px, py)| EmptyElement::at((px, py)) + seg(0, 8) + seg(12, 20)),
+                                    Style::Dashed => {
+                                        ann.legend(move |(px, py)| EmptyElement::at((px, py)) + seg(0, 8) + seg(12, 20))
+                                    }
                                     Style::Dotted => ann.legend(move |(px, py)| {
                                         EmptyElement::at((px, py)) + seg(0, 2) + seg(6, 8) + seg(12, 14) + seg(18, 20)
                                     }),
-                                    _ => ann.legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 20, py)], style)),
+                                    _ => ann
+                                        .legend(move |(px, py)| PathElement::new(vec![(px, py), (px + 20, py)], style)),
                                 };
                             }
                             first = false;

@@ -116,8 +116,10 @@ impl Store {
         let now = now_rfc3339();
         let axes = serde_json::to_string(&spec.axes).map_err(json_err("axes"))?;
         let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let existing: Option<i64> =
-            sqlx::query_scalar("SELECT id FROM campaigns WHERE name = ?").bind(&spec.name).fetch_optional(&mut *tx).await?;
+        let existing: Option<i64> = sqlx::query_scalar("SELECT id FROM campaigns WHERE name = ?")
+            .bind(&spec.name)
+            .fetch_optional(&mut *tx)
+            .await?;
         let campaign_id = match existing {
             Some(id) => {
                 sqlx::query(
@@ -232,8 +234,9 @@ impl Store {
     pub async fn recover_stale(&self) -> Result<Vec<String>, StoreError> {
         let now = now_rfc3339();
         let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let keys: Vec<String> =
-            sqlx::query_scalar("SELECT point_key FROM points WHERE state = 'running' ORDER BY id").fetch_all(&mut *tx).await?;
+        let keys: Vec<String> = sqlx::query_scalar("SELECT point_key FROM points WHERE state = 'running' ORDER BY id")
+            .fetch_all(&mut *tx)
+            .await?;
         sqlx::query(
             "UPDATE attempts SET ended_at = ?, exit_class = 'stale', exit_detail = 'its coordinator was gone' \
              WHERE ended_at IS NULL",

@@ -91,10 +91,11 @@ impl Store {
                 mean_wall_seconds: None,
                 eta_seconds: None,
             };
-            for r in sqlx::query("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file")
-                .bind(id)
-                .fetch_all(self.pool())
-                .await?
+            for r in
+                sqlx::query("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file")
+                    .bind(id)
+                    .fetch_all(self.pool())
+                    .await?
             {
                 let n: i64 = r.try_get(2)?;
                 if r.try_get::<i64, _>(1)? == 1 {
@@ -134,7 +135,12 @@ impl Store {
 
     /// The grid of a campaign over two axes (values read from the coords JSON),
     /// counted per (a, b, state, outcome) for the points in the current file.
-    pub async fn grid(&self, campaign_id: i64, axis_a: &str, axis_b: Option<&str>) -> Result<Vec<GridCell>, StoreError> {
+    pub async fn grid(
+        &self,
+        campaign_id: i64,
+        axis_a: &str,
+        axis_b: Option<&str>,
+    ) -> Result<Vec<GridCell>, StoreError> {
         let pa = format!("$.\"{}\"", axis_a.replace('"', ""));
         let pb = axis_b.map(|b| format!("$.\"{}\"", b.replace('"', "")));
         let rows = sqlx::query(

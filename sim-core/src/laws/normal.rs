@@ -86,7 +86,16 @@ impl FilmLaw {
     /// [`Self::solve`] with `inv_theta = 1/θ` and `inv_dt = 1/dt` given: with
     /// `q = ν/k_eff`, `b = q/(θ dt) − U` and `c = −q (u₀/dt + (1 − θ) u̇₀)/θ`.
     #[inline(always)]
-    fn solve_inv(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, inv_theta: f64, inv_dt: f64) -> Option<f64> {
+    fn solve_inv(
+        &self,
+        u0: f64,
+        udot0: f64,
+        g: f64,
+        contact: bool,
+        theta: f64,
+        inv_theta: f64,
+        inv_dt: f64,
+    ) -> Option<f64> {
         let (ke, target) = self.target(g, contact);
         let q = self.nu / ke;
         let r = q * inv_dt;
@@ -98,7 +107,16 @@ impl FilmLaw {
     /// θ-step, falling back to backward Euler when θ < 1 has no positive root.
     /// NaN only if the state is already NaN (backward Euler always has a root).
     #[inline(always)]
-    fn solve_or_euler(&self, u0: f64, udot0: f64, g: f64, contact: bool, theta: f64, inv_theta: f64, inv_dt: f64) -> f64 {
+    fn solve_or_euler(
+        &self,
+        u0: f64,
+        udot0: f64,
+        g: f64,
+        contact: bool,
+        theta: f64,
+        inv_theta: f64,
+        inv_dt: f64,
+    ) -> f64 {
         match self.solve_inv(u0, udot0, g, contact, theta, inv_theta, inv_dt) {
             Some(u) => u,
             None if theta < 1.0 => self.solve_inv(u0, udot0, g, contact, 1.0, 1.0, inv_dt).unwrap_or(f64::NAN),
