@@ -29,7 +29,7 @@ pub use sim::{Simulation, StageTimings};
 /// for the same parameters (laws, integration, measurement, statistics): the
 /// campaign store keys results on it, and the golden tests in
 /// `sim-core/tests/golden.rs` fail until it is bumped.
-pub const MODEL_VERSION: &str = "2";
+pub const MODEL_VERSION: &str = "3";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

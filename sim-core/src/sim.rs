@@ -25,6 +25,13 @@ use std::time::Instant;
 /// z ≈ 6 contacts; 8 leaves room for denser transients).
 pub const Z_ELASTIC: f64 = 8.0;
 
+/// Spatial sorting of the mobile spheres happens at every this many neighbour
+/// rebuilds (rebuilds come every few hundred steps; sorting costs O(N log N)).
+pub const SORT_EVERY_BUILDS: u64 = 10;
+
+/// Side of the cubes of the spatial sort, in units of a.
+pub const SORT_CELL: f64 = 3.0;
+
 /// Preparation (compression) that takes longer than this (units 1/γ̇; the
 /// compression itself needs ln(φ/0.19)/rate ≲ 1.2) has jammed below its target.
 pub const PREPARATION_TIME_LIMIT: f64 = 20.0;
@@ -189,6 +196,9 @@ impl Simulation {
 
         // 1. neighbours
         if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin) {
+            if self.skin.builds % SORT_EVERY_BUILDS == 0 {
+                self.sort_spatially();
+            }
             let sc = &mut self.scratch;
             sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
             self.pairs.rebuild(&sc.keys);
@@ -250,6 +260,30 @@ impl Simulation {
         if sampling {
             self.check_progress();
         }
+    }
+
+    /// Renumbers the mobile spheres in the order of a grid of cubes of side
+    /// [`SORT_CELL`] (y, then z, then x), so that neighbours sit close in memory:
+    /// without it the cost per particle-step grew 1.5× from N = 1000 to 20 000
+    /// (cache misses on the second body of each pair). Deterministic: ties keep
+    /// the old order, and the pair histories follow the renumbering.
+    fn sort_spatially(&mut self) {
+        let n = self.n_mobile;
+        let key = |x: &crate::state::V3| {
+            let c = |v: f64| (v / SORT_CELL).floor() as i64;
+            (c(x.y - self.cell.y_bottom), c(x.z), c(x.x))
+        };
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&k| (key(&self.parts.pos[k]), k));
+        if order.iter().enumerate().all(|(k, &o)| k == o) {
+            return;
+        }
+        let mut new_of_old = vec![0u32; n];
+        for (k, &o) in order.iter().enumerate() {
+            new_of_old[o] = k as u32;
+        }
+        self.parts.permute_prefix(&order);
+        self.pairs.renumber(&new_of_old);
     }
 
     fn instability(&self, ps: step::PairStats) -> Option<String> {

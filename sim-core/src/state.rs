@@ -76,6 +76,28 @@ impl Particles {
     }
 }
 
+impl Particles {
+    /// Reorders the first `order.len()` bodies: new body k is old body
+    /// `order[k]`. Used for spatial sorting (memory locality of the pair loop).
+    pub fn permute_prefix(&mut self, order: &[usize]) {
+        fn apply<T: Clone>(v: &mut [T], order: &[usize]) {
+            let old: Vec<T> = v[..order.len()].to_vec();
+            for (k, &o) in order.iter().enumerate() {
+                v[k] = old[o].clone();
+            }
+        }
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.spin, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.kind, order);
+    }
+}
+
 /// The cell: periodic in x (flow) and z (vorticity), bounded in y by the plates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
@@ -165,6 +187,24 @@ pub struct PairStore {
 }
 
 impl PairStore {
+    /// Renumbers the bodies of every pair through `new_of_old` (bodies not
+    /// renumbered map to themselves), keeping i < j: a swapped pair negates
+    /// the vectors of its history that point from 1 to 2 or act on 1
+    /// (`PairHistory::swap`). The store is then re-sorted.
+    pub fn renumber(&mut self, new_of_old: &[u32]) {
+        let map = |k: u32| new_of_old.get(k as usize).copied().unwrap_or(k);
+        for p in &mut self.pairs {
+            let (i, j) = (map(p.i), map(p.j));
+            if i < j {
+                (p.i, p.j) = (i, j);
+            } else {
+                (p.i, p.j) = (j, i);
+                p.hist.swap();
+            }
+        }
+        self.pairs.sort_by_key(|p| (p.i, p.j));
+    }
+
     /// Replaces the pair set by `keys` (sorted, unique, i < j), keeping the
     /// histories of pairs already present.
     pub fn rebuild(&mut self, keys: &[(u32, u32)]) {
@@ -205,6 +245,25 @@ mod tests {
         assert_eq!(s.pairs[0].hist.u, 0.5);
         assert_eq!(s.pairs[2].hist.u, 0.7);
         assert_eq!(s.pairs[1].hist, PairHistory::new());
+    }
+
+    #[test]
+    fn renumbering_keeps_histories_and_swaps_their_vectors() {
+        let mut s = PairStore::default();
+        s.rebuild(&[(0, 1), (1, 2), (2, 5)]);
+        s.pairs[0].hist.fs_contact = V3::new(1.0, 0.0, 0.0);
+        s.pairs[0].hist.n_prev = V3::new(0.0, 1.0, 0.0);
+        s.pairs[0].hist.u = 0.3;
+        s.pairs[2].hist.u = 0.9;
+        // 0 ↔ 2 exchanged, 1 stays; 5 is beyond the map (a plate sphere).
+        s.renumber(&[2, 1, 0]);
+        let keys: Vec<_> = s.pairs.iter().map(|p| (p.i, p.j)).collect();
+        assert_eq!(keys, vec![(0, 1), (0, 5), (1, 2)]);
+        let swapped = &s.pairs[2].hist; // old (0, 1) is now (2, 1) → (1, 2), swapped
+        assert_eq!(swapped.u, 0.3);
+        assert_eq!(swapped.fs_contact, V3::new(-1.0, 0.0, 0.0));
+        assert_eq!(swapped.n_prev, V3::new(0.0, -1.0, 0.0));
+        assert_eq!(s.pairs[1].hist.u, 0.9); // old (2, 5) → (0, 5), not swapped
     }
 
     #[test]

@@ -143,6 +143,13 @@ impl PairHistory {
     pub fn new() -> Self {
         PairHistory { u: 0.0, udot: 0.0, fs_contact: V3::zeros(), n_prev: V3::zeros(), initialised: false }
     }
+
+    /// The history of the same pair with 1 and 2 exchanged: the force on 1 and
+    /// the normal from 1 to 2 change sign; the film gap is symmetric.
+    pub fn swap(&mut self) {
+        self.fs_contact = -self.fs_contact;
+        self.n_prev = -self.n_prev;
+    }
 }
 
 impl Default for PairHistory {
