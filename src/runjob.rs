@@ -65,17 +65,10 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     Ok(p)
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+/// Writes `bytes` to `path` atomically (the worker's writer: temporary file,
+/// fsync, rename, fsync of the directory), naming the file on error.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::pool::worker::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Entry point of `sweep run`. Exit code 0 when steady, 3 otherwise.

@@ -70,7 +70,8 @@ fn shipped_campaigns_load() {
 fn smoke_campaign_is_small() {
     let c = load_ok(&root().join("campaigns/smoke.toml"));
     for p in &c.points {
-        assert!(p.params.n <= 300 && p.params.max_strain <= 5.0, "{}", p.label());
+        // The README promises minutes on 2 cores: 10 points × ≤ 8 strain units at n ≤ 300.
+        assert!(p.params.n <= 300 && p.params.max_strain <= 8.0, "{}", p.label());
         assert!(p.params.iv.is_some());
     }
 }
