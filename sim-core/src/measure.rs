@@ -9,7 +9,7 @@
 //! τ = σ_xy (x flow, y gradient), P_p = −σ_yy of the particle (pair) stress.
 
 use crate::prepare::PLATE_EXCLUSION;
-use crate::state::{Cell, Kind, Particles, V3};
+use crate::state::{Cell, Particles, V3};
 use serde::{Deserialize, Serialize};
 
 /// Index of the four pair-stress parts.
@@ -154,7 +154,7 @@ pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mo
     let mut kin = 0.0;
     for k in 0..n_mobile {
         let x = &parts.pos[k];
-        if x.y >= slab.lo && x.y <= slab.hi && parts.kind[k] == Kind::Mobile {
+        if x.y >= slab.lo && x.y <= slab.hi {
             let v = parts.vel[k];
             let vx = v.x - (icpt + slope * x.y);
             kin -= vx * v.y / parts.inv_mass[k];
