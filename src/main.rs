@@ -38,6 +38,10 @@ enum Cmd {
     Export(sweep::pool::ExportArgs),
     /// Fit the constitutive laws (Eqs. 13–16) to the steady results and write a report.
     Fit(sweep::fit::FitArgs),
+    /// Run points of a launched campaign from a shared store (what each Slurm array task runs).
+    Agent(sweep::pool::AgentArgs),
+    /// Cancel the Slurm job arrays of a campaign (running points checkpoint and return to pending).
+    Cancel(sweep::pool::CancelArgs),
     /// Internal: a worker process run by `launch` (one point, progress on stdout).
     #[command(hide = true)]
     Worker(sweep::pool::WorkerArgs),
@@ -53,6 +57,8 @@ fn main() -> ExitCode {
         Cmd::Status(a) => sweep::pool::status_main(a),
         Cmd::Export(a) => sweep::pool::export_main(a),
         Cmd::Fit(a) => sweep::fit::main(a),
+        Cmd::Agent(a) => sweep::pool::agent_main(a),
+        Cmd::Cancel(a) => sweep::pool::cancel_main(a),
         Cmd::Worker(a) => sweep::pool::worker_main(a),
     };
     match res {

@@ -20,7 +20,9 @@ const MAX_RANGE_COUNT: i64 = 10_000;
 /// as written: `linspace = [0.1, 0.3, 3]` gives 0.2, not 0.20000000000000004.
 const RANGE_DIGITS: usize = 12;
 
-const TOP_KEYS: &str = "version, name, description, max_attempts, checkpoint_minutes, replicas, [base], [[block]]";
+const TOP_KEYS: &str =
+    "version, name, description, max_attempts, checkpoint_minutes, replicas, [cluster], [base], [[block]]";
+const CLUSTER_KEYS: &str = "checkpoint_dir, partition, time_minutes, cpus_per_task, max_concurrent, pack_minutes";
 const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a simulation parameter";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
@@ -230,6 +232,65 @@ impl<'a> Reader<'a> {
             Raw::Int(_) => Err(self.invalid(&key.span, &key.name, v, format!("must be an integer in [{lo}, {hi}]"))),
             _ => Err(self.wrong_type(key, v, &format!("an integer in [{lo}, {hi}]"))),
         }
+    }
+
+    fn minutes(&self, key: &Key, v: &Raw, hi: f64) -> R<f64> {
+        let m = match v {
+            Raw::Int(i) => *i as f64,
+            Raw::Float(x) => *x,
+            _ => return Err(self.wrong_type(key, v, &format!("a number of minutes in (0, {hi}]"))),
+        };
+        if !(m > 0.0 && m <= hi) {
+            return Err(self.invalid(&key.span, &key.name, v, format!("must be a number of minutes in (0, {hi}]")));
+        }
+        Ok(m)
+    }
+
+    /// The `[cluster]` table.
+    fn cluster(&self, k: &Key, v: &Raw) -> R<super::Cluster> {
+        let Raw::Table(entries) = v else {
+            return Err(self.wrong_type(k, v, "a table `[cluster]`"));
+        };
+        let mut c = super::Cluster::default();
+        for (ck, cv) in entries {
+            match ck.name.as_str() {
+                "checkpoint_dir" => {
+                    let d = self.string(ck, cv)?;
+                    if d.is_empty() {
+                        return Err(self.invalid(&ck.span, "checkpoint_dir", cv, "must be a directory path"));
+                    }
+                    let d = std::path::PathBuf::from(d);
+                    c.checkpoint_dir =
+                        Some(match std::path::Path::new(&self.file).parent().filter(|p| !p.as_os_str().is_empty()) {
+                            Some(dir) if d.is_relative() => dir.join(d),
+                            _ => d,
+                        });
+                }
+                "partition" => {
+                    let p = self.string(ck, cv)?;
+                    if p.is_empty() || p.contains(char::is_whitespace) {
+                        return Err(self.invalid(&ck.span, "partition", cv, "must be a Slurm partition name"));
+                    }
+                    c.partition = Some(p);
+                }
+                "time_minutes" => c.time_minutes = Some(self.minutes(ck, cv, 525_600.0)?),
+                "pack_minutes" => c.pack_minutes = Some(self.minutes(ck, cv, 525_600.0)?),
+                "cpus_per_task" => c.cpus_per_task = Some(self.int_in(ck, cv, 1, 1024)? as u32),
+                "max_concurrent" => c.max_concurrent = Some(self.int_in(ck, cv, 1, 100_000)? as u32),
+                other => {
+                    return Err(self.invalid(
+                        &ck.span,
+                        other,
+                        cv,
+                        format!(
+                            "unknown key{}; allowed in [cluster]: {CLUSTER_KEYS}",
+                            suggestion(other, CLUSTER_KEYS.split(", "))
+                        ),
+                    ))
+                }
+            }
+        }
+        Ok(c)
     }
 
     fn string(&self, key: &Key, v: &Raw) -> R<String> {
@@ -636,6 +697,7 @@ impl<'a> Reader<'a> {
                     settings.checkpoint_minutes = m;
                 }
                 "replicas" => replicas = self.int_in(k, v, 1, 1000)? as u32,
+                "cluster" => settings.cluster = self.cluster(k, v)?,
                 "base" => {
                     let Raw::Table(entries) = v else {
                         return Err(self.wrong_type(k, v, "a table `[base]` of simulation parameters"));

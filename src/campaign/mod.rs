@@ -15,6 +15,14 @@
 //! checkpoint_minutes = 5      # wall-clock minutes between checkpoints (default 5)
 //! replicas = 1                # seeds per point, numbered 0, 1, … (default 1; a block may override)
 //!
+//! [cluster]                   # optional: Slurm executor and shared checkpoints (flags override)
+//! checkpoint_dir = "/shared/ckpt"   # every host must reach it
+//! partition = "compute"
+//! time_minutes = 120          # sbatch --time of one array task
+//! cpus_per_task = 4           # points run at once in one task
+//! max_concurrent = 20         # the % throttle of --array
+//! pack_minutes = 100          # points packed into one task up to this budget
+//!
 //! # Simulation parameters for every point: any key of `sim_core::Params`
 //! # except `seed` (seeds derive from the point key and the replica).
 //! [base]
@@ -134,12 +142,33 @@ pub struct Settings {
     pub max_attempts: u32,
     /// Wall-clock minutes between checkpoints of a running point. Default 5.
     pub checkpoint_minutes: f64,
+    /// The optional `[cluster]` table (Slurm executor, shared checkpoints).
+    pub cluster: Cluster,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { max_attempts: 3, checkpoint_minutes: 5.0 }
+        Settings { max_attempts: 3, checkpoint_minutes: 5.0, cluster: Cluster::default() }
     }
+}
+
+/// `[cluster]`: where and how points run beyond one machine. Every key is
+/// optional and overridden by the matching `sweep launch` flag.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Cluster {
+    /// Directory of the checkpoints, shared by every host (relative paths are
+    /// relative to the campaign file).
+    pub checkpoint_dir: Option<PathBuf>,
+    /// Slurm partition (`sbatch --partition`).
+    pub partition: Option<String>,
+    /// Time limit of one array task in minutes (`sbatch --time`).
+    pub time_minutes: Option<f64>,
+    /// CPUs per array task (`--cpus-per-task`); the task runs that many points at once.
+    pub cpus_per_task: Option<u32>,
+    /// Array tasks running at once (the `%` throttle of `--array`).
+    pub max_concurrent: Option<u32>,
+    /// Minutes of points packed into one task (default: 90 % of `time_minutes`).
+    pub pack_minutes: Option<f64>,
 }
 
 /// One simulation of a campaign.

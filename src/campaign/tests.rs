@@ -31,7 +31,7 @@ fn grid_is_a_full_product_first_axis_outermost() {
     assert_eq!(c.points[3].params.iv, Some(0.1));
     assert_eq!(c.points[3].params.mu_m, 0.5);
     assert!(c.points.iter().all(|p| p.block == "a" && p.replica == 0));
-    assert_eq!(c.settings, Settings { max_attempts: 3, checkpoint_minutes: 5.0 });
+    assert_eq!(c.settings, Settings { max_attempts: 3, checkpoint_minutes: 5.0, ..Settings::default() });
     assert_eq!(c.version, 1);
     assert_eq!(c.path, Path::new("t.toml"));
 }
@@ -127,7 +127,7 @@ fn keys_do_not_depend_on_spelling_order_or_threads() {
 #[test]
 fn settings_are_read() {
     let c = p(&format!("{HEAD}max_attempts = 5\ncheckpoint_minutes = 0.5\n[[block]]\nname = \"a\"\niv = 1\n"));
-    assert_eq!(c.settings, Settings { max_attempts: 5, checkpoint_minutes: 0.5 });
+    assert_eq!(c.settings, Settings { max_attempts: 5, checkpoint_minutes: 0.5, ..Settings::default() });
 }
 
 #[test]

@@ -3,11 +3,11 @@
 //! their results and attempts, retries infrastructure failures and stops
 //! cleanly on SIGINT / SIGTERM.
 
-use super::paths::{checkpoint_path, hostname, CoordinatorLock};
+use super::paths::{checkpoint_file, hostname, CoordinatorLock};
 use super::protocol::{Job, Msg};
 use crate::campaign::Campaign;
-use crate::store::ops::{AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
-use crate::store::Store;
+use crate::store::ops::{lease_seconds, AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
+use crate::store::{Backend, DbLocation, Store};
 use anyhow::{Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::collections::{HashMap, VecDeque};
@@ -32,13 +32,18 @@ const STOP_GRACE: Duration = Duration::from_secs(60);
 /// How a launch is run (from the command line).
 #[derive(Clone, Debug)]
 pub struct LaunchConfig {
-    pub db: PathBuf,
+    pub db: DbLocation,
+    /// Directory of the point checkpoints (shared by every host on PostgreSQL).
+    pub checkpoint_dir: PathBuf,
     pub workers: usize,
     pub checkpoint_seconds: f64,
     pub progress_seconds: f64,
     pub summary_seconds: f64,
     pub retry_failed: bool,
     pub bars: bool,
+    /// Stop claiming new points once this many seconds have passed minus the
+    /// expected length of one more point (an agent packing points into a Slurm task).
+    pub time_budget: Option<f64>,
 }
 
 /// What a launch did.
@@ -157,13 +162,23 @@ fn exit_class(status: &std::io::Result<std::process::ExitStatus>) -> (String, St
     }
 }
 
-/// Runs a campaign to completion (or until interrupted).
+/// Runs a campaign to completion (or until interrupted): syncs the file into
+/// the store, requeues what dead processes left, then runs points.
 pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchReport> {
-    let _lock = CoordinatorLock::acquire(&cfg.db)?;
+    // SQLite: one coordinator per store. PostgreSQL: any number (claims are atomic).
+    let _lock = match cfg.db.sqlite_path() {
+        Some(p) => Some(CoordinatorLock::acquire(p)?),
+        None => None,
+    };
     let store = Store::open(&cfg.db).await?;
     let spec = campaign_spec(campaign, cfg.workers)?;
     let sync = store.sync_campaign(&spec).await?;
-    let stale = store.recover_stale().await?;
+    let stale = match store.backend() {
+        // We hold the lock: every `running` point belongs to a coordinator that is gone.
+        Backend::Sqlite => store.recover_stale().await?,
+        // Others may be alive: only points whose lease ran out.
+        Backend::Postgres => store.requeue_expired().await?,
+    };
     if !stale.is_empty() {
         eprintln!(
             "{} point(s) were left running by a coordinator that is gone: marked stale, resuming them",
@@ -176,8 +191,9 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
             eprintln!("{n} failed point(s) put back to pending (--retry-failed)");
         }
     }
-    remove_finished_checkpoints(&store, &cfg.db, &campaign.name).await;
-    let mut queue: VecDeque<QueuedPoint> = store.runnable(sync.campaign_id).await?.into();
+    store.set_checkpoint_dir(sync.campaign_id, &cfg.checkpoint_dir.display().to_string()).await?;
+    remove_finished_checkpoints(&store, &cfg.checkpoint_dir, &campaign.name).await;
+    let runnable = store.count_runnable(sync.campaign_id).await? as usize;
     eprintln!(
         "campaign `{}`: {} point(s) in the file ({} new{}), {} to run now with {} worker(s); store {}",
         campaign.name,
@@ -188,22 +204,56 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         } else {
             String::new()
         },
-        queue.len(),
+        runnable,
         cfg.workers,
         cfg.db.display()
     );
+    let report = run_points(&store, sync.campaign_id, spec.max_attempts, runnable, cfg).await;
+    store.close().await;
+    report
+}
+
+/// An agent: runs the runnable points of a campaign already in the store
+/// (`sweep agent`, what each Slurm array task runs), claiming them one at a
+/// time so that any number of agents and coordinators share the work.
+pub async fn agent(campaign: &str, cfg: &LaunchConfig) -> Result<LaunchReport> {
+    let store = Store::open_existing(&cfg.db).await?;
+    let (campaign_id, max_attempts) = store.campaign_attempts(campaign).await?;
+    let runnable = store.count_runnable(campaign_id).await? as usize;
+    eprintln!(
+        "agent {} on campaign `{campaign}`: {runnable} runnable point(s), {} worker(s){}; store {}",
+        store.owner(),
+        cfg.workers,
+        cfg.time_budget.map(|b| format!(", time budget {b:.0} s")).unwrap_or_default(),
+        cfg.db.display()
+    );
+    let report = run_points(&store, campaign_id, max_attempts, runnable, cfg).await;
+    store.close().await;
+    report
+}
+
+/// Seconds between claim attempts when nothing was runnable (others may requeue points).
+const RECLAIM: Duration = Duration::from_secs(1);
+
+/// The worker pool: claims points from the store while slots are free, runs
+/// each in a `sweep worker` process, stores what they report, renews the
+/// leases, and stops cleanly on SIGINT / SIGTERM.
+async fn run_points(
+    store: &Store,
+    campaign_id: i64,
+    max_attempts: u32,
+    runnable: usize,
+    cfg: &LaunchConfig,
+) -> Result<LaunchReport> {
     let mut report = LaunchReport::default();
-    if queue.is_empty() {
-        store.close().await;
+    if runnable == 0 && store.backend() == Backend::Sqlite {
         return Ok(report);
     }
-
     let exe = std::env::current_exe().context("cannot find the sweep executable to spawn workers")?;
     let host = hostname();
-    let max_attempts = spec.max_attempts;
     let multi = if cfg.bars { Some(MultiProgress::with_draw_target(ProgressDrawTarget::stderr())) } else { None };
     let overall = multi.as_ref().map(|m| {
-        let b = m.add(ProgressBar::new(queue.len() as u64));
+        let b = m.add(ProgressBar::new(runnable as u64));
         b.set_style(
             ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points  {elapsed} elapsed, ETA {eta}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -212,7 +262,7 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         b.set_prefix("overall");
         b
     });
-    let mut ui = Ui { multi, overall, total: queue.len(), done: 0 };
+    let mut ui = Ui { multi, overall, total: runnable, done: 0 };
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut slots: HashMap<usize, Slot> = HashMap::new();
@@ -225,15 +275,28 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
     let mut last_wal = Instant::now();
     let mut last_summary = Instant::now();
     let launch_start = Instant::now();
+    let heartbeat = Duration::from_secs_f64(lease_seconds() / 4.0);
+    let mut last_heartbeat = Instant::now();
+    // None: claim now; Some(t): nothing was runnable at t.
+    let mut exhausted: Option<Instant> = None;
+    let mut point_seconds: Vec<f64> = Vec::new();
 
     loop {
-        while stopping.is_none() && slots.len() < cfg.workers {
-            let Some(point) = queue.pop_front() else { break };
+        while stopping.is_none()
+            && slots.len() < cfg.workers
+            && exhausted.is_none_or(|t| t.elapsed() >= RECLAIM)
+            && within_budget(cfg.time_budget, launch_start, &point_seconds)
+        {
+            let Some((point, attempt_id)) = store.claim(campaign_id, &host).await? else {
+                exhausted = Some(Instant::now());
+                break;
+            };
+            exhausted = None;
             let slot = next_slot;
             next_slot += 1;
-            match spawn_worker(&exe, &cfg.db, cfg, &point, slot, tx.clone()).await {
+            match spawn_worker(&exe, &cfg.checkpoint_dir, cfg, &point, slot, tx.clone()).await {
                 Ok((pid, stdin, params, restored)) => {
-                    let attempt_id = store.start_attempt(point.id, pid, &host, restored).await?;
+                    store.attempt_started(point.id, attempt_id, pid, restored).await?;
                     let bar = ui.multi.as_ref().map(|m| {
                         let b = m.insert_from_back(1, ProgressBar::new(1000));
                         b.set_style(
@@ -264,7 +327,6 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                 }
                 Err(e) => {
                     // Cannot even start a worker (bad params JSON, exec failure): fail the point.
-                    let attempt_id = store.start_attempt(point.id, None, &host, false).await?;
                     let end = AttemptEnd {
                         class: "spawn".into(),
                         detail: format!("{e:#}"),
@@ -284,13 +346,18 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                 }
             }
         }
-        if slots.is_empty() && (queue.is_empty() || stopping.is_some()) {
+        let may_claim = stopping.is_none() && within_budget(cfg.time_budget, launch_start, &point_seconds);
+        if slots.is_empty() && (exhausted.is_some() || !may_claim) {
             break;
         }
         tokio::select! {
             ev = rx.recv() => {
                 let Some(ev) = ev else { break };
-                handle_event(ev, &store, &mut slots, &mut queue, &mut ui, &mut report, max_attempts, stopping.is_some(), &cfg.db).await?;
+                if let Some(secs) = handle_event(ev, store, &mut slots, &mut ui, &mut report, max_attempts, stopping.is_some(), &cfg.checkpoint_dir).await? {
+                    point_seconds.push(secs);
+                    // A slot is free, or a point went back to the queue: claim again now.
+                    exhausted = None;
+                }
             }
             _ = sigint.recv() => on_signal(libc::SIGINT, &mut stopping, &slots, &ui),
             _ = sigterm.recv() => on_signal(libc::SIGTERM, &mut stopping, &slots, &ui),
@@ -301,8 +368,12 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                         bar.set_message(format!("{}  {:?}  strain {:.3}/{}", coords_label(&s.point.coords), p.phase, p.strain, p.max_strain).to_lowercase());
                     }
                 }
+                if last_heartbeat.elapsed() >= heartbeat {
+                    store.renew_leases().await?;
+                    last_heartbeat = Instant::now();
+                }
                 if last_flush.elapsed() >= PROGRESS_FLUSH {
-                    flush_progress(&store, &mut slots).await?;
+                    flush_progress(store, &mut slots).await?;
                     last_flush = Instant::now();
                 }
                 if last_wal.elapsed() >= WAL_CHECKPOINT {
@@ -310,7 +381,7 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
                     last_wal = Instant::now();
                 }
                 if ui.multi.is_none() && cfg.summary_seconds > 0.0 && last_summary.elapsed().as_secs_f64() >= cfg.summary_seconds {
-                    summary(&ui, slots.len(), queue.len(), launch_start);
+                    summary(&ui, slots.len(), launch_start);
                     last_summary = Instant::now();
                 }
                 if let Some((_, since)) = stopping {
@@ -326,17 +397,26 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         o.finish_and_clear();
     }
     if ui.multi.is_none() {
-        summary(&ui, 0, queue.len(), launch_start);
+        summary(&ui, 0, launch_start);
     }
-    store.close().await;
     Ok(report)
+}
+
+/// Whether there is time for one more point: always without a budget; else
+/// elapsed + the mean length of the points finished so far (none yet: 0) fits in it.
+fn within_budget(budget: Option<f64>, start: Instant, point_seconds: &[f64]) -> bool {
+    let Some(budget) = budget else { return true };
+    let mean =
+        if point_seconds.is_empty() { 0.0 } else { point_seconds.iter().sum::<f64>() / point_seconds.len() as f64 };
+    start.elapsed().as_secs_f64() + mean <= budget
 }
 
 fn short(key: &str) -> String {
     key.chars().take(12).collect()
 }
 
-fn summary(ui: &Ui, running: usize, queued: usize, start: Instant) {
+fn summary(ui: &Ui, running: usize, start: Instant) {
+    let queued = ui.total.saturating_sub(ui.done + running);
     let el = start.elapsed().as_secs_f64();
     let eta = if ui.done > 0 {
         format!("{:.0} s", el / ui.done as f64 * (ui.total - ui.done.min(ui.total)) as f64)
@@ -373,14 +453,14 @@ fn on_signal(sig: i32, stopping: &mut Option<(i32, Instant)>, slots: &HashMap<us
 
 async fn spawn_worker(
     exe: &Path,
-    db: &Path,
+    checkpoint_dir: &Path,
     cfg: &LaunchConfig,
     point: &QueuedPoint,
     slot: usize,
     tx: mpsc::UnboundedSender<Event>,
 ) -> Result<(Option<u32>, ChildStdin, sim_core::Params, bool)> {
     let params: sim_core::Params = serde_json::from_str(&point.params).context("stored parameters are not valid")?;
-    let ckpt = checkpoint_path(db, &point.key);
+    let ckpt = checkpoint_file(checkpoint_dir, &point.key);
     let restored = ckpt.exists();
     let mut child = Command::new(exe)
         .arg("worker")
@@ -431,18 +511,19 @@ async fn spawn_worker(
     Ok((pid, stdin, params, restored))
 }
 
+/// Handles one worker event; returns `Some(seconds)` when a worker exited
+/// (with the attempt's length), so the pool claims again.
 #[allow(clippy::too_many_arguments)]
 async fn handle_event(
     ev: Event,
     store: &Store,
     slots: &mut HashMap<usize, Slot>,
-    queue: &mut VecDeque<QueuedPoint>,
     ui: &mut Ui,
     report: &mut LaunchReport,
     max_attempts: u32,
     stopping: bool,
-    db: &Path,
-) -> Result<()> {
+    checkpoint_dir: &Path,
+) -> Result<Option<f64>> {
     match ev {
         Event::BadLine(slot, l) => {
             if let Some(s) = slots.get(&slot) {
@@ -450,7 +531,7 @@ async fn handle_event(
             }
         }
         Event::Line(slot, msg) => {
-            let Some(s) = slots.get_mut(&slot) else { return Ok(()) };
+            let Some(s) = slots.get_mut(&slot) else { return Ok(None) };
             match msg {
                 Msg::Progress { progress, fraction } => {
                     s.progress = Some((progress, fraction));
@@ -495,14 +576,14 @@ async fn handle_event(
             }
         }
         Event::Exit(slot, status, tail) => {
-            let Some(s) = slots.remove(&slot) else { return Ok(()) };
+            let Some(s) = slots.remove(&slot) else { return Ok(None) };
             if let Some(b) = &s.bar {
                 b.finish_and_clear();
             }
             let secs = s.started.elapsed().as_secs_f64();
             let key = short(&s.point.key);
             let label = coords_label(&s.point.coords);
-            let ckpt = checkpoint_path(db, &s.point.key);
+            let ckpt = checkpoint_file(checkpoint_dir, &s.point.key);
             let mut end = AttemptEnd {
                 class: String::new(),
                 detail: String::new(),
@@ -515,7 +596,7 @@ async fn handle_event(
             match s.terminal {
                 Some(Msg::Result { .. }) => {
                     let _ = std::fs::remove_file(&ckpt);
-                    return Ok(());
+                    return Ok(Some(secs));
                 }
                 Some(Msg::Interrupted { steps, .. }) => {
                     end.class = "interrupted".into();
@@ -563,16 +644,13 @@ async fn handle_event(
                         "retry  {key} {label}: {} (attempt {failures}/{max_attempts}); resuming from its checkpoint",
                         end.detail
                     ));
-                    let mut p = s.point;
-                    p.failures = failures;
-                    if !stopping {
-                        queue.push_back(p);
-                    }
+                    // The point is `pending` again in the store: the next claim takes it.
                 }
             }
+            return Ok(Some(secs));
         }
     }
-    Ok(())
+    Ok(None)
 }
 
 /// The lines of a worker's stderr worth showing: a panic's message if there is
@@ -604,11 +682,11 @@ async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Resu
     Ok(())
 }
 
-async fn remove_finished_checkpoints(store: &Store, db: &Path, campaign: &str) {
+async fn remove_finished_checkpoints(store: &Store, checkpoint_dir: &Path, campaign: &str) {
     let Ok(states) = store.point_states(campaign).await else { return };
     for (key, (state, _)) in states {
         if state == "done" {
-            let p = checkpoint_path(db, &key);
+            let p = checkpoint_file(checkpoint_dir, &key);
             if p.exists() {
                 let _ = std::fs::remove_file(p);
             }

@@ -1,10 +1,17 @@
 //! Where a campaign's store, checkpoints and lock live.
 
+use crate::store::DbLocation;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-/// The database path: `--db`, else `$SWEEP_DB`, else `sweep.db` beside the
-/// campaign file (or in the current directory when there is none).
+/// The store: `--db`, else `$SWEEP_DB`, else `sweep.db` beside the campaign
+/// file (or in the current directory when there is none). A `postgres://`
+/// value selects PostgreSQL.
+pub fn db_location(flag: Option<&Path>, campaign: Option<&Path>) -> DbLocation {
+    DbLocation::from(db_path(flag, campaign))
+}
+
+/// The store's text as given (a path or a URL): see [`db_location`].
 pub fn db_path(flag: Option<&Path>, campaign: Option<&Path>) -> PathBuf {
     if let Some(p) = flag {
         return p.to_path_buf();
@@ -25,9 +32,37 @@ pub fn data_dir(db: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// The checkpoint file of a point: `<db>.d/checkpoints/<key>.ckpt`.
+/// The checkpoint file of a point: `<db>.d/checkpoints/<key>.ckpt` for a SQLite store.
 pub fn checkpoint_path(db: &Path, key: &str) -> PathBuf {
-    data_dir(db).join("checkpoints").join(format!("{key}.ckpt"))
+    checkpoint_file(&data_dir(db).join("checkpoints"), key)
+}
+
+/// The checkpoint file of a point in a checkpoint directory: `<dir>/<key>.ckpt`.
+pub fn checkpoint_file(dir: &Path, key: &str) -> PathBuf {
+    dir.join(format!("{key}.ckpt"))
+}
+
+/// The checkpoint directory of a campaign: the flag, else the campaign's
+/// `[cluster] checkpoint_dir`, else `<db>.d/checkpoints` for a SQLite store or
+/// `<campaign file's directory>/<campaign name>.checkpoints` for PostgreSQL
+/// (that directory must be shared by every host that runs points).
+pub fn checkpoint_dir(
+    flag: Option<&Path>,
+    from_campaign: Option<&Path>,
+    db: &DbLocation,
+    campaign_file: &Path,
+    campaign_name: &str,
+) -> PathBuf {
+    if let Some(p) = flag.or(from_campaign) {
+        return p.to_path_buf();
+    }
+    match db {
+        DbLocation::Sqlite(path) => data_dir(path).join("checkpoints"),
+        DbLocation::Postgres(_) => {
+            let dir = campaign_file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            dir.join(format!("{campaign_name}.checkpoints"))
+        }
+    }
 }
 
 /// The coordinator lock of a store: an `flock`ed file `<db>.d/lock` holding the

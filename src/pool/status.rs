@@ -1,10 +1,10 @@
 //! `sweep status` and `sweep plan` rendering.
 
 use super::coordinator::coords_label;
-use super::paths::checkpoint_path;
+use super::paths::checkpoint_file;
 use crate::campaign::Campaign;
 use crate::store::query::{CampaignSummary, FailedPoint, GridCell, RunningPoint};
-use crate::store::{Store, StoreError};
+use crate::store::{DbLocation, Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
@@ -26,6 +26,9 @@ pub struct CampaignStatus {
     pub attempts: BTreeMap<String, i64>,
     /// Attempts that resumed from a checkpoint.
     pub restored_attempts: i64,
+    /// Slurm's view of the campaign's job arrays (when it has any).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slurm: Option<super::slurm::SlurmView>,
 }
 
 /// Collects the status of every campaign (or of one).
@@ -41,7 +44,16 @@ pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<Campai
         let failures = store.failed(s.id, 20).await?;
         let attempts = store.attempt_classes(s.id).await?;
         let restored_attempts = store.restored_attempts(s.id).await?;
-        out.push(CampaignStatus { summary: s, grid_axes: axes, grid, running, failures, attempts, restored_attempts });
+        out.push(CampaignStatus {
+            summary: s,
+            grid_axes: axes,
+            grid,
+            running,
+            failures,
+            attempts,
+            restored_attempts,
+            slurm: None,
+        });
     }
     Ok(out)
 }
@@ -129,6 +141,16 @@ pub fn render(all: &[CampaignStatus]) -> String {
                 let _ = writeln!(o, "  ETA {} ({} worker(s), {} per point)", duration(eta), s.workers, duration(mean));
             }
             _ => {}
+        }
+        if let Some(v) = &c.slurm {
+            let tasks: Vec<String> = v.tasks.iter().map(|(st, n)| format!("{n} {}", st.to_lowercase())).collect();
+            let _ = writeln!(
+                o,
+                "  slurm: array(s) {}: {}{}",
+                v.jobs.join(", "),
+                if tasks.is_empty() { "no task queued or running".to_string() } else { tasks.join(", ") + " task(s)" },
+                v.error.as_ref().map(|e| format!(" (squeue: {e})")).unwrap_or_default()
+            );
         }
         render_grid(&mut o, c);
         if !c.running.is_empty() {
@@ -252,8 +274,8 @@ pub struct PlanRow {
 
 /// Classifies every point of a campaign against the store at `db` (which is
 /// not created if missing).
-pub async fn plan(campaign: &Campaign, db: &Path) -> Result<Vec<PlanRow>, StoreError> {
-    let states = if db.exists() {
+pub async fn plan(campaign: &Campaign, db: &DbLocation, checkpoint_dir: &Path) -> Result<Vec<PlanRow>, StoreError> {
+    let states = if db.sqlite_path().is_none_or(Path::exists) {
         Store::open_existing(db).await?.point_states(&campaign.name).await?
     } else {
         Default::default()
@@ -269,7 +291,7 @@ pub async fn plan(campaign: &Campaign, db: &Path) -> Result<Vec<PlanRow>, StoreE
                 match state.as_str() {
                     "done" => "done",
                     "failed" => "failed",
-                    _ if attempts > 0 || checkpoint_path(db, &p.key).exists() => "resumable",
+                    _ if attempts > 0 || checkpoint_file(checkpoint_dir, &p.key).exists() => "resumable",
                     _ => "new",
                 }
             };

@@ -1,24 +1,141 @@
-//! The results store: one SQLite file (WAL mode), schema in `migrations/`
-//! (embedded with `sqlx::migrate!` and applied on open).
+//! The results store: one SQLite file (WAL mode) or one PostgreSQL database,
+//! selected by the location ([`DbLocation`]: a path, or a `postgres://` URL),
+//! through sqlx's `Any` driver. The schema in `migrations/` is one portable set
+//! (BIGINT / DOUBLE PRECISION / TEXT, application-assigned ids), embedded with
+//! `sqlx::migrate!` and applied on open to either backend.
 //!
 //! Interface fixed for the other modules (fit/report read through it):
 //! - [`ResultRow`]: one stored result with its parameters and provenance;
 //! - [`Store::open`], [`Store::results`], [`Store::save_fit`].
 //!
-//! The coordinator (`pool`) is the only writer: every write runs in a
-//! `BEGIN IMMEDIATE` transaction, so concurrent readers (`sweep status`,
-//! `sweep export`, fits) never make it fail. The write operations of the
-//! coordinator are in [`ops`], the aggregate queries of `sweep status` in
-//! [`query`].
+//! Writers. SQLite: one coordinator per store (the pool's flock) and every
+//! write in a `BEGIN IMMEDIATE` transaction, so readers never make it fail.
+//! PostgreSQL: any number of coordinators and agents on any hosts; every write
+//! transaction first takes one transaction-scoped advisory lock
+//! (`pg_advisory_xact_lock`), the equivalent of `BEGIN IMMEDIATE` (ids are
+//! `MAX(id) + 1`, so writers must be serialised), and points are claimed with
+//! `FOR UPDATE SKIP LOCKED` under a lease that the claimer renews
+//! ([`ops`]: `claim`, `renew_leases`). The write operations are in [`ops`],
+//! the aggregate queries of `sweep status` in [`query`].
+//!
+//! Credentials: a PostgreSQL URL comes from `--db` or `SWEEP_DB` only; it is
+//! shown everywhere through [`DbLocation::display`] (password replaced by `***`).
 
 pub mod ops;
 pub mod query;
 
 use serde::{Deserialize, Serialize};
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
-use sqlx::Row;
+use sqlx::any::AnyConnectOptions;
+use sqlx::pool::PoolOptions;
+type AnyPool = sqlx::Pool<sqlx::Any>;
+use sqlx::sqlite::SqliteConnectOptions;
+use sqlx::{AssertSqlSafe, ConnectOptions, Executor, Row};
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// Where a store lives: a SQLite file or a PostgreSQL database URL.
+#[derive(Clone, PartialEq, Eq)]
+pub enum DbLocation {
+    /// A SQLite file (created on first launch).
+    Sqlite(PathBuf),
+    /// A `postgres://` or `postgresql://` URL (credentials inside: never print it, use `display`).
+    Postgres(String),
+}
+
+impl DbLocation {
+    /// A `postgres://` / `postgresql://` text is a PostgreSQL URL, anything else a SQLite path.
+    pub fn parse(text: &std::ffi::OsStr) -> DbLocation {
+        match text.to_str() {
+            Some(s) if s.starts_with("postgres://") || s.starts_with("postgresql://") => {
+                DbLocation::Postgres(s.to_string())
+            }
+            _ => DbLocation::Sqlite(PathBuf::from(text)),
+        }
+    }
+
+    /// Text safe to print: the path, or the URL with its password replaced by `***`.
+    pub fn display(&self) -> String {
+        match self {
+            DbLocation::Sqlite(p) => p.display().to_string(),
+            DbLocation::Postgres(url) => redact_url(url),
+        }
+    }
+
+    /// The SQLite file, if this is one.
+    pub fn sqlite_path(&self) -> Option<&Path> {
+        match self {
+            DbLocation::Sqlite(p) => Some(p),
+            DbLocation::Postgres(_) => None,
+        }
+    }
+
+    /// Whether this is a PostgreSQL URL.
+    pub fn is_postgres(&self) -> bool {
+        matches!(self, DbLocation::Postgres(_))
+    }
+}
+
+impl std::fmt::Debug for DbLocation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "DbLocation({})", self.display())
+    }
+}
+
+impl From<&Path> for DbLocation {
+    fn from(p: &Path) -> Self {
+        DbLocation::parse(p.as_os_str())
+    }
+}
+impl From<&PathBuf> for DbLocation {
+    fn from(p: &PathBuf) -> Self {
+        DbLocation::parse(p.as_os_str())
+    }
+}
+impl From<PathBuf> for DbLocation {
+    fn from(p: PathBuf) -> Self {
+        DbLocation::parse(p.as_os_str())
+    }
+}
+impl From<&DbLocation> for DbLocation {
+    fn from(d: &DbLocation) -> Self {
+        d.clone()
+    }
+}
+
+/// `postgres://user:secret@host/db` → `postgres://user:***@host/db` (also in the query string's `password=`).
+pub fn redact_url(url: &str) -> String {
+    let mut out = url.to_string();
+    if let Some(scheme_end) = out.find("://") {
+        let rest_start = scheme_end + 3;
+        let auth_end = out[rest_start..].find(['/', '?']).map_or(out.len(), |i| rest_start + i);
+        if let Some(at) = out[rest_start..auth_end].rfind('@') {
+            let userinfo = &out[rest_start..rest_start + at];
+            if let Some(colon) = userinfo.find(':') {
+                out.replace_range(rest_start + colon + 1..rest_start + at, "***");
+            }
+        }
+    }
+    if let Some(q) = out.find('?') {
+        let (head, query) = out.split_at(q + 1);
+        let parts: Vec<String> = query
+            .split('&')
+            .map(|kv| if kv.to_ascii_lowercase().starts_with("password=") { "password=***".into() } else { kv.into() })
+            .collect();
+        out = format!("{head}{}", parts.join("&"));
+    }
+    out
+}
+
+/// The backend behind a [`Store`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    Sqlite,
+    Postgres,
+}
+
+/// The advisory-lock key that serialises PostgreSQL writers (`sweep` in ASCII).
+const PG_WRITE_LOCK: i64 = 0x7377_6565_70;
 
 /// One stored result of one point: what the fits read.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,9 +159,9 @@ pub struct ResultRow {
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    /// The database file could not be opened or created.
-    #[error("cannot open the store {path}: {source}")]
-    Open { path: PathBuf, source: sqlx::Error },
+    /// The database could not be opened or created (the location is shown redacted).
+    #[error("cannot open the store {location}: {source}")]
+    Open { location: String, source: sqlx::Error },
     /// `open_existing` on a path with no database.
     #[error("no store at {0} (run `sweep launch` first, or give --db)")]
     NotFound(PathBuf),
@@ -66,56 +183,153 @@ pub(crate) fn json_err(what: &'static str) -> impl FnOnce(serde_json::Error) -> 
     move |source| StoreError::Json { what, source }
 }
 
-/// A handle on one store file. Cheap to clone (a connection pool).
+/// A handle on one store. Cheap to clone (a connection pool).
 #[derive(Clone, Debug)]
 pub struct Store {
-    pool: SqlitePool,
-    path: PathBuf,
+    pool: AnyPool,
+    location: DbLocation,
+    backend: Backend,
+    /// This process's identity as a lease holder: `host:pid:start-nanos`.
+    owner: String,
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 
+/// Rewrites `?` / `?N` placeholders as PostgreSQL's `$N` (outside string literals).
+fn to_dollar_placeholders(sql: &str) -> String {
+    let mut out = String::with_capacity(sql.len() + 8);
+    let mut n = 0;
+    let mut in_str = false;
+    let mut chars = sql.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\'' {
+            in_str = !in_str;
+            out.push(c);
+        } else if c == '?' && !in_str {
+            let mut digits = String::new();
+            while let Some(d) = chars.peek().copied().filter(char::is_ascii_digit) {
+                digits.push(d);
+                chars.next();
+            }
+            if digits.is_empty() {
+                n += 1;
+                out.push_str(&format!("${n}"));
+            } else {
+                out.push('$');
+                out.push_str(&digits);
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 impl Store {
-    /// Opens (creating it if missing) the store at `path`, in WAL mode, and
-    /// applies the embedded migrations.
-    pub async fn open(path: &Path) -> Result<Store, StoreError> {
-        Self::open_with(path, true).await
+    /// Opens (creating a SQLite file if missing) the store and applies the
+    /// embedded migrations. SQLite runs in WAL mode.
+    pub async fn open(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
+        Self::open_with(db.into(), true).await
     }
 
     /// Like [`Store::open`] but fails with [`StoreError::NotFound`] instead of
-    /// creating a new file (for `status`, `export`, `plan`).
-    pub async fn open_existing(path: &Path) -> Result<Store, StoreError> {
-        if !path.exists() {
-            return Err(StoreError::NotFound(path.to_path_buf()));
+    /// creating a new SQLite file (for `status`, `export`, `plan`, `fit`).
+    pub async fn open_existing(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
+        let db = db.into();
+        if let Some(p) = db.sqlite_path() {
+            if !p.exists() {
+                return Err(StoreError::NotFound(p.to_path_buf()));
+            }
         }
-        Self::open_with(path, false).await
+        Self::open_with(db, false).await
     }
 
-    async fn open_with(path: &Path, create: bool) -> Result<Store, StoreError> {
-        let opts = SqliteConnectOptions::new()
-            .filename(path)
-            .create_if_missing(create)
-            .journal_mode(SqliteJournalMode::Wal)
-            // NORMAL in WAL mode: a commit survives a process crash; a power cut
-            // may lose the last commits but never corrupts the file.
-            .synchronous(SqliteSynchronous::Normal)
-            .busy_timeout(Duration::from_secs(30))
-            .foreign_keys(true);
-        let pool = SqlitePoolOptions::new()
+    async fn open_with(location: DbLocation, create: bool) -> Result<Store, StoreError> {
+        sqlx::any::install_default_drivers();
+        let open_err = |source| StoreError::Open { location: location.display(), source };
+        let (opts, backend) = match &location {
+            DbLocation::Sqlite(path) => {
+                let url = SqliteConnectOptions::new().filename(path).create_if_missing(create).to_url_lossy();
+                (AnyConnectOptions::from_url(&url).map_err(open_err)?, Backend::Sqlite)
+            }
+            DbLocation::Postgres(url) => (url.parse::<AnyConnectOptions>().map_err(open_err)?, Backend::Postgres),
+        };
+        let pool = PoolOptions::<sqlx::Any>::new()
             .max_connections(4)
+            .acquire_timeout(Duration::from_secs(60))
+            .after_connect(move |conn, _meta| {
+                Box::pin(async move {
+                    if backend == Backend::Sqlite {
+                        // NORMAL in WAL mode: a commit survives a process crash; a power cut
+                        // may lose the last commits but never corrupts the file.
+                        for pragma in [
+                            "PRAGMA journal_mode = WAL",
+                            "PRAGMA synchronous = NORMAL",
+                            "PRAGMA busy_timeout = 30000",
+                            "PRAGMA foreign_keys = ON",
+                        ] {
+                            conn.execute(pragma).await?;
+                        }
+                    }
+                    Ok(())
+                })
+            })
             .connect_with(opts)
             .await
-            .map_err(|source| StoreError::Open { path: path.to_path_buf(), source })?;
-        MIGRATOR.run(&pool).await?;
-        Ok(Store { pool, path: path.to_path_buf() })
+            .map_err(open_err)?;
+        if backend == Backend::Postgres {
+            // Two processes migrating a fresh database at once would race on the
+            // migrations table: serialise them on the writers' advisory lock.
+            let mut conn = pool.acquire().await?;
+            sqlx::query("SELECT pg_advisory_lock($1)").bind(PG_WRITE_LOCK).execute(&mut *conn).await?;
+            let r = MIGRATOR.run(&mut *conn).await;
+            sqlx::query("SELECT pg_advisory_unlock($1)").bind(PG_WRITE_LOCK).execute(&mut *conn).await?;
+            r?;
+        } else {
+            MIGRATOR.run(&pool).await?;
+        }
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
+        let owner = format!("{}:{}:{nanos}", crate::pool::paths::hostname(), std::process::id());
+        Ok(Store { pool, location, backend, owner })
     }
 
-    /// The database file.
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// The statement text for this backend (placeholders rewritten for PostgreSQL).
+    pub(crate) fn sql(&self, sql: &'static str) -> AssertSqlSafe<Cow<'static, str>> {
+        match self.backend {
+            Backend::Sqlite => AssertSqlSafe(Cow::Borrowed(sql)),
+            Backend::Postgres => AssertSqlSafe(Cow::Owned(to_dollar_placeholders(sql))),
+        }
     }
 
-    pub(crate) fn pool(&self) -> &SqlitePool {
+    /// Starts a write transaction: `BEGIN IMMEDIATE` on SQLite; `BEGIN` plus the
+    /// writers' advisory lock on PostgreSQL (released at commit or rollback).
+    pub(crate) async fn begin_write(&self) -> Result<sqlx::Transaction<'static, sqlx::Any>, StoreError> {
+        match self.backend {
+            Backend::Sqlite => Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?),
+            Backend::Postgres => {
+                let mut tx = self.pool.begin().await?;
+                sqlx::query("SELECT pg_advisory_xact_lock($1)").bind(PG_WRITE_LOCK).execute(&mut *tx).await?;
+                Ok(tx)
+            }
+        }
+    }
+
+    /// Where the store is.
+    pub fn location(&self) -> &DbLocation {
+        &self.location
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// This process's lease-holder identity.
+    pub fn owner(&self) -> &str {
+        &self.owner
+    }
+
+    pub(crate) fn pool(&self) -> &AnyPool {
         &self.pool
     }
 
@@ -131,11 +345,11 @@ impl Store {
         if let Some(name) = campaign {
             self.campaign_id(name).await?;
         }
-        let rows = sqlx::query(
+        let rows = sqlx::query(self.sql(
             "SELECT c.name, r.point_key, r.replica, r.params, r.result_json, r.git_revision, r.wall_seconds, p.coords \
              FROM results r JOIN campaigns c ON c.id = r.campaign_id JOIN points p ON p.id = r.point_id \
-             WHERE p.in_file = 1 AND (?1 IS NULL OR c.name = ?1) ORDER BY c.name, r.id",
-        )
+             WHERE p.in_file = 1 AND (CAST(?1 AS TEXT) IS NULL OR c.name = ?1) ORDER BY c.name, r.id",
+        ))
         .bind(campaign)
         .fetch_all(&self.pool)
         .await?;
@@ -170,12 +384,12 @@ impl Store {
         row_keys: &[String],
     ) -> Result<i64, StoreError> {
         let keys = serde_json::to_string(row_keys).map_err(json_err("row_keys"))?;
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let mut tx = self.begin_write().await?;
         let id: i64 = sqlx::query_scalar("SELECT COALESCE(MAX(id), 0) + 1 FROM fits").fetch_one(&mut *tx).await?;
-        sqlx::query(
+        sqlx::query(self.sql(
             "INSERT INTO fits (id, campaign, created_at, git_revision, model_version, name, result_json, row_keys) \
              VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-        )
+        ))
         .bind(id)
         .bind(campaign)
         .bind(now_rfc3339())
@@ -190,9 +404,19 @@ impl Store {
         Ok(id)
     }
 
+    /// The id and `max_attempts` of a campaign by name.
+    pub async fn campaign_attempts(&self, name: &str) -> Result<(i64, u32), StoreError> {
+        let row = sqlx::query(self.sql("SELECT id, max_attempts FROM campaigns WHERE name = ?"))
+            .bind(name)
+            .fetch_optional(&self.pool)
+            .await?
+            .ok_or_else(|| StoreError::UnknownCampaign(name.to_string()))?;
+        Ok((row.try_get(0)?, row.try_get::<i64, _>(1)?.max(1) as u32))
+    }
+
     /// The id of a campaign by name.
     pub async fn campaign_id(&self, name: &str) -> Result<i64, StoreError> {
-        sqlx::query_scalar("SELECT id FROM campaigns WHERE name = ?")
+        sqlx::query_scalar(self.sql("SELECT id FROM campaigns WHERE name = ?"))
             .bind(name)
             .fetch_optional(&self.pool)
             .await?
@@ -202,11 +426,13 @@ impl Store {
     /// Folds the write-ahead log back into the database file (it otherwise grows
     /// under sustained writes while readers hold old snapshots).
     pub async fn checkpoint_wal(&self) -> Result<(), StoreError> {
-        sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)").execute(&self.pool).await?;
+        if self.backend == Backend::Sqlite {
+            sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)").execute(&self.pool).await?;
+        }
         Ok(())
     }
 
-    /// Closes every connection (after a final WAL checkpoint).
+    /// Closes every connection (after a final WAL checkpoint on SQLite).
     pub async fn close(self) {
         let _ = self.checkpoint_wal().await;
         self.pool.close().await;

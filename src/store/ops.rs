@@ -6,7 +6,7 @@
 //! died; resumed like `pending`), `done` (a result row exists — any physics
 //! outcome), `failed` (invalid parameters, or `max_attempts` crashes).
 
-use super::{json_err, now_rfc3339, Store, StoreError};
+use super::{json_err, now_rfc3339, Backend, Store, StoreError};
 use sqlx::Row;
 use std::collections::HashMap;
 
@@ -98,7 +98,7 @@ pub struct ProgressUpdate {
     pub max_strain: f64,
 }
 
-async fn next_id(tx: &mut sqlx::SqliteConnection, table: &'static str) -> Result<i64, StoreError> {
+async fn next_id(tx: &mut sqlx::AnyConnection, table: &'static str) -> Result<i64, StoreError> {
     let sql = match table {
         "campaigns" => "SELECT COALESCE(MAX(id), 0) + 1 FROM campaigns",
         "points" => "SELECT COALESCE(MAX(id), 0) + 1 FROM points",
@@ -115,16 +115,14 @@ impl Store {
     pub async fn sync_campaign(&self, spec: &CampaignSpec) -> Result<SyncReport, StoreError> {
         let now = now_rfc3339();
         let axes = serde_json::to_string(&spec.axes).map_err(json_err("axes"))?;
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let existing: Option<i64> = sqlx::query_scalar("SELECT id FROM campaigns WHERE name = ?")
+        let mut tx = self.begin_write().await?;
+        let existing: Option<i64> = sqlx::query_scalar(self.sql("SELECT id FROM campaigns WHERE name = ?"))
             .bind(&spec.name)
             .fetch_optional(&mut *tx)
             .await?;
         let campaign_id = match existing {
             Some(id) => {
-                sqlx::query(
-                    "UPDATE campaigns SET path = ?, version = ?, axes = ?, max_attempts = ?, workers = ?, updated_at = ? WHERE id = ?",
-                )
+                sqlx::query(self.sql("UPDATE campaigns SET path = ?, version = ?, axes = ?, max_attempts = ?, workers = ?, updated_at = ? WHERE id = ?"))
                 .bind(&spec.path)
                 .bind(i64::from(spec.version))
                 .bind(&axes)
@@ -138,10 +136,8 @@ impl Store {
             }
             None => {
                 let id = next_id(&mut tx, "campaigns").await?;
-                sqlx::query(
-                    "INSERT INTO campaigns (id, name, path, version, axes, max_attempts, workers, created_at, updated_at) \
-                     VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                )
+                sqlx::query(self.sql("INSERT INTO campaigns (id, name, path, version, axes, max_attempts, workers, created_at, updated_at) \
+                     VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)"))
                 .bind(id)
                 .bind(&spec.name)
                 .bind(&spec.path)
@@ -156,7 +152,7 @@ impl Store {
                 id
             }
         };
-        let rows = sqlx::query("SELECT id, point_key, in_file FROM points WHERE campaign_id = ?")
+        let rows = sqlx::query(self.sql("SELECT id, point_key, in_file FROM points WHERE campaign_id = ?"))
             .bind(campaign_id)
             .fetch_all(&mut *tx)
             .await?;
@@ -175,7 +171,7 @@ impl Store {
                 Some(&(pid, in_file)) => {
                     report.known += 1;
                     if !in_file {
-                        sqlx::query("UPDATE points SET in_file = 1, updated_at = ? WHERE id = ?")
+                        sqlx::query(self.sql("UPDATE points SET in_file = 1, updated_at = ? WHERE id = ?"))
                             .bind(&now)
                             .bind(pid)
                             .execute(&mut *tx)
@@ -191,10 +187,8 @@ impl Store {
                         }
                         None => ("pending", None),
                     };
-                    sqlx::query(
-                        "INSERT INTO points (id, campaign_id, point_key, replica, block, coords, params, state, in_file, \
-                         last_error, created_at, updated_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)",
-                    )
+                    sqlx::query(self.sql("INSERT INTO points (id, campaign_id, point_key, replica, block, coords, params, state, in_file, \
+                         last_error, created_at, updated_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"))
                     .bind(id)
                     .bind(campaign_id)
                     .bind(&p.key)
@@ -216,7 +210,7 @@ impl Store {
             if !seen.contains(key.as_str()) {
                 report.not_in_file += 1;
                 if in_file {
-                    sqlx::query("UPDATE points SET in_file = 0, updated_at = ? WHERE id = ?")
+                    sqlx::query(self.sql("UPDATE points SET in_file = 0, updated_at = ? WHERE id = ?"))
                         .bind(&now)
                         .bind(pid)
                         .execute(&mut *tx)
@@ -233,21 +227,20 @@ impl Store {
     /// `running` point belongs to a coordinator that is gone. Returns the keys.
     pub async fn recover_stale(&self) -> Result<Vec<String>, StoreError> {
         let now = now_rfc3339();
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let keys: Vec<String> = sqlx::query_scalar("SELECT point_key FROM points WHERE state = 'running' ORDER BY id")
-            .fetch_all(&mut *tx)
-            .await?;
-        sqlx::query(
+        let mut tx = self.begin_write().await?;
+        let keys: Vec<String> =
+            sqlx::query_scalar(self.sql("SELECT point_key FROM points WHERE state = 'running' ORDER BY id"))
+                .fetch_all(&mut *tx)
+                .await?;
+        sqlx::query(self.sql(
             "UPDATE attempts SET ended_at = ?, exit_class = 'stale', exit_detail = 'its coordinator was gone' \
              WHERE ended_at IS NULL",
-        )
+        ))
         .bind(&now)
         .execute(&mut *tx)
         .await?;
-        sqlx::query(
-            "UPDATE points SET state = 'stale', worker_pid = NULL, fraction = NULL, updated_at = ?, \
-             last_error = 'left running by a coordinator that is gone' WHERE state = 'running'",
-        )
+        sqlx::query(self.sql("UPDATE points SET state = 'stale', worker_pid = NULL, fraction = NULL, lease_owner = NULL, updated_at = ?, \
+             last_error = 'left running by a coordinator that is gone' WHERE state = 'running'"))
         .bind(&now)
         .execute(&mut *tx)
         .await?;
@@ -258,11 +251,9 @@ impl Store {
     /// Puts `failed` points of a campaign whose parameters are valid back to
     /// `pending` with their failure count reset (`launch --retry-failed`).
     pub async fn reset_failed(&self, campaign_id: i64) -> Result<u64, StoreError> {
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query(
-            "UPDATE points SET state = 'pending', failures = 0, updated_at = ? WHERE campaign_id = ? AND state = 'failed' \
-             AND in_file = 1 AND (last_error IS NULL OR last_error NOT LIKE 'invalid parameters:%')",
-        )
+        let mut tx = self.begin_write().await?;
+        let n = sqlx::query(self.sql("UPDATE points SET state = 'pending', failures = 0, updated_at = ? WHERE campaign_id = ? AND state = 'failed' \
+             AND in_file = 1 AND (last_error IS NULL OR last_error NOT LIKE 'invalid parameters:%')"))
         .bind(now_rfc3339())
         .bind(campaign_id)
         .execute(&mut *tx)
@@ -274,10 +265,10 @@ impl Store {
 
     /// The points of a campaign to run: `pending` or `stale`, in the file, in id order.
     pub async fn runnable(&self, campaign_id: i64) -> Result<Vec<QueuedPoint>, StoreError> {
-        let rows = sqlx::query(
+        let rows = sqlx::query(self.sql(
             "SELECT id, point_key, coords, params, attempts, failures FROM points \
              WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id",
-        )
+        ))
         .bind(campaign_id)
         .fetch_all(self.pool())
         .await?;
@@ -297,9 +288,7 @@ impl Store {
 
     /// State and attempt count of every point of a campaign, by key (for `plan`).
     pub async fn point_states(&self, campaign: &str) -> Result<HashMap<String, (String, u32)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT p.point_key, p.state, p.attempts FROM points p JOIN campaigns c ON c.id = p.campaign_id WHERE c.name = ?",
-        )
+        let rows = sqlx::query(self.sql("SELECT p.point_key, p.state, p.attempts FROM points p JOIN campaigns c ON c.id = p.campaign_id WHERE c.name = ?"))
         .bind(campaign)
         .fetch_all(self.pool())
         .await?;
@@ -310,8 +299,9 @@ impl Store {
         Ok(out)
     }
 
-    /// Records the start of a worker attempt and marks the point `running`.
-    /// Returns the attempt id.
+    /// Records the start of a worker attempt and marks the point `running`
+    /// under this process's lease. Returns the attempt id. (The coordinator
+    /// uses [`Store::claim`], which also picks the point atomically.)
     pub async fn start_attempt(
         &self,
         point_id: i64,
@@ -319,17 +309,30 @@ impl Store {
         host: &str,
         restored: bool,
     ) -> Result<i64, StoreError> {
+        let mut tx = self.begin_write().await?;
+        let id = self.insert_attempt(&mut tx, point_id, pid, host, restored).await?;
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    async fn insert_attempt(
+        &self,
+        tx: &mut sqlx::AnyConnection,
+        point_id: i64,
+        pid: Option<u32>,
+        host: &str,
+        restored: bool,
+    ) -> Result<i64, StoreError> {
         let now = now_rfc3339();
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let id = next_id(&mut tx, "attempts").await?;
-        let number: i64 = sqlx::query_scalar("SELECT attempts + 1 FROM points WHERE id = ?")
+        let id = next_id(tx, "attempts").await?;
+        let number: i64 = sqlx::query_scalar(self.sql("SELECT attempts + 1 FROM points WHERE id = ?"))
             .bind(point_id)
             .fetch_one(&mut *tx)
             .await?;
-        sqlx::query(
-            "INSERT INTO attempts (id, point_id, number, started_at, host, pid, coordinator_pid, restored) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-        )
+        sqlx::query(self.sql(
+            "INSERT INTO attempts (id, point_id, number, started_at, host, pid, coordinator_pid, restored, owner) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        ))
         .bind(id)
         .bind(point_id)
         .bind(number)
@@ -338,28 +341,249 @@ impl Store {
         .bind(pid.map(i64::from))
         .bind(i64::from(std::process::id()))
         .bind(i64::from(restored))
+        .bind(self.owner())
         .execute(&mut *tx)
         .await?;
-        sqlx::query(
+        sqlx::query(self.sql(
             "UPDATE points SET state = 'running', attempts = ?, worker_pid = ?, fraction = 0, phase = NULL, \
-             strain = NULL, progress_at = ?, updated_at = ? WHERE id = ?",
-        )
+             strain = NULL, progress_at = ?, updated_at = ?, lease_owner = ?, lease_until = ? WHERE id = ?",
+        ))
         .bind(number)
         .bind(pid.map(i64::from))
         .bind(&now)
         .bind(&now)
+        .bind(self.owner())
+        .bind(unix_now() + lease_seconds())
         .bind(point_id)
+        .execute(&mut *tx)
+        .await?;
+        Ok(id)
+    }
+
+    /// Atomically picks the next runnable point of a campaign (`pending` or
+    /// `stale`, in the file, lowest id), marks it `running` under this
+    /// process's lease and opens its attempt; `None` when nothing is runnable.
+    /// On PostgreSQL it first requeues the points of other holders whose lease
+    /// ran out ([`Store::requeue_expired`]) and picks with `FOR UPDATE SKIP
+    /// LOCKED`, so any number of claimers on any hosts never get the same point.
+    pub async fn claim(&self, campaign_id: i64, host: &str) -> Result<Option<(QueuedPoint, i64)>, StoreError> {
+        let mut tx = self.begin_write().await?;
+        if self.backend() == Backend::Postgres {
+            self.requeue_expired_in(&mut tx).await?;
+        }
+        let sql = match self.backend() {
+            Backend::Sqlite => {
+                "SELECT id, point_key, coords, params, attempts, failures FROM points \
+                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id LIMIT 1"
+            }
+            Backend::Postgres => {
+                "SELECT id, point_key, coords, params, attempts, failures FROM points \
+                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id LIMIT 1 \
+                 FOR UPDATE SKIP LOCKED"
+            }
+        };
+        let Some(r) = sqlx::query(self.sql(sql)).bind(campaign_id).fetch_optional(&mut *tx).await? else {
+            tx.commit().await?;
+            return Ok(None);
+        };
+        let point = QueuedPoint {
+            id: r.try_get(0)?,
+            key: r.try_get(1)?,
+            coords: r.try_get(2)?,
+            params: r.try_get(3)?,
+            attempts: r.try_get::<i64, _>(4)? as u32,
+            failures: r.try_get::<i64, _>(5)? as u32,
+        };
+        let attempt = self.insert_attempt(&mut tx, point.id, None, host, false).await?;
+        tx.commit().await?;
+        Ok(Some((point, attempt)))
+    }
+
+    /// Records the worker process of a claimed attempt and whether it resumes from a checkpoint.
+    pub async fn attempt_started(
+        &self,
+        point_id: i64,
+        attempt_id: i64,
+        pid: Option<u32>,
+        restored: bool,
+    ) -> Result<(), StoreError> {
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE attempts SET pid = ?, restored = ? WHERE id = ?"))
+            .bind(pid.map(i64::from))
+            .bind(i64::from(restored))
+            .bind(attempt_id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query(self.sql("UPDATE points SET worker_pid = ? WHERE id = ? AND lease_owner = ?"))
+            .bind(pid.map(i64::from))
+            .bind(point_id)
+            .bind(self.owner())
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Extends the leases of every point this process holds (the heartbeat).
+    /// Returns how many it still holds.
+    pub async fn renew_leases(&self) -> Result<u64, StoreError> {
+        let mut tx = self.begin_write().await?;
+        let n = sqlx::query(self.sql("UPDATE points SET lease_until = ? WHERE state = 'running' AND lease_owner = ?"))
+            .bind(unix_now() + lease_seconds())
+            .bind(self.owner())
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        tx.commit().await?;
+        Ok(n)
+    }
+
+    /// Requeues (`stale`) the running points of *other* holders whose lease ran
+    /// out, closing their open attempts with class `stale`. Returns the keys.
+    pub async fn requeue_expired(&self) -> Result<Vec<String>, StoreError> {
+        let mut tx = self.begin_write().await?;
+        let keys = self.requeue_expired_in(&mut tx).await?;
+        tx.commit().await?;
+        Ok(keys)
+    }
+
+    async fn requeue_expired_in(&self, tx: &mut sqlx::AnyConnection) -> Result<Vec<String>, StoreError> {
+        let now = unix_now();
+        let keys: Vec<String> = sqlx::query_scalar(self.sql(
+            "SELECT point_key FROM points WHERE state = 'running' AND lease_until < ? \
+             AND (lease_owner IS NULL OR lease_owner <> ?) ORDER BY id",
+        ))
+        .bind(now)
+        .bind(self.owner())
+        .fetch_all(&mut *tx)
+        .await?;
+        if keys.is_empty() {
+            return Ok(keys);
+        }
+        let stamp = now_rfc3339();
+        sqlx::query(self.sql(
+            "UPDATE attempts SET ended_at = ?, exit_class = 'stale', exit_detail = 'lease expired: its holder vanished' \
+             WHERE ended_at IS NULL AND point_id IN (SELECT id FROM points WHERE state = 'running' AND lease_until < ? \
+             AND (lease_owner IS NULL OR lease_owner <> ?))",
+        ))
+        .bind(&stamp)
+        .bind(now)
+        .bind(self.owner())
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(self.sql(
+            "UPDATE points SET state = 'stale', worker_pid = NULL, fraction = NULL, lease_owner = NULL, \
+             lease_until = NULL, updated_at = ?, last_error = 'lease expired: its holder vanished' \
+             WHERE state = 'running' AND lease_until < ? AND (lease_owner IS NULL OR lease_owner <> ?)",
+        ))
+        .bind(&stamp)
+        .bind(now)
+        .bind(self.owner())
+        .execute(&mut *tx)
+        .await?;
+        Ok(keys)
+    }
+
+    /// Mean wall seconds of the finished points of a campaign (None before the first).
+    pub async fn mean_point_seconds(&self, campaign_id: i64) -> Result<Option<f64>, StoreError> {
+        Ok(sqlx::query_scalar(self.sql("SELECT AVG(wall_seconds) FROM results WHERE campaign_id = ?"))
+            .bind(campaign_id)
+            .fetch_one(self.pool())
+            .await?)
+    }
+
+    /// Records a submitted Slurm job array.
+    #[allow(clippy::too_many_arguments)]
+    pub async fn record_slurm_job(
+        &self,
+        campaign_id: i64,
+        job_id: &str,
+        tasks: u32,
+        throttle: u32,
+        partition: Option<&str>,
+        time_minutes: Option<f64>,
+        script: &str,
+    ) -> Result<i64, StoreError> {
+        let mut tx = self.begin_write().await?;
+        let id: i64 = sqlx::query_scalar("SELECT COALESCE(MAX(id), 0) + 1 FROM slurm_jobs").fetch_one(&mut *tx).await?;
+        sqlx::query(self.sql(
+            "INSERT INTO slurm_jobs (id, campaign_id, job_id, tasks, throttle, partition, time_minutes, script, submitted_at) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        ))
+        .bind(id)
+        .bind(campaign_id)
+        .bind(job_id)
+        .bind(i64::from(tasks))
+        .bind(i64::from(throttle))
+        .bind(partition)
+        .bind(time_minutes)
+        .bind(script)
+        .bind(now_rfc3339())
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
         Ok(id)
     }
 
+    /// The recorded, not cancelled Slurm arrays (row id, job id) of a campaign or of all.
+    pub async fn active_slurm_jobs(&self, campaign: Option<&str>) -> Result<Vec<(i64, String)>, StoreError> {
+        let rows = sqlx::query(self.sql(
+            "SELECT s.id, s.job_id FROM slurm_jobs s JOIN campaigns c ON c.id = s.campaign_id \
+             WHERE s.cancelled_at IS NULL AND (CAST(?1 AS TEXT) IS NULL OR c.name = ?1) ORDER BY s.id",
+        ))
+        .bind(campaign)
+        .fetch_all(self.pool())
+        .await?;
+        rows.into_iter().map(|r| Ok((r.try_get(0)?, r.try_get(1)?))).collect()
+    }
+
+    /// Marks a recorded Slurm array cancelled.
+    pub async fn mark_slurm_cancelled(&self, id: i64) -> Result<(), StoreError> {
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE slurm_jobs SET cancelled_at = ? WHERE id = ?"))
+            .bind(now_rfc3339())
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Counts the runnable points of a campaign (`pending` or `stale`, in the file).
+    pub async fn count_runnable(&self, campaign_id: i64) -> Result<i64, StoreError> {
+        Ok(sqlx::query_scalar(self.sql(
+            "SELECT COUNT(*) FROM points WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1",
+        ))
+        .bind(campaign_id)
+        .fetch_one(self.pool())
+        .await?)
+    }
+
+    /// Records where a campaign's checkpoints live (every host must reach it).
+    pub async fn set_checkpoint_dir(&self, campaign_id: i64, dir: &str) -> Result<(), StoreError> {
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE campaigns SET checkpoint_dir = ? WHERE id = ?"))
+            .bind(dir)
+            .bind(campaign_id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The checkpoint directory recorded for a campaign, if any.
+    pub async fn checkpoint_dir(&self, campaign_id: i64) -> Result<Option<String>, StoreError> {
+        Ok(sqlx::query_scalar(self.sql("SELECT checkpoint_dir FROM campaigns WHERE id = ?"))
+            .bind(campaign_id)
+            .fetch_one(self.pool())
+            .await?)
+    }
+
     /// Corrects an attempt's `restored` flag from the worker's `hello` (the
     /// worker may have found its checkpoint unusable and started afresh).
     pub async fn set_attempt_restored(&self, attempt_id: i64, restored: bool) -> Result<(), StoreError> {
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        sqlx::query("UPDATE attempts SET restored = ? WHERE id = ?")
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE attempts SET restored = ? WHERE id = ?"))
             .bind(i64::from(restored))
             .bind(attempt_id)
             .execute(&mut *tx)
@@ -374,18 +598,19 @@ impl Store {
             return Ok(());
         }
         let now = now_rfc3339();
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
+        let mut tx = self.begin_write().await?;
         for u in updates {
-            sqlx::query(
+            sqlx::query(self.sql(
                 "UPDATE points SET fraction = ?, phase = ?, strain = ?, max_strain = ?, progress_at = ? \
                  WHERE id = ? AND state = 'running'",
-            )
+            ))
             .bind(u.fraction)
             .bind(&u.phase)
             .bind(u.strain)
             .bind(u.max_strain)
             .bind(&now)
             .bind(u.point_id)
+            .bind(self.owner())
             .execute(&mut *tx)
             .await?;
         }
@@ -408,23 +633,22 @@ impl Store {
         let (eta_r, eta_r_sem) = obs(sim_core::outcome::names::ETA_R).unzip();
         let (mu, mu_sem) = obs(sim_core::outcome::names::MU).unzip();
 
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        let row = sqlx::query("SELECT campaign_id, point_key, replica, wall_seconds FROM points WHERE id = ?")
-            .bind(r.point_id)
-            .fetch_one(&mut *tx)
-            .await?;
+        let mut tx = self.begin_write().await?;
+        let row =
+            sqlx::query(self.sql("SELECT campaign_id, point_key, replica, wall_seconds FROM points WHERE id = ?"))
+                .bind(r.point_id)
+                .fetch_one(&mut *tx)
+                .await?;
         let campaign_id: i64 = row.try_get(0)?;
         let key: String = row.try_get(1)?;
         let replica: i64 = row.try_get(2)?;
         let wall: f64 = row.try_get::<f64, _>(3)? + r.attempt_seconds;
         let id = next_id(&mut tx, "results").await?;
-        let inserted = sqlx::query(
-            "INSERT INTO results (id, campaign_id, point_id, point_key, replica, outcome, reason, strain, transient_strain, \
+        let inserted = sqlx::query(self.sql("INSERT INTO results (id, campaign_id, point_id, point_key, replica, outcome, reason, strain, transient_strain, \
              steps, dt, samples, wall_seconds, git_revision, model_version, seed, params, observables, result_json, \
              iv_imposed, phi_imposed, mu_m, iv, iv_sem, phi, phi_sem, eta_r, eta_r_sem, mu, mu_sem, created_at) \
              VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) \
-             ON CONFLICT DO NOTHING",
-        )
+             ON CONFLICT DO NOTHING"))
         .bind(id)
         .bind(campaign_id)
         .bind(r.point_id)
@@ -460,10 +684,10 @@ impl Store {
         .await?
         .rows_affected()
             == 1;
-        sqlx::query(
+        sqlx::query(self.sql(
             "UPDATE points SET state = 'done', wall_seconds = ?, worker_pid = NULL, fraction = 1, phase = 'done', \
              strain = ?, progress_at = ?, updated_at = ?, last_error = NULL WHERE id = ?",
-        )
+        ))
         .bind(wall)
         .bind(r.result.strain)
         .bind(&now)
@@ -471,7 +695,7 @@ impl Store {
         .bind(r.point_id)
         .execute(&mut *tx)
         .await?;
-        sqlx::query("UPDATE attempts SET ended_at = ?, exit_class = 'ok', wall_seconds = ? WHERE id = ?")
+        sqlx::query(self.sql("UPDATE attempts SET ended_at = ?, exit_class = 'ok', wall_seconds = ? WHERE id = ?"))
             .bind(&now)
             .bind(r.attempt_seconds)
             .bind(r.attempt_id)
@@ -485,10 +709,8 @@ impl Store {
     /// `end.next_state`. Returns the point's failure count after it.
     pub async fn end_attempt(&self, point_id: i64, attempt_id: i64, end: &AttemptEnd) -> Result<u32, StoreError> {
         let now = now_rfc3339();
-        let mut tx = self.pool().begin_with("BEGIN IMMEDIATE").await?;
-        sqlx::query(
-            "UPDATE attempts SET ended_at = ?, exit_class = ?, exit_detail = ?, stderr_tail = ?, wall_seconds = ? WHERE id = ?",
-        )
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE attempts SET ended_at = ?, exit_class = ?, exit_detail = ?, stderr_tail = ?, wall_seconds = ? WHERE id = ?"))
         .bind(&now)
         .bind(&end.class)
         .bind(&end.detail)
@@ -497,21 +719,33 @@ impl Store {
         .bind(attempt_id)
         .execute(&mut *tx)
         .await?;
-        sqlx::query(
-            "UPDATE points SET state = ?, failures = failures + ?, wall_seconds = wall_seconds + ?, worker_pid = NULL, \
-             last_error = COALESCE(?, last_error), updated_at = ? WHERE id = ?",
-        )
+        sqlx::query(self.sql("UPDATE points SET state = ?, failures = failures + ?, wall_seconds = wall_seconds + ?, worker_pid = NULL, \
+             last_error = COALESCE(?, last_error), updated_at = ? WHERE id = ?"))
         .bind(end.next_state)
         .bind(i64::from(end.counts_as_failure))
         .bind(end.seconds)
         .bind(&end.last_error)
         .bind(&now)
         .bind(point_id)
+        .bind(self.owner())
         .execute(&mut *tx)
         .await?;
-        let failures: i64 =
-            sqlx::query_scalar("SELECT failures FROM points WHERE id = ?").bind(point_id).fetch_one(&mut *tx).await?;
+        let failures: i64 = sqlx::query_scalar(self.sql("SELECT failures FROM points WHERE id = ?"))
+            .bind(point_id)
+            .fetch_one(&mut *tx)
+            .await?;
         tx.commit().await?;
         Ok(failures as u32)
     }
+}
+
+/// Seconds since the Unix epoch (lease times; the holders' clocks must agree
+/// to well within the lease, as NTP gives on a cluster).
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_secs_f64()
+}
+
+/// Lease length in seconds: `SWEEP_LEASE_SECONDS`, else 120. Holders renew at a quarter of it.
+pub fn lease_seconds() -> f64 {
+    std::env::var("SWEEP_LEASE_SECONDS").ok().and_then(|v| v.parse::<f64>().ok()).filter(|x| *x > 0.0).unwrap_or(120.0)
 }

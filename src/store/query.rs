@@ -68,9 +68,7 @@ impl Store {
         if let Some(name) = campaign {
             self.campaign_id(name).await?;
         }
-        let rows = sqlx::query(
-            "SELECT id, name, path, version, axes, workers FROM campaigns WHERE (?1 IS NULL OR name = ?1) ORDER BY name",
-        )
+        let rows = sqlx::query(self.sql("SELECT id, name, path, version, axes, workers FROM campaigns WHERE (CAST(?1 AS TEXT) IS NULL OR name = ?1) ORDER BY name"))
         .bind(campaign)
         .fetch_all(self.pool())
         .await?;
@@ -91,11 +89,12 @@ impl Store {
                 mean_wall_seconds: None,
                 eta_seconds: None,
             };
-            for r in
-                sqlx::query("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file")
-                    .bind(id)
-                    .fetch_all(self.pool())
-                    .await?
+            for r in sqlx::query(
+                self.sql("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file"),
+            )
+            .bind(id)
+            .fetch_all(self.pool())
+            .await?
             {
                 let n: i64 = r.try_get(2)?;
                 if r.try_get::<i64, _>(1)? == 1 {
@@ -104,25 +103,24 @@ impl Store {
                     s.not_in_file += n;
                 }
             }
-            for r in sqlx::query(
+            for r in sqlx::query(self.sql(
                 "SELECT r.outcome, COUNT(*) FROM results r JOIN points p ON p.id = r.point_id \
                  WHERE r.campaign_id = ? AND p.in_file = 1 GROUP BY r.outcome",
-            )
+            ))
             .bind(id)
             .fetch_all(self.pool())
             .await?
             {
                 s.outcomes.insert(r.try_get(0)?, r.try_get(1)?);
             }
-            s.mean_wall_seconds = sqlx::query_scalar("SELECT AVG(wall_seconds) FROM results WHERE campaign_id = ?")
-                .bind(id)
-                .fetch_one(self.pool())
-                .await?;
+            s.mean_wall_seconds =
+                sqlx::query_scalar(self.sql("SELECT AVG(wall_seconds) FROM results WHERE campaign_id = ?"))
+                    .bind(id)
+                    .fetch_one(self.pool())
+                    .await?;
             if let Some(mean) = s.mean_wall_seconds {
                 let left: f64 = ["pending", "stale"].iter().map(|k| *s.states.get(*k).unwrap_or(&0) as f64).sum();
-                let running: f64 = sqlx::query_scalar(
-                    "SELECT COALESCE(SUM(1.0 - COALESCE(fraction, 0.0)), 0.0) FROM points WHERE campaign_id = ? AND state = 'running'",
-                )
+                let running: f64 = sqlx::query_scalar(self.sql("SELECT COALESCE(SUM(1.0 - COALESCE(fraction, 0.0)), 0.0) FROM points WHERE campaign_id = ? AND state = 'running'"))
                 .bind(id)
                 .fetch_one(self.pool())
                 .await?;
@@ -141,18 +139,26 @@ impl Store {
         axis_a: &str,
         axis_b: Option<&str>,
     ) -> Result<Vec<GridCell>, StoreError> {
-        let pa = format!("$.\"{}\"", axis_a.replace('"', ""));
-        let pb = axis_b.map(|b| format!("$.\"{}\"", b.replace('"', "")));
-        let rows = sqlx::query(
-            "SELECT json_extract(p.coords, ?1) AS a, CASE WHEN ?2 IS NULL THEN NULL ELSE json_extract(p.coords, ?2) END AS b, \
-             p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
-             WHERE p.campaign_id = ?3 AND p.in_file = 1 GROUP BY a, b, p.state, r.outcome",
-        )
-        .bind(pa)
-        .bind(pb)
-        .bind(campaign_id)
-        .fetch_all(self.pool())
-        .await?;
+        // SQLite reads the coords JSON with json_extract and a path, PostgreSQL with ->> and a key.
+        let (pa, pb, sql) = match self.backend() {
+            super::Backend::Sqlite => (
+                format!("$.\"{}\"", axis_a.replace('"', "")),
+                axis_b.map(|b| format!("$.\"{}\"", b.replace('"', ""))),
+                "SELECT json_extract(p.coords, ?1) AS a, CASE WHEN ?2 IS NULL THEN NULL ELSE json_extract(p.coords, ?2) END AS b, \
+                 p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
+                 WHERE p.campaign_id = ?3 AND p.in_file = 1 GROUP BY a, b, p.state, r.outcome",
+            ),
+            super::Backend::Postgres => (
+                axis_a.to_string(),
+                axis_b.map(str::to_string),
+                "SELECT CAST(CAST(p.coords AS JSON) ->> $1 AS DOUBLE PRECISION) AS a, \
+                 CAST(CAST(p.coords AS JSON) ->> CAST($2 AS TEXT) AS DOUBLE PRECISION) AS b, \
+                 p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
+                 WHERE p.campaign_id = $3 AND p.in_file = 1 GROUP BY 1, 2, p.state, r.outcome",
+            ),
+        };
+        let rows =
+            sqlx::query(sqlx::AssertSqlSafe(sql)).bind(pa).bind(pb).bind(campaign_id).fetch_all(self.pool()).await?;
         rows.into_iter()
             .map(|r| {
                 Ok(GridCell {
@@ -168,10 +174,8 @@ impl Store {
 
     /// Running points of a campaign (at most `limit`).
     pub async fn running(&self, campaign_id: i64, limit: i64) -> Result<Vec<RunningPoint>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT point_key, coords, fraction, phase, strain, max_strain, progress_at, worker_pid, attempts FROM points \
-             WHERE campaign_id = ? AND state = 'running' ORDER BY id LIMIT ?",
-        )
+        let rows = sqlx::query(self.sql("SELECT point_key, coords, fraction, phase, strain, max_strain, progress_at, worker_pid, attempts FROM points \
+             WHERE campaign_id = ? AND state = 'running' ORDER BY id LIMIT ?"))
         .bind(campaign_id)
         .bind(limit)
         .fetch_all(self.pool())
@@ -196,10 +200,10 @@ impl Store {
 
     /// Failed points of a campaign in the current file (at most `limit`).
     pub async fn failed(&self, campaign_id: i64, limit: i64) -> Result<Vec<FailedPoint>, StoreError> {
-        let rows = sqlx::query(
+        let rows = sqlx::query(self.sql(
             "SELECT point_key, coords, attempts, last_error FROM points \
              WHERE campaign_id = ? AND state = 'failed' AND in_file = 1 ORDER BY id LIMIT ?",
-        )
+        ))
         .bind(campaign_id)
         .bind(limit)
         .fetch_all(self.pool())
@@ -219,9 +223,7 @@ impl Store {
 
     /// Attempts of a campaign that resumed from a checkpoint.
     pub async fn restored_attempts(&self, campaign_id: i64) -> Result<i64, StoreError> {
-        Ok(sqlx::query_scalar(
-            "SELECT COUNT(*) FROM attempts a JOIN points p ON p.id = a.point_id WHERE p.campaign_id = ? AND a.restored = 1",
-        )
+        Ok(sqlx::query_scalar(self.sql("SELECT COUNT(*) FROM attempts a JOIN points p ON p.id = a.point_id WHERE p.campaign_id = ? AND a.restored = 1"))
         .bind(campaign_id)
         .fetch_one(self.pool())
         .await?)
@@ -229,10 +231,10 @@ impl Store {
 
     /// Exit classes of the attempts of a campaign, counted (for tests and `status --json`).
     pub async fn attempt_classes(&self, campaign_id: i64) -> Result<BTreeMap<String, i64>, StoreError> {
-        let rows = sqlx::query(
+        let rows = sqlx::query(self.sql(
             "SELECT COALESCE(a.exit_class, 'running'), COUNT(*) FROM attempts a JOIN points p ON p.id = a.point_id \
              WHERE p.campaign_id = ? GROUP BY 1",
-        )
+        ))
         .bind(campaign_id)
         .fetch_all(self.pool())
         .await?;
