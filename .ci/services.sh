@@ -239,7 +239,9 @@ pg_psql() {
     # $1 = port, rest = psql args. TCP + trust auth, so root needs no su.
     local port=$1
     shift
-    "$PG_BIN/psql" -X -q -h 127.0.0.1 -p "$port" -U postgres "$@"
+    local psql=$PG_BIN/psql
+    [[ -x $psql ]] || psql=psql
+    "$psql" -X -q -h 127.0.0.1 -p "$port" -U postgres "$@"
 }
 
 start_postgres() {
@@ -456,6 +458,23 @@ start_slurm() {
             die "slurm node not ready after ${START_TIMEOUT}s (state '${state:-unknown}')"
             ;;
     esac
+    # slurmctld runs its first main scheduling cycle ~3 s after start-up;
+    # until then submitted jobs just pend. Wait for it, so that a job
+    # submitted right after `start` runs at once.
+    local cycles scheduling=0
+    for ((i = 0; i < START_TIMEOUT * 4; i++)); do
+        cycles=$(slurm_env sdiag 2>/dev/null |
+            awk '/^Main schedule statistics/ { m = 1 } m && /Total cycles:/ { print $3; exit }' || true)
+        if [[ $cycles =~ ^[0-9]+$ ]] && ((cycles > 0)); then
+            scheduling=1
+            break
+        fi
+        sleep 0.25
+    done
+    if ((scheduling == 0)); then
+        slurm_logs
+        die "slurmctld scheduler did not run within ${START_TIMEOUT}s"
+    fi
 }
 
 # Kill jobs (their slurmstepd outlive slurmd), then the daemons.
@@ -489,9 +508,14 @@ stop_slurm_daemons() {
             kill_wait "$pid" 15
         fi
     done
-    # Stray slurmstepd processes of this cluster: they keep our slurmd log
-    # (or the spool dir) open, which is how we recognise them.
-    local fd
+    # Normally nothing is left now. But if the daemons died with jobs
+    # running (or the jobs outlived `scancel`), slurmstepd and the job's
+    # processes are orphans. Recognise them and SIGKILL them:
+    #   * slurmstepd keeps our slurmd log open;
+    #   * job processes carry SLURM_CONF=<our conf> and SLURM_JOB_ID in their
+    #     environment (slurmstepd sets both, even with --export=NONE).
+    #     Requiring SLURM_JOB_ID spares shells that merely sourced DIR/env.
+    local fd env_file
     for pid in $(pgrep -x slurmstepd 2>/dev/null || true); do
         for fd in /proc/"$pid"/fd/*; do
             if [[ $(readlink "$fd" 2>/dev/null) == "$DIR"/slurm/* ]]; then
@@ -500,6 +524,18 @@ stop_slurm_daemons() {
                 break
             fi
         done
+    done
+    for env_file in /proc/[0-9]*/environ; do
+        pid=${env_file#/proc/}
+        pid=${pid%/environ}
+        [[ $pid != "$$" && $pid != "$BASHPID" ]] || continue
+        # environ is NUL-separated; unreadable or vanished files are skipped.
+        if { tr '\0' '\n' <"$env_file"; } 2>/dev/null |
+            awk -v conf="SLURM_CONF=$(slurm_conf)" \
+                '$0 == conf { c = 1 } /^SLURM_JOB_ID=/ { j = 1 } END { exit !(c && j) }'; then
+            log "slurm: killing stray job process $pid ($({ tr '\0' ' ' <"/proc/$pid/cmdline"; } 2>/dev/null | cut -c1-60))"
+            kill -KILL "$pid" 2>/dev/null || true
+        fi
     done
 }
 
@@ -550,8 +586,8 @@ cmd_start() {
     trap 'rc=$?; if ((rc != 0)); then log "start failed; stopping services under $DIR"; cmd_stop_dir >/dev/null 2>&1 || true; fi' EXIT
 
     local t0=$SECONDS
-    ((want_pg)) && start_postgres
-    ((want_slurm)) && start_slurm
+    if ((want_pg)); then start_postgres; fi
+    if ((want_slurm)); then start_slurm; fi
     exec 9>&-
     trap - EXIT
     log "start: ready in $((SECONDS - t0))s"

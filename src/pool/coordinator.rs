@@ -208,6 +208,11 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         cfg.workers,
         cfg.db.display()
     );
+    if cfg.workers == 0 {
+        // `--no-run`: synced only.
+        store.close().await;
+        return Ok(LaunchReport::default());
+    }
     let report = run_points(&store, sync.campaign_id, spec.max_attempts, runnable, cfg).await;
     store.close().await;
     report

@@ -101,6 +101,10 @@ pub struct LaunchArgs {
     /// Slurm: extra argument for sbatch (repeatable), e.g. --sbatch-arg=--account=proj.
     #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
     pub sbatch_args: Vec<String>,
+    /// Only sync the campaign into the store (new points added, vanished workers'
+    /// points requeued) and exit: for `sweep agent`s started by hand on other hosts.
+    #[arg(long)]
+    pub no_run: bool,
     /// Slurm: after submitting, follow the campaign until no point is runnable or running and the array is gone.
     #[arg(long)]
     pub wait: bool,
@@ -281,7 +285,7 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
     let cfg = coordinator::LaunchConfig {
         db,
         checkpoint_dir,
-        workers,
+        workers: if a.no_run { 0 } else { workers },
         checkpoint_seconds,
         progress_seconds: a.progress_seconds,
         summary_seconds: a.summary_seconds,
