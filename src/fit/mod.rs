@@ -26,7 +26,8 @@ pub struct FitArgs {
     /// The results store (SQLite file): rows are read from it and the fits written to it.
     #[arg(long, value_name = "FILE", required_unless_present = "rows", conflicts_with = "rows")]
     pub db: Option<PathBuf>,
-    /// Read the rows from a JSON array of result rows instead of a store (fits are then not stored).
+    /// Read the rows from a file instead of a store (fits are then not stored): the CSV of
+    /// `sweep export --format csv` (*.csv), or JSON (an array of rows or `sweep export --format json`).
     #[arg(long, value_name = "FILE.json")]
     pub rows: Option<PathBuf>,
     /// Only the rows of this campaign.
@@ -95,9 +96,18 @@ pub fn main(a: FitArgs) -> Result<u8> {
     Ok(0)
 }
 
-/// Reads a JSON array of [`ResultRow`], keeping those of `campaign` if given.
+/// Reads result rows from a file, keeping those of `campaign` if given: the CSV
+/// of `sweep export --format csv` (name ending in `.csv`), or JSON (an array of
+/// [`ResultRow`] or the `sweep export --format json` document).
 pub fn read_rows_file(path: &Path, campaign: Option<&str>) -> Result<Vec<ResultRow>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+        let rows = crate::pool::export::read_csv(&text).with_context(|| format!("{}", path.display()))?;
+        return Ok(match campaign {
+            Some(c) => rows.into_iter().filter(|r| r.campaign == c).collect(),
+            None => rows,
+        });
+    }
     // Either a plain array of rows or the document of `sweep export --format json`
     // (`{"units": …, "rows": [...]}`, rows with an extra `coords` field).
     let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;

@@ -185,9 +185,168 @@ pub fn json(rows: &[(ResultRow, String)]) -> Result<String, serde_json::Error> {
     serde_json::to_string_pretty(&doc)
 }
 
+/// Why a CSV export could not be read back.
+#[derive(Debug, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct CsvError {
+    pub line: usize,
+    pub message: String,
+}
+
+/// Splits CSV text into records of fields (RFC 4180 quoting, as [`csv`] writes it).
+fn csv_records(text: &str) -> Result<Vec<(usize, Vec<String>)>, CsvError> {
+    let mut out = Vec::new();
+    let mut rec: Vec<String> = Vec::new();
+    let mut field = String::new();
+    let (mut quoted, mut line, mut start_line) = (false, 1usize, 1usize);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            (true, '"') => quoted = false,
+            (true, c) => {
+                if c == '\n' {
+                    line += 1;
+                }
+                field.push(c);
+            }
+            (false, '"') if field.is_empty() => quoted = true,
+            (false, ',') => rec.push(std::mem::take(&mut field)),
+            (false, '\r') => {}
+            (false, '\n') => {
+                rec.push(std::mem::take(&mut field));
+                out.push((start_line, std::mem::take(&mut rec)));
+                line += 1;
+                start_line = line;
+            }
+            (false, c) => field.push(c),
+        }
+    }
+    if quoted {
+        return Err(CsvError { line: start_line, message: "unterminated quoted field".into() });
+    }
+    if !field.is_empty() || !rec.is_empty() {
+        rec.push(field);
+        out.push((start_line, rec));
+    }
+    Ok(out)
+}
+
+/// Reads the text of [`csv`] back into result rows (`sweep fit --rows results.csv`):
+/// the parameters from the `params` column, the outcome and run facts from
+/// theirs, every `<name> [unit]` / `<name>_sem [unit]` pair as an observable.
+pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
+    let recs = csv_records(text)?;
+    let Some(((_, header), body)) = recs.split_first() else {
+        return Err(CsvError {
+            line: 1,
+            message: "empty file: expected the header of `sweep export --format csv`".into(),
+        });
+    };
+    // Column names without their `[unit]`.
+    let names: Vec<String> = header.iter().map(|h| h.split(" [").next().unwrap_or(h).trim().to_string()).collect();
+    let col = |n: &str| names.iter().position(|h| h == n);
+    let need = |n: &str| {
+        col(n).ok_or_else(|| CsvError {
+            line: 1,
+            message: format!("no column `{n}`: not a `sweep export --format csv` file"),
+        })
+    };
+    let c = [
+        need("campaign")?,
+        need("point_key")?,
+        need("replica")?,
+        need("outcome")?,
+        need("reason")?,
+        need("strain")?,
+        need("transient_strain")?,
+        need("steps")?,
+        need("dt")?,
+        need("samples")?,
+        need("wall_seconds")?,
+        need("git_revision")?,
+        need("model_version")?,
+        need("params")?,
+    ];
+    let fixed: BTreeSet<usize> = c.iter().copied().chain(HEAD.iter().filter_map(|(n, _)| col(n))).collect();
+    // Observable columns: a name followed by its `_sem`.
+    let mut obs: Vec<(String, usize, usize)> = Vec::new();
+    for (i, n) in names.iter().enumerate() {
+        if fixed.contains(&i) || n == "coords" || n.ends_with("_sem") {
+            continue;
+        }
+        if let Some(j) = col(&format!("{n}_sem")) {
+            let name = if n == "iv_measured" { names::IV.to_string() } else { n.clone() };
+            obs.push((name, i, j));
+        }
+    }
+    let mut rows = Vec::with_capacity(body.len());
+    for (line, f) in body {
+        let line = *line;
+        if f.len() == 1 && f[0].is_empty() {
+            continue;
+        }
+        if f.len() != names.len() {
+            return Err(CsvError { line, message: format!("{} fields, the header has {}", f.len(), names.len()) });
+        }
+        let bad = |what: &str, v: &str| CsvError { line, message: format!("column `{what}`: cannot read `{v}`") };
+        let num = |i: usize, what: &str| f[i].parse::<f64>().map_err(|_| bad(what, &f[i]));
+        let int = |i: usize, what: &str| f[i].parse::<u64>().map_err(|_| bad(what, &f[i]));
+        let mut observables = std::collections::BTreeMap::new();
+        for (name, i, j) in &obs {
+            if f[*i].is_empty() {
+                continue;
+            }
+            let mean = num(*i, name)?;
+            let sem = if f[*j].is_empty() { 0.0 } else { num(*j, &format!("{name}_sem"))? };
+            observables.insert(name.clone(), sim_core::Estimate { mean, sem });
+        }
+        let params: sim_core::Params =
+            serde_json::from_str(&f[c[13]]).map_err(|e| CsvError { line, message: format!("column `params`: {e}") })?;
+        let outcome: sim_core::Outcome =
+            serde_json::from_value(serde_json::Value::from(f[c[3]].as_str())).map_err(|_| bad("outcome", &f[c[3]]))?;
+        rows.push(ResultRow {
+            campaign: f[c[0]].clone(),
+            point_key: f[c[1]].clone(),
+            replica: int(c[2], "replica")? as u32,
+            params,
+            result: sim_core::RunResult {
+                model_version: f[c[12]].clone(),
+                outcome,
+                reason: f[c[4]].clone(),
+                strain: num(c[5], "strain")?,
+                transient_strain: if f[c[6]].is_empty() { None } else { Some(num(c[6], "transient_strain")?) },
+                steps: int(c[7], "steps")?,
+                dt: num(c[8], "dt")?,
+                samples: int(c[9], "samples")?,
+                observables,
+            },
+            git_revision: f[c[11]].clone(),
+            wall_seconds: num(c[10], "wall_seconds")?,
+        });
+    }
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_reads_back_what_it_wrote() {
+        let mut rows = crate::fit::synthetic::rows(&crate::fit::synthetic::SynthSpec::paper_default());
+        rows.truncate(7);
+        rows[0].result.reason = "a, \"quoted\"\nreason".into();
+        rows[1].result.transient_strain = None;
+        let with_coords: Vec<(ResultRow, String)> = rows.iter().map(|r| (r.clone(), "{\"iv\":0.1}".into())).collect();
+        let back = read_csv(&csv(&with_coords)).unwrap();
+        assert_eq!(back, rows);
+        let e = read_csv("a,b\n1,2\n").unwrap_err();
+        assert!(e.to_string().contains("no column `campaign`"), "{e}");
+    }
 
     #[test]
     fn units_in_header() {
