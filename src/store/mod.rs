@@ -168,6 +168,12 @@ pub enum StoreError {
     /// Applying the embedded migrations failed.
     #[error("cannot apply the store's migrations: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
+    /// The store has a migration this binary does not know: it was opened by a newer `sweep`.
+    #[error(
+        "the store {location} was upgraded by a newer sweep (its schema has migration {version}, unknown to this \
+         binary): use the newer binary (nothing was changed)"
+    )]
+    NewerSchema { location: String, version: i64 },
     /// A query failed.
     #[error("store query failed: {0}")]
     Db(#[from] sqlx::Error),
@@ -194,6 +200,15 @@ pub struct Store {
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+
+fn migrate_err(e: sqlx::migrate::MigrateError, location: &DbLocation) -> StoreError {
+    match e {
+        sqlx::migrate::MigrateError::VersionMissing(version) => {
+            StoreError::NewerSchema { location: location.display(), version }
+        }
+        e => StoreError::Migrate(e),
+    }
+}
 
 /// Rewrites `?` / `?N` placeholders as PostgreSQL's `$N` (outside string literals).
 fn to_dollar_placeholders(sql: &str) -> String {
@@ -284,9 +299,9 @@ impl Store {
             sqlx::query("SELECT pg_advisory_lock($1)").bind(PG_WRITE_LOCK).execute(&mut *conn).await?;
             let r = MIGRATOR.run(&mut *conn).await;
             sqlx::query("SELECT pg_advisory_unlock($1)").bind(PG_WRITE_LOCK).execute(&mut *conn).await?;
-            r?;
+            r.map_err(|e| migrate_err(e, &location))?;
         } else {
-            MIGRATOR.run(&pool).await?;
+            MIGRATOR.run(&pool).await.map_err(|e| migrate_err(e, &location))?;
         }
         let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
         let owner = format!("{}:{}:{nanos}", crate::pool::paths::hostname(), std::process::id());

@@ -155,3 +155,41 @@ fn store_timestamps_are_rfc3339() {
     assert_eq!(rfc3339(0, 0), "1970-01-01T00:00:00.000Z");
     assert_eq!(rfc3339(1_797_195_060, 5), "2026-12-13T20:51:00.005Z");
 }
+
+#[test]
+fn store_from_a_newer_binary_is_refused_with_a_clear_error_and_left_alone() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.db");
+        let store = Store::open(&path).await.unwrap();
+        // What a newer binary would have recorded: a migration this one lacks.
+        sqlx::query(
+            "INSERT INTO _sqlx_migrations (version, description, installed_on, success, checksum, execution_time) \
+             VALUES (29991231000000, 'future', '2999-12-31', 1, x'00', 0)",
+        )
+        .execute(store.pool())
+        .await
+        .unwrap();
+        store.close().await;
+        let e = Store::open_existing(&path).await.unwrap_err();
+        assert!(matches!(e, StoreError::NewerSchema { version: 29991231000000, .. }), "{e}");
+        assert!(e.to_string().contains("upgraded by a newer sweep"), "{e}");
+    });
+}
+
+#[test]
+fn placeholders_are_rewritten_for_postgres_outside_literals() {
+    assert_eq!(
+        super::to_dollar_placeholders("SELECT ? , '?' , ?1, ?12 FROM t WHERE a = ?"),
+        "SELECT $1 , '?' , $1, $12 FROM t WHERE a = $2"
+    );
+    assert_eq!(
+        redact_url("postgres://u:pw@h:5/db?sslmode=require&password=x"),
+        "postgres://u:***@h:5/db?sslmode=require&password=***"
+    );
+    assert_eq!(redact_url("postgres://u@h/db"), "postgres://u@h/db");
+    assert_eq!(
+        format!("{:?}", DbLocation::Postgres("postgres://u:pw@h/db".into())),
+        "DbLocation(postgres://u:***@h/db)"
+    );
+}
