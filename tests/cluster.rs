@@ -357,7 +357,10 @@ fn killed_agent_point_is_requeued_after_its_lease_and_resumed_from_its_checkpoin
     let st = env.status();
     assert_eq!(st["states"]["running"], 1, "the killed agent's point stays running until its lease ends: {st}");
 
-    // A new agent requeues it once the lease (3 s) has run out, and resumes it.
+    // A new agent requeues it once the lease (3 s) has run out, and resumes it. (An
+    // agent started earlier would run the three other points and leave, correctly: a
+    // point under a live lease may belong to a live agent.)
+    std::thread::sleep(Duration::from_secs(4));
     let out = env.agent("2").output().unwrap();
     let err = ok(&out);
     let st = env.status();

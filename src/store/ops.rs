@@ -152,30 +152,34 @@ impl Store {
                 id
             }
         };
-        let rows = sqlx::query(self.sql("SELECT id, point_key, in_file FROM points WHERE campaign_id = ?"))
+        let rows = sqlx::query(self.sql("SELECT id, point_key, in_file, file_order FROM points WHERE campaign_id = ?"))
             .bind(campaign_id)
             .fetch_all(&mut *tx)
             .await?;
-        let mut stored: HashMap<String, (i64, bool)> = HashMap::with_capacity(rows.len());
+        let mut stored: HashMap<String, (i64, bool, Option<i64>)> = HashMap::with_capacity(rows.len());
         for r in rows {
-            stored.insert(r.try_get(1)?, (r.try_get(0)?, r.try_get::<i64, _>(2)? == 1));
+            stored.insert(r.try_get(1)?, (r.try_get(0)?, r.try_get::<i64, _>(2)? == 1, r.try_get(3)?));
         }
         let mut report = SyncReport { campaign_id, ..SyncReport::default() };
         let mut id = next_id(&mut tx, "points").await?;
         let mut seen = std::collections::HashSet::with_capacity(spec.points.len());
-        for p in &spec.points {
+        for (order, p) in spec.points.iter().enumerate() {
             if !seen.insert(p.key.as_str()) {
                 continue;
             }
+            let order = order as i64;
             match stored.get(&p.key) {
-                Some(&(pid, in_file)) => {
+                Some(&(pid, in_file, stored_order)) => {
                     report.known += 1;
-                    if !in_file {
-                        sqlx::query(self.sql("UPDATE points SET in_file = 1, updated_at = ? WHERE id = ?"))
-                            .bind(&now)
-                            .bind(pid)
-                            .execute(&mut *tx)
-                            .await?;
+                    if !in_file || stored_order != Some(order) {
+                        sqlx::query(
+                            self.sql("UPDATE points SET in_file = 1, file_order = ?, updated_at = ? WHERE id = ?"),
+                        )
+                        .bind(order)
+                        .bind(&now)
+                        .bind(pid)
+                        .execute(&mut *tx)
+                        .await?;
                     }
                 }
                 None => {
@@ -188,7 +192,7 @@ impl Store {
                         None => ("pending", None),
                     };
                     sqlx::query(self.sql("INSERT INTO points (id, campaign_id, point_key, replica, block, coords, params, state, in_file, \
-                         last_error, created_at, updated_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?)"))
+                         last_error, created_at, updated_at, file_order) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?, ?)"))
                     .bind(id)
                     .bind(campaign_id)
                     .bind(&p.key)
@@ -200,13 +204,14 @@ impl Store {
                     .bind(err)
                     .bind(&now)
                     .bind(&now)
+                    .bind(order)
                     .execute(&mut *tx)
                     .await?;
                     id += 1;
                 }
             }
         }
-        for (key, &(pid, in_file)) in &stored {
+        for (key, &(pid, in_file, _)) in &stored {
             if !seen.contains(key.as_str()) {
                 report.not_in_file += 1;
                 if in_file {
@@ -267,7 +272,7 @@ impl Store {
     pub async fn runnable(&self, campaign_id: i64) -> Result<Vec<QueuedPoint>, StoreError> {
         let rows = sqlx::query(self.sql(
             "SELECT id, point_key, coords, params, attempts, failures FROM points \
-             WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id",
+             WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id",
         ))
         .bind(campaign_id)
         .fetch_all(self.pool())
@@ -361,7 +366,7 @@ impl Store {
     }
 
     /// Atomically picks the next runnable point of a campaign (`pending` or
-    /// `stale`, in the file, lowest id), marks it `running` under this
+    /// `stale`, in the file, first in the file's order), marks it `running` under this
     /// process's lease and opens its attempt; `None` when nothing is runnable.
     /// On PostgreSQL it first requeues the points of other holders whose lease
     /// ran out ([`Store::requeue_expired`]) and picks with `FOR UPDATE SKIP
@@ -374,11 +379,11 @@ impl Store {
         let sql = match self.backend() {
             Backend::Sqlite => {
                 "SELECT id, point_key, coords, params, attempts, failures FROM points \
-                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id LIMIT 1"
+                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id LIMIT 1"
             }
             Backend::Postgres => {
                 "SELECT id, point_key, coords, params, attempts, failures FROM points \
-                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY id LIMIT 1 \
+                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id LIMIT 1 \
                  FOR UPDATE SKIP LOCKED"
             }
         };

@@ -193,3 +193,18 @@ fn placeholders_are_rewritten_for_postgres_outside_literals() {
         "DbLocation(postgres://u:***@h/db)"
     );
 }
+
+#[test]
+fn store_runs_points_in_the_order_of_the_current_file() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        store.sync_campaign(&spec(&["a", "b"])).await.unwrap();
+        // The edited file puts a new point first and swaps the old ones.
+        let r = store.sync_campaign(&spec(&["c", "b", "a"])).await.unwrap();
+        let order: Vec<String> = store.runnable(r.campaign_id).await.unwrap().into_iter().map(|p| p.key).collect();
+        assert_eq!(order, ["c", "b", "a"]);
+        let (first, _) = store.claim(r.campaign_id, "h").await.unwrap().unwrap();
+        assert_eq!(first.key, "c");
+    });
+}
