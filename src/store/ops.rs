@@ -103,6 +103,7 @@ async fn next_id(tx: &mut sqlx::AnyConnection, table: &'static str) -> Result<i6
         "campaigns" => "SELECT COALESCE(MAX(id), 0) + 1 FROM campaigns",
         "points" => "SELECT COALESCE(MAX(id), 0) + 1 FROM points",
         "attempts" => "SELECT COALESCE(MAX(id), 0) + 1 FROM attempts",
+        "slurm_jobs" => "SELECT COALESCE(MAX(id), 0) + 1 FROM slurm_jobs",
         _ => "SELECT COALESCE(MAX(id), 0) + 1 FROM results",
     };
     Ok(sqlx::query_scalar(sql).fetch_one(&mut *tx).await?)
@@ -510,7 +511,7 @@ impl Store {
         script: &str,
     ) -> Result<i64, StoreError> {
         let mut tx = self.begin_write().await?;
-        let id: i64 = sqlx::query_scalar("SELECT COALESCE(MAX(id), 0) + 1 FROM slurm_jobs").fetch_one(&mut *tx).await?;
+        let id = next_id(&mut tx, "slurm_jobs").await?;
         sqlx::query(self.sql(
             "INSERT INTO slurm_jobs (id, campaign_id, job_id, tasks, throttle, partition, time_minutes, script, submitted_at) \
              VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
