@@ -83,7 +83,11 @@ fn validation_fits_reproduce_the_recorded_coefficients() {
     }
     for &(mu_m, phi_m, se) in PHI_M {
         let g = an.groups.iter().find(|g| g.mu_m == mu_m).unwrap_or_else(|| panic!("no group μ_m = {mu_m}"));
-        assert!((g.phi_m - phi_m).abs() <= 3.0 * se.max(1e-3), "φ_m(μ_m = {mu_m}) = {} vs recorded {phi_m} ± {se}", g.phi_m);
+        assert!(
+            (g.phi_m - phi_m).abs() <= 3.0 * se.max(1e-3),
+            "φ_m(μ_m = {mu_m}) = {} vs recorded {phi_m} ± {se}",
+            g.phi_m
+        );
     }
     for &mu_m in EQ13_MET {
         let g = an.groups.iter().find(|g| g.mu_m == mu_m).unwrap();

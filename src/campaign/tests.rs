@@ -255,3 +255,23 @@ fn documented_example_parses() {
     assert_eq!(paired[0].params.max_strain, 60.0);
     assert_eq!(paired.iter().filter(|p| p.replica == 2).count(), 6);
 }
+
+#[test]
+fn cluster_table_is_read_and_checked() {
+    let c = p(&format!(
+        "{HEAD}[cluster]\ncheckpoint_dir = \"ck\"\npartition = \"debug\"\ntime_minutes = 90\ncpus_per_task = 4\n\
+         max_concurrent = 8\npack_minutes = 80.5\n[[block]]\nname = \"a\"\niv = 1\n"
+    ));
+    let k = &c.settings.cluster;
+    assert_eq!(k.checkpoint_dir.as_deref(), Some(Path::new("ck")));
+    assert_eq!(
+        (k.partition.as_deref(), k.time_minutes, k.cpus_per_task, k.max_concurrent, k.pack_minutes),
+        (Some("debug"), Some(90.0), Some(4), Some(8), Some(80.5))
+    );
+    let e = fail(&format!("{HEAD}[cluster]\ncpus_per_tsk = 4\n[[block]]\nname = \"a\"\niv = 1\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (4, "cpus_per_tsk"));
+    assert!(allowed.contains("cpus_per_task") && allowed.contains("allowed in [cluster]"), "{allowed}");
+    let e = fail(&format!("{HEAD}[cluster]\ntime_minutes = 0\n[[block]]\nname = \"a\"\niv = 1\n"));
+    assert!(invalid(&e).2.contains("(0, 525600]"), "{e}");
+}
