@@ -65,11 +65,27 @@ fn validation_rows_obey_the_papers_stated_physics() {
 }
 
 /// (μ_m, φ_m, SE) recorded in docs/validation/README.md.
-const PHI_M: &[(f64, f64, f64)] = &[];
+const PHI_M: &[(f64, f64, f64)] = &[
+    (0.0, 0.62881, 0.01827),
+    (0.2, 0.59596, 0.01277),
+    (0.4, 0.58737, 0.01891),
+    (0.5, 0.58624, 0.02344),
+    (1.0, 0.57935, 0.04242),
+];
 /// (fit, parameter, value, SE) recorded in docs/validation/README.md.
-const COEFFS: &[(&str, &str, f64, f64)] = &[];
+const COEFFS: &[(&str, &str, f64, f64)] = &[
+    ("eq13_phi_m_of_mu_m", "phi0", 0.628737, 0.01825),
+    ("eq13_phi_m_of_mu_m", "Delta", 0.0456215, 0.02849),
+    ("eq13_phi_m_of_mu_m", "mu_star", 0.160151, 0.2408),
+    ("eq15_n", "n", 0.389482, 0.01467),
+    ("eq14_contact", "mu1", 0.392252, 0.009777),
+    ("eq14_contact", "mu2", 0.828956, 0.01793),
+    ("eq14_contact", "I0", 0.0109282, 0.001724),
+    ("eq14_lub_measured_phi", "eta_int", 2.78611, 0.02549),
+    ("eq14_lub_eq15_phi", "eta_int", 2.63656, 0.05129),
+];
 /// μ_m groups whose φ_m meets the ±0.015 target against Eq. 13.
-const EQ13_MET: &[f64] = &[];
+const EQ13_MET: &[f64] = &[0.0, 0.2, 0.4, 0.5];
 
 #[test]
 fn validation_fits_reproduce_the_recorded_coefficients() {
