@@ -91,27 +91,26 @@ fn required() -> bool {
     std::env::var("SWEEP_REQUIRE_SERVICES").is_ok_and(|v| v == "1")
 }
 
-/// The admin URL of the test server, or None (test skipped) when there is none.
-fn pg_url(test: &str) -> Option<String> {
-    match &services().pg_url {
-        Some(u) => Some(u.clone()),
-        None if required() => panic!("SWEEP_REQUIRE_SERVICES=1 but no PostgreSQL server (SWEEP_TEST_PG_URL)"),
+/// A service's address, or None (the test is skipped, or fails under `SWEEP_REQUIRE_SERVICES=1`).
+fn service(test: &str, value: &Option<String>, what: &str, how: &str) -> Option<String> {
+    match value {
+        Some(v) => Some(v.clone()),
+        None if required() => panic!("SWEEP_REQUIRE_SERVICES=1 but no {what}"),
         None => {
-            eprintln!("{test}: skipped: no PostgreSQL server (install postgresql or set SWEEP_TEST_PG_URL)");
+            eprintln!("{test}: skipped: no {what} ({how})");
             None
         }
     }
 }
 
+/// The admin URL of the test server.
+fn pg_url(test: &str) -> Option<String> {
+    service(test, &services().pg_url, "PostgreSQL server", "install postgresql or set SWEEP_TEST_PG_URL")
+}
+
+/// The slurm.conf of the test cluster.
 fn slurm_conf(test: &str) -> Option<String> {
-    match &services().slurm_conf {
-        Some(u) => Some(u.clone()),
-        None if required() => panic!("SWEEP_REQUIRE_SERVICES=1 but no Slurm cluster (SWEEP_TEST_SLURM_CONF)"),
-        None => {
-            eprintln!("{test}: skipped: no Slurm cluster (install slurm-wlm and munge or set SWEEP_TEST_SLURM_CONF)");
-            None
-        }
-    }
+    service(test, &services().slurm_conf, "Slurm cluster", "install slurm-wlm and munge or set SWEEP_TEST_SLURM_CONF")
 }
 
 fn rt() -> tokio::runtime::Runtime {
