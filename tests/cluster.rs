@@ -311,7 +311,7 @@ fn two_coordinators_and_agents_racing_run_each_point_exactly_once() {
     let mut b = spawn(env.launch(&c, &["-j", "2"]));
     // Agents join once the campaign is in the store.
     wait_until("the campaign in the store", || {
-        env.cmd(&["status", "--json"]).output().is_ok_and(|o| o.status.success())
+        env.cmd(&["status", "--json", "--campaign", "tiny"]).output().is_ok_and(|o| o.status.success())
     });
     let mut g = spawn(env.agent("1"));
     let mut h = spawn(env.agent("1"));
