@@ -9,6 +9,7 @@
 //! Units: see [`params`] (a = η = γ̇ = 1).
 
 pub mod boundary;
+pub mod fastmath;
 pub mod laws;
 pub mod measure;
 pub mod neighbours;

@@ -48,7 +48,7 @@ pub struct StageTimings {
 struct Scratch {
     finder: Neighbours,
     keys: Vec<(u32, u32)>,
-    buf: Vec<Option<(laws::PairForces, crate::state::V3, f64)>>,
+    buf: step::PairScratch,
     pool: Option<rayon::ThreadPool>,
     timers: Timers,
 }

@@ -10,6 +10,7 @@
 //!
 //! Forces at step n use positions x(t_n) and velocities v(t_n − dt/2).
 
+use crate::laws::batch::{self, Batch};
 use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin, PairShape, StepConsts};
 use crate::measure::{Slab, VirialAcc};
 use crate::state::{Cell, Pair, Particles, V3};
@@ -48,20 +49,36 @@ pub struct PairStats {
     pub non_finite: bool,
 }
 
-/// Laws of one listed pair: `None` beyond the cutoff (the history is reset),
-/// else the forces, the separation x_j − x_i and the gap.
+/// Read-only particle arrays the pair stage needs (split from the force
+/// accumulators so that both can be borrowed at once).
+#[derive(Clone, Copy)]
+struct View<'a> {
+    pos: &'a [V3],
+    vel: &'a [V3],
+    spin: &'a [V3],
+    radius: &'a [f64],
+}
+
+/// Result of one pair: the forces on 1 by part and the torques, the separation
+/// x_j − x_i and the gap.
+pub type PairOut = (PairForces, V3, f64);
+
+/// Scratch space of the pair stage, reused between steps.
+#[derive(Default)]
+pub struct PairScratch {
+    /// Per-pair results of the threaded path, in pair order.
+    out: Vec<Option<PairOut>>,
+    /// The lanes of the batched kernel (one per thread in the threaded path).
+    batch: Box<Batch>,
+}
+
+/// Laws of one listed pair with the scalar law: `None` beyond the cutoff (the
+/// history is reset), else the forces, the separation x_j − x_i and the gap.
 #[inline(always)]
-fn one_pair(
-    parts: &Particles,
-    cell: &Cell,
-    pair: &mut Pair,
-    law: &LawParams,
-    sc: &StepConsts,
-    cutoff: f64,
-) -> Option<(PairForces, V3, f64)> {
+fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<PairOut> {
     let (i, j) = (pair.i as usize, pair.j as usize);
-    let (r1, r2) = (parts.radius[i], parts.radius[j]);
-    let d = cell.delta(&parts.pos[i], &parts.pos[j]);
+    let (r1, r2) = (v.radius[i], v.radius[j]);
+    let d = cell.delta(&v.pos[i], &v.pos[j]);
     let dist2 = d.norm_squared();
     // Cheap rejection before the square root. The margin keeps it conservative
     // under rounding; the exact test on the gap below decides.
@@ -80,7 +97,7 @@ fn one_pair(
         pair.shape = PairShape::new(r1, r2);
     }
     let geom = PairGeom { n: d / dist, gap, r1, r2 };
-    let kin = PairKin { v1: parts.vel[i], v2: parts.vel[j], w1: parts.spin[i], w2: parts.spin[j] };
+    let kin = PairKin { v1: v.vel[i], v2: v.vel[j], w1: v.spin[i], w2: v.spin[j] };
     Some((laws::interact_with(&geom, &kin, &mut pair.hist, law, sc, &pair.shape), d, gap))
 }
 
@@ -92,7 +109,135 @@ fn reset(pair: &mut Pair) {
     }
 }
 
+#[inline(always)]
+fn lane3(v: &[[f64; batch::LANES]; 3], k: usize) -> V3 {
+    V3::new(v[0][k], v[1][k], v[2][k])
+}
+
+/// One result handed out by [`pairs_batched`]: a lane of the batch (read in
+/// place, no copy) or the result of the scalar law.
+enum Out<'a> {
+    Lane(&'a Batch, usize),
+    Scalar(&'a PairOut),
+}
+
+impl Out<'_> {
+    /// The result as [`PairOut`] (forces by part, separation, gap).
+    fn to_pair_out(&self) -> PairOut {
+        match *self {
+            Out::Scalar(r) => *r,
+            Out::Lane(b, k) => {
+                let n = lane3(&b.n, k);
+                let (f_c, f_tot) = (b.f_c[k], b.f_tot[k]);
+                let f = PairForces {
+                    f_cn: n * (-f_c),
+                    f_ct: lane3(&b.f_ct, k),
+                    f_ln: n * (f_c - f_tot),
+                    f_ls: lane3(&b.f_ls, k),
+                    t1: lane3(&b.t1, k),
+                    t2: lane3(&b.t2, k),
+                    in_contact: b.contact[k],
+                };
+                (f, lane3(&b.d, k), b.gap[k])
+            }
+        }
+    }
+}
+
+/// The laws on a run of consecutive pairs through the batched kernel
+/// ([`batch`]); `emit(index in pairs, pair, result)` is called for every pair
+/// within the cutoff, in pair order. Same bits as [`one_pair`] on each pair.
+#[allow(clippy::too_many_arguments)]
+fn pairs_batched(
+    v: View,
+    cell: &Cell,
+    pairs: &mut [Pair],
+    law: &LawParams,
+    sc: &StepConsts,
+    cutoff: f64,
+    b: &mut Batch,
+    mut emit: impl FnMut(usize, &Pair, Out),
+) {
+    let mut flush = |b: &mut Batch, pairs: &mut [Pair]| {
+        batch::run(b, law, sc, cutoff);
+        for k in 0..b.len {
+            let idx = b.pair[k] as usize;
+            let pair = &mut pairs[idx];
+            if !b.active[k] {
+                reset(pair);
+                continue;
+            }
+            if b.scalar[k] {
+                if let Some(r) = one_pair(v, cell, pair, law, sc, cutoff) {
+                    emit(idx, pair, Out::Scalar(&r));
+                }
+                continue;
+            }
+            let h = &mut pair.hist;
+            h.u = b.u_new[k];
+            h.udot = b.udot_new[k];
+            h.fs_contact = lane3(&b.f_ct, k);
+            h.n_prev = lane3(&b.n, k);
+            h.initialised = true;
+            emit(idx, pair, Out::Lane(b, k));
+        }
+        b.len = 0;
+    };
+    b.len = 0;
+    for idx in 0..pairs.len() {
+        let pair = &mut pairs[idx];
+        let (i, j) = (pair.i as usize, pair.j as usize);
+        let (r1, r2) = (v.radius[i], v.radius[j]);
+        let d = cell.delta(&v.pos[i], &v.pos[j]);
+        let dist2 = d.norm_squared();
+        let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
+        if dist2 > reach * reach {
+            reset(pair);
+            continue;
+        }
+        if !pair.shape.is_set() {
+            pair.shape = PairShape::new(r1, r2);
+        }
+        let k = b.len;
+        b.pair[k] = idx as u32;
+        let dv = v.vel[j] - v.vel[i];
+        let (w1, w2) = (v.spin[i], v.spin[j]);
+        let hs = &pair.hist;
+        for c in 0..3 {
+            b.d[c][k] = d[c];
+            b.dv[c][k] = dv[c];
+            b.w1[c][k] = w1[c];
+            b.w2[c][k] = w2[c];
+            b.fs[c][k] = hs.fs_contact[c];
+            b.n_prev[c][k] = hs.n_prev[c];
+        }
+        b.dist2[k] = dist2;
+        b.r1[k] = r1;
+        b.r2[k] = r2;
+        let sh = &pair.shape;
+        b.a[k] = sh.a;
+        b.inv_a[k] = sh.inv_a;
+        b.ln_a[k] = sh.ln_a;
+        b.two_r_red[k] = sh.two_r_red;
+        b.u[k] = hs.u;
+        b.udot[k] = hs.udot;
+        b.init[k] = !hs.initialised;
+        b.len += 1;
+        if b.len == batch::LANES {
+            flush(b, pairs);
+        }
+    }
+    if b.len > 0 {
+        flush(b, pairs);
+    }
+}
+
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
+///
+/// The laws run through the batched kernel ([`batch`]) when it covers the
+/// law parameters (implicit scheme, θ = 1), else pair by pair; with a thread
+/// pool, runs of pairs are computed in parallel into `scratch` and then
+/// accumulated in pair order, so the bits do not depend on the thread count.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     parts: &mut Particles,
@@ -103,34 +248,52 @@ pub fn pair_forces(
     dt: f64,
     mut sampling: Option<(&Slab, &mut VirialAcc)>,
     pool: Option<&rayon::ThreadPool>,
-    buf: &mut Vec<Option<(PairForces, V3, f64)>>,
+    scratch: &mut PairScratch,
     n_mobile: usize,
 ) -> PairStats {
-    for f in parts.force.iter_mut() {
+    let Particles { pos, vel, spin, radius, force, torque, .. } = parts;
+    let view = View { pos, vel, spin, radius };
+    for f in force.iter_mut() {
         *f = V3::zeros();
     }
-    for t in parts.torque.iter_mut() {
+    for t in torque.iter_mut() {
         *t = V3::zeros();
     }
     let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false };
     let sc = StepConsts::new(law, dt);
-    let mut apply = |parts: &mut Particles, pair: &Pair, r: &(PairForces, V3, f64)| {
-        let (f, d, gap) = r;
+    let batched = batch::supported(law);
+    let mut apply = |pair: &Pair, out: Out| {
         let (i, j) = (pair.i as usize, pair.j as usize);
+        if let (Out::Lane(b, k), None) = (&out, &sampling) {
+            // In place: the kernel summed the total force in the order of
+            // `PairForces::total`, so this is the branch below without copies.
+            let (b, k) = (*b, *k);
+            let tot = lane3(&b.tot, k);
+            force[i] += tot;
+            force[j] -= tot;
+            torque[i] += lane3(&b.t1, k);
+            torque[j] += lane3(&b.t2, k);
+            if b.gap[k] < stats.min_gap {
+                stats.min_gap = b.gap[k];
+                stats.min_pair = (pair.i, pair.j);
+            }
+            return;
+        }
+        let (f, d, gap) = out.to_pair_out();
         let tot = f.total();
-        parts.force[i] += tot;
-        parts.force[j] -= tot;
-        parts.torque[i] += f.t1;
-        parts.torque[j] += f.t2;
-        if *gap < stats.min_gap {
-            stats.min_gap = *gap;
+        force[i] += tot;
+        force[j] -= tot;
+        torque[i] += f.t1;
+        torque[j] += f.t2;
+        if gap < stats.min_gap {
+            stats.min_gap = gap;
             stats.min_pair = (pair.i, pair.j);
         }
         if let Some((slab, acc)) = sampling.as_mut() {
-            let yi = parts.pos[i].y;
+            let yi = view.pos[i].y;
             let w = slab.fraction(yi, yi + d.y);
             if w > 0.0 {
-                acc.add([&f.f_cn, &f.f_ct, &f.f_ln, &f.f_ls], d, w);
+                acc.add([&f.f_cn, &f.f_ct, &f.f_ln, &f.f_ls], &d, w);
             }
             if f.in_contact {
                 acc.contacts += 1;
@@ -138,30 +301,46 @@ pub fn pair_forces(
         }
     };
     match pool {
+        None if batched => {
+            pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, |_, pair, r| apply(pair, r));
+        }
         None => {
             for pair in pairs.iter_mut() {
-                if let Some(r) = one_pair(parts, cell, pair, law, &sc, cutoff) {
-                    apply(parts, pair, &r);
+                if let Some(r) = one_pair(view, cell, pair, law, &sc, cutoff) {
+                    apply(pair, Out::Scalar(&r));
                 }
             }
         }
         Some(pool) => {
-            let ro: &Particles = parts;
-            buf.resize(pairs.len(), None);
+            /// Pairs per parallel task.
+            const CHUNK: usize = 8 * batch::LANES;
+            let out = &mut scratch.out;
+            out.clear();
+            out.resize(pairs.len(), None);
             pool.install(|| {
-                pairs.par_iter_mut().zip(buf.par_iter_mut()).with_min_len(256).for_each(|(pair, out)| {
-                    *out = one_pair(ro, cell, pair, law, &sc, cutoff);
-                });
+                pairs.par_chunks_mut(CHUNK).zip(out.par_chunks_mut(CHUNK)).for_each_init(
+                    || Box::new(Batch::default()),
+                    |b, (ps, os)| {
+                        if batched {
+                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _, r| {
+                                os[idx] = Some(r.to_pair_out())
+                            });
+                        } else {
+                            for (pair, o) in ps.iter_mut().zip(os.iter_mut()) {
+                                *o = one_pair(view, cell, pair, law, &sc, cutoff);
+                            }
+                        }
+                    },
+                );
             });
-            for (pair, r) in pairs.iter().zip(buf.iter()) {
+            for (pair, r) in pairs.iter().zip(out.iter()) {
                 if let Some(r) = r {
-                    apply(parts, pair, r);
+                    apply(pair, Out::Scalar(r));
                 }
             }
         }
     }
-    stats.non_finite =
-        parts.force[..n_mobile].iter().chain(&parts.torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
+    stats.non_finite = force[..n_mobile].iter().chain(&torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
     stats
 }
 

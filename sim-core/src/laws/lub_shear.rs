@@ -13,7 +13,7 @@
 /// `c_t(h)` of Eq. 7 (units η a), for `h > 0`.
 #[inline]
 pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
-    coefficient_ln(0.5 * std::f64::consts::PI * eta, a, h, h.ln())
+    coefficient_ln(0.5 * std::f64::consts::PI * eta, a, h, crate::fastmath::ln(h))
 }
 
 /// `c_t(h)` of Eq. 7 from the prefactor `pref = π η / 2` and `ln_h = ln h`
@@ -22,7 +22,7 @@ pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
 pub(crate) fn coefficient_ln(pref: f64, a: f64, h: f64, ln_h: f64) -> f64 {
     let two_a = 2.0 * a;
     let s = two_a + h;
-    pref * (s * (s.ln() - ln_h) - two_a)
+    pref * (s * (crate::fastmath::ln(s) - ln_h) - two_a)
 }
 
 #[cfg(test)]

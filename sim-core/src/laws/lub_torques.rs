@@ -22,7 +22,7 @@ pub(crate) fn coefficients(eta: f64, a: f64, h: f64) -> (f64, f64) {
     if h >= a {
         return (0.0, 0.0);
     }
-    coefficients_ln(eta, a, 1.0 / a, h, (a / h).ln())
+    coefficients_ln(eta, a, 1.0 / a, h, crate::fastmath::ln(a / h))
 }
 
 /// `(c_r, c_t)` for `h < a` from `inv_a = 1/a` and `log = ln(a/h)` (the caller

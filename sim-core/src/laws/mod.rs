@@ -33,6 +33,7 @@
 //! and particle 1 = `i`. If the roles were ever swapped, `fs_contact` and
 //! `n_prev` must be negated; `u` and `udot` are symmetric.
 
+pub mod batch;
 pub mod lub_shear;
 pub mod lub_torques;
 pub mod normal;
@@ -209,7 +210,7 @@ impl PairShape {
     #[inline]
     pub fn new(r1: f64, r2: f64) -> Self {
         let a = 0.5 * (r1 + r2);
-        PairShape { a, inv_a: 1.0 / a, ln_a: a.ln(), two_r_red: 2.0 * r1 * r2 / (r1 + r2) }
+        PairShape { a, inv_a: 1.0 / a, ln_a: crate::fastmath::ln(a), two_r_red: 2.0 * r1 * r2 / (r1 + r2) }
     }
 
     /// True when filled.
@@ -331,7 +332,7 @@ pub fn interact_with(
     // make these explicit dashpots unstable (see `dt_limits`).
     // Eqs. 7–9 share ln h: ln((2a+h)/h) = ln(2a+h) − ln h, ln(a/h) = ln a − ln h.
     let h_t = h.max(s.h_floor);
-    let ln_h = h_t.ln();
+    let ln_h = crate::fastmath::ln(h_t);
     let f_ls = v_s * lub_shear::coefficient_ln(s.shear_pref, a, h_t, ln_h);
 
     // Torques: lever arms of the tangential forces, then the couples.

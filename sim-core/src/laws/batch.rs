@@ -1,0 +1,795 @@
+//! The pair laws of [`super::interact_with`] over a batch of pairs held as a
+//! struct of arrays, written so that the compiler vectorises the loop over
+//! the pairs: every branch of the scalar laws becomes a select, the
+//! logarithm is [`crate::fastmath::ln`], and the operations are the scalar
+//! ones in the same order, so each lane gets the bits the scalar law would
+//! give (checked by `tests::batch_matches_the_scalar_laws`).
+//!
+//! The batch covers the production configuration: implicit normal scheme
+//! with θ = 1. Lanes the selects do not reproduce are flagged
+//! [`Batch::scalar`] and the caller recomputes them with the scalar law from
+//! the unchanged history: a twist angle per step ≥ 1e-3 (the scalar law then
+//! calls `sin_cos`) and a film step without a negative constant term (NaN
+//! state or u = 0), which never occur in a healthy run.
+//!
+//! Lane layout: [`LANES`] pairs; inputs filled by the caller (`push`), the
+//! kernel writes the outputs and the new history, the caller scatters them.
+//! Compiled twice (baseline x86-64 and AVX2+FMA, chosen at run time): FMA is
+//! only enabled, never contracted into, so both give the same bits.
+
+use super::{normal::FILM_FLOOR_REL, LawParams, NormalScheme, StepConsts};
+use std::ops::{Add, Div, Mul, Sub};
+
+/// Pairs per batch: 64 lanes × ~50 arrays of f64 ≈ 26 kB, within L1.
+pub const LANES: usize = 64;
+
+type Lanes = [f64; LANES];
+type Lanes3 = [[f64; LANES]; 3];
+
+/// One batch of pairs, struct of arrays (plain data, reused between batches).
+#[derive(Clone)]
+pub struct Batch {
+    /// Lanes in use.
+    pub len: usize,
+    /// Index of each lane's pair in the caller's pair slice.
+    pub pair: [u32; LANES],
+    // ---- inputs ----
+    /// Separation x₂ − x₁ (a), periodic image included.
+    pub d: Lanes3,
+    /// |d|² (a²).
+    pub dist2: Lanes,
+    /// Radii (a).
+    pub r1: Lanes,
+    pub r2: Lanes,
+    /// Pair constants ([`super::PairShape`]).
+    pub a: Lanes,
+    pub inv_a: Lanes,
+    pub ln_a: Lanes,
+    pub two_r_red: Lanes,
+    /// v₂ − v₁ (a γ̇).
+    pub dv: Lanes3,
+    /// Angular velocities (γ̇).
+    pub w1: Lanes3,
+    pub w2: Lanes3,
+    /// History: film gap, its rate, tangential force, previous normal, initialised flag.
+    pub u: Lanes,
+    pub udot: Lanes,
+    pub fs: Lanes3,
+    pub n_prev: Lanes3,
+    pub init: [bool; LANES],
+    // ---- outputs ----
+    /// Unit normal d/|d|.
+    pub n: Lanes3,
+    /// Geometric gap (a).
+    pub gap: Lanes,
+    /// Within the force cutoff (else the caller resets the history).
+    pub active: [bool; LANES],
+    /// Recompute this lane with the scalar law (see the module docs).
+    pub scalar: [bool; LANES],
+    /// New film gap and its rate.
+    pub u_new: Lanes,
+    pub udot_new: Lanes,
+    /// Normal force split, repulsion positive: total F and contact part F_C.
+    pub f_tot: Lanes,
+    pub f_c: Lanes,
+    /// Asperity contact at the end of the step.
+    pub contact: [bool; LANES],
+    /// Tangential contact force (also the new history) and shear lubrication force on 1.
+    pub f_ct: Lanes3,
+    pub f_ls: Lanes3,
+    /// Total force on 1, torques on 1 and 2.
+    pub tot: Lanes3,
+    pub t1: Lanes3,
+    pub t2: Lanes3,
+}
+
+impl Default for Batch {
+    fn default() -> Self {
+        let z = [0.0; LANES];
+        let z3 = [z; 3];
+        Batch {
+            len: 0,
+            pair: [0; LANES],
+            d: z3,
+            dist2: z,
+            r1: z,
+            r2: z,
+            a: z,
+            inv_a: z,
+            ln_a: z,
+            two_r_red: z,
+            dv: z3,
+            w1: z3,
+            w2: z3,
+            u: z,
+            udot: z,
+            fs: z3,
+            n_prev: z3,
+            init: [false; LANES],
+            n: z3,
+            gap: z,
+            active: [false; LANES],
+            scalar: [false; LANES],
+            u_new: z,
+            udot_new: z,
+            f_tot: z,
+            f_c: z,
+            contact: [false; LANES],
+            f_ct: z3,
+            f_ls: z3,
+            tot: z3,
+            t1: z3,
+            t2: z3,
+        }
+    }
+}
+
+/// Whether the batch reproduces the scalar laws for these parameters.
+pub fn supported(p: &LawParams) -> bool {
+    p.normal == NormalScheme::Implicit && p.theta == 1.0
+}
+
+/// The lane type of the kernel: `f64` (one lane, the portable path) or
+/// [`avx::F4`] (four lanes of AVX2). Same operations, same bits.
+trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> {
+    /// Comparison mask.
+    type M: Copy;
+    fn splat(x: f64) -> Self;
+    fn load(s: &[f64]) -> Self;
+    fn store(self, s: &mut [f64]);
+    fn load_mask(s: &[bool]) -> Self::M;
+    fn store_mask(m: Self::M, s: &mut [bool]);
+    fn sqrt(self) -> Self;
+    /// −self (sign flip, also of zeros).
+    fn neg(self) -> Self;
+    /// `f64::max` for a non-NaN second argument.
+    fn max(self, o: Self) -> Self;
+    fn abs(self) -> Self;
+    fn lt(self, o: Self) -> Self::M;
+    fn gt(self, o: Self) -> Self::M;
+    fn ge(self, o: Self) -> Self::M;
+    fn eq(self, o: Self) -> Self::M;
+    fn ne(self, o: Self) -> Self::M;
+    fn and(a: Self::M, b: Self::M) -> Self::M;
+    fn or(a: Self::M, b: Self::M) -> Self::M;
+    fn not(a: Self::M) -> Self::M;
+    fn xor(a: Self::M, b: Self::M) -> Self::M;
+    /// `if m { a } else { b }` per lane.
+    fn sel(m: Self::M, a: Self, b: Self) -> Self;
+    /// `(m, k)` with self = 2ᵏ m, m ∈ [√2/2, √2), k as f64 ([`crate::fastmath::ln`]).
+    fn reduce(self) -> (Self, Self);
+}
+
+impl Lane for f64 {
+    type M = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn load(s: &[f64]) -> Self {
+        s[0]
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f64]) {
+        s[0] = self;
+    }
+    #[inline(always)]
+    fn load_mask(s: &[bool]) -> bool {
+        s[0]
+    }
+    #[inline(always)]
+    fn store_mask(m: bool, s: &mut [bool]) {
+        s[0] = m;
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        -self
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
+    fn ne(self, o: Self) -> bool {
+        self != o
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn not(a: bool) -> bool {
+        !a
+    }
+    #[inline(always)]
+    fn xor(a: bool, b: bool) -> bool {
+        a ^ b
+    }
+    #[inline(always)]
+    fn sel(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn reduce(self) -> (Self, Self) {
+        crate::fastmath::reduce(self)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    //! Four f64 lanes in an AVX register. The operator impls are
+    //! `#[inline(always)]` wrappers of AVX2 intrinsics: they are only ever
+    //! inlined into [`super::run_avx2`], which is compiled for and entered only
+    //! on CPUs with AVX2 and FMA (checked at run time).
+    use super::Lane;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
+
+    #[derive(Clone, Copy)]
+    pub struct F4(__m256d);
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for F4 {
+                type Output = F4;
+                #[inline(always)]
+                fn $f(self, o: F4) -> F4 {
+                    // SAFETY: only reached from `run_avx2` on an AVX2 CPU (module docs).
+                    F4(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binop!(Add, add, _mm256_add_pd);
+    binop!(Sub, sub, _mm256_sub_pd);
+    binop!(Mul, mul, _mm256_mul_pd);
+    binop!(Div, div, _mm256_div_pd);
+
+    // SAFETY (every `unsafe` below): AVX2 is available (module docs); the
+    // slices are at least 4 long (the caller's loop bound), so unaligned
+    // loads and stores stay in bounds.
+    impl Lane for F4 {
+        type M = __m256d;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            F4(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn load(s: &[f64]) -> Self {
+            assert!(s.len() >= 4);
+            F4(unsafe { _mm256_loadu_pd(s.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, s: &mut [f64]) {
+            assert!(s.len() >= 4);
+            unsafe { _mm256_storeu_pd(s.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn load_mask(s: &[bool]) -> __m256d {
+            let m = |b: bool| -(b as i64);
+            unsafe { _mm256_castsi256_pd(_mm256_set_epi64x(m(s[3]), m(s[2]), m(s[1]), m(s[0]))) }
+        }
+        #[inline(always)]
+        fn store_mask(m: __m256d, s: &mut [bool]) {
+            let bits = unsafe { _mm256_movemask_pd(m) };
+            for (l, o) in s[..4].iter_mut().enumerate() {
+                *o = bits & (1 << l) != 0;
+            }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            F4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            // maxpd returns the second operand when either is NaN: f64::max for a non-NaN `o`.
+            F4(unsafe { _mm256_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            F4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_EQ_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ne(self, o: Self) -> __m256d {
+            // `!=` is true for NaN, as in Rust.
+            unsafe { _mm256_cmp_pd::<_CMP_NEQ_UQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn and(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_and_pd(a, b) }
+        }
+        #[inline(always)]
+        fn or(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_or_pd(a, b) }
+        }
+        #[inline(always)]
+        fn not(a: __m256d) -> __m256d {
+            unsafe { _mm256_xor_pd(a, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))) }
+        }
+        #[inline(always)]
+        fn xor(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_xor_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sel(m: __m256d, a: Self, b: Self) -> Self {
+            F4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
+        }
+        #[inline(always)]
+        fn reduce(self) -> (Self, Self) {
+            use crate::fastmath::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
+            unsafe {
+                let bits = _mm256_castpd_si256(self.0);
+                let t = _mm256_add_epi64(bits, _mm256_set1_epi64x(REDUCE_OFFSET as i64));
+                let k = _mm256_sub_epi64(_mm256_srli_epi64::<52>(t), _mm256_set1_epi64x(1023));
+                let m = _mm256_castsi256_pd(_mm256_sub_epi64(bits, _mm256_slli_epi64::<52>(k)));
+                let kb = _mm256_add_epi64(_mm256_set1_epi64x(MAGIC_BITS as i64), k);
+                let kf = _mm256_sub_pd(_mm256_castsi256_pd(kb), _mm256_set1_pd(MAGIC));
+                (F4(m), F4(kf))
+            }
+        }
+    }
+}
+
+/// [`crate::fastmath::ln`] on lanes.
+#[inline(always)]
+fn ln<V: Lane>(x: V) -> V {
+    use crate::fastmath::{LN2_HI, LN2_LO, LN_POLY};
+    let (m, kf) = x.reduce();
+    let one = V::splat(1.0);
+    let f = m - one;
+    let s = f / (V::splat(2.0) + f);
+    let z = s * s;
+    let mut q = V::splat(LN_POLY[LN_POLY.len() - 1]);
+    for &c in LN_POLY[..LN_POLY.len() - 1].iter().rev() {
+        q = V::splat(c) + z * q;
+    }
+    let q = z * q;
+    let ln_m = f - s * (f - V::splat(2.0) * q);
+    let r = kf * V::splat(LN2_HI) + (ln_m + kf * V::splat(LN2_LO));
+    let zero = V::splat(0.0);
+    let r = V::sel(x.eq(V::splat(f64::INFINITY)), V::splat(f64::INFINITY), r);
+    let r = V::sel(x.eq(zero), V::splat(f64::NEG_INFINITY), r);
+    V::sel(V::or(x.gt(zero), x.eq(zero)), r, V::splat(f64::NAN))
+}
+
+type L3<V> = [V; 3];
+
+#[inline(always)]
+fn cross<V: Lane>(a: L3<V>, b: L3<V>) -> L3<V> {
+    // nalgebra's order.
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline(always)]
+fn dot<V: Lane>(a: L3<V>, b: L3<V>) -> V {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn scale<V: Lane>(a: L3<V>, s: V) -> L3<V> {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+#[inline(always)]
+fn add<V: Lane>(a: L3<V>, b: L3<V>) -> L3<V> {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline(always)]
+fn sub<V: Lane>(a: L3<V>, b: L3<V>) -> L3<V> {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline(always)]
+fn sel3<V: Lane>(m: V::M, a: L3<V>, b: L3<V>) -> L3<V> {
+    [V::sel(m, a[0], b[0]), V::sel(m, a[1], b[1]), V::sel(m, a[2], b[2])]
+}
+
+#[inline(always)]
+fn get<V: Lane>(v: &Lanes3, k: usize) -> L3<V> {
+    [V::load(&v[0][k..]), V::load(&v[1][k..]), V::load(&v[2][k..])]
+}
+
+#[inline(always)]
+fn put<V: Lane>(v: &mut Lanes3, k: usize, x: L3<V>) {
+    x[0].store(&mut v[0][k..]);
+    x[1].store(&mut v[1][k..]);
+    x[2].store(&mut v[2][k..]);
+}
+
+/// Positive root of x² + b x + c = 0 for c < 0 ([`super::normal::positive_root`]'s first branch).
+#[inline(always)]
+fn root_neg_c<V: Lane>(b: V, c: V) -> V {
+    let d = b * b - V::splat(4.0) * c;
+    let s = d.sqrt();
+    V::sel(b.ge(V::splat(0.0)), V::splat(-2.0) * c / (b + s), V::splat(0.5) * (s - b))
+}
+
+/// The laws on every lane of `b` (requires [`supported`]`(p)`), dispatched
+/// to the widest instruction set this CPU has.
+pub fn run(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    debug_assert!(supported(p));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { run_avx2(b, p, s, cutoff) };
+            return;
+        }
+    }
+    run_portable(b, p, s, cutoff);
+}
+
+/// The portable path: one lane at a time.
+pub fn run_portable(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    let len = b.len.min(LANES);
+    for k in 0..len {
+        lanes::<f64>(b, k, p, s, cutoff);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    let len = b.len.min(LANES);
+    let full = len / 4 * 4;
+    let mut k = 0;
+    while k < full {
+        lanes::<avx::F4>(b, k, p, s, cutoff);
+        k += 4;
+    }
+    while k < len {
+        lanes::<f64>(b, k, p, s, cutoff);
+        k += 1;
+    }
+}
+
+/// Lanes `k .. k + V::W`: [`super::interact_with`] with selects for branches.
+#[inline(always)]
+fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutoff: f64) {
+    let c = V::splat;
+    let zero = c(0.0);
+    let dt = c(sc.dt);
+    let inv_dt = c(sc.inv_dt);
+    let eps = c(p.eps);
+
+    // Geometry (step.rs `one_pair`).
+    let d: L3<V> = get(&b.d, k);
+    let dist = V::load(&b.dist2[k..]).sqrt();
+    let (r1, r2) = (V::load(&b.r1[k..]), V::load(&b.r2[k..]));
+    let g = dist - r1 - r2;
+    let active = V::not(g.gt(c(cutoff)));
+    let n = [d[0] / dist, d[1] / dist, d[2] / dist];
+
+    // Pair parameters.
+    let a = V::load(&b.a[k..]);
+    let kn = c(p.e_modulus) * V::load(&b.two_r_red[k..]);
+    let k_eps = c(p.keps) * kn;
+    let nu = c(sc.nu_per_a2) * a * a;
+
+    // History (a fresh pair starts from u = max(g, floor·a); θ = 1 anyway).
+    let init = V::load_mask(&b.init[k..]);
+    let u0 = V::sel(init, g.max(c(FILM_FLOOR_REL) * a), V::load(&b.u[k..]));
+    let udot0 = V::sel(init, zero, V::load(&b.udot[k..]));
+    let fs0 = sel3(init, [zero; 3], get(&b.fs, k));
+    let np = sel3(init, n, get(&b.n_prev, k));
+
+    // Normal film step, θ = 1: both contact statuses, keep the consistent one.
+    let ke_c = kn + k_eps;
+    let target_c = (kn * g + k_eps * eps) / ke_c;
+    let contact0 = u0.lt(eps);
+    let (ke0, tg0) = (V::sel(contact0, ke_c, kn), V::sel(contact0, target_c, g));
+    let (ke1, tg1) = (V::sel(contact0, kn, ke_c), V::sel(contact0, g, target_c));
+    let q0 = nu / ke0;
+    let rr0 = q0 * inv_dt;
+    let c0 = (rr0 * u0 + c(1.0 - 1.0) * q0 * udot0).neg() * c(1.0);
+    let ua = root_neg_c(rr0 * c(1.0) - tg0, c0);
+    let q1 = nu / ke1;
+    let rr1 = q1 * inv_dt;
+    let c1 = (rr1 * u0 + c(1.0 - 1.0) * q1 * udot0).neg() * c(1.0);
+    let ub = root_neg_c(rr1 * c(1.0) - tg1, c1);
+    let h = V::sel(V::xor(ua.lt(eps), contact0), ub, ua);
+    let in_contact = h.lt(eps);
+    let (ke_h, tg_h) = (V::sel(in_contact, ke_c, kn), V::sel(in_contact, target_c, g));
+    let udot = ke_h / nu * h * (tg_h - h);
+    let f_tot = kn * (h - g);
+    let f_c = V::sel(in_contact, k_eps * (eps - h), zero);
+
+    // Relative surface velocity at the mid-gap point.
+    let l1 = r1 + c(0.5) * g;
+    let l2 = r2 + c(0.5) * g;
+    let (w1, w2): (L3<V>, L3<V>) = (get(&b.w1, k), get(&b.w2, k));
+    let wl = add(scale(w1, l1), scale(w2, l2));
+    let dv = sub(get(&b.dv, k), cross(wl, n));
+    let v_s = sub(dv, scale(n, dot(n, dv)));
+
+    // Tangential contact: rotate the spring with the pair, increment, cap.
+    let twist = c(0.5) * dt * dot(n, add(w1, w2));
+    let small_twist = twist.abs().lt(c(1e-3));
+    let mag2 = dot(fs0, fs0);
+    let kx = cross(np, n);
+    let cth = dot(np, n);
+    let kv = cross(kx, fs0);
+    let r_tilt = add(add(fs0, kv), scale(cross(kx, kv), c(1.0) / (c(1.0) + cth)));
+    let r = sel3(cth.gt(c(-0.5)), r_tilt, fs0);
+    let t2w = twist * twist;
+    let sn = twist * (c(1.0) - t2w / c(6.0));
+    let co = c(1.0) - c(0.5) * t2w * (c(1.0) - t2w / c(12.0));
+    let r_tw = add(scale(r, co), scale(cross(n, r), sn));
+    let r = sel3(twist.ne(zero), r_tw, r);
+    let r = sub(r, scale(n, dot(n, r)));
+    let m2 = dot(r, r);
+    let r = sel3(m2.gt(zero), scale(r, (mag2 / m2).sqrt()), r);
+    let rotated = sel3(mag2.eq(zero), fs0, r);
+    let ks = c(p.ks_over_kn) * kn;
+    let f_inc = add(rotated, scale(v_s, ks * dt));
+    let cap = c(p.mu_m) * f_c;
+    let fm2 = dot(f_inc, f_inc);
+    let capped = V::and(fm2.gt(cap * cap), fm2.gt(zero));
+    let f_capped = sel3(capped, scale(f_inc, cap / fm2.sqrt()), f_inc);
+    let f_ct = sel3(in_contact, f_capped, [zero; 3]);
+
+    // Shear lubrication (Eq. 7) on the floored gap; Eqs. 7–9 share ln h.
+    let h_t = h.max(c(sc.h_floor));
+    let ln_h = ln(h_t);
+    let two_a = c(2.0) * a;
+    let s_sum = two_a + h_t;
+    let c_t = c(sc.shear_pref) * (s_sum * (ln(s_sum) - ln_h) - two_a);
+    let f_ls = scale(v_s, c_t);
+
+    // Torques: lever arms, then rolling and twisting couples (Eqs. 8–9).
+    let nxf = cross(n, add(f_ct, f_ls));
+    let t1 = scale(nxf, l1);
+    let t2 = scale(nxf, l2);
+    let log = (V::load(&b.ln_a[k..]) - ln_h).max(zero);
+    let pa2 = c(std::f64::consts::PI * p.eta) * a * a;
+    let cr = pa2 * a * (c(1.5) + c(0.126) * h_t * V::load(&b.inv_a[k..])) * log;
+    let ct = pa2 * h_t * log;
+    let omega = sub(w2, w1);
+    let wn = dot(omega, n);
+    let tr = add(scale(sub(omega, scale(n, wn)), cr), scale(n, wn * ct));
+    let couples = if p.torques { h_t.lt(a) } else { V::not(zero.eq(zero)) };
+    let t1 = sel3(couples, add(t1, tr), t1);
+    let t2 = sel3(couples, sub(t2, tr), t2);
+
+    // Outputs.
+    let f_cn = scale(n, f_c.neg());
+    let f_ln = scale(n, f_c - f_tot);
+    let tot = add(add(add(f_cn, f_ct), f_ln), f_ls);
+    put(&mut b.n, k, n);
+    g.store(&mut b.gap[k..]);
+    V::store_mask(active, &mut b.active[k..]);
+    let healthy = V::and(c0.lt(zero), c1.lt(zero));
+    let odd_twist = V::and(V::and(in_contact, mag2.ne(zero)), V::not(small_twist));
+    V::store_mask(V::or(V::not(healthy), odd_twist), &mut b.scalar[k..]);
+    h.store(&mut b.u_new[k..]);
+    udot.store(&mut b.udot_new[k..]);
+    f_tot.store(&mut b.f_tot[k..]);
+    f_c.store(&mut b.f_c[k..]);
+    V::store_mask(in_contact, &mut b.contact[k..]);
+    put(&mut b.f_ct, k, f_ct);
+    put(&mut b.f_ls, k, f_ls);
+    put(&mut b.tot, k, tot);
+    put(&mut b.t1, k, t1);
+    put(&mut b.t2, k, t2);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{interact_with, PairGeom, PairHistory, PairKin, PairShape, StepConsts, V3};
+    use super::*;
+    use crate::rng::Rng;
+
+    fn law() -> LawParams {
+        LawParams {
+            eta: 1.0,
+            e_modulus: 1e4,
+            ks_over_kn: 0.3,
+            keps: 1.0,
+            eps: 0.02,
+            mu_m: 0.4,
+            theta: 1.0,
+            normal: NormalScheme::Implicit,
+            torques: true,
+        }
+    }
+
+    fn v3(rng: &mut Rng, s: f64) -> V3 {
+        V3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * (2.0 * s)
+    }
+
+    /// Random pairs over every branch of the laws (fresh and old pairs, in and
+    /// out of asperity contact, films crossing ε, Coulomb-capped springs,
+    /// gaps beyond the torque range and beyond the cutoff): each lane of the
+    /// batch must give the scalar law's bits, history included.
+    #[test]
+    fn batch_matches_the_scalar_laws() {
+        let p = law();
+        let dt = 1e-3;
+        let sc = StepConsts::new(&p, dt);
+        let cutoff = 1.0;
+        let mut rng = Rng::new(11);
+        let mut b = Batch::default();
+        let mut cases = Vec::new();
+        let mut checked = [0usize; 4];
+        for round in 0..200 {
+            b.len = 0;
+            cases.clear();
+            for k in 0..LANES {
+                let (r1, r2) = (0.9 + 0.2 * rng.uniform(), 0.9 + 0.2 * rng.uniform());
+                let g = match k % 4 {
+                    0 => -0.05 + 0.1 * rng.uniform(),
+                    1 => 0.03 * rng.uniform(),
+                    2 => 1.2 * rng.uniform(),
+                    _ => 0.0195 + 0.001 * rng.uniform(),
+                };
+                let n = v3(&mut rng, 1.0).normalize();
+                let d = n * (r1 + r2 + g);
+                let mut h = PairHistory::new();
+                if round % 5 != 0 {
+                    h.initialised = true;
+                    h.u = (g + 0.02 * (rng.uniform() - 0.3)).max(1e-4);
+                    h.udot = rng.uniform() - 0.5;
+                    h.n_prev = (n + v3(&mut rng, 0.05)).normalize();
+                    let f = v3(&mut rng, 5.0);
+                    h.fs_contact = f - h.n_prev * h.n_prev.dot(&f);
+                }
+                let kin = PairKin {
+                    v1: v3(&mut rng, 1.0),
+                    v2: v3(&mut rng, 1.0),
+                    w1: v3(&mut rng, 0.5),
+                    w2: v3(&mut rng, 0.5),
+                };
+                let shape = PairShape::new(r1, r2);
+                b.pair[k] = k as u32;
+                let dv = kin.v2 - kin.v1;
+                for c in 0..3 {
+                    b.d[c][k] = d[c];
+                    b.dv[c][k] = dv[c];
+                    b.w1[c][k] = kin.w1[c];
+                    b.w2[c][k] = kin.w2[c];
+                    b.fs[c][k] = h.fs_contact[c];
+                    b.n_prev[c][k] = h.n_prev[c];
+                }
+                b.dist2[k] = d.norm_squared();
+                (b.r1[k], b.r2[k]) = (r1, r2);
+                (b.a[k], b.inv_a[k], b.ln_a[k], b.two_r_red[k]) = (shape.a, shape.inv_a, shape.ln_a, shape.two_r_red);
+                (b.u[k], b.udot[k], b.init[k]) = (h.u, h.udot, !h.initialised);
+                b.len += 1;
+                cases.push((d, r1, r2, kin, h, shape));
+            }
+            let mut portable = b.clone();
+            run(&mut b, &p, &sc, cutoff);
+            run_portable(&mut portable, &p, &sc, cutoff);
+            for k in 0..LANES {
+                for (x, y) in [(&b.u_new, &portable.u_new), (&b.udot_new, &portable.udot_new), (&b.gap, &portable.gap)]
+                {
+                    assert_eq!(x[k].to_bits(), y[k].to_bits());
+                }
+                for (x, y) in
+                    [(&b.tot, &portable.tot), (&b.t1, &portable.t1), (&b.t2, &portable.t2), (&b.f_ct, &portable.f_ct)]
+                {
+                    assert_eq!(
+                        [x[0][k], x[1][k], x[2][k]].map(f64::to_bits),
+                        [y[0][k], y[1][k], y[2][k]].map(f64::to_bits)
+                    );
+                }
+                assert_eq!(
+                    (b.active[k], b.scalar[k], b.contact[k]),
+                    (portable.active[k], portable.scalar[k], portable.contact[k])
+                );
+            }
+            for (k, (d, r1, r2, kin, h0, shape)) in cases.iter().enumerate() {
+                let dist = d.norm_squared().sqrt();
+                let gap = dist - r1 - r2;
+                assert_eq!(b.active[k], gap <= cutoff);
+                if !b.active[k] {
+                    continue;
+                }
+                assert!(!b.scalar[k], "lane {k} of round {round} needs the scalar law");
+                let geom = PairGeom { n: d / dist, gap, r1: *r1, r2: *r2 };
+                let mut h = h0.clone();
+                let f = interact_with(&geom, kin, &mut h, &p, &sc, shape);
+                let bits = |v: V3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+                let lane = |v: &Lanes3| V3::new(v[0][k], v[1][k], v[2][k]);
+                assert_eq!(bits(lane(&b.n)), bits(geom.n));
+                assert_eq!(b.gap[k].to_bits(), gap.to_bits());
+                assert_eq!(b.u_new[k].to_bits(), h.u.to_bits(), "u, lane {k}");
+                assert_eq!(b.udot_new[k].to_bits(), h.udot.to_bits(), "udot, lane {k}");
+                assert_eq!(bits(lane(&b.f_ct)), bits(f.f_ct), "f_ct, lane {k}");
+                assert_eq!(bits(lane(&b.f_ct)), bits(h.fs_contact));
+                assert_eq!(bits(lane(&b.f_ls)), bits(f.f_ls), "f_ls, lane {k}");
+                assert_eq!(bits(lane(&b.t1)), bits(f.t1), "t1, lane {k}");
+                assert_eq!(bits(lane(&b.t2)), bits(f.t2), "t2, lane {k}");
+                assert_eq!(bits(lane(&b.tot)), bits(f.total()), "total, lane {k}");
+                assert_eq!(bits(geom.n * (-b.f_c[k])), bits(f.f_cn));
+                assert_eq!(bits(geom.n * (b.f_c[k] - b.f_tot[k])), bits(f.f_ln));
+                assert_eq!(b.contact[k], f.in_contact);
+                checked[0] += 1;
+                checked[1] += f.in_contact as usize;
+                checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * b.f_c[k]) as usize;
+                checked[3] += !h0.initialised as usize;
+            }
+        }
+        // Every branch was exercised.
+        assert!(checked.iter().all(|&c| c > 100), "{checked:?}");
+    }
+
+    #[test]
+    fn large_twist_goes_to_the_scalar_law() {
+        let p = law();
+        let sc = StepConsts::new(&p, 1e-3);
+        let mut b = Batch::default();
+        let shape = PairShape::new(1.0, 1.0);
+        b.len = 1;
+        b.d[1][0] = 1.99;
+        b.dist2[0] = 1.99 * 1.99;
+        (b.r1[0], b.r2[0]) = (1.0, 1.0);
+        (b.a[0], b.inv_a[0], b.ln_a[0], b.two_r_red[0]) = (shape.a, shape.inv_a, shape.ln_a, shape.two_r_red);
+        (b.u[0], b.udot[0]) = (0.005, 0.0);
+        b.fs[0][0] = 1.0;
+        b.n_prev[1][0] = 1.0;
+        // Spin about the normal: twist = dt · 2 = 2e-3 ≥ 1e-3.
+        b.w1[1][0] = 1.0;
+        b.w2[1][0] = 1.0;
+        run(&mut b, &p, &sc, 1.0);
+        assert!(b.active[0] && b.contact[0] && b.scalar[0]);
+        b.w1[1][0] = 0.1;
+        b.w2[1][0] = 0.1;
+        run(&mut b, &p, &sc, 1.0);
+        assert!(!b.scalar[0]);
+    }
+}
