@@ -74,7 +74,7 @@ pub fn ln(x: f64) -> f64 {
     // Special values (selects): the reduction is only meaningful for positive finite x.
     let r = if x == f64::INFINITY { f64::INFINITY } else { r };
     let r = if x == 0.0 { f64::NEG_INFINITY } else { r };
-    if x > 0.0 || x == 0.0 {
+    if x >= 0.0 {
         r
     } else {
         f64::NAN

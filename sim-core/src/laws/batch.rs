@@ -533,13 +533,14 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let contact0 = u0.lt(eps);
     let (ke0, tg0) = (V::sel(contact0, ke_c, kn), V::sel(contact0, target_c, g));
     let (ke1, tg1) = (V::sel(contact0, kn, ke_c), V::sel(contact0, g, target_c));
+    // c = −(r u₀ + (1 − θ) q u̇₀)/θ with θ = 1, term by term as in the scalar law.
     let q0 = nu / ke0;
     let rr0 = q0 * inv_dt;
-    let c0 = (rr0 * u0 + c(1.0 - 1.0) * q0 * udot0).neg() * c(1.0);
+    let c0 = (rr0 * u0 + c(0.0) * q0 * udot0).neg() * c(1.0);
     let ua = root_neg_c(rr0 * c(1.0) - tg0, c0);
     let q1 = nu / ke1;
     let rr1 = q1 * inv_dt;
-    let c1 = (rr1 * u0 + c(1.0 - 1.0) * q1 * udot0).neg() * c(1.0);
+    let c1 = (rr1 * u0 + c(0.0) * q1 * udot0).neg() * c(1.0);
     let ub = root_neg_c(rr1 * c(1.0) - tg1, c1);
     let h = V::sel(V::xor(ua.lt(eps), contact0), ub, ua);
     let in_contact = h.lt(eps);
