@@ -12,8 +12,11 @@
 //! P̄ ≥ 0; a tighter symmetric clamp would bias the mean pressure upwards,
 //! because pressure spikes are larger than dips.
 //!
-//! The boundary is an enum so that a fully periodic Lees–Edwards cell with a
-//! servo on its height can be added beside the plates.
+//! The alternative is a fully periodic Lees–Edwards cell ([`LeesEdwards`],
+//! imposed volume only): no walls; the preparation compresses the whole cell
+//! affinely, then the images one period up in y move at U = γ̇ L_y
+//! ([`crate::state::LeShift`]). A servo on its height (imposed pressure) is not
+//! implemented.
 
 use crate::params::{Control, Params};
 use crate::prepare::PLATE_EXCLUSION;
@@ -62,11 +65,99 @@ pub struct Plates {
     pub tau_wall: f64,
 }
 
-/// The swappable boundary (enum dispatch; Lees–Edwards planned).
+/// The swappable boundary (enum dispatch).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Boundary {
     /// Two rough rigid plates bounding the cell in y.
     Plates(Plates),
+    /// Fully periodic Lees–Edwards cell (the shift itself lives in [`Cell::le`]).
+    LeesEdwards(LeesEdwards),
+}
+
+/// Driving mode of the Lees–Edwards cell.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum LeDrive {
+    /// Preparation: the cell and every position are scaled isotropically,
+    /// dV/dt = −rate_eff V, until V ≤ `target_volume`; no shear. rate_eff as
+    /// for the plates: [`COMPRESSION_RATE`] · max(1 − P̄/P_cap, 0.02) with P̄ the
+    /// filtered virial pressure −σ_yy of the cell.
+    Compress { target_volume: f64, rate: f64 },
+    /// Simple shear at γ̇ = 1, fixed volume.
+    Shear,
+}
+
+/// State of the Lees–Edwards boundary (plain data, checkpointed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeesEdwards {
+    /// Current drive.
+    pub drive: LeDrive,
+    /// Virial pressure −σ_yy of the cell at the last step (η γ̇; read during the preparation only).
+    pub p_cell: f64,
+    /// Its exponential moving average over `servo_filter_strain`.
+    pub p_filtered: f64,
+    /// Factor applied to every length of the cell and every position in this step (1 under shear).
+    pub scale: f64,
+}
+
+impl LeesEdwards {
+    /// A cell at rest about to compress to `target_volume`.
+    pub fn compressing(target_volume: f64) -> Self {
+        LeesEdwards {
+            drive: LeDrive::Compress { target_volume, rate: COMPRESSION_RATE },
+            p_cell: 0.0,
+            p_filtered: 0.0,
+            scale: 1.0,
+        }
+    }
+
+    /// Chooses this step's scale factor; true when the compression has reached its target.
+    pub fn control(&mut self, p: &Params, cell: &Cell, dt: f64) -> bool {
+        self.scale = 1.0;
+        let LeDrive::Compress { target_volume, rate } = self.drive else {
+            return false;
+        };
+        let alpha = (dt / p.servo_filter_strain).min(1.0);
+        self.p_filtered += alpha * (self.p_cell - self.p_filtered);
+        let v = cell.volume();
+        if v <= target_volume * (1.0 + 1e-9) {
+            return true;
+        }
+        let factor = (1.0 - self.p_filtered / (COMPRESSION_PRESSURE_SCALE * p.stiffness())).max(0.02);
+        let next = (v * (1.0 - rate * factor * dt)).max(target_volume);
+        self.scale = (next / v).cbrt();
+        false
+    }
+
+    /// Scales the cell and the positions of the bodies by [`LeesEdwards::scale`]
+    /// (affine, about the origin: positions stay in the cell), and advances the
+    /// shift δ by U dt. Call before the integration, which wraps with the new δ.
+    pub fn move_cell(&self, parts: &mut Particles, cell: &mut Cell, dt: f64) {
+        if self.scale != 1.0 {
+            let s = self.scale;
+            cell.lx *= s;
+            cell.lz *= s;
+            cell.y_top *= s;
+            for x in &mut parts.pos {
+                *x *= s;
+            }
+        }
+        cell.advance_shift(dt);
+    }
+
+    /// Starts the shear: U = γ̇ L_y, δ = 0, and every sphere gets the affine
+    /// velocity v_x += γ̇ (y − L_y/2) on top of its own (the centre plane stays at rest).
+    pub fn start_shear(&mut self, parts: &mut Particles, cell: &mut Cell) {
+        self.drive = LeDrive::Shear;
+        self.scale = 1.0;
+        let ly = cell.gap();
+        if let Some(le) = &mut cell.le {
+            le.offset = 0.0;
+            le.velocity = ly;
+        }
+        for (x, v) in parts.pos.iter().zip(parts.vel.iter_mut()) {
+            v.x += x.y - 0.5 * ly;
+        }
+    }
 }
 
 impl Plates {
@@ -180,7 +271,7 @@ mod tests {
     fn compression_ends_when_the_gap_is_on_target_up_to_rounding() {
         let p = Params { iv: Some(0.01), ..Params::default() };
         let target = 31.7;
-        let cell = Cell { lx: 10.0, lz: 10.0, y_bottom: -1e-13, y_top: target };
+        let cell = Cell::plates(10.0, 10.0, -1e-13, target);
         let mut plates = Plates::compressing(target, f64::INFINITY);
         assert!(plates.control(&p, &cell, 1e-5), "gap {} vs target {target}", cell.gap());
         let far = Cell { y_top: target + 1.0, ..cell };

@@ -22,7 +22,7 @@ pub mod stats;
 pub mod step;
 
 pub use outcome::{Estimate, Outcome, RunResult};
-pub use params::{Control, ParamError, Params, RawInputs};
+pub use params::{BoundaryKind, Control, ParamError, Params, RawInputs};
 pub use sim::{Simulation, StageTimings};
 
 /// Version of the physics. Bump it whenever the output of a simulation changes

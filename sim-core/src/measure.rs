@@ -7,6 +7,12 @@
 //! slab (Irving–Kirkwood straight path). The pair sum is split into contact
 //! normal, contact tangential, lubrication normal and lubrication shear parts.
 //! τ = σ_xy (x flow, y gradient), P_p = −σ_yy of the particle (pair) stress.
+//!
+//! Lees–Edwards cell: the "slab" is unbounded (every pair has w = 1, the branch
+//! x_j − x_i is the minimum image across the sheared boundary), V = L_x L_y L_z,
+//! φ = V_solid / V exactly, γ̇ is the imposed rate (1 in internal units) and the
+//! peculiar velocity is v' = v − γ̇ (y − L_y/2) x̂, the profile the shear starts from
+//! (the cell's centre plane is at rest; see [`crate::boundary::LeesEdwards`]).
 
 use crate::prepare::PLATE_EXCLUSION;
 use crate::state::{Cell, Particles, V3};
@@ -33,6 +39,11 @@ impl Slab {
         let open = hi - lo;
         let m = margin.min(0.35 * open);
         Slab { lo: lo + m, hi: hi - m }
+    }
+
+    /// The whole of a Lees–Edwards cell: every segment has fraction 1, every sphere its full volume.
+    pub fn unbounded() -> Slab {
+        Slab { lo: f64::NEG_INFINITY, hi: f64::INFINITY }
     }
 
     /// Fraction of the segment from y1 to y2 that lies in the slab.
@@ -120,6 +131,9 @@ impl Sample {
 
 /// Completes a sample from the pair sums of this step and the particle state.
 pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mobile: usize) -> Sample {
+    if cell.le.is_some() {
+        return sample_periodic(acc, parts, cell, n_mobile);
+    }
     let vol = cell.area() * (slab.hi - slab.lo);
     let mut s = Sample::default();
     for k in 0..4 {
@@ -166,6 +180,33 @@ pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mo
     s
 }
 
+/// [`sample`] for the Lees–Edwards cell: whole-cell virial over V = L_x L_y L_z,
+/// φ = Σ 4πr³/3 / V, imposed γ̇ = 1, kinetic σ_xy = −Σ m v'_x v_y / V with
+/// v'_x = v_x − (y − L_y/2). `p_wall` and `tau_wall` stay 0 (there are no walls).
+fn sample_periodic(acc: &VirialAcc, parts: &Particles, cell: &Cell, n_mobile: usize) -> Sample {
+    let vol = cell.volume();
+    let mut s = Sample::default();
+    for k in 0..4 {
+        s.tau[k] = acc.xy[k] / vol;
+        s.p[k] = -acc.yy[k] / vol;
+    }
+    s.tau_yx = acc.yx.iter().sum::<f64>() / vol;
+    let half = 0.5 * cell.gap();
+    let (mut solid, mut kin) = (0.0, 0.0);
+    for k in 0..n_mobile {
+        let r = parts.radius[k];
+        solid += 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        let v = parts.vel[k];
+        kin -= (v.x - (parts.pos[k].y - half)) * v.y / parts.inv_mass[k];
+    }
+    s.phi = solid / vol;
+    s.gamma_dot = 1.0;
+    s.tau_kin = kin / vol;
+    s.z = 2.0 * acc.contacts as f64 / n_mobile as f64;
+    s.gap = cell.gap();
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -189,5 +230,8 @@ mod tests {
         assert_eq!(s.fraction(0.2, 0.8), 1.0);
         assert_eq!(s.fraction(2.0, 3.0), 0.0);
         assert_eq!(s.fraction(0.5, 0.5), 1.0);
+        let all = Slab::unbounded();
+        assert_eq!(all.fraction(-3.0, 0.7), 1.0);
+        assert_eq!(all.fraction(2.0, 2.0), 1.0);
     }
 }

@@ -40,8 +40,16 @@ pub struct Params {
     /// Imposed viscous number I_v = η γ̇ / P_p (imposed-pressure run, servo on the wall gap).
     /// Exactly one of `iv` and `phi` must be given.
     pub iv: Option<f64>,
-    /// Imposed solid fraction (imposed-volume run, fixed wall gap).
+    /// Imposed solid fraction (imposed-volume run, fixed wall gap or fixed periodic cell).
     pub phi: Option<f64>,
+    /// Boundary in the gradient direction y: `"plates"` (rough walls, the paper's
+    /// set-up, §II D) or `"lees_edwards"` (fully periodic sheared cell, physics memo
+    /// §4 "Fully periodic alternative"; imposed volume only, cubic cell whose side
+    /// follows from `n` and `phi`, so `lx`, `lz` and `bulk_margin` are ignored).
+    /// Absent = plates. `"plates"` is read as absent, so that the default has
+    /// one form only and campaign keys of plate runs do not depend on spelling it out.
+    #[serde(deserialize_with = "plates_is_absent")]
+    pub boundary: Option<BoundaryKind>,
 
     /// Microscopic (contact) friction coefficient μ_m of Eq. 5. Default 0.4 (Fig. 1).
     pub mu_m: f64,
@@ -114,6 +122,7 @@ impl Default for Params {
             polydispersity: 0.05,
             iv: None,
             phi: None,
+            boundary: None,
             mu_m: 0.4,
             roughness: 0.02,
             e_over_eta_gd: 1e6,
@@ -165,6 +174,30 @@ fn range(key: &str, v: f64, lo: f64, hi: f64, allowed: &str) -> Result<(), Param
     }
 }
 
+/// The boundary in the gradient direction y (the `boundary` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryKind {
+    /// Two rough rigid plates (the default).
+    Plates,
+    /// Fully periodic Lees–Edwards cell: the periodic image above is shifted by
+    /// δ(t) = γ̇ L_y t (mod L_x) in x and moves at +γ̇ L_y.
+    LeesEdwards,
+}
+
+/// The allowed values of `boundary`, for messages.
+pub const BOUNDARY_VALUES: &str = "\"plates\" (default) or \"lees_edwards\"";
+
+/// `boundary = "plates"` is the default: stored as `None`.
+fn plates_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<BoundaryKind>, D::Error> {
+    Ok(Option::<BoundaryKind>::deserialize(d)?.filter(|b| *b != BoundaryKind::Plates))
+}
+
+/// Smallest ratio of the Lees–Edwards cell side to the largest centre distance
+/// of a listed pair (2 r_max + lub_cutoff + skin): the minimum image must be
+/// unique for every pair the laws see, which needs a ratio above 2; 2.2 leaves a margin.
+pub const LE_MIN_SIDE_RATIO: f64 = 2.2;
+
 /// How the wall gap is driven.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Control {
@@ -207,6 +240,18 @@ impl Params {
                 "must be in [0.01, 0.64] (above random close packing no steady shear exists)",
             )?,
         }
+        if self.boundary == Some(BoundaryKind::LeesEdwards) {
+            if let Some(iv) = self.iv {
+                return Err(err(
+                    "boundary",
+                    "\"lees_edwards\"",
+                    &format!(
+                        "the Lees–Edwards cell has a fixed volume: it needs `phi` (imposed volume), not `iv` = {iv}; \
+                         use boundary = \"plates\" for imposed pressure (allowed: {BOUNDARY_VALUES})"
+                    ),
+                ));
+            }
+        }
         range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
         range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;
         range("e_over_eta_gd", self.e_over_eta_gd, 10.0, 1e12, "must be in [10, 1e12]")?;
@@ -239,6 +284,20 @@ impl Params {
         if self.threads == 0 || self.threads > 1024 {
             return Err(err("threads", self.threads, "must be in [1, 1024]"));
         }
+        if let Some(side) = self.le_side() {
+            let r_max = 1.0 + 3.0 * self.polydispersity;
+            let need = LE_MIN_SIDE_RATIO * (2.0 * r_max + self.lub_cutoff + self.skin);
+            if side < need {
+                return Err(err(
+                    "n",
+                    self.n,
+                    &format!(
+                        "too few spheres for boundary = \"lees_edwards\": the cubic cell side {side:.2}a \
+                         must be ≥ {need:.2}a ({LE_MIN_SIDE_RATIO} × (2 r_max + lub_cutoff + skin)); raise `n` or lower `phi`"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -248,6 +307,25 @@ impl Params {
             (Some(iv), _) => Control::ImposedPressure { iv },
             (None, Some(phi)) => Control::ImposedVolume { phi },
             (None, None) => Control::ImposedVolume { phi: 0.5 },
+        }
+    }
+
+    /// The boundary in y (absent = plates).
+    pub fn boundary_kind(&self) -> BoundaryKind {
+        self.boundary.unwrap_or(BoundaryKind::Plates)
+    }
+
+    /// Estimated side of the cubic Lees–Edwards cell, L = (N ⟨4πr³/3⟩ / φ)^(1/3) with
+    /// ⟨r³⟩ = 1 + 3σ² for unit-mean Gaussian radii, or `None` for plates. The cell
+    /// itself is built from the drawn radii (`prepare`), within a fraction of a percent of this.
+    pub fn le_side(&self) -> Option<f64> {
+        match (self.boundary_kind(), self.control()) {
+            (BoundaryKind::LeesEdwards, Control::ImposedVolume { phi }) => {
+                let s2 = self.polydispersity * self.polydispersity;
+                let v = self.n as f64 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * s2);
+                Some((v / phi).cbrt())
+            }
+            _ => None,
         }
     }
 
@@ -358,6 +436,33 @@ mod tests {
         assert!((p.e_over_eta_gd - 1e11).abs() < 1.0);
         let bad = RawInputs { viscosity: -1.0, ..raw };
         assert_eq!(bad.apply(&mut p).unwrap_err().key, "raw.viscosity");
+    }
+
+    #[test]
+    fn lees_edwards_needs_imposed_volume() {
+        let v = serde_json::json!({"iv": 0.01, "boundary": "lees_edwards", "n": 1000});
+        let p = Params::from_json(&v).unwrap();
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.key, "boundary");
+        assert!(e.allowed.contains("phi") && e.allowed.contains("lees_edwards"), "{e}");
+        let p = Params { iv: None, phi: Some(0.5), ..p };
+        p.validate().unwrap();
+        assert!((p.le_side().unwrap() - 20.3).abs() < 0.2, "{:?}", p.le_side());
+    }
+
+    #[test]
+    fn lees_edwards_cell_must_hold_the_pair_reach() {
+        let p = Params { n: 30, phi: Some(0.5), boundary: Some(BoundaryKind::LeesEdwards), ..Params::default() };
+        assert_eq!(p.validate().unwrap_err().key, "n");
+    }
+
+    #[test]
+    fn boundary_plates_is_the_absent_default_and_unknown_values_are_named() {
+        let p = Params::from_json(&serde_json::json!({"phi": 0.5, "boundary": "plates"})).unwrap();
+        assert_eq!(p.boundary, None);
+        assert_eq!(serde_json::to_value(&p).unwrap()["boundary"], serde_json::Value::Null);
+        let e = Params::from_json(&serde_json::json!({"phi": 0.5, "boundary": "periodic"})).unwrap_err().to_string();
+        assert!(e.contains("plates") && e.contains("lees_edwards"), "{e}");
     }
 
     #[test]

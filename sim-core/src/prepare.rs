@@ -1,8 +1,14 @@
 //! The preparation protocol of §II D: radii from a Gaussian, spheres placed at
 //! random in a dilute box between two rough plates, then (in the stepper)
 //! compression in y to the target solid fraction before shear starts.
+//!
+//! Lees–Edwards cell ([`crate::params::BoundaryKind::LeesEdwards`]): no plates;
+//! the spheres are placed at random in a periodic cube at φ = [`PHI_DILUTE`],
+//! and the stepper compresses the whole cube affinely to the target φ
+//! ([`crate::boundary::LeesEdwards`]). The final cube has side
+//! L = (V_solid/φ)^(1/3) (Yade's reference case: N = 1000, φ = 0.5, L ≈ 20.4a).
 
-use crate::params::{Control, Params};
+use crate::params::{BoundaryKind, Control, Params};
 use crate::rng::Rng;
 use crate::state::{Cell, Kind, Particles, V3};
 
@@ -103,6 +109,9 @@ fn add_plate(p: &mut Particles, cell: &Cell, y0: f64, kind: Kind, poly: f64, rng
 /// dilute box (φ = [`PHI_DILUTE`]) between two rough plates. Returns the
 /// particles and the cell. `density` is ρ in internal units (= St).
 pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
+    if p.boundary_kind() == BoundaryKind::LeesEdwards {
+        return initial_state_periodic(p, density);
+    }
     let mut rng = Rng::new(p.seed);
     let r = radii(p.n, p.polydispersity, &mut rng);
     let area = p.lx * p.lz;
@@ -110,12 +119,12 @@ pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
     let r_max = r.iter().cloned().fold(0.0, f64::max);
     // Dilute box, but never thinner than a few diameters (tiny test systems).
     let gap = gap_for_phi(solid, area, PHI_DILUTE).max(8.0 * r_max + 2.0);
-    let cell = Cell { lx: p.lx, lz: p.lz, y_bottom: 0.0, y_top: gap };
+    let cell = Cell::plates(p.lx, p.lz, 0.0, gap);
     let mut parts = Particles::default();
     // Mobile centres stay 2.6a from the plate planes: clear of plate spheres
     // of radius ≤ 1.15a lifted by ≤ 0.25a.
     let (lo, hi) = (2.6, gap - 2.6);
-    let grid = PlacementGrid::new(&cell, lo, hi, 2.0 * r_max);
+    let grid = PlacementGrid::new(&cell, lo, hi, 2.0 * r_max, false);
     let mut grid = grid;
     for &ri in &r {
         // Dart throwing; at φ ≈ 0.19 acceptance is high.
@@ -135,23 +144,56 @@ pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
     (parts, cell)
 }
 
+/// Side of the cubic Lees–Edwards cell in which `solid` fills the fraction φ.
+pub fn side_for_phi(solid: f64, phi: f64) -> f64 {
+    (solid / phi).cbrt()
+}
+
+/// Lees–Edwards initial state: all `n` spheres mobile, placed at random without
+/// overlap (0.05a clearance) in a periodic cube at φ = [`PHI_DILUTE`]. Returns
+/// the particles and the (unsheared) cell.
+fn initial_state_periodic(p: &Params, density: f64) -> (Particles, Cell) {
+    let mut rng = Rng::new(p.seed);
+    let r = radii(p.n, p.polydispersity, &mut rng);
+    let l = side_for_phi(solid_volume(&r), PHI_DILUTE);
+    let cell = Cell::lees_edwards(l, l, l);
+    let r_max = r.iter().cloned().fold(0.0, f64::max);
+    let mut grid = PlacementGrid::new(&cell, 0.0, l, 2.0 * r_max, true);
+    let mut parts = Particles::default();
+    for &ri in &r {
+        let mut attempts = 0u32;
+        loop {
+            attempts += 1;
+            let x = V3::new(rng.uniform() * l, rng.uniform() * l, rng.uniform() * l);
+            if grid.free(&cell, &parts, &x, ri) || attempts > 100_000 {
+                grid.insert(&x, parts.len());
+                parts.push(x, ri, density, Kind::Mobile);
+                break;
+            }
+        }
+    }
+    (parts, cell)
+}
+
 /// Uniform grid of already-placed spheres for overlap checks during placement.
 struct PlacementGrid {
     n: [usize; 3],
     side: [f64; 3],
     lo: f64,
+    /// Periodic in y too (Lees–Edwards cell, unsheared while placing).
+    periodic_y: bool,
     cells: Vec<Vec<usize>>,
 }
 
 impl PlacementGrid {
-    fn new(cell: &Cell, lo: f64, hi: f64, min_side: f64) -> Self {
+    fn new(cell: &Cell, lo: f64, hi: f64, min_side: f64, periodic_y: bool) -> Self {
         let n = [
             ((cell.lx / min_side).floor() as usize).max(1),
             (((hi - lo) / min_side).floor() as usize).max(1),
             ((cell.lz / min_side).floor() as usize).max(1),
         ];
         let side = [cell.lx / n[0] as f64, (hi - lo).max(1e-9) / n[1] as f64, cell.lz / n[2] as f64];
-        PlacementGrid { n, side, lo, cells: vec![Vec::new(); n[0] * n[1] * n[2]] }
+        PlacementGrid { n, side, lo, periodic_y, cells: vec![Vec::new(); n[0] * n[1] * n[2]] }
     }
 
     fn idx(&self, x: &V3) -> [isize; 3] {
@@ -177,7 +219,10 @@ impl PlacementGrid {
     fn free(&self, cell: &Cell, parts: &Particles, x: &V3, r: f64) -> bool {
         let i = self.idx(x);
         for dy in -1..=1 {
-            let iy = i[1] + dy;
+            let mut iy = i[1] + dy;
+            if self.periodic_y {
+                iy = iy.rem_euclid(self.n[1] as isize);
+            }
             if iy < 0 || iy >= self.n[1] as isize {
                 continue;
             }
@@ -226,5 +271,23 @@ mod tests {
         }
         let phi = phi_for_gap(solid_volume(&parts.radius[..500]), cell.area(), cell.gap());
         assert!((phi - PHI_DILUTE).abs() < 1e-9, "{phi}");
+    }
+
+    #[test]
+    fn periodic_initial_packing_has_no_overlaps_across_any_face() {
+        let p = Params { n: 400, phi: Some(0.5), boundary: Some(BoundaryKind::LeesEdwards), ..Params::default() };
+        let (parts, cell) = initial_state(&p, 0.01);
+        assert_eq!(parts.len(), 400);
+        assert!(parts.kind.iter().all(|k| *k == Kind::Mobile));
+        assert!(cell.le.is_some() && cell.lx == cell.gap() && cell.lz == cell.lx);
+        for i in 0..400 {
+            assert!(parts.pos[i].iter().all(|&c| (0.0..cell.lx).contains(&c)));
+            for k in i + 1..400 {
+                let d = cell.delta(&parts.pos[i], &parts.pos[k]).norm();
+                assert!(d > parts.radius[i] + parts.radius[k], "overlap {i} {k}");
+            }
+        }
+        let phi = solid_volume(&parts.radius) / cell.volume();
+        assert!((phi - PHI_DILUTE).abs() < 1e-12, "{phi}");
     }
 }

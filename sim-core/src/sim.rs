@@ -7,7 +7,7 @@
 //! until the relative standard errors of μ and φ are below the target, or the
 //! strain budget is spent.
 
-use crate::boundary::{Boundary, Plates};
+use crate::boundary::{Boundary, LeesEdwards, Plates};
 use crate::laws::{self, LawParams};
 use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
@@ -51,6 +51,8 @@ struct Scratch {
     buf: Vec<Option<(laws::PairForces, crate::state::V3, f64)>>,
     pool: Option<rayon::ThreadPool>,
     timers: Timers,
+    /// Largest radius (for the Lees–Edwards skin bound), computed on first use.
+    r_max: Option<f64>,
 }
 
 impl Clone for Scratch {
@@ -110,12 +112,15 @@ impl Simulation {
         let lim = laws::dt_limits(&law, m_min, i_min, r_min, Z_ELASTIC);
         let dt = params.dt_safety * lim.min();
         let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
-        let target = prepare::gap_for_phi(
-            prepare::solid_volume(&parts.radius[..n_mobile]),
-            cell.area(),
-            prepare::compression_target(&params),
-        );
-        let p_stop = prepare::compression_pressure_stop(&params);
+        let solid = prepare::solid_volume(&parts.radius[..n_mobile]);
+        let boundary = if cell.le.is_some() {
+            // Imposed volume only (validated): the cube shrinks to V_solid/φ.
+            Boundary::LeesEdwards(LeesEdwards::compressing(solid / prepare::compression_target(&params)))
+        } else {
+            let target = prepare::gap_for_phi(solid, cell.area(), prepare::compression_target(&params));
+            let p_stop = prepare::compression_pressure_stop(&params);
+            Boundary::Plates(Plates::compressing(target, p_stop))
+        };
         let mut sim = Simulation {
             params,
             parts,
@@ -123,7 +128,7 @@ impl Simulation {
             n_mobile,
             pairs: PairStore::default(),
             skin: Skin::default(),
-            boundary: Boundary::Plates(Plates::compressing(target, p_stop)),
+            boundary,
             phase: Phase::Preparing,
             strain: 0.0,
             steps: 0,
@@ -191,24 +196,27 @@ impl Simulation {
             law.mu_m = 0.0;
         }
         let sampling = shear && self.steps % self.sample_every == 0;
+        let periodic = self.cell.le.is_some();
+        // The Lees–Edwards compression reads the cell's virial pressure at every step.
+        let virial = sampling || (periodic && !shear);
         let reach = self.params.lub_cutoff + self.params.skin;
+        let r_max = *self.scratch.r_max.get_or_insert_with(|| self.parts.radius.iter().cloned().fold(0.0, f64::max));
         let mut t = Instant::now();
 
         // 1. neighbours
-        if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin) {
+        if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin, 2.0 * r_max + reach) {
             if self.skin.builds % SORT_EVERY_BUILDS == 0 {
                 self.sort_spatially();
             }
             let sc = &mut self.scratch;
             sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
             self.pairs.rebuild(&sc.keys);
-            self.skin.reference.clone_from(&self.parts.pos);
-            self.skin.builds += 1;
+            self.skin.record(&self.parts, &self.cell);
         }
         t = self.scratch.timers.stamp(0, t);
 
         // 2. pair forces
-        let slab = Slab::bulk(&self.cell, self.params.bulk_margin);
+        let slab = if periodic { Slab::unbounded() } else { Slab::bulk(&self.cell, self.params.bulk_margin) };
         let mut acc = VirialAcc::default();
         let ps = step::pair_forces(
             &mut self.parts,
@@ -217,7 +225,7 @@ impl Simulation {
             &law,
             self.params.lub_cutoff,
             self.dt,
-            if sampling { Some((&slab, &mut acc)) } else { None },
+            if virial { Some((&slab, &mut acc)) } else { None },
             self.scratch.pool.as_ref(),
             &mut self.scratch.buf,
             self.n_mobile,
@@ -225,23 +233,43 @@ impl Simulation {
         t = self.scratch.timers.stamp(1, t);
 
         // 3. boundary
-        let Boundary::Plates(plates) = &mut self.boundary;
-        plates.read_tractions(&self.parts, &self.cell, self.n_mobile);
-        let compressed = plates.control(&self.params, &self.cell, self.dt);
+        let compressed = match &mut self.boundary {
+            Boundary::Plates(plates) => {
+                plates.read_tractions(&self.parts, &self.cell, self.n_mobile);
+                plates.control(&self.params, &self.cell, self.dt)
+            }
+            Boundary::LeesEdwards(le) => {
+                if !shear {
+                    le.p_cell = -acc.yy.iter().sum::<f64>() / self.cell.volume();
+                }
+                le.control(&self.params, &self.cell, self.dt)
+            }
+        };
         t = self.scratch.timers.stamp(2, t);
 
         // 4. observe
         if sampling {
             let mut s = measure::sample(&acc, &self.parts, &self.cell, &slab, self.n_mobile);
-            s.p_wall = plates.p_wall;
-            s.tau_wall = plates.tau_wall;
+            if let Boundary::Plates(plates) = &self.boundary {
+                s.p_wall = plates.p_wall;
+                s.tau_wall = plates.tau_wall;
+            }
             self.samples.push(s);
         }
         t = self.scratch.timers.stamp(3, t);
 
         // 5. integrate
-        step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
-        plates.move_plates(&mut self.parts, &mut self.cell, self.n_mobile, self.dt);
+        match &self.boundary {
+            Boundary::Plates(plates) => {
+                step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
+                plates.move_plates(&mut self.parts, &mut self.cell, self.n_mobile, self.dt);
+            }
+            Boundary::LeesEdwards(le) => {
+                // Cell first: the drift wraps with δ(t + dt).
+                le.move_cell(&mut self.parts, &mut self.cell, self.dt);
+                step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
+            }
+        }
         self.scratch.timers.stamp(4, t);
 
         self.steps += 1;
@@ -249,8 +277,10 @@ impl Simulation {
             self.strain += self.dt;
         }
         if compressed {
-            let Boundary::Plates(plates) = &mut self.boundary;
-            plates.start_shear(&self.params);
+            match &mut self.boundary {
+                Boundary::Plates(plates) => plates.start_shear(&self.params),
+                Boundary::LeesEdwards(le) => le.start_shear(&mut self.parts, &mut self.cell),
+            }
             self.phase = Phase::Transient;
         }
         if let Some(why) = self.instability(ps) {
@@ -489,10 +519,18 @@ impl Simulation {
         }
     }
 
-    /// Instantaneous and filtered wall pressure (units η γ̇).
+    /// Instantaneous and filtered wall pressure (units η γ̇); for a Lees–Edwards
+    /// cell the virial pressure −σ_yy the preparation reads (0 once shearing).
     pub fn wall_pressure(&self) -> (f64, f64) {
-        let Boundary::Plates(p) = &self.boundary;
-        (p.p_wall, p.p_filtered)
+        match &self.boundary {
+            Boundary::Plates(p) => (p.p_wall, p.p_filtered),
+            Boundary::LeesEdwards(le) => (le.p_cell, le.p_filtered),
+        }
+    }
+
+    /// The boundary state (plates or Lees–Edwards).
+    pub fn boundary(&self) -> &Boundary {
+        &self.boundary
     }
 
     /// Number of neighbour-list builds so far.
@@ -505,8 +543,11 @@ impl Simulation {
         &self.samples
     }
 
-    /// Current nominal solid fraction between the plates.
+    /// Current nominal solid fraction between the plates (for Lees–Edwards the exact V_solid/V).
     pub fn nominal_phi(&self) -> f64 {
+        if self.cell.le.is_some() {
+            return prepare::solid_volume(&self.parts.radius[..self.n_mobile]) / self.cell.volume();
+        }
         prepare::phi_for_gap(
             prepare::solid_volume(&self.parts.radius[..self.n_mobile]),
             self.cell.area(),

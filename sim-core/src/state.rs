@@ -98,21 +98,51 @@ impl Particles {
     }
 }
 
-/// The cell: periodic in x (flow) and z (vorticity), bounded in y by the plates.
+/// The cell: periodic in x (flow) and z (vorticity); in y (gradient) either
+/// bounded by the plates (`le` = `None`) or periodic with the Lees–Edwards
+/// shift `le` (then `y_bottom` = 0 and `y_top` = L_y, the period in y).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
     /// Period in x.
     pub lx: f64,
     /// Period in z.
     pub lz: f64,
-    /// y of the bottom plate's reference plane (mean centre height of its spheres).
+    /// y of the bottom plate's reference plane (mean centre height of its spheres); 0 for Lees–Edwards.
     pub y_bottom: f64,
-    /// y of the top plate's reference plane.
+    /// y of the top plate's reference plane; L_y for Lees–Edwards.
     pub y_top: f64,
+    /// Lees–Edwards shift of the periodic images in y, or `None` with plates.
+    pub le: Option<LeShift>,
+}
+
+/// Lees–Edwards image convention (lab-frame velocities): the image of a body at
+/// (x, y, z) one period up is at (x + δ, y + L_y, z) and moves with v + U x̂,
+/// U = γ̇ L_y; one period down, (x − δ, y − L_y, z) with v − U x̂.
+/// δ(t) = U t mod L_x, kept in [−L_x/2, L_x/2) so that one x correction of
+/// the minimum image suffices.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeShift {
+    /// Offset δ of the image above, in [−L_x/2, L_x/2) (units of a).
+    pub offset: f64,
+    /// Velocity U = γ̇ L_y of the image above relative to the body (a γ̇); 0 before shear.
+    pub velocity: f64,
+    /// ∫U dt since shear started, not wrapped: the neighbour list's skin
+    /// criterion reads how far δ moved since the last build from it.
+    pub travelled: f64,
 }
 
 impl Cell {
-    /// Distance between the plates' reference planes.
+    /// A cell bounded by plates at `y_bottom` and `y_top`.
+    pub fn plates(lx: f64, lz: f64, y_bottom: f64, y_top: f64) -> Cell {
+        Cell { lx, lz, y_bottom, y_top, le: None }
+    }
+
+    /// A fully periodic Lees–Edwards cell [0, lx) × [0, ly) × [0, lz), not yet sheared (δ = U = 0).
+    pub fn lees_edwards(lx: f64, ly: f64, lz: f64) -> Cell {
+        Cell { lx, lz, y_bottom: 0.0, y_top: ly, le: Some(LeShift { offset: 0.0, velocity: 0.0, travelled: 0.0 }) }
+    }
+
+    /// Distance between the plates' reference planes (the period L_y for Lees–Edwards).
     pub fn gap(&self) -> f64 {
         self.y_top - self.y_bottom
     }
@@ -122,15 +152,57 @@ impl Cell {
         self.lx * self.lz
     }
 
+    /// Volume L_x L_z (y_top − y_bottom).
+    pub fn volume(&self) -> f64 {
+        self.area() * self.gap()
+    }
+
     /// Minimum-image separation x_j − x_i in the periodic directions. Both
     /// positions are wrapped into [0, L), so one correction suffices (a branch
     /// instead of `round`, which is a libm call and showed at 5 % in profiles).
     #[inline]
     pub fn delta(&self, xi: &V3, xj: &V3) -> V3 {
+        match &self.le {
+            None => {
+                let mut d = xj - xi;
+                d.x = min_image(d.x, self.lx);
+                d.z = min_image(d.z, self.lz);
+                d
+            }
+            Some(le) => self.delta_le(le, xi, xj).0,
+        }
+    }
+
+    /// Minimum-image separation x_j − x_i and the velocity of j's image relative
+    /// to j, which the relative velocity v_j − v_i of the pair must include:
+    /// ∓U x̂ when the nearest image of j is one period below/above, else 0
+    /// (always 0 with plates). The y image is chosen first (shifting x by ∓δ), then x and z.
+    #[inline]
+    pub fn delta_shift(&self, xi: &V3, xj: &V3) -> (V3, f64) {
+        match &self.le {
+            None => (self.delta(xi, xj), 0.0),
+            Some(le) => self.delta_le(le, xi, xj),
+        }
+    }
+
+    #[inline]
+    fn delta_le(&self, le: &LeShift, xi: &V3, xj: &V3) -> (V3, f64) {
         let mut d = xj - xi;
+        let ly = self.gap();
+        let mut dv = 0.0;
+        if d.y > 0.5 * ly {
+            d.y -= ly;
+            d.x -= le.offset;
+            dv = -le.velocity;
+        } else if d.y < -0.5 * ly {
+            d.y += ly;
+            d.x += le.offset;
+            dv = le.velocity;
+        }
+        // |d.x| < 1.5 L_x here (|δ| ≤ L_x/2): one correction still suffices.
         d.x = min_image(d.x, self.lx);
         d.z = min_image(d.z, self.lz);
-        d
+        (d, dv)
     }
 
     /// Wraps a position into the primary cell in x and z.
@@ -138,6 +210,42 @@ impl Cell {
     pub fn wrap(&self, p: &mut V3) {
         p.x -= self.lx * (p.x / self.lx).floor();
         p.z -= self.lz * (p.z / self.lz).floor();
+    }
+
+    /// Lees–Edwards wrap in y of a moving body (no-op with plates): a body that
+    /// left [0, L_y) through the top re-enters at the bottom with x − δ and
+    /// v_x − U (through the bottom: y + L_y, x + δ, v_x + U), so that its
+    /// peculiar velocity v − γ̇ y x̂ is continuous. Call [`Cell::wrap`] after it.
+    #[inline]
+    pub fn wrap_y(&self, p: &mut V3, v: &mut V3) {
+        if let Some(le) = &self.le {
+            let ly = self.gap();
+            if p.y >= ly {
+                p.y -= ly;
+                p.x -= le.offset;
+                v.x -= le.velocity;
+            } else if p.y < 0.0 {
+                p.y += ly;
+                p.x += le.offset;
+                v.x += le.velocity;
+            }
+            // y = −tiny gives y + L_y = L_y after rounding: keep y < L_y.
+            if p.y >= ly {
+                p.y = 0.0;
+            }
+        }
+    }
+
+    /// Advances the Lees–Edwards shift by one step: δ += U dt (wrapped into
+    /// [−L_x/2, L_x/2)), `travelled` += U dt. No-op with plates.
+    pub fn advance_shift(&mut self, dt: f64) {
+        let lx = self.lx;
+        if let Some(le) = &mut self.le {
+            let step = le.velocity * dt;
+            le.travelled += step;
+            let o = le.offset + step;
+            le.offset = o - lx * (o / lx + 0.5).floor();
+        }
     }
 }
 
@@ -268,8 +376,47 @@ mod tests {
 
     #[test]
     fn minimum_image() {
-        let c = Cell { lx: 10.0, lz: 8.0, y_bottom: 0.0, y_top: 5.0 };
+        let c = Cell::plates(10.0, 8.0, 0.0, 5.0);
         let d = c.delta(&V3::new(9.5, 1.0, 0.5), &V3::new(0.5, 2.0, 7.5));
         assert!((d - V3::new(1.0, 1.0, -1.0)).norm() < 1e-12);
+    }
+
+    fn sheared(offset: f64) -> Cell {
+        let mut c = Cell::lees_edwards(10.0, 6.0, 8.0);
+        c.le = Some(LeShift { offset, velocity: 6.0, travelled: 0.0 });
+        c
+    }
+
+    #[test]
+    fn lees_edwards_minimum_image_shifts_x_and_velocity_across_y() {
+        let c = sheared(3.0);
+        // j near the top, i near the bottom: j's nearest image is one period
+        // down, at (x − δ, y − L_y), moving at v − U.
+        let (d, dv) = c.delta_shift(&V3::new(2.0, 0.5, 1.0), &V3::new(5.5, 5.8, 1.0));
+        assert!((d - V3::new(0.5, -0.7, 0.0)).norm() < 1e-12, "{d}");
+        assert_eq!(dv, -6.0);
+        let (d2, dv2) = c.delta_shift(&V3::new(5.5, 5.8, 1.0), &V3::new(2.0, 0.5, 1.0));
+        assert!((d2 + d).norm() < 1e-12 && dv2 == 6.0);
+        // Offsets near ±L_x/2 combined with the x period.
+        let c = sheared(-4.9);
+        let (d, _) = c.delta_shift(&V3::new(9.8, 0.2, 1.0), &V3::new(5.0, 5.9, 1.0));
+        assert!((d - V3::new(0.1, -0.3, 0.0)).norm() < 1e-12, "{d}");
+        // Interior pairs see no shift.
+        assert_eq!(c.delta_shift(&V3::new(1.0, 2.0, 1.0), &V3::new(2.0, 3.0, 1.0)), (V3::new(1.0, 1.0, 0.0), 0.0));
+    }
+
+    #[test]
+    fn lees_edwards_wrap_keeps_the_peculiar_velocity() {
+        let c = sheared(3.0);
+        let (mut x, mut v) = (V3::new(1.0, 6.1, 1.0), V3::new(3.2, 0.1, 0.0));
+        let peculiar = v.x - x.y; // γ̇ = 1
+        c.wrap_y(&mut x, &mut v);
+        c.wrap(&mut x);
+        assert!((x - V3::new(8.0, 0.1, 1.0)).norm() < 1e-12, "{x}");
+        assert!((v.x - x.y - peculiar).abs() < 1e-12);
+        let mut c = sheared(4.0);
+        c.advance_shift(0.25); // δ = 4 + 1.5 → wraps to −4.5
+        let le = c.le.unwrap();
+        assert!((le.offset + 4.5).abs() < 1e-12 && (le.travelled - 1.5).abs() < 1e-12);
     }
 }

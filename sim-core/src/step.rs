@@ -61,7 +61,8 @@ fn one_pair(
 ) -> Option<(PairForces, V3, f64)> {
     let (i, j) = (pair.i as usize, pair.j as usize);
     let (r1, r2) = (parts.radius[i], parts.radius[j]);
-    let d = cell.delta(&parts.pos[i], &parts.pos[j]);
+    // dv: velocity of j's Lees–Edwards image relative to j (0 with plates).
+    let (d, dv) = cell.delta_shift(&parts.pos[i], &parts.pos[j]);
     let dist2 = d.norm_squared();
     // Cheap rejection before the square root. The margin keeps it conservative
     // under rounding; the exact test on the gap below decides.
@@ -80,7 +81,10 @@ fn one_pair(
         pair.shape = PairShape::new(r1, r2);
     }
     let geom = PairGeom { n: d / dist, gap, r1, r2 };
-    let kin = PairKin { v1: parts.vel[i], v2: parts.vel[j], w1: parts.spin[i], w2: parts.spin[j] };
+    let mut kin = PairKin { v1: parts.vel[i], v2: parts.vel[j], w1: parts.spin[i], w2: parts.spin[j] };
+    if dv != 0.0 {
+        kin.v2.x += dv;
+    }
     Some((laws::interact_with(&geom, &kin, &mut pair.hist, law, sc, &pair.shape), d, gap))
 }
 
@@ -165,7 +169,8 @@ pub fn pair_forces(
     stats
 }
 
-/// Stage 5: leapfrog (kick then drift) for the mobile spheres `0..n_mobile`.
+/// Stage 5: leapfrog (kick then drift) for the mobile spheres `0..n_mobile`;
+/// a sphere leaving a Lees–Edwards cell in y re-enters shifted ([`Cell::wrap_y`]).
 pub fn integrate(parts: &mut Particles, cell: &Cell, n_mobile: usize, dt: f64) {
     for k in 0..n_mobile {
         let f = parts.force[k];
@@ -176,6 +181,7 @@ pub fn integrate(parts: &mut Particles, cell: &Cell, n_mobile: usize, dt: f64) {
         let v = parts.vel[k];
         let x = &mut parts.pos[k];
         *x += v * dt;
+        cell.wrap_y(x, &mut parts.vel[k]);
         cell.wrap(x);
     }
 }
