@@ -1,8 +1,9 @@
 //! `sweep run`: one simulation from a job file, with a progress bar, periodic
 //! checkpoints (resumed when present) and the steady-state averages as JSON.
 //!
-//! A job file is TOML whose keys are those of `sim_core::Params` (see
-//! `sim-core/src/params.rs`); `--set key=value` overrides them. A `[raw]` table
+//! A job file is TOML (or JSON when its name ends in `.json`) whose keys are
+//! those of `sim_core::Params` (see `sim-core/src/params.rs`), e.g.
+//! `boundary = "lees_edwards"` for the fully periodic cell; `--set key=value` overrides them. A `[raw]` table
 //! of SI values (`viscosity`, `shear_rate`, `density`, `radius`,
 //! `youngs_modulus`, optional `pressure`) may replace the dimensionless groups
 //! `iv`, `stokes`, `e_over_eta_gd` (`sim_core::RawInputs`).
@@ -16,7 +17,8 @@ use std::time::{Duration, Instant};
 /// Arguments of `sweep run`.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// Job file: TOML with the keys of sim-core's `Params` (e.g. `iv = 0.01`, `mu_m = 0.4`, `n = 1000`).
+    /// Job file: TOML (or JSON if named `*.json`) with the keys of sim-core's `Params`
+    /// (e.g. `iv = 0.01`, `mu_m = 0.4`, `n = 1000`, `boundary = "lees_edwards"`).
     pub job: PathBuf,
     /// Override a key: `--set iv=0.1 --set n=500`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -38,14 +40,31 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// Reads a job file (TOML) and the `--set` overrides into validated `Params`.
-/// Errors name the file and the key.
+/// Reads a job file (TOML, or JSON when named `*.json`) and the `--set`
+/// overrides into validated `Params`. Errors name the file and the key.
 pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
-    let mut table: toml::Table =
-        text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
-    let raw = table.remove("raw");
-    let mut v = serde_json::to_value(table)?;
+    let raw_err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: table `raw`: {}", path.display(), e);
+    let (mut v, raw) = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        let Some(obj) = v.as_object_mut() else {
+            bail!("{}: a JSON job file must be an object of parameters", path.display());
+        };
+        let raw = match obj.remove("raw") {
+            Some(r) => Some(serde_json::from_value::<sim_core::RawInputs>(r).map_err(|e| raw_err(&e))?),
+            None => None,
+        };
+        (v, raw)
+    } else {
+        let mut table: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        let raw = match table.remove("raw") {
+            Some(r) => Some(r.try_into::<sim_core::RawInputs>().map_err(|e| raw_err(&e))?),
+            None => None,
+        };
+        (serde_json::to_value(table)?, raw)
+    };
     for s in set {
         let (k, val) = s.split_once('=').with_context(|| format!("--set {s}: expected KEY=VALUE"))?;
         let parsed: toml::Value = format!("x = {val}")
@@ -57,8 +76,6 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     }
     let mut p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
     if let Some(raw) = raw {
-        let raw: sim_core::RawInputs =
-            raw.try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: table `raw`: {}", path.display(), e))?;
         raw.apply(&mut p).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
     }
     p.validate().map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;

@@ -27,6 +27,9 @@ fn invalid_parameters_exit_non_zero_naming_file_and_key() {
             "raw.viscosity",
         ),
         ("syntax.toml", "iv = = 0.1\n", "syntax.toml"),
+        ("le-iv.toml", "iv = 0.1\nn = 1000\nboundary = \"lees_edwards\"\n", "boundary"),
+        ("le-iv.json", r#"{"iv": 0.1, "n": 1000, "boundary": "lees_edwards"}"#, "boundary"),
+        ("bad.json", r#"{"phi": 0.5, "boundary": "periodic"}"#, "lees_edwards"),
     ];
     for (name, text, key) in cases {
         let p = job(dir.path(), name, text);
@@ -56,4 +59,22 @@ fn a_tiny_job_writes_its_result() {
     assert_eq!(doc["result"]["model_version"], sim_core::MODEL_VERSION);
     let outcome = doc["result"]["outcome"].as_str().unwrap();
     assert!(["steady", "not_steady", "unstable"].contains(&outcome));
+}
+
+#[test]
+fn a_tiny_lees_edwards_json_job_writes_its_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = job(
+        dir.path(),
+        "le.json",
+        r#"{"phi": 0.4, "n": 150, "e_over_eta_gd": 1e4, "stokes": 0.02, "max_strain": 0.2, "sample_strain": 0.01}"#,
+    );
+    let out = sweep().args(["run", "--quiet", "--set", "boundary=lees_edwards"]).arg(&p).output().unwrap();
+    let code = out.status.code();
+    assert!(code == Some(0) || code == Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.with_extension("result.json")).unwrap()).unwrap();
+    assert_eq!(doc["params"]["boundary"], "lees_edwards");
+    assert!((doc["result"]["observables"]["phi"]["mean"].as_f64().unwrap() - 0.4).abs() < 1e-9);
+    assert_eq!(doc["result"]["observables"]["gamma_dot"]["mean"], 1.0);
 }

@@ -26,24 +26,29 @@ const CLUSTER_KEYS: &str = "checkpoint_dir, partition, time_minutes, cpus_per_ta
 const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a simulation parameter";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
-/// A number as written: integers stay integers (for integer parameters such as `n`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A value as written: integers stay integers (for integer parameters such as
+/// `n`); text only for parameters that take text (`boundary`), and only as an
+/// override, never as an axis (axes are numeric coordinates).
+#[derive(Clone, Debug, PartialEq)]
 enum Scalar {
     Int(i64),
     Float(f64),
+    Text(String),
 }
 
 impl Scalar {
-    fn json(self) -> serde_json::Value {
+    fn json(&self) -> serde_json::Value {
         match self {
-            Scalar::Int(i) => serde_json::Value::from(i),
-            Scalar::Float(x) => serde_json::Value::from(x),
+            Scalar::Int(i) => serde_json::Value::from(*i),
+            Scalar::Float(x) => serde_json::Value::from(*x),
+            Scalar::Text(t) => serde_json::Value::from(t.as_str()),
         }
     }
-    fn as_f64(self) -> f64 {
+    fn as_f64(&self) -> f64 {
         match self {
-            Scalar::Int(i) => i as f64,
-            Scalar::Float(x) => x,
+            Scalar::Int(i) => *i as f64,
+            Scalar::Float(x) => *x,
+            Scalar::Text(_) => f64::NAN,
         }
     }
 }
@@ -53,6 +58,7 @@ impl Display for Scalar {
         match self {
             Scalar::Int(i) => write!(f, "{i}"),
             Scalar::Float(x) => f.write_str(&display_f64(*x)),
+            Scalar::Text(t) => write!(f, "{t:?}"),
         }
     }
 }
@@ -115,6 +121,16 @@ fn accepts(key: &str, value: serde_json::Value) -> bool {
     let mut m = serde_json::Map::new();
     m.insert(key.to_owned(), value);
     serde_json::from_value::<Params>(serde_json::Value::Object(m)).is_ok()
+}
+
+/// A text value for a text parameter, or the allowed values (serde's message).
+fn text_value(key: &str, text: &str) -> Result<Scalar, String> {
+    let mut m = serde_json::Map::new();
+    m.insert(key.to_owned(), serde_json::Value::from(text));
+    match serde_json::from_value::<Params>(serde_json::Value::Object(m)) {
+        Ok(_) => Ok(Scalar::Text(text.to_owned())),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 fn kind(key: &str) -> Kind {
@@ -358,6 +374,12 @@ impl<'a> Reader<'a> {
     /// A `key = value` override (in `[base]` or a block).
     fn setting(&self, key: &Key, v: &Raw, allowed_here: &str) -> R<Setting> {
         self.param_name(key, v, allowed_here)?;
+        if let (Raw::Str(text), Kind::Other) = (v, kind(&key.name)) {
+            return match text_value(&key.name, text) {
+                Ok(value) => Ok(Setting { key: key.name.clone(), value, span: key.span.clone() }),
+                Err(allowed) => Err(self.invalid(&key.span, &key.name, v, allowed)),
+            };
+        }
         let value = self.scalar(
             key,
             &key.name,
@@ -370,6 +392,18 @@ impl<'a> Reader<'a> {
     /// The values of one axis, as settings located at the axis key.
     fn axis(&self, key: &Key, v: &Raw) -> R<Vec<Setting>> {
         self.param_name(key, v, "simulation parameters")?;
+        if kind(&key.name) == Kind::Other {
+            return Err(self.invalid(
+                &key.span,
+                &key.name,
+                v,
+                format!(
+                    "`{}` takes text and cannot be an axis (or a `points` entry); set it in [base] or in a block, \
+                     one block per value",
+                    key.name
+                ),
+            ));
+        }
         if key.name == "threads" {
             return Err(self.invalid(
                 &key.span,
@@ -538,7 +572,7 @@ impl<'a> Reader<'a> {
                 return Err(this.invalid(
                     &s.span,
                     &s.key,
-                    s.value,
+                    &s.value,
                     format!("`{}` is already an axis of this block (line {})", s.key, this.line(prev)),
                 ));
             }
@@ -866,7 +900,7 @@ impl<'a> Reader<'a> {
                     self.invalid_in(
                         &later.span,
                         &later.key,
-                        later.value,
+                        &later.value,
                         format!("{}; `{}` is also set (line {})", e.allowed, other.key, self.line(&other.span)),
                         context,
                     )

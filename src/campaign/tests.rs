@@ -275,3 +275,48 @@ fn cluster_table_is_read_and_checked() {
     let e = fail(&format!("{HEAD}[cluster]\ntime_minutes = 0\n[[block]]\nname = \"a\"\niv = 1\n"));
     assert!(invalid(&e).2.contains("(0, 525600]"), "{e}");
 }
+
+#[test]
+fn lees_edwards_is_a_text_override_and_enters_the_key() {
+    let c = p(&format!(
+        "{HEAD}[base]\nn = 1000\n[[block]]\nname = \"le\"\nboundary = \"lees_edwards\"\ngrid.phi = [0.5, 0.55]\n\
+         [[block]]\nname = \"walls\"\ngrid.phi = [0.5]\n"
+    ));
+    assert_eq!(c.points.len(), 3);
+    let le = &c.points[0];
+    assert_eq!(le.params.boundary, Some(sim_core::BoundaryKind::LeesEdwards));
+    assert_eq!(le.coords.keys().collect::<Vec<_>>(), ["phi"]);
+    assert!(key::canonical_text(&le.params).contains("boundary=\"lees_edwards\"\n"));
+    let walls = &c.points[2];
+    assert_eq!(walls.params.boundary, None);
+    assert!(!key::canonical_text(&walls.params).contains("boundary"));
+    assert_ne!(le.key, walls.key);
+}
+
+#[test]
+fn explicit_plates_is_the_default_point() {
+    // `boundary = "plates"` is the default spelt out: same key, so a duplicate.
+    let e = fail(&format!(
+        "{HEAD}[[block]]\nname = \"a\"\nphi = 0.5\n[[block]]\nname = \"b\"\nboundary = \"plates\"\nphi = 0.5\n"
+    ));
+    assert!(invalid(&e).2.contains("duplicate point"), "{e}");
+}
+
+#[test]
+fn lees_edwards_errors_name_the_key_and_the_allowed_values() {
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = \"lees_edwards\"\niv = 0.01\nn = 1000\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (5, "boundary"));
+    assert!(allowed.contains("`phi`") && allowed.contains("\"plates\""), "{allowed}");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = \"periodic\"\nphi = 0.5\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (5, "boundary"));
+    assert!(allowed.contains("`plates`") && allowed.contains("`lees_edwards`"), "{allowed}");
+    let e =
+        fail(&format!("{HEAD}[[block]]\nname = \"a\"\nphi = 0.5\ngrid.boundary = [\"plates\", \"lees_edwards\"]\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (6, "boundary"));
+    assert!(allowed.contains("cannot be an axis"), "{allowed}");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = 1\nphi = 0.5\n"));
+    assert_eq!(invalid(&e).1, "boundary");
+}
