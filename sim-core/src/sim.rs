@@ -6,6 +6,10 @@
 //! μ and φ over successive windows agree (memo §5); `Averaging` accumulates
 //! until the relative standard errors of μ and φ are below the target, or the
 //! strain budget is spent.
+//!
+//! The boundary (plates or Lees–Edwards, [`crate::boundary`]) decides what
+//! `Preparing` compresses (the plate gap or the whole periodic cell) and where
+//! the stress is measured (bulk slab or whole cell, [`crate::measure`]).
 
 use crate::boundary::{Boundary, LeesEdwards, Plates};
 use crate::laws::{self, LawParams};

@@ -73,6 +73,11 @@
 //! they read as written and do not depend on the platform's `powf`; for integer
 //! parameters (`n`) they are rounded to integers.
 //!
+//! A parameter that takes text, `boundary` (`"plates"`, the default, or
+//! `"lees_edwards"`, imposed volume only), is an override in `[base]` or a
+//! block, never an axis: one block per boundary. `boundary = "plates"` is the
+//! default spelt out and gives the same point keys as leaving it out.
+//!
 //! A block's points are the product of its factors in the order they are
 //! written: every `grid` axis is one factor, the `zip` table is one factor (its
 //! lists taken element by element), the `points` list is one factor. A block
