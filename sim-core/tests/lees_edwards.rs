@@ -60,7 +60,9 @@ impl Two {
 /// (a) A pair straddling the sheared y boundary (sphere 2's nearest image is one
 /// period down, at x − δ, moving at v − U) gets exactly the forces of the same
 /// relative configuration and relative velocity in the interior, through a
-/// few hundred steps during which sphere 1 crosses the boundary.
+/// few hundred steps during which sphere 1 crosses the boundary (seen: the
+/// same bits at the first step, relative differences ≤ 2e-11 after it, from
+/// rounding at different absolute positions).
 #[test]
 fn pair_across_the_sheared_boundary_matches_the_interior_pair() {
     let p = Params { phi: Some(0.5), mu_m: 0.4, e_over_eta_gd: 1e5, ..Params::default() };
@@ -87,7 +89,7 @@ fn pair_across_the_sheared_boundary_matches_the_interior_pair() {
             assert_eq!(a, b, "first step");
             assert!(b.0.norm() > 1.0, "the pair interacts: {}", b.0);
         }
-        assert!(err.iter().all(|e| *e <= 1e-9 * scale), "step {k}: errors {err:?} at force {scale}");
+        assert!(err.iter().all(|e| *e <= 1e-10 * scale), "step {k}: errors {err:?} at force {scale}");
         crossed |= across.parts.pos[0].y > 5.0;
         let (d_a, dv) = across.cell.delta_shift(&across.parts.pos[0], &across.parts.pos[1]);
         let d_b = inside.cell.delta(&inside.parts.pos[0], &inside.parts.pos[1]);
