@@ -78,7 +78,8 @@ pub struct PairScratch {
 fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<PairOut> {
     let (i, j) = (pair.i as usize, pair.j as usize);
     let (r1, r2) = (v.radius[i], v.radius[j]);
-    let d = cell.delta(&v.pos[i], &v.pos[j]);
+    // dv: velocity of j's Lees–Edwards image relative to j (0 with plates).
+    let (d, dv) = cell.delta_shift(&v.pos[i], &v.pos[j]);
     let dist2 = d.norm_squared();
     // Cheap rejection before the square root. The margin keeps it conservative
     // under rounding; the exact test on the gap below decides.
@@ -97,7 +98,10 @@ fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepCon
         pair.shape = PairShape::new(r1, r2);
     }
     let geom = PairGeom { n: d / dist, gap, r1, r2 };
-    let kin = PairKin { v1: v.vel[i], v2: v.vel[j], w1: v.spin[i], w2: v.spin[j] };
+    let mut kin = PairKin { v1: v.vel[i], v2: v.vel[j], w1: v.spin[i], w2: v.spin[j] };
+    if dv != 0.0 {
+        kin.v2.x += dv;
+    }
     Some((laws::interact_with(&geom, &kin, &mut pair.hist, law, sc, &pair.shape), d, gap))
 }
 
@@ -188,7 +192,7 @@ fn pairs_batched(
         let pair = &mut pairs[idx];
         let (i, j) = (pair.i as usize, pair.j as usize);
         let (r1, r2) = (v.radius[i], v.radius[j]);
-        let d = cell.delta(&v.pos[i], &v.pos[j]);
+        let (d, shift) = cell.delta_shift(&v.pos[i], &v.pos[j]);
         let dist2 = d.norm_squared();
         let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
         if dist2 > reach * reach {
@@ -200,7 +204,12 @@ fn pairs_batched(
         }
         let k = b.len;
         b.pair[k] = idx as u32;
-        let dv = v.vel[j] - v.vel[i];
+        // Velocity of j's Lees–Edwards image (as `one_pair`).
+        let mut v2 = v.vel[j];
+        if shift != 0.0 {
+            v2.x += shift;
+        }
+        let dv = v2 - v.vel[i];
         let (w1, w2) = (v.spin[i], v.spin[j]);
         let hs = &pair.hist;
         for c in 0..3 {
@@ -344,7 +353,8 @@ pub fn pair_forces(
     stats
 }
 
-/// Stage 5: leapfrog (kick then drift) for the mobile spheres `0..n_mobile`.
+/// Stage 5: leapfrog (kick then drift) for the mobile spheres `0..n_mobile`;
+/// a sphere leaving a Lees–Edwards cell in y re-enters shifted ([`Cell::wrap_y`]).
 pub fn integrate(parts: &mut Particles, cell: &Cell, n_mobile: usize, dt: f64) {
     for k in 0..n_mobile {
         let f = parts.force[k];
@@ -355,6 +365,7 @@ pub fn integrate(parts: &mut Particles, cell: &Cell, n_mobile: usize, dt: f64) {
         let v = parts.vel[k];
         let x = &mut parts.pos[k];
         *x += v * dt;
+        cell.wrap_y(x, &mut parts.vel[k]);
         cell.wrap(x);
     }
 }
