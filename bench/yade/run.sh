@@ -21,6 +21,9 @@ STEPS="${STEPS:-2000}"
 YADE_TRANSIENT="${YADE_TRANSIENT:-1.0}"
 YADE_AVERAGE="${YADE_AVERAGE:-2.0}"
 OURS_MAX_STRAIN="${OURS_MAX_STRAIN:-15}"
+# Boundary of our steady-state run: lees_edwards (periodic, the same cell as
+# Yade's, exact phi) or plates (rough walls, bulk phi differs from nominal).
+OURS_BOUNDARY="${OURS_BOUNDARY:-lees_edwards}"
 SKIP_STEADY="${SKIP_STEADY:-0}"
 export OMP_NUM_THREADS=1
 
@@ -73,6 +76,7 @@ for n in $SIZES; do
 n = $n
 phi = 0.5
 max_strain = $OURS_MAX_STRAIN
+boundary = "$OURS_BOUNDARY"
 EOF
 		echo "== sweep run N=$n (steady state, core 1)" >&2
 		"${pin1[@]}" "$bin" run "$out/ours_steady.toml" -q --out "$out/ours_steady.result.json" || true
