@@ -215,6 +215,7 @@ impl Simulation {
             let sc = &mut self.scratch;
             sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
             self.pairs.rebuild(&sc.keys);
+            sc.buf.pairs_changed();
             self.skin.record(&self.parts, &self.cell);
         }
         t = self.scratch.timers.stamp(0, t);

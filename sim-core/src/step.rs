@@ -66,10 +66,62 @@ pub type PairOut = (PairForces, V3, f64);
 /// Scratch space of the pair stage, reused between steps.
 #[derive(Default)]
 pub struct PairScratch {
-    /// Per-pair results of the threaded path, in pair order.
+    /// Per-pair results of the threaded path on sampling steps, in pair order.
     out: Vec<Option<PairOut>>,
-    /// The lanes of the batched kernel (one per thread in the threaded path).
+    /// Per-pair totals of the threaded path (force on 1, torques), in pair order.
+    lite: Vec<Lite>,
+    /// Incidence of the pair list: for body b, `incid[start[b]..start[b+1]]`
+    /// are `2·pair + side` (side 0: b is the pair's i, 1: its j) in pair order.
+    incid: Vec<u32>,
+    start: Vec<u32>,
+    /// Number of pairs the incidence was built for; `None` when stale.
+    incid_pairs: Option<usize>,
+    /// The lanes of the batched kernel (serial path).
     batch: Box<Batch>,
+}
+
+impl PairScratch {
+    /// The pair list changed (neighbour rebuild, renumbering, restore): the
+    /// incidence must be rebuilt before the next threaded step.
+    pub fn pairs_changed(&mut self) {
+        self.incid_pairs = None;
+    }
+
+    /// Builds the incidence of `pairs` over `bodies` bodies (counting sort,
+    /// so each body's list is in pair order).
+    fn build_incidence(&mut self, pairs: &[Pair], bodies: usize) {
+        self.start.clear();
+        self.start.resize(bodies + 1, 0);
+        for p in pairs {
+            self.start[p.i as usize + 1] += 1;
+            self.start[p.j as usize + 1] += 1;
+        }
+        for b in 0..bodies {
+            self.start[b + 1] += self.start[b];
+        }
+        self.incid.clear();
+        self.incid.resize(2 * pairs.len(), 0);
+        let mut next: Vec<u32> = self.start[..bodies].to_vec();
+        for (idx, p) in pairs.iter().enumerate() {
+            for (side, body) in [(0, p.i), (1, p.j)] {
+                let slot = &mut next[body as usize];
+                self.incid[*slot as usize] = 2 * idx as u32 + side;
+                *slot += 1;
+            }
+        }
+        self.incid_pairs = Some(pairs.len());
+    }
+}
+
+/// What the accumulation needs of one pair: total force on 1, torques on 1
+/// and 2, the gap; `active` false for a pair beyond the cutoff.
+#[derive(Clone, Copy, Debug, Default)]
+struct Lite {
+    tot: V3,
+    t1: V3,
+    t2: V3,
+    gap: f64,
+    active: bool,
 }
 
 /// Laws of one listed pair with the scalar law: `None` beyond the cutoff (the
@@ -271,6 +323,7 @@ pub fn pair_forces(
     let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false };
     let sc = StepConsts::new(law, dt);
     let batched = batch::supported(law);
+    let sampling_step = sampling.is_some();
     let mut apply = |pair: &Pair, out: Out| {
         let (i, j) = (pair.i as usize, pair.j as usize);
         if let (Out::Lane(b, k), None) = (&out, &sampling) {
@@ -320,8 +373,9 @@ pub fn pair_forces(
                 }
             }
         }
-        Some(pool) => {
-            /// Pairs per parallel task.
+        Some(pool) if sampling_step => {
+            // Sampling steps (one in `sample_every`): results in pair order
+            // for the virial, then the serial accumulation.
             const CHUNK: usize = 8 * batch::LANES;
             let out = &mut scratch.out;
             out.clear();
@@ -345,6 +399,79 @@ pub fn pair_forces(
             for (pair, r) in pairs.iter().zip(out.iter()) {
                 if let Some(r) = r {
                     apply(pair, Out::Scalar(r));
+                }
+            }
+        }
+        Some(pool) => {
+            // Other steps: pair totals in parallel, then each body sums its
+            // pairs in pair order (the incidence lists), in parallel over
+            // bodies: the serial path's order of additions, hence its bits.
+            const CHUNK: usize = 8 * batch::LANES;
+            const BODY_CHUNK: usize = 256;
+            if scratch.incid_pairs != Some(pairs.len()) {
+                scratch.build_incidence(pairs, force.len());
+            }
+            let lite = &mut scratch.lite;
+            lite.clear();
+            lite.resize(pairs.len(), Lite::default());
+            let lite_of = |r: &PairOut| {
+                let (f, _, gap) = r;
+                Lite { tot: f.total(), t1: f.t1, t2: f.t2, gap: *gap, active: true }
+            };
+            let (incid, start) = (&scratch.incid, &scratch.start);
+            pool.install(|| {
+                pairs.par_chunks_mut(CHUNK).zip(lite.par_chunks_mut(CHUNK)).for_each_init(
+                    || Box::new(Batch::default()),
+                    |b, (ps, ls)| {
+                        if batched {
+                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _, out| {
+                                ls[idx] = match out {
+                                    Out::Lane(b, k) => Lite {
+                                        tot: lane3(&b.tot, k),
+                                        t1: lane3(&b.t1, k),
+                                        t2: lane3(&b.t2, k),
+                                        gap: b.gap[k],
+                                        active: true,
+                                    },
+                                    Out::Scalar(r) => lite_of(r),
+                                }
+                            });
+                        } else {
+                            for (pair, l) in ps.iter_mut().zip(ls.iter_mut()) {
+                                if let Some(r) = one_pair(view, cell, pair, law, &sc, cutoff) {
+                                    *l = lite_of(&r);
+                                }
+                            }
+                        }
+                    },
+                );
+                let lite = &*lite;
+                force.par_chunks_mut(BODY_CHUNK).zip(torque.par_chunks_mut(BODY_CHUNK)).enumerate().for_each(
+                    |(c, (fs, ts))| {
+                        for (o, (f, t)) in fs.iter_mut().zip(ts.iter_mut()).enumerate() {
+                            let body = c * BODY_CHUNK + o;
+                            for &e in &incid[start[body] as usize..start[body + 1] as usize] {
+                                let l = &lite[(e >> 1) as usize];
+                                if !l.active {
+                                    continue;
+                                }
+                                if e & 1 == 0 {
+                                    *f += l.tot;
+                                    *t += l.t1;
+                                } else {
+                                    *f -= l.tot;
+                                    *t += l.t2;
+                                }
+                            }
+                        }
+                    },
+                );
+            });
+            // The first pair with the smallest gap, as the serial path finds it.
+            for (pair, l) in pairs.iter().zip(lite.iter()) {
+                if l.active && l.gap < stats.min_gap {
+                    stats.min_gap = l.gap;
+                    stats.min_pair = (pair.i, pair.j);
                 }
             }
         }
