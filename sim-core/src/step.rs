@@ -78,6 +78,9 @@ pub struct PairScratch {
     incid_pairs: Option<usize>,
     /// The lanes of the batched kernel (serial path).
     batch: Box<Batch>,
+    /// One batch per chunk of the threaded path (kept: a fresh 26 kB batch
+    /// per task would cost a memset per chunk and step).
+    batches: Vec<Batch>,
 }
 
 impl PairScratch {
@@ -411,8 +414,10 @@ pub fn pair_forces(
             if scratch.incid_pairs != Some(pairs.len()) {
                 scratch.build_incidence(pairs, force.len());
             }
+            scratch.batches.resize_with(pairs.len().div_ceil(CHUNK), Batch::default);
+            let batches = &mut scratch.batches;
             let lite = &mut scratch.lite;
-            lite.clear();
+            // No clearing pass: every chunk marks its entries itself.
             lite.resize(pairs.len(), Lite::default());
             let lite_of = |r: &PairOut| {
                 let (f, _, gap) = r;
@@ -420,9 +425,16 @@ pub fn pair_forces(
             };
             let (incid, start) = (&scratch.incid, &scratch.start);
             pool.install(|| {
-                pairs.par_chunks_mut(CHUNK).zip(lite.par_chunks_mut(CHUNK)).for_each_init(
-                    || Box::new(Batch::default()),
-                    |b, (ps, ls)| {
+                // Per chunk: the first pair with the smallest gap (as the serial scan finds it).
+                let mins: Vec<(f64, usize)> = pairs
+                    .par_chunks_mut(CHUNK)
+                    .zip(lite.par_chunks_mut(CHUNK))
+                    .zip(batches.par_iter_mut())
+                    .enumerate()
+                    .map(|(c, ((ps, ls), b))| {
+                        for l in ls.iter_mut() {
+                            l.active = false;
+                        }
                         if batched {
                             pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _, out| {
                                 ls[idx] = match out {
@@ -443,8 +455,21 @@ pub fn pair_forces(
                                 }
                             }
                         }
-                    },
-                );
+                        let mut m = (f64::INFINITY, 0);
+                        for (o, l) in ls.iter().enumerate() {
+                            if l.active && l.gap < m.0 {
+                                m = (l.gap, c * CHUNK + o);
+                            }
+                        }
+                        m
+                    })
+                    .collect();
+                for (gap, idx) in mins {
+                    if gap < stats.min_gap {
+                        stats.min_gap = gap;
+                        stats.min_pair = (pairs[idx].i, pairs[idx].j);
+                    }
+                }
                 let lite = &*lite;
                 force.par_chunks_mut(BODY_CHUNK).zip(torque.par_chunks_mut(BODY_CHUNK)).enumerate().for_each(
                     |(c, (fs, ts))| {
@@ -467,13 +492,6 @@ pub fn pair_forces(
                     },
                 );
             });
-            // The first pair with the smallest gap, as the serial path finds it.
-            for (pair, l) in pairs.iter().zip(lite.iter()) {
-                if l.active && l.gap < stats.min_gap {
-                    stats.min_gap = l.gap;
-                    stats.min_pair = (pair.i, pair.j);
-                }
-            }
         }
     }
     stats.non_finite = force[..n_mobile].iter().chain(&torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
