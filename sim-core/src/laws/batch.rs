@@ -635,17 +635,7 @@ mod tests {
     use crate::rng::Rng;
 
     fn law() -> LawParams {
-        LawParams {
-            eta: 1.0,
-            e_modulus: 1e4,
-            ks_over_kn: 0.3,
-            keps: 1.0,
-            eps: 0.02,
-            mu_m: 0.4,
-            theta: 1.0,
-            normal: NormalScheme::Implicit,
-            torques: true,
-        }
+        super::super::tests::params(1e4)
     }
 
     fn v3(rng: &mut Rng, s: f64) -> V3 {

@@ -4,7 +4,8 @@
 use super::*;
 use std::f64::consts::PI;
 
-fn params(e: f64) -> LawParams {
+/// The laws' test parameters with modulus `e` (also used by `batch.rs`'s tests).
+pub(super) fn params(e: f64) -> LawParams {
     LawParams {
         eta: 1.0,
         e_modulus: e,
