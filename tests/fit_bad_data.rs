@@ -56,6 +56,29 @@ fn fit_frictionless_only_skips_the_contact_law() {
 }
 
 #[test]
+fn fit_leaves_imposed_volume_rows_out_with_a_warning() {
+    // A sensitivity row (imposed φ, another roughness) with a wildly different
+    // state must not move the coefficients of the main grid.
+    let r = rows(&SynthSpec::paper_default());
+    let base = analyse(&r, &FitOptions::default(), None);
+    let mut with = r.clone();
+    let mut extra = r[0].clone();
+    extra.point_key = "sensitivity-row".into();
+    extra.params.iv = None;
+    extra.params.phi = Some(0.52);
+    extra.params.roughness = 0.1;
+    extra.result.observables.insert(names::PHI.into(), Estimate { mean: 0.3, sem: 0.001 });
+    with.push(extra);
+    let an = analyse(&with, &FitOptions::default(), None);
+    assert_eq!(an.provenance.n_used, base.provenance.n_used);
+    assert!(an.warnings.iter().any(|w| w.contains("1 steady imposed-volume row")), "{:?}", an.warnings);
+    assert_eq!(an.all_fits().len(), base.all_fits().len());
+    for (a, b) in an.all_fits().iter().zip(base.all_fits()) {
+        assert_eq!(a.params, b.params, "{}", a.name);
+    }
+}
+
+#[test]
 fn fit_nans_are_ignored_with_a_warning() {
     let mut r = rows(&SynthSpec::paper_default());
     r[0].result.observables.insert(names::PHI.into(), Estimate { mean: f64::NAN, sem: 0.001 });

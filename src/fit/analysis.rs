@@ -202,17 +202,27 @@ fn est(r: &ResultRow, name: &str, warn: &mut Vec<String>, key: &str) -> Option<E
     }
 }
 
-/// Keeps the steady rows and reads their observables. Returns the points, the warnings
-/// and the number of steady rows.
+/// Keeps the steady imposed-pressure rows and reads their observables. Returns the
+/// points, the warnings and the number of steady rows.
+///
+/// Imposed-volume rows (the stiffness and roughness studies of Fig. 1, or
+/// Lees–Edwards runs) are left out of the constitutive fits, with one warning:
+/// the paper determines φ(I_v) and μ(I_v) at imposed pressure (§II D), and the
+/// sensitivity rows are of other materials (E, ϵ) than the main grid.
 pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
     let mut warn = Vec::new();
     let mut pts = Vec::new();
     let mut n_steady = 0;
+    let mut n_volume = 0;
     for r in rows.iter() {
         if r.result.outcome != Outcome::Steady {
             continue;
         }
         n_steady += 1;
+        if r.params.iv.is_none() {
+            n_volume += 1;
+            continue;
+        }
         // The point key already encodes the replica (see `ResultRow::point_key`).
         let key = r.point_key.clone();
         let iv = match est(r, names::IV, &mut warn, &key).map(|e| e.mean).or(r.params.iv) {
@@ -240,6 +250,12 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
         });
         let eta_r = est(r, names::ETA_R, &mut warn, &key);
         pts.push(DataPoint { key, mu_m: r.params.mu_m, iv, phi, mu, mu_c, mu_l, mu_ln, mu_ls, eta_r });
+    }
+    if n_volume > 0 {
+        warn.push(format!(
+            "{n_volume} steady imposed-volume row(s) (sensitivity studies, Lees–Edwards) left out of the fits: \
+             they use imposed-pressure rows only"
+        ));
     }
     pts.sort_by(|a, b| a.mu_m.total_cmp(&b.mu_m).then(a.iv.total_cmp(&b.iv)));
     (pts, warn, n_steady)
@@ -433,7 +449,7 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         } else if n_steady == 0 {
             format!("no steady rows ({} rows, none with outcome steady)", rows.len())
         } else {
-            format!("no usable steady rows ({n_steady} steady, none with a finite I_v > 0 and phi)")
+            format!("no usable steady rows ({n_steady} steady, none at imposed pressure with a finite I_v > 0 and phi)")
         };
         skipped.extend(all.iter().map(|n| Skipped { name: n.to_string(), why: why.clone() }));
         return Analysis {
