@@ -96,7 +96,20 @@ def main(export_path, fit_path):
             f"{v('mu'):.3f} ± {o['mu']['sem']:.1g} | {mu14:.3f} | {(v('mu') - mu14) / mu14:+.1%} | {g(v('mu_c'))} | {g(v('mu_l'))} | "
             f"{g(v('lub_shear_share'), '{:.3f}')} | {g(v('inertial_frac'), '{:.1e}')} | {g(v('eta_r'))} | {g(eq16(phi, pm))} | {g(boyer_eta(phi))} |"
         )
-    others = [r for r in rows if r not in steady]
+    sens = [r for r in rows if r["params"].get("phi") is not None]
+    if sens:
+        out.append("\n### Fig. 1: stiffness and roughness at imposed φ = 0.52 (μ_m = 0.4)\n")
+        out.append("| E/(ηγ̇) | ϵ | outcome | strain | η_r | μ | μ_C | φ bulk | I_v measured | contacts/sphere |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|")
+        for r in sorted(sens, key=lambda r: (r["params"].get("roughness"), r["params"].get("e_over_eta_gd"))):
+            o = r["result"]["observables"]
+            v = lambda k, f="{:.4g}": (f.format(o[k]["mean"]) + " ± " + "{:.2g}".format(o[k]["sem"])) if k in o else "–"
+            p = r["params"]
+            out.append(
+                f"| {p['e_over_eta_gd']:g} | {p['roughness']:g} | {r['result']['outcome']} | {r['result']['strain']:.1f} | "
+                f"{v('eta_r')} | {v('mu')} | {v('mu_c')} | {v('phi')} | {v('iv')} | {v('z_contact', '{:.2f}')} |"
+            )
+    others = [r for r in rows if r not in steady and r not in sens]
     if others:
         out.append("\n### Other rows (not steady, or imposed φ: sensitivity blocks)\n")
         out.append("| block coords | outcome | strain | μ | φ | η_r | I_v measured | reason |")
