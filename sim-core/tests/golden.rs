@@ -57,3 +57,34 @@ fn golden_numbers_match_the_model_version() {
         );
     }
 }
+
+/// The checkpoint layout of this model version: a checkpoint written by the
+/// committed code must restore with any later code of the same
+/// MODEL_VERSION, or campaign points in flight across an upgrade restart from
+/// scratch (it happened once: new fields in `Params`/`Cell`/`Skin` changed the
+/// postcard layout). If this fails after an intended change of the state
+/// types, either decode the old layout too, or bump MODEL_VERSION and
+/// regenerate (`UPDATE_GOLDEN=1 cargo test -p sim-core --test golden`).
+#[test]
+fn checkpoints_of_this_model_version_still_restore() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/checkpoint.bin");
+    let p = Params { n: 40, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 5, ..Params::default() };
+    let mut sim = Simulation::new(p).unwrap();
+    sim.advance(300);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(path, sim.checkpoint()).unwrap();
+        return;
+    }
+    let bytes = std::fs::read(path).expect("checkpoint fixture");
+    let restored = Simulation::restore(&bytes).unwrap_or_else(|e| {
+        panic!(
+            "the committed checkpoint of model version {MODEL_VERSION} no longer restores ({e}); see the doc comment"
+        )
+    });
+    // Same state as a fresh run of the same steps (bits), and it continues.
+    assert_eq!(restored.checkpoint(), sim.checkpoint(), "restored state differs from a fresh run of the same steps");
+    let mut restored = restored;
+    restored.advance(10);
+    sim.advance(10);
+    assert_eq!(restored.checkpoint(), sim.checkpoint());
+}
