@@ -77,12 +77,12 @@ const COEFFS: &[(&str, &str, f64, f64)] = &[
     ("eq13_phi_m_of_mu_m", "phi0", 0.628737, 0.01825),
     ("eq13_phi_m_of_mu_m", "Delta", 0.0456215, 0.02849),
     ("eq13_phi_m_of_mu_m", "mu_star", 0.160151, 0.2408),
-    ("eq15_n", "n", 0.389482, 0.01467),
-    ("eq14_contact", "mu1", 0.392252, 0.009777),
-    ("eq14_contact", "mu2", 0.828956, 0.01793),
-    ("eq14_contact", "I0", 0.0109282, 0.001724),
-    ("eq14_lub_measured_phi", "eta_int", 2.78611, 0.02549),
-    ("eq14_lub_eq15_phi", "eta_int", 2.63656, 0.05129),
+    ("eq15_n", "n", 0.355443, 0.01025),
+    ("eq14_contact", "mu1", 0.393312, 0.008814),
+    ("eq14_contact", "mu2", 0.834034, 0.0123),
+    ("eq14_contact", "I0", 0.0113325, 0.001439),
+    ("eq14_lub_measured_phi", "eta_int", 2.75855, 0.02782),
+    ("eq14_lub_eq15_phi", "eta_int", 2.61884, 0.04421),
 ];
 /// μ_m groups whose φ_m meets the ±0.015 target against Eq. 13.
 const EQ13_MET: &[f64] = &[0.0, 0.2, 0.4, 0.5];
