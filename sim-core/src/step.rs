@@ -127,22 +127,42 @@ struct Lite {
     active: bool,
 }
 
-/// Laws of one listed pair with the scalar law: `None` beyond the cutoff (the
-/// history is reset), else the forces, the separation x_j − x_i and the gap.
+/// A listed pair that passed the cheap reach test: indices, radii, the
+/// separation x_j − x_i, its square, and `dv`, the velocity of j's
+/// Lees–Edwards image relative to j in x (0 with plates).
+struct Near {
+    i: usize,
+    j: usize,
+    r1: f64,
+    r2: f64,
+    d: V3,
+    dist2: f64,
+    dv: f64,
+}
+
+/// The reach test shared by the scalar and the batched paths: `None` (and the
+/// history reset) when |d| exceeds cutoff + r₁ + r₂, before any square root.
+/// The margin keeps it conservative under rounding; the exact test on the gap
+/// decides later.
 #[inline(always)]
-fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<PairOut> {
+fn near(v: View, cell: &Cell, pair: &mut Pair, cutoff: f64) -> Option<Near> {
     let (i, j) = (pair.i as usize, pair.j as usize);
     let (r1, r2) = (v.radius[i], v.radius[j]);
-    // dv: velocity of j's Lees–Edwards image relative to j (0 with plates).
     let (d, dv) = cell.delta_shift(&v.pos[i], &v.pos[j]);
     let dist2 = d.norm_squared();
-    // Cheap rejection before the square root. The margin keeps it conservative
-    // under rounding; the exact test on the gap below decides.
     let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
     if dist2 > reach * reach {
         reset(pair);
         return None;
     }
+    Some(Near { i, j, r1, r2, d, dist2, dv })
+}
+
+/// Laws of one listed pair with the scalar law: `None` beyond the cutoff (the
+/// history is reset), else the forces, the separation x_j − x_i and the gap.
+#[inline(always)]
+fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepConsts, cutoff: f64) -> Option<PairOut> {
+    let Near { i, j, r1, r2, d, dist2, dv } = near(v, cell, pair, cutoff)?;
     let dist = dist2.sqrt();
     let gap = dist - r1 - r2;
     if gap > cutoff {
@@ -245,15 +265,9 @@ fn pairs_batched(
     b.len = 0;
     for idx in 0..pairs.len() {
         let pair = &mut pairs[idx];
-        let (i, j) = (pair.i as usize, pair.j as usize);
-        let (r1, r2) = (v.radius[i], v.radius[j]);
-        let (d, shift) = cell.delta_shift(&v.pos[i], &v.pos[j]);
-        let dist2 = d.norm_squared();
-        let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
-        if dist2 > reach * reach {
-            reset(pair);
+        let Some(Near { i, j, r1, r2, d, dist2, dv: shift }) = near(v, cell, pair, cutoff) else {
             continue;
-        }
+        };
         if !pair.shape.is_set() {
             pair.shape = PairShape::new(r1, r2);
         }
