@@ -14,8 +14,11 @@
 //!
 //! Lane layout: [`LANES`] pairs; inputs filled by the caller (`push`), the
 //! kernel writes the outputs and the new history, the caller scatters them.
-//! Compiled twice (baseline x86-64 and AVX2+FMA, chosen at run time): FMA is
-//! only enabled, never contracted into, so both give the same bits.
+//! Compiled three times (baseline x86-64: 1 lane; AVX2+FMA: 4 lanes;
+//! AVX-512 F/DQ: 8 lanes with k-register masks), chosen at run time
+//! ([`Isa::chosen`]; `SWEEP_KERNEL=avx2|portable` forces a narrower one for
+//! benchmarks): FMA is only enabled, never contracted into, so all give the
+//! same bits (checked against the portable path for every set the CPU has).
 
 use super::{normal::FILM_FLOOR_REL, LawParams, NormalScheme, StepConsts};
 use std::ops::{Add, Div, Mul, Sub};
@@ -129,11 +132,14 @@ pub fn supported(p: &LawParams) -> bool {
     p.normal == NormalScheme::Implicit && p.theta == 1.0
 }
 
-/// The lane type of the kernel: `f64` (one lane, the portable path) or
-/// [`avx::F4`] (four lanes of AVX2). Same operations, same bits.
+/// The lane type of the kernel: `f64` (one lane, the portable path),
+/// [`avx::F4`] (four lanes of AVX2) or [`avx512::F8`] (eight lanes of
+/// AVX-512). Same operations, same bits.
 trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> {
     /// Comparison mask.
     type M: Copy;
+    /// Lanes per value.
+    const W: usize;
     fn splat(x: f64) -> Self;
     fn load(s: &[f64]) -> Self;
     fn store(self, s: &mut [f64]);
@@ -162,6 +168,7 @@ trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> 
 
 impl Lane for f64 {
     type M = bool;
+    const W: usize = 1;
     #[inline(always)]
     fn splat(x: f64) -> Self {
         x
@@ -283,6 +290,7 @@ mod avx {
     // loads and stores stay in bounds.
     impl Lane for F4 {
         type M = __m256d;
+        const W: usize = 4;
         #[inline(always)]
         fn splat(x: f64) -> Self {
             F4(unsafe { _mm256_set1_pd(x) })
@@ -383,6 +391,144 @@ mod avx {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! Eight f64 lanes in an AVX-512 register, masks in k registers. As
+    //! [`super::avx`]: wrappers of intrinsics, only inlined into
+    //! [`super::run_avx512`], entered only on CPUs with AVX-512 F/DQ.
+    use super::Lane;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
+
+    #[derive(Clone, Copy)]
+    pub struct F8(__m512d);
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for F8 {
+                type Output = F8;
+                #[inline(always)]
+                fn $f(self, o: F8) -> F8 {
+                    // SAFETY: only reached from `run_avx512` on an AVX-512 CPU (module docs).
+                    F8(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binop!(Add, add, _mm512_add_pd);
+    binop!(Sub, sub, _mm512_sub_pd);
+    binop!(Mul, mul, _mm512_mul_pd);
+    binop!(Div, div, _mm512_div_pd);
+
+    // SAFETY (every `unsafe` below): AVX-512 F/DQ are available (module
+    // docs); slices are at least 8 long (asserted), so unaligned accesses stay in bounds.
+    impl Lane for F8 {
+        type M = __mmask8;
+        const W: usize = 8;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            F8(unsafe { _mm512_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn load(s: &[f64]) -> Self {
+            assert!(s.len() >= 8);
+            F8(unsafe { _mm512_loadu_pd(s.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, s: &mut [f64]) {
+            assert!(s.len() >= 8);
+            unsafe { _mm512_storeu_pd(s.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn load_mask(s: &[bool]) -> __mmask8 {
+            let s = &s[..8];
+            let mut m = 0u8;
+            for (l, &b) in s.iter().enumerate() {
+                m |= (b as u8) << l;
+            }
+            m
+        }
+        #[inline(always)]
+        fn store_mask(m: __mmask8, s: &mut [bool]) {
+            for (l, o) in s[..8].iter_mut().enumerate() {
+                *o = m & (1 << l) != 0;
+            }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F8(unsafe { _mm512_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            F8(unsafe { _mm512_xor_pd(self.0, _mm512_set1_pd(-0.0)) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            // As maxpd: the second operand when either is NaN.
+            F8(unsafe { _mm512_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            F8(unsafe { _mm512_andnot_pd(_mm512_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ne(self, o: Self) -> __mmask8 {
+            // `!=` is true for NaN, as in Rust.
+            unsafe { _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a & b
+        }
+        #[inline(always)]
+        fn or(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a | b
+        }
+        #[inline(always)]
+        fn not(a: __mmask8) -> __mmask8 {
+            !a
+        }
+        #[inline(always)]
+        fn xor(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a ^ b
+        }
+        #[inline(always)]
+        fn sel(m: __mmask8, a: Self, b: Self) -> Self {
+            // blend takes the second source where the mask bit is set.
+            F8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) })
+        }
+        #[inline(always)]
+        fn reduce(self) -> (Self, Self) {
+            use crate::fastmath::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
+            unsafe {
+                let bits = _mm512_castpd_si512(self.0);
+                let t = _mm512_add_epi64(bits, _mm512_set1_epi64(REDUCE_OFFSET as i64));
+                let k = _mm512_sub_epi64(_mm512_srli_epi64::<52>(t), _mm512_set1_epi64(1023));
+                let m = _mm512_castsi512_pd(_mm512_sub_epi64(bits, _mm512_slli_epi64::<52>(k)));
+                let kb = _mm512_add_epi64(_mm512_set1_epi64(MAGIC_BITS as i64), k);
+                let kf = _mm512_sub_pd(_mm512_castsi512_pd(kb), _mm512_set1_pd(MAGIC));
+                (F8(m), F8(kf))
+            }
+        }
+    }
+}
+
 /// [`crate::fastmath::ln`] on lanes.
 #[inline(always)]
 fn ln<V: Lane>(x: V) -> V {
@@ -458,14 +604,79 @@ fn root_neg_c<V: Lane>(b: V, c: V) -> V {
     V::sel(b.ge(V::splat(0.0)), V::splat(-2.0) * c / (b + s), V::splat(0.5) * (s - b))
 }
 
-/// The laws on every lane of `b` (requires [`supported`]`(p)`), dispatched
-/// to the widest instruction set this CPU has.
+/// Instruction set of the kernel: 8 lanes (AVX-512 F/DQ), 4 lanes (AVX2 +
+/// FMA) or 1 lane (portable). All give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    Portable,
+    Avx2,
+    Avx512,
+}
+
+impl Isa {
+    /// The instruction sets this CPU can run, narrowest first (detected once).
+    pub fn available() -> &'static [Isa] {
+        static AVAIL: std::sync::OnceLock<Vec<Isa>> = std::sync::OnceLock::new();
+        AVAIL.get_or_init(Isa::detect)
+    }
+
+    fn detect() -> Vec<Isa> {
+        let mut v = vec![Isa::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                v.push(Isa::Avx2);
+                if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
+                    v.push(Isa::Avx512);
+                }
+            }
+        }
+        v
+    }
+
+    /// The widest available set, or a narrower one named by the environment
+    /// variable `SWEEP_KERNEL` (`portable`, `avx2`, `avx512`; for benchmarks —
+    /// the results do not depend on it). Read once.
+    pub fn chosen() -> Isa {
+        static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| {
+            let avail = Isa::available();
+            let widest = *avail.last().expect("portable is always available");
+            let wanted = match std::env::var("SWEEP_KERNEL").as_deref() {
+                Ok("portable") => Isa::Portable,
+                Ok("avx2") => Isa::Avx2,
+                _ => widest,
+            };
+            if avail.contains(&wanted) {
+                wanted
+            } else {
+                widest
+            }
+        })
+    }
+}
+
+/// The laws on every lane of `b` (requires [`supported`]`(p)`), with
+/// [`Isa::chosen`].
+#[inline]
 pub fn run(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    run_isa(Isa::chosen(), b, p, s, cutoff);
+}
+
+/// The laws on every lane of `b` with the instruction set `isa`, which must
+/// be one of [`Isa::available`] (else the portable path runs).
+pub fn run_isa(isa: Isa, b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
     debug_assert!(supported(p));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        let avail = Isa::available();
+        if isa == Isa::Avx512 && avail.contains(&Isa::Avx512) {
             // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { run_avx512(b, p, s, cutoff) };
+            return;
+        }
+        if isa == Isa::Avx2 && avail.contains(&Isa::Avx2) {
+            // SAFETY: as above.
             unsafe { run_avx2(b, p, s, cutoff) };
             return;
         }
@@ -476,25 +687,35 @@ pub fn run(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
 /// The portable path: one lane at a time.
 pub fn run_portable(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
     let len = b.len.min(LANES);
-    for k in 0..len {
-        lanes::<f64>(b, k, p, s, cutoff);
+    lanes_from::<f64>(b, 0, len, p, s, cutoff);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
+unsafe fn run_avx512(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    let len = b.len.min(LANES);
+    let k = lanes_from::<avx512::F8>(b, 0, len, p, s, cutoff);
+    let k = lanes_from::<avx::F4>(b, k, len, p, s, cutoff);
+    lanes_from::<f64>(b, k, len, p, s, cutoff);
+}
+
+/// [`lanes`] from lane `k` in steps of `V::W` while a whole step fits below
+/// `len`; returns the first lane not done.
+#[inline(always)]
+fn lanes_from<V: Lane>(b: &mut Batch, mut k: usize, len: usize, p: &LawParams, s: &StepConsts, cutoff: f64) -> usize {
+    while k + V::W <= len {
+        lanes::<V>(b, k, p, s, cutoff);
+        k += V::W;
     }
+    k
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn run_avx2(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
     let len = b.len.min(LANES);
-    let full = len / 4 * 4;
-    let mut k = 0;
-    while k < full {
-        lanes::<avx::F4>(b, k, p, s, cutoff);
-        k += 4;
-    }
-    while k < len {
-        lanes::<f64>(b, k, p, s, cutoff);
-        k += 1;
-    }
+    let k = lanes_from::<avx::F4>(b, 0, len, p, s, cutoff);
+    lanes_from::<f64>(b, k, len, p, s, cutoff);
 }
 
 /// Lanes `k .. k + V::W`: [`super::interact_with`] with selects for branches.
@@ -703,25 +924,35 @@ mod tests {
                 cases.push((d, r1, r2, kin, h, shape));
             }
             let mut portable = b.clone();
-            run(&mut b, &p, &sc, cutoff);
             run_portable(&mut portable, &p, &sc, cutoff);
-            for k in 0..LANES {
-                for (x, y) in [(&b.u_new, &portable.u_new), (&b.udot_new, &portable.udot_new), (&b.gap, &portable.gap)]
-                {
-                    assert_eq!(x[k].to_bits(), y[k].to_bits());
-                }
-                for (x, y) in
-                    [(&b.tot, &portable.tot), (&b.t1, &portable.t1), (&b.t2, &portable.t2), (&b.f_ct, &portable.f_ct)]
-                {
+            // Every instruction set of this CPU gives the portable path's bits;
+            // `b` ends with the widest one's results.
+            let inputs = b.clone();
+            for &isa in Isa::available() {
+                b = inputs.clone();
+                run_isa(isa, &mut b, &p, &sc, cutoff);
+                for k in 0..LANES {
+                    for (x, y) in
+                        [(&b.u_new, &portable.u_new), (&b.udot_new, &portable.udot_new), (&b.gap, &portable.gap)]
+                    {
+                        assert_eq!(x[k].to_bits(), y[k].to_bits());
+                    }
+                    for (x, y) in [
+                        (&b.tot, &portable.tot),
+                        (&b.t1, &portable.t1),
+                        (&b.t2, &portable.t2),
+                        (&b.f_ct, &portable.f_ct),
+                    ] {
+                        assert_eq!(
+                            [x[0][k], x[1][k], x[2][k]].map(f64::to_bits),
+                            [y[0][k], y[1][k], y[2][k]].map(f64::to_bits)
+                        );
+                    }
                     assert_eq!(
-                        [x[0][k], x[1][k], x[2][k]].map(f64::to_bits),
-                        [y[0][k], y[1][k], y[2][k]].map(f64::to_bits)
+                        (b.active[k], b.scalar[k], b.contact[k]),
+                        (portable.active[k], portable.scalar[k], portable.contact[k])
                     );
                 }
-                assert_eq!(
-                    (b.active[k], b.scalar[k], b.contact[k]),
-                    (portable.active[k], portable.scalar[k], portable.contact[k])
-                );
             }
             for (k, (d, r1, r2, kin, h0, shape)) in cases.iter().enumerate() {
                 let dist = d.norm_squared().sqrt();
