@@ -162,6 +162,8 @@ trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> 
     fn xor(a: Self::M, b: Self::M) -> Self::M;
     /// `if m { a } else { b }` per lane.
     fn sel(m: Self::M, a: Self, b: Self) -> Self;
+    /// Whether any lane of the mask is set.
+    fn any(m: Self::M) -> bool;
     /// `(m, k)` with self = 2ᵏ m, m ∈ [√2/2, √2), k as f64 ([`crate::fastmath::ln`]).
     fn reduce(self) -> (Self, Self);
 }
@@ -248,6 +250,10 @@ impl Lane for f64 {
         } else {
             b
         }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
     }
     #[inline(always)]
     fn reduce(self) -> (Self, Self) {
@@ -374,6 +380,10 @@ mod avx {
         #[inline(always)]
         fn sel(m: __m256d, a: Self, b: Self) -> Self {
             F4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
+        }
+        #[inline(always)]
+        fn any(m: __m256d) -> bool {
+            unsafe { _mm256_movemask_pd(m) != 0 }
         }
         #[inline(always)]
         fn reduce(self) -> (Self, Self) {
@@ -512,6 +522,10 @@ mod avx512 {
         fn sel(m: __mmask8, a: Self, b: Self) -> Self {
             // blend takes the second source where the mask bit is set.
             F8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) })
+        }
+        #[inline(always)]
+        fn any(m: __mmask8) -> bool {
+            m != 0
         }
         #[inline(always)]
         fn reduce(self) -> (Self, Self) {
@@ -748,24 +762,36 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let fs0 = sel3(init, [zero; 3], get(&b.fs, k));
     let np = sel3(init, n, get(&b.n_prev, k));
 
-    // Normal film step, θ = 1: both contact statuses, keep the consistent one.
+    // Normal film step, θ = 1, as the scalar law: the status of u₀ first,
+    // the other status only for lanes whose root lands across ε. Pieces no
+    // lane of the group needs are skipped (same bits: skipped values are
+    // never selected); `target_c` is computed at most once.
     let ke_c = kn + k_eps;
-    let target_c = (kn * g + k_eps * eps) / ke_c;
+    let target_c_of = || (kn * g + k_eps * eps) / ke_c;
     let contact0 = u0.lt(eps);
-    let (ke0, tg0) = (V::sel(contact0, ke_c, kn), V::sel(contact0, target_c, g));
-    let (ke1, tg1) = (V::sel(contact0, kn, ke_c), V::sel(contact0, g, target_c));
+    let mut target_c = if V::any(contact0) { Some(target_c_of()) } else { None };
+    let (ke0, tg0) = (V::sel(contact0, ke_c, kn), V::sel(contact0, target_c.unwrap_or(g), g));
     // c = −(r u₀ + (1 − θ) q u̇₀)/θ with θ = 1, term by term as in the scalar law.
     let q0 = nu / ke0;
     let rr0 = q0 * inv_dt;
     let c0 = (rr0 * u0 + c(0.0) * q0 * udot0).neg() * c(1.0);
     let ua = root_neg_c(rr0 * c(1.0) - tg0, c0);
-    let q1 = nu / ke1;
-    let rr1 = q1 * inv_dt;
-    let c1 = (rr1 * u0 + c(0.0) * q1 * udot0).neg() * c(1.0);
-    let ub = root_neg_c(rr1 * c(1.0) - tg1, c1);
-    let h = V::sel(V::xor(ua.lt(eps), contact0), ub, ua);
+    let flip = V::xor(ua.lt(eps), contact0);
+    let (h, healthy) = if V::any(flip) {
+        let tc = *target_c.get_or_insert_with(target_c_of);
+        let (ke1, tg1) = (V::sel(contact0, kn, ke_c), V::sel(contact0, g, tc));
+        let q1 = nu / ke1;
+        let rr1 = q1 * inv_dt;
+        let c1 = (rr1 * u0 + c(0.0) * q1 * udot0).neg() * c(1.0);
+        let ub = root_neg_c(rr1 * c(1.0) - tg1, c1);
+        (V::sel(flip, ub, ua), V::and(c0.lt(zero), c1.lt(zero)))
+    } else {
+        (ua, c0.lt(zero))
+    };
     let in_contact = h.lt(eps);
-    let (ke_h, tg_h) = (V::sel(in_contact, ke_c, kn), V::sel(in_contact, target_c, g));
+    let any_contact = V::any(in_contact);
+    let tg_in = if any_contact { *target_c.get_or_insert_with(target_c_of) } else { g };
+    let (ke_h, tg_h) = (V::sel(in_contact, ke_c, kn), V::sel(in_contact, tg_in, g));
     let udot = ke_h / nu * h * (tg_h - h);
     let f_tot = kn * (h - g);
     let f_c = V::sel(in_contact, k_eps * (eps - h), zero);
@@ -778,31 +804,38 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let dv = sub(get(&b.dv, k), cross(wl, n));
     let v_s = sub(dv, scale(n, dot(n, dv)));
 
-    // Tangential contact: rotate the spring with the pair, increment, cap.
-    let twist = c(0.5) * dt * dot(n, add(w1, w2));
-    let small_twist = twist.abs().lt(c(1e-3));
-    let mag2 = dot(fs0, fs0);
-    let kx = cross(np, n);
-    let cth = dot(np, n);
-    let kv = cross(kx, fs0);
-    let r_tilt = add(add(fs0, kv), scale(cross(kx, kv), c(1.0) / (c(1.0) + cth)));
-    let r = sel3(cth.gt(c(-0.5)), r_tilt, fs0);
-    let t2w = twist * twist;
-    let sn = twist * (c(1.0) - t2w / c(6.0));
-    let co = c(1.0) - c(0.5) * t2w * (c(1.0) - t2w / c(12.0));
-    let r_tw = add(scale(r, co), scale(cross(n, r), sn));
-    let r = sel3(twist.ne(zero), r_tw, r);
-    let r = sub(r, scale(n, dot(n, r)));
-    let m2 = dot(r, r);
-    let r = sel3(m2.gt(zero), scale(r, (mag2 / m2).sqrt()), r);
-    let rotated = sel3(mag2.eq(zero), fs0, r);
-    let ks = c(p.ks_over_kn) * kn;
-    let f_inc = add(rotated, scale(v_s, ks * dt));
-    let cap = c(p.mu_m) * f_c;
-    let fm2 = dot(f_inc, f_inc);
-    let capped = V::and(fm2.gt(cap * cap), fm2.gt(zero));
-    let f_capped = sel3(capped, scale(f_inc, cap / fm2.sqrt()), f_inc);
-    let f_ct = sel3(in_contact, f_capped, [zero; 3]);
+    // Tangential contact (only lanes in asperity contact keep a spring):
+    // rotate the spring with the pair, increment, cap. A group without a
+    // contact skips it: its springs are all zero.
+    let (f_ct, odd_twist) = if any_contact {
+        let twist = c(0.5) * dt * dot(n, add(w1, w2));
+        let small_twist = twist.abs().lt(c(1e-3));
+        let mag2 = dot(fs0, fs0);
+        let kx = cross(np, n);
+        let cth = dot(np, n);
+        let kv = cross(kx, fs0);
+        let r_tilt = add(add(fs0, kv), scale(cross(kx, kv), c(1.0) / (c(1.0) + cth)));
+        let r = sel3(cth.gt(c(-0.5)), r_tilt, fs0);
+        let t2w = twist * twist;
+        let sn = twist * (c(1.0) - t2w / c(6.0));
+        let co = c(1.0) - c(0.5) * t2w * (c(1.0) - t2w / c(12.0));
+        let r_tw = add(scale(r, co), scale(cross(n, r), sn));
+        let r = sel3(twist.ne(zero), r_tw, r);
+        let r = sub(r, scale(n, dot(n, r)));
+        let m2 = dot(r, r);
+        let r = sel3(m2.gt(zero), scale(r, (mag2 / m2).sqrt()), r);
+        let rotated = sel3(mag2.eq(zero), fs0, r);
+        let ks = c(p.ks_over_kn) * kn;
+        let f_inc = add(rotated, scale(v_s, ks * dt));
+        let cap = c(p.mu_m) * f_c;
+        let fm2 = dot(f_inc, f_inc);
+        let capped = V::and(fm2.gt(cap * cap), fm2.gt(zero));
+        let f_capped = sel3(capped, scale(f_inc, cap / fm2.sqrt()), f_inc);
+        let odd_twist = V::and(V::and(in_contact, mag2.ne(zero)), V::not(small_twist));
+        (sel3(in_contact, f_capped, [zero; 3]), odd_twist)
+    } else {
+        ([zero; 3], V::lt(zero, zero))
+    };
 
     // Shear lubrication (Eq. 7) on the floored gap; Eqs. 7–9 share ln h.
     let h_t = h.max(c(sc.h_floor));
@@ -834,8 +867,6 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     put(&mut b.n, k, n);
     g.store(&mut b.gap[k..]);
     V::store_mask(active, &mut b.active[k..]);
-    let healthy = V::and(c0.lt(zero), c1.lt(zero));
-    let odd_twist = V::and(V::and(in_contact, mag2.ne(zero)), V::not(small_twist));
     V::store_mask(V::or(V::not(healthy), odd_twist), &mut b.scalar[k..]);
     h.store(&mut b.u_new[k..]);
     udot.store(&mut b.udot_new[k..]);
@@ -882,7 +913,11 @@ mod tests {
             cases.clear();
             for k in 0..LANES {
                 let (r1, r2) = (0.9 + 0.2 * rng.uniform(), 0.9 + 0.2 * rng.uniform());
-                let g = match k % 4 {
+                // Every third round, groups of 8 lanes share a kind of gap, so
+                // that whole groups are contact-free (the kernel skips the
+                // spring and the second root there) or all in contact.
+                let kind = if round % 3 == 1 { (k / 8) % 4 } else { k % 4 };
+                let g = match kind {
                     0 => -0.05 + 0.1 * rng.uniform(),
                     1 => 0.03 * rng.uniform(),
                     2 => 1.2 * rng.uniform(),
