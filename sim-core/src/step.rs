@@ -223,6 +223,51 @@ impl Out<'_> {
     }
 }
 
+/// Receiver of the results of [`pairs_batched`]: `emit(index in pairs, pair,
+/// result)`, in pair order. Closures are receivers; the hot path uses
+/// [`Accumulate`], whose method is forced inline (a closure called from the
+/// batch loop was not inlined, a call per pair).
+trait Emit {
+    fn emit(&mut self, idx: usize, pair: &Pair, out: Out);
+}
+
+impl<F: FnMut(usize, &Pair, Out)> Emit for F {
+    #[inline(always)]
+    fn emit(&mut self, idx: usize, pair: &Pair, out: Out) {
+        self(idx, pair, out)
+    }
+}
+
+/// The serial accumulation of forces and torques ([`add_pair`]).
+struct Accumulate<'a> {
+    force: &'a mut [V3],
+    torque: &'a mut [V3],
+    stats: &'a mut PairStats,
+}
+
+impl Emit for Accumulate<'_> {
+    #[inline(always)]
+    fn emit(&mut self, _idx: usize, pair: &Pair, out: Out) {
+        // Lanes are read in place: the kernel summed the total force in the
+        // order of `PairForces::total`.
+        match out {
+            Out::Lane(b, k) => add_pair(
+                self.force,
+                self.torque,
+                self.stats,
+                pair,
+                lane3(&b.tot, k),
+                lane3(&b.t1, k),
+                lane3(&b.t2, k),
+                b.gap[k],
+            ),
+            Out::Scalar((f, _, gap)) => {
+                add_pair(self.force, self.torque, self.stats, pair, f.total(), f.t1, f.t2, *gap)
+            }
+        }
+    }
+}
+
 /// The laws on a run of consecutive pairs through the batched kernel
 /// ([`batch`]); `emit(index in pairs, pair, result)` is called for every pair
 /// within the cutoff, in pair order. Same bits as [`one_pair`] on each pair.
@@ -235,10 +280,22 @@ fn pairs_batched(
     sc: &StepConsts,
     cutoff: f64,
     b: &mut Batch,
-    mut emit: impl FnMut(usize, &Pair, Out),
+    mut emit: impl Emit,
 ) {
-    let mut flush = |b: &mut Batch, pairs: &mut [Pair]| {
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn flush(
+        v: View,
+        cell: &Cell,
+        pairs: &mut [Pair],
+        law: &LawParams,
+        sc: &StepConsts,
+        cutoff: f64,
+        b: &mut Batch,
+        emit: &mut impl Emit,
+    ) {
         batch::run(b, law, sc, cutoff);
+        let mut scalar_out: PairOut;
         for k in 0..b.len {
             let idx = b.pair[k] as usize;
             let pair = &mut pairs[idx];
@@ -246,22 +303,28 @@ fn pairs_batched(
                 reset(pair);
                 continue;
             }
-            if b.scalar[k] {
-                if let Some(r) = one_pair(v, cell, pair, law, sc, cutoff) {
-                    emit(idx, pair, Out::Scalar(&r));
+            let out = if b.scalar[k] {
+                match one_pair(v, cell, pair, law, sc, cutoff) {
+                    Some(r) => {
+                        scalar_out = r;
+                        Out::Scalar(&scalar_out)
+                    }
+                    None => continue,
                 }
-                continue;
-            }
-            let h = &mut pair.hist;
-            h.u = b.u_new[k];
-            h.udot = b.udot_new[k];
-            h.fs_contact = lane3(&b.f_ct, k);
-            h.n_prev = lane3(&b.n, k);
-            h.initialised = true;
-            emit(idx, pair, Out::Lane(b, k));
+            } else {
+                let h = &mut pair.hist;
+                h.u = b.u_new[k];
+                h.udot = b.udot_new[k];
+                h.fs_contact = lane3(&b.f_ct, k);
+                h.n_prev = lane3(&b.n, k);
+                h.initialised = true;
+                Out::Lane(b, k)
+            };
+            // One call site, so that `emit` is inlined here.
+            emit.emit(idx, pair, out);
         }
         b.len = 0;
-    };
+    }
     b.len = 0;
     for idx in 0..pairs.len() {
         let pair = &mut pairs[idx];
@@ -302,11 +365,36 @@ fn pairs_batched(
         b.init[k] = !hs.initialised;
         b.len += 1;
         if b.len == batch::LANES {
-            flush(b, pairs);
+            flush(v, cell, pairs, law, sc, cutoff, b, &mut emit);
         }
     }
     if b.len > 0 {
-        flush(b, pairs);
+        flush(v, cell, pairs, law, sc, cutoff, b, &mut emit);
+    }
+}
+
+/// Adds one pair's total force on 1 (`tot`) and torques to both bodies
+/// (Newton's third law for the force) and tracks the smallest gap.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_pair(
+    force: &mut [V3],
+    torque: &mut [V3],
+    stats: &mut PairStats,
+    pair: &Pair,
+    tot: V3,
+    t1: V3,
+    t2: V3,
+    gap: f64,
+) {
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    force[i] += tot;
+    force[j] -= tot;
+    torque[i] += t1;
+    torque[j] += t2;
+    if gap < stats.min_gap {
+        stats.min_gap = gap;
+        stats.min_pair = (pair.i, pair.j);
     }
 }
 
@@ -342,32 +430,9 @@ pub fn pair_forces(
     let batched = batch::supported(law);
     let sampling_step = sampling.is_some();
     let mut apply = |pair: &Pair, out: Out| {
-        let (i, j) = (pair.i as usize, pair.j as usize);
-        if let (Out::Lane(b, k), None) = (&out, &sampling) {
-            // In place: the kernel summed the total force in the order of
-            // `PairForces::total`, so this is the branch below without copies.
-            let (b, k) = (*b, *k);
-            let tot = lane3(&b.tot, k);
-            force[i] += tot;
-            force[j] -= tot;
-            torque[i] += lane3(&b.t1, k);
-            torque[j] += lane3(&b.t2, k);
-            if b.gap[k] < stats.min_gap {
-                stats.min_gap = b.gap[k];
-                stats.min_pair = (pair.i, pair.j);
-            }
-            return;
-        }
+        let i = pair.i as usize;
         let (f, d, gap) = out.to_pair_out();
-        let tot = f.total();
-        force[i] += tot;
-        force[j] -= tot;
-        torque[i] += f.t1;
-        torque[j] += f.t2;
-        if gap < stats.min_gap {
-            stats.min_gap = gap;
-            stats.min_pair = (pair.i, pair.j);
-        }
+        add_pair(force, torque, &mut stats, pair, f.total(), f.t1, f.t2, gap);
         if let Some((slab, acc)) = sampling.as_mut() {
             let yi = view.pos[i].y;
             let w = slab.fraction(yi, yi + d.y);
@@ -380,8 +445,14 @@ pub fn pair_forces(
         }
     };
     match pool {
+        None if batched && !sampling_step => {
+            let acc = Accumulate { force, torque, stats: &mut stats };
+            pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, acc);
+        }
         None if batched => {
-            pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, |_, pair, r| apply(pair, r));
+            pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, |_, pair: &Pair, r: Out| {
+                apply(pair, r)
+            });
         }
         None => {
             for pair in pairs.iter_mut() {
@@ -402,7 +473,7 @@ pub fn pair_forces(
                     || Box::new(Batch::default()),
                     |b, (ps, os)| {
                         if batched {
-                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _, r| {
+                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _: &Pair, r: Out| {
                                 os[idx] = Some(r.to_pair_out())
                             });
                         } else {
@@ -450,7 +521,7 @@ pub fn pair_forces(
                             l.active = false;
                         }
                         if batched {
-                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _, out| {
+                            pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _: &Pair, out: Out| {
                                 ls[idx] = match out {
                                     Out::Lane(b, k) => Lite {
                                         tot: lane3(&b.tot, k),
