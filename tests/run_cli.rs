@@ -27,8 +27,8 @@ fn invalid_parameters_exit_non_zero_naming_file_and_key() {
             "raw.viscosity",
         ),
         ("syntax.toml", "iv = = 0.1\n", "syntax.toml"),
-        ("le-iv.toml", "iv = 0.1\nn = 1000\nboundary = \"lees_edwards\"\n", "boundary"),
-        ("le-iv.json", r#"{"iv": 0.1, "n": 1000, "boundary": "lees_edwards"}"#, "boundary"),
+        ("le-small.toml", "iv = 0.1\nn = 30\nboundary = \"lees_edwards\"\n", "too few spheres"),
+        ("le-small.json", r#"{"phi": 0.5, "n": 30, "boundary": "lees_edwards"}"#, "too few spheres"),
         ("bad.json", r#"{"phi": 0.5, "boundary": "periodic"}"#, "lees_edwards"),
     ];
     for (name, text, key) in cases {

@@ -12,11 +12,14 @@
 //! P̄ ≥ 0; a tighter symmetric clamp would bias the mean pressure upwards,
 //! because pressure spikes are larger than dips.
 //!
-//! The alternative is a fully periodic Lees–Edwards cell ([`LeesEdwards`],
-//! imposed volume only): no walls; the preparation compresses the whole cell
-//! affinely, then the images one period up in y move at U = γ̇ L_y
-//! ([`crate::state::LeShift`]). A servo on its height (imposed pressure) is not
-//! implemented.
+//! The alternative is a fully periodic Lees–Edwards cell ([`LeesEdwards`]):
+//! no walls; the preparation compresses the whole cell affinely, then the
+//! images one period up in y move at U = γ̇ L_y ([`crate::state::LeShift`]).
+//! At imposed pressure the same servo law drives the period L_y instead of
+//! H, with P̄ the filtered virial pressure −σ_yy of the cell: every step the
+//! cell and all positions are stretched affinely in y by 1 + (dL_y/dt) dt/L_y
+//! (peculiar velocities unchanged), like a barostat acting on the gradient
+//! direction only (the paper's walls also only move in y).
 
 use crate::params::{Control, Params};
 use crate::prepare::PLATE_EXCLUSION;
@@ -45,6 +48,29 @@ pub const COMPRESSION_RATE: f64 = 1.0;
 /// roughness as overlap): rate_eff = rate · max(1 − P̄/P_cap, 0.02). A packing
 /// that jams below the target stalls, and the driver reports it.
 pub const COMPRESSION_PRESSURE_SCALE: f64 = 1e-3;
+
+/// Exponential moving average over `servo_filter_strain`: P̄ += α (P − P̄),
+/// α = min(dt / filter, 1).
+#[inline]
+fn filter(p: &Params, filtered: &mut f64, value: f64, dt: f64) {
+    let alpha = (dt / p.servo_filter_strain).min(1.0);
+    *filtered += alpha * (value - *filtered);
+}
+
+/// The servo law shared by the plates and the Lees–Edwards cell: returns
+/// k = G e + G_I ∫e dγ with e = max((P* − P̄)/P*, −4), so that the height
+/// changes as dH/dt = −γ̇ H k. Anti-windup: the integral only accumulates
+/// near the target (|e| < 0.2) and its action is capped at 2 % of H per unit
+/// strain (it only removes a bias).
+#[inline]
+fn servo_rate(p: &Params, p_target: f64, p_filtered: f64, integral: &mut f64, dt: f64) -> f64 {
+    let e = ((p_target - p_filtered) / p_target).max(-4.0);
+    if e.abs() < 0.2 {
+        let cap = if p.servo_integral > 0.0 { 0.02 / p.servo_integral } else { 0.0 };
+        *integral = (*integral + e * dt).clamp(-cap, cap);
+    }
+    p.servo_gain * e + p.servo_integral * *integral
+}
 
 /// State of the rough-plate boundary (plain data, checkpointed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -84,6 +110,8 @@ pub enum LeDrive {
     Compress { target_volume: f64, rate: f64 },
     /// Simple shear at γ̇ = 1, fixed volume.
     Shear,
+    /// Simple shear at γ̇ = 1 with the pressure servo on L_y (module docs).
+    Servo { p_target: f64 },
 }
 
 /// State of the Lees–Edwards boundary (plain data, checkpointed).
@@ -91,12 +119,17 @@ pub enum LeDrive {
 pub struct LeesEdwards {
     /// Current drive.
     pub drive: LeDrive,
-    /// Virial pressure −σ_yy of the cell at the last step (η γ̇; read during the preparation only).
+    /// Virial pressure −σ_yy of the cell at the last step (η γ̇; read during
+    /// the preparation and under the servo).
     pub p_cell: f64,
     /// Its exponential moving average over `servo_filter_strain`.
     pub p_filtered: f64,
     /// Factor applied to every length of the cell and every position in this step (1 under shear).
     pub scale: f64,
+    /// Factor applied to L_y and every y in this step (the servo; 1 otherwise).
+    pub scale_y: f64,
+    /// Integral of the servo error over strain.
+    pub integral: f64,
 }
 
 impl LeesEdwards {
@@ -107,17 +140,33 @@ impl LeesEdwards {
             p_cell: 0.0,
             p_filtered: 0.0,
             scale: 1.0,
+            scale_y: 1.0,
+            integral: 0.0,
         }
     }
 
-    /// Chooses this step's scale factor; true when the compression has reached its target.
+    /// True when the servo drives the cell (the caller must then supply
+    /// [`LeesEdwards::p_cell`] at every step).
+    pub fn servo(&self) -> bool {
+        matches!(self.drive, LeDrive::Servo { .. })
+    }
+
+    /// Chooses this step's scale factors; true when the compression has reached its target.
     pub fn control(&mut self, p: &Params, cell: &Cell, dt: f64) -> bool {
         self.scale = 1.0;
-        let LeDrive::Compress { target_volume, rate } = self.drive else {
-            return false;
+        self.scale_y = 1.0;
+        let (target_volume, rate) = match self.drive {
+            LeDrive::Compress { target_volume, rate } => (target_volume, rate),
+            LeDrive::Shear => return false,
+            LeDrive::Servo { p_target } => {
+                filter(p, &mut self.p_filtered, self.p_cell, dt);
+                let k = servo_rate(p, p_target, self.p_filtered, &mut self.integral, dt);
+                // dL_y = −γ̇ L_y k dt; a step never changes L_y by more than 1 %.
+                self.scale_y = (1.0 - k * dt).clamp(0.99, 1.01);
+                return false;
+            }
         };
-        let alpha = (dt / p.servo_filter_strain).min(1.0);
-        self.p_filtered += alpha * (self.p_cell - self.p_filtered);
+        filter(p, &mut self.p_filtered, self.p_cell, dt);
         let v = cell.volume();
         if v <= target_volume * (1.0 + 1e-9) {
             return true;
@@ -131,6 +180,9 @@ impl LeesEdwards {
     /// Scales the cell and the positions of the bodies by [`LeesEdwards::scale`]
     /// (affine, about the origin: positions stay in the cell), and advances the
     /// shift δ by U dt. Call before the integration, which wraps with the new δ.
+    ///
+    /// The servo's stretch in y (about y = 0) keeps every peculiar velocity
+    /// v − γ̇ (y − L_y/2) x̂ and sets the image velocity U = γ̇ L_y to the new period.
     pub fn move_cell(&self, parts: &mut Particles, cell: &mut Cell, dt: f64) {
         if self.scale != 1.0 {
             let s = self.scale;
@@ -141,14 +193,34 @@ impl LeesEdwards {
                 *x *= s;
             }
         }
+        if self.scale_y != 1.0 {
+            let s = self.scale_y;
+            let ly0 = cell.y_top;
+            cell.y_top *= s;
+            let half_dly = 0.5 * (cell.y_top - ly0);
+            for (x, v) in parts.pos.iter_mut().zip(parts.vel.iter_mut()) {
+                let y0 = x.y;
+                x.y *= s;
+                v.x += (x.y - y0) - half_dly;
+            }
+            let ly = cell.y_top;
+            if let Some(le) = &mut cell.le {
+                le.velocity = ly;
+            }
+        }
         cell.advance_shift(dt);
     }
 
-    /// Starts the shear: U = γ̇ L_y, δ = 0, and every sphere gets the affine
-    /// velocity v_x += γ̇ (y − L_y/2) on top of its own (the centre plane stays at rest).
-    pub fn start_shear(&mut self, parts: &mut Particles, cell: &mut Cell) {
-        self.drive = LeDrive::Shear;
+    /// Starts the shear (with the servo at imposed pressure): U = γ̇ L_y, δ = 0,
+    /// and every sphere gets the affine velocity v_x += γ̇ (y − L_y/2) on top
+    /// of its own (the centre plane stays at rest).
+    pub fn start_shear(&mut self, p: &Params, parts: &mut Particles, cell: &mut Cell) {
+        self.drive = match p.control() {
+            Control::ImposedVolume { .. } => LeDrive::Shear,
+            Control::ImposedPressure { iv } => LeDrive::Servo { p_target: 1.0 / iv },
+        };
         self.scale = 1.0;
+        self.scale_y = 1.0;
         let ly = cell.gap();
         if let Some(le) = &mut cell.le {
             le.offset = 0.0;
@@ -207,8 +279,7 @@ impl Plates {
         match self.drive {
             Drive::Compress { target_gap, rate, p_stop } => {
                 self.vx = 0.0;
-                let alpha = (dt / p.servo_filter_strain).min(1.0);
-                self.p_filtered += alpha * (self.p_wall - self.p_filtered);
+                filter(p, &mut self.p_filtered, self.p_wall, dt);
                 // The pressure stop only counts near the target (h < 1.2 H_target):
                 // fast compression of a dilute packing makes transient lubrication
                 // pressure that says nothing about jamming.
@@ -227,16 +298,8 @@ impl Plates {
             }
             Drive::Servo { p_target } => {
                 self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
-                let alpha = (dt / p.servo_filter_strain).min(1.0);
-                self.p_filtered += alpha * (self.p_wall - self.p_filtered);
-                let e = ((p_target - self.p_filtered) / p_target).max(-4.0);
-                // Anti-windup: integrate only near the target, and cap the integral
-                // action at 2 % of H per unit strain (it only removes a bias).
-                if e.abs() < 0.2 {
-                    let cap = if p.servo_integral > 0.0 { 0.02 / p.servo_integral } else { 0.0 };
-                    self.integral = (self.integral + e * dt).clamp(-cap, cap);
-                }
-                self.dh_dt = -h * (p.servo_gain * e + p.servo_integral * self.integral);
+                filter(p, &mut self.p_filtered, self.p_wall, dt);
+                self.dh_dt = -h * servo_rate(p, p_target, self.p_filtered, &mut self.integral, dt);
             }
         }
         false

@@ -44,8 +44,9 @@ pub struct Params {
     pub phi: Option<f64>,
     /// Boundary in the gradient direction y: `"plates"` (rough walls, the paper's
     /// set-up, §II D) or `"lees_edwards"` (fully periodic sheared cell, physics memo
-    /// §4 "Fully periodic alternative"; imposed volume only, cubic cell whose side
-    /// follows from `n` and `phi`, so `lx`, `lz` and `bulk_margin` are ignored).
+    /// §4 "Fully periodic alternative"; cubic cell whose side follows from `n` and
+    /// `phi` — at imposed pressure from the preparation's φ estimate, then the servo
+    /// changes L_y — so `lx`, `lz` and `bulk_margin` are ignored).
     /// Absent = plates. `"plates"` is read as absent, so that the default has
     /// one form only and campaign keys of plate runs do not depend on spelling it out.
     #[serde(deserialize_with = "plates_is_absent")]
@@ -240,18 +241,6 @@ impl Params {
                 "must be in [0.01, 0.64] (above random close packing no steady shear exists)",
             )?,
         }
-        if self.boundary == Some(BoundaryKind::LeesEdwards) {
-            if let Some(iv) = self.iv {
-                return Err(err(
-                    "boundary",
-                    "\"lees_edwards\"",
-                    &format!(
-                        "the Lees–Edwards cell has a fixed volume: it needs `phi` (imposed volume), not `iv` = {iv}; \
-                         use boundary = \"plates\" for imposed pressure (allowed: {BOUNDARY_VALUES})"
-                    ),
-                ));
-            }
-        }
         range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
         range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;
         range("e_over_eta_gd", self.e_over_eta_gd, 10.0, 1e12, "must be in [10, 1e12]")?;
@@ -320,12 +309,14 @@ impl Params {
     /// itself is built from the drawn radii (`prepare`), within a fraction of a percent of this.
     pub fn le_side(&self) -> Option<f64> {
         match (self.boundary_kind(), self.control()) {
-            (BoundaryKind::LeesEdwards, Control::ImposedVolume { phi }) => {
+            (BoundaryKind::LeesEdwards, _) => {
+                // At imposed pressure: the preparation's target (the servo then changes L_y only).
+                let phi = crate::prepare::compression_target(self);
                 let s2 = self.polydispersity * self.polydispersity;
                 let v = self.n as f64 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * s2);
                 Some((v / phi).cbrt())
             }
-            _ => None,
+            (BoundaryKind::Plates, _) => None,
         }
     }
 
@@ -439,15 +430,17 @@ mod tests {
     }
 
     #[test]
-    fn lees_edwards_needs_imposed_volume() {
-        let v = serde_json::json!({"iv": 0.01, "boundary": "lees_edwards", "n": 1000});
+    fn lees_edwards_side_at_imposed_volume_and_pressure() {
+        let v = serde_json::json!({"phi": 0.5, "boundary": "lees_edwards", "n": 1000});
         let p = Params::from_json(&v).unwrap();
-        let e = p.validate().unwrap_err();
-        assert_eq!(e.key, "boundary");
-        assert!(e.allowed.contains("phi") && e.allowed.contains("lees_edwards"), "{e}");
-        let p = Params { iv: None, phi: Some(0.5), ..p };
         p.validate().unwrap();
         assert!((p.le_side().unwrap() - 20.3).abs() < 0.2, "{:?}", p.le_side());
+        // Imposed pressure: the side at the preparation's target φ.
+        let p = Params { iv: Some(0.01), phi: None, ..p };
+        p.validate().unwrap();
+        let phi = crate::prepare::compression_target(&p);
+        let expect = (1000.0 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * p.polydispersity.powi(2)) / phi).cbrt();
+        assert!((p.le_side().unwrap() - expect).abs() < 1e-9, "{:?} vs {expect}", p.le_side());
     }
 
     #[test]

@@ -118,7 +118,8 @@ impl Simulation {
         let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
         let solid = prepare::solid_volume(&parts.radius[..n_mobile]);
         let boundary = if cell.le.is_some() {
-            // Imposed volume only (validated): the cube shrinks to V_solid/φ.
+            // The cube shrinks to V_solid/φ (at imposed pressure φ is the
+            // preparation's estimate; the servo then adjusts L_y).
             Boundary::LeesEdwards(LeesEdwards::compressing(solid / prepare::compression_target(&params)))
         } else {
             let target = prepare::gap_for_phi(solid, cell.area(), prepare::compression_target(&params));
@@ -246,6 +247,9 @@ impl Simulation {
             Boundary::LeesEdwards(le) => {
                 if !shear {
                     le.p_cell = -acc.yy.iter().sum::<f64>() / self.cell.volume();
+                } else if le.servo() {
+                    // The pairs' virial pressure (the kinetic part is < 1e-3 of it, §measure).
+                    le.p_cell = -ps.virial_yy / self.cell.volume();
                 }
                 le.control(&self.params, &self.cell, self.dt)
             }
@@ -284,7 +288,7 @@ impl Simulation {
         if compressed {
             match &mut self.boundary {
                 Boundary::Plates(plates) => plates.start_shear(&self.params),
-                Boundary::LeesEdwards(le) => le.start_shear(&mut self.parts, &mut self.cell),
+                Boundary::LeesEdwards(le) => le.start_shear(&self.params, &mut self.parts, &mut self.cell),
             }
             self.phase = Phase::Transient;
         }

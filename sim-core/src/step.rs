@@ -47,6 +47,11 @@ pub struct PairStats {
     pub min_pair: (u32, u32),
     /// A force or torque was not finite.
     pub non_finite: bool,
+    /// Σ F_y d_y over the pairs within the cutoff (η γ̇ a³), F the total force
+    /// on 1 and d = x₂ − x₁, summed in pair order on every path: −1/V times
+    /// it is the pairs' part of the virial pressure −σ_yy, which the
+    /// Lees–Edwards servo reads at every step.
+    pub virial_yy: f64,
 }
 
 /// Read-only particle arrays the pair stage needs (split from the force
@@ -124,6 +129,8 @@ struct Lite {
     t1: V3,
     t2: V3,
     gap: f64,
+    /// d_y = (x₂ − x₁)_y, for [`PairStats::virial_yy`].
+    dy: f64,
     active: bool,
 }
 
@@ -260,9 +267,10 @@ impl Emit for Accumulate<'_> {
                 lane3(&b.t1, k),
                 lane3(&b.t2, k),
                 b.gap[k],
+                b.d[1][k],
             ),
-            Out::Scalar((f, _, gap)) => {
-                add_pair(self.force, self.torque, self.stats, pair, f.total(), f.t1, f.t2, *gap)
+            Out::Scalar((f, d, gap)) => {
+                add_pair(self.force, self.torque, self.stats, pair, f.total(), f.t1, f.t2, *gap, d.y)
             }
         }
     }
@@ -374,7 +382,8 @@ fn pairs_batched(
 }
 
 /// Adds one pair's total force on 1 (`tot`) and torques to both bodies
-/// (Newton's third law for the force) and tracks the smallest gap.
+/// (Newton's third law for the force), tracks the smallest gap and adds
+/// tot_y d_y to [`PairStats::virial_yy`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn add_pair(
@@ -386,6 +395,7 @@ fn add_pair(
     t1: V3,
     t2: V3,
     gap: f64,
+    dy: f64,
 ) {
     let (i, j) = (pair.i as usize, pair.j as usize);
     force[i] += tot;
@@ -396,6 +406,7 @@ fn add_pair(
         stats.min_gap = gap;
         stats.min_pair = (pair.i, pair.j);
     }
+    stats.virial_yy += tot.y * dy;
 }
 
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
@@ -425,14 +436,14 @@ pub fn pair_forces(
     for t in torque.iter_mut() {
         *t = V3::zeros();
     }
-    let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false };
+    let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false, virial_yy: 0.0 };
     let sc = StepConsts::new(law, dt);
     let batched = batch::supported(law);
     let sampling_step = sampling.is_some();
     let mut apply = |pair: &Pair, out: Out| {
         let i = pair.i as usize;
         let (f, d, gap) = out.to_pair_out();
-        add_pair(force, torque, &mut stats, pair, f.total(), f.t1, f.t2, gap);
+        add_pair(force, torque, &mut stats, pair, f.total(), f.t1, f.t2, gap, d.y);
         if let Some((slab, acc)) = sampling.as_mut() {
             let yi = view.pos[i].y;
             let w = slab.fraction(yi, yi + d.y);
@@ -505,8 +516,8 @@ pub fn pair_forces(
             // No clearing pass: every chunk marks its entries itself.
             lite.resize(pairs.len(), Lite::default());
             let lite_of = |r: &PairOut| {
-                let (f, _, gap) = r;
-                Lite { tot: f.total(), t1: f.t1, t2: f.t2, gap: *gap, active: true }
+                let (f, d, gap) = r;
+                Lite { tot: f.total(), t1: f.t1, t2: f.t2, gap: *gap, dy: d.y, active: true }
             };
             let (incid, start) = (&scratch.incid, &scratch.start);
             pool.install(|| {
@@ -528,6 +539,7 @@ pub fn pair_forces(
                                         t1: lane3(&b.t1, k),
                                         t2: lane3(&b.t2, k),
                                         gap: b.gap[k],
+                                        dy: b.d[1][k],
                                         active: true,
                                     },
                                     Out::Scalar(r) => lite_of(r),
@@ -554,6 +566,10 @@ pub fn pair_forces(
                         stats.min_gap = gap;
                         stats.min_pair = (pairs[idx].i, pairs[idx].j);
                     }
+                }
+                // In pair order, as the serial path adds it.
+                for l in lite.iter().filter(|l| l.active) {
+                    stats.virial_yy += l.tot.y * l.dy;
                 }
                 let lite = &*lite;
                 force.par_chunks_mut(BODY_CHUNK).zip(torque.par_chunks_mut(BODY_CHUNK)).enumerate().for_each(

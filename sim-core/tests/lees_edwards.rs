@@ -1,7 +1,8 @@
 //! The fully periodic Lees–Edwards cell: a pair across the sheared boundary
 //! sees exactly what the same pair sees inside the cell, momentum is
 //! conserved with an affine mean profile, the stresses are of the same order
-//! as between plates, restore is bit-identical, and imposed pressure is refused.
+//! as between plates, restore is bit-identical, and the pressure servo on
+//! L_y holds the imposed pressure.
 
 use sim_core::laws::LawParams;
 use sim_core::outcome::names;
@@ -218,10 +219,47 @@ fn lees_edwards_checkpoint_and_threads_are_bit_identical() {
     assert_eq!(straight.samples(), two.samples());
 }
 
-/// (d) Imposed pressure with Lees–Edwards is refused, naming the key.
+/// (d) Imposed pressure: the servo on L_y holds the virial pressure at
+/// P* = ηγ̇/I_v (measured I_v within 15 % of the imposed one over the second
+/// half of 4 strain units; seen: 0.0546 ± 0.0017 for 0.05 — at N = 200 the
+/// pressure spikes are large and the servo answers spikes faster than dips,
+/// like the plates' servo, so the mean sits a few % low), changes only L_y (L_x, L_z keep their prepared
+/// values, so φ follows from L_y), keeps U = γ̇ L_y and the peculiar momentum;
+/// checkpoints taken under the servo and a 2-thread run give the same bits.
 #[test]
-fn lees_edwards_with_imposed_pressure_is_an_error() {
-    let p = Params { phi: None, iv: Some(0.01), ..small_le(300, 0.45) };
-    let e = Simulation::new(p).unwrap_err().to_string();
-    assert!(e.contains("boundary") && e.contains("phi"), "{e}");
+fn lees_edwards_pressure_servo_holds_the_imposed_pressure() {
+    let iv = 0.05;
+    let p = Params { phi: None, iv: Some(iv), max_strain: 10.0, ..small_le(200, 0.45) };
+    let mut sim = Simulation::new(p.clone()).unwrap();
+    while sim.progress().phase == Phase::Preparing {
+        sim.advance(500);
+    }
+    let (lx, lz, ly0) = (sim.cell().lx, sim.cell().lz, sim.cell().gap());
+    let steps_at_shear = sim.progress().steps;
+    shear_until(&mut sim, 4.0);
+    let c = sim.cell();
+    assert_eq!((c.lx, c.lz), (lx, lz), "the servo must move L_y only");
+    assert!((c.gap() / ly0 - 1.0).abs() > 1e-4, "L_y did not move: {} → {}", ly0, c.gap());
+    assert_eq!(c.le.unwrap().velocity, c.gap(), "U = γ̇ L_y");
+    let (sum, abs) = peculiar_momentum(&sim);
+    assert!(sum.norm() / abs < 1e-9, "relative peculiar momentum {}", sum.norm() / abs);
+    let w = sim.samples();
+    let o = sim_core::sim::observables(&w[w.len() / 2..]);
+    let (iv_m, phi) = (o[names::IV].mean, o[names::PHI].mean);
+    eprintln!("I_v {iv_m:.4} ± {:.4} (imposed {iv}), φ {phi:.4}, L_y {ly0:.3} → {:.3}", o[names::IV].sem, c.gap());
+    assert!((iv_m / iv - 1.0).abs() < 0.15, "measured I_v {iv_m} vs imposed {iv}");
+    let solid: f64 = sim.particles().radius[..200].iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    assert!((w.last().unwrap().phi / (solid / c.volume()) - 1.0).abs() < 1e-3);
+
+    // Checkpoint under the servo, restore, continue: same bits; 2 threads too.
+    let mut a = Simulation::new(p.clone()).unwrap();
+    a.advance(steps_at_shear + 1500);
+    let mut b = Simulation::restore(&a.checkpoint()).unwrap();
+    a.advance(1500);
+    b.advance(1500);
+    assert_eq!(a.checkpoint(), b.checkpoint());
+    let mut t = Simulation::new(Params { threads: 2, ..p }).unwrap();
+    t.advance(steps_at_shear + 3000);
+    assert_eq!(a.particles(), t.particles());
+    assert_eq!(a.cell(), t.cell());
 }

@@ -74,7 +74,7 @@
 //! parameters (`n`) they are rounded to integers.
 //!
 //! A parameter that takes text, `boundary` (`"plates"`, the default, or
-//! `"lees_edwards"`, imposed volume only), is an override in `[base]` or a
+//! `"lees_edwards"`, imposed volume or pressure), is an override in `[base]` or a
 //! block, never an axis: one block per boundary. `boundary = "plates"` is the
 //! default spelt out and gives the same point keys as leaving it out.
 //!

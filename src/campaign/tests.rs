@@ -304,10 +304,6 @@ fn explicit_plates_is_the_default_point() {
 
 #[test]
 fn lees_edwards_errors_name_the_key_and_the_allowed_values() {
-    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = \"lees_edwards\"\niv = 0.01\nn = 1000\n"));
-    let (line, key, allowed) = invalid(&e);
-    assert_eq!((line, key), (5, "boundary"));
-    assert!(allowed.contains("`phi`") && allowed.contains("\"plates\""), "{allowed}");
     let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = \"periodic\"\nphi = 0.5\n"));
     let (line, key, allowed) = invalid(&e);
     assert_eq!((line, key), (5, "boundary"));
