@@ -385,13 +385,28 @@ impl Simulation {
                 let phi: Vec<f64> = self.samples.iter().map(|s| s.phi).collect();
                 let tol = self.params.transient_tol;
                 let flat = stats::windows_agree(&mu[w..], w, tol) && stats::windows_agree(&phi[w..], w, tol);
-                // At imposed pressure the wall traction of the last window must be
-                // on target: within 5 %, or within twice its standard error.
+                // At imposed pressure the controlled pressure of the last window
+                // must be on target: within 5 %, or within twice its standard
+                // error. It is the wall traction with plates, the cell's pair
+                // pressure P_p with Lees–Edwards (whose samples have no wall).
+                let periodic = self.cell.le.is_some();
                 let servo_ok = match self.params.iv {
                     Some(iv) => {
-                        let pw: Vec<f64> = self.samples[n - w..].iter().map(|s| s.p_wall * iv).collect();
-                        let e = stats::estimate(&pw);
-                        (e.mean - 1.0).abs() <= 0.05f64.max(2.0 * e.sem)
+                        if periodic {
+                            // The whole cell's pressure of a few hundred spheres
+                            // fluctuates by ~10 % per window, and one window is too
+                            // short to estimate its own error: the error of a window
+                            // mean comes from blocking the series since the first
+                            // window, scaled to one window (as `windows_agree`).
+                            let pc: Vec<f64> = self.samples[w..].iter().map(|s| s.p_total() * iv).collect();
+                            let last = stats::mean(&pc[pc.len() - w..]);
+                            let se_w = stats::block_sem(&pc) * (pc.len() as f64 / w as f64).sqrt();
+                            (last - 1.0).abs() <= 0.05f64.max(2.0 * se_w)
+                        } else {
+                            let pw: Vec<f64> = self.samples[n - w..].iter().map(|s| s.p_wall * iv).collect();
+                            let e = stats::estimate(&pw);
+                            (e.mean - 1.0).abs() <= 0.05f64.max(2.0 * e.sem)
+                        }
                     }
                     None => true,
                 };

@@ -221,22 +221,27 @@ fn lees_edwards_checkpoint_and_threads_are_bit_identical() {
 
 /// (d) Imposed pressure: the servo on L_y holds the virial pressure at
 /// P* = ηγ̇/I_v (measured I_v within 15 % of the imposed one over the second
-/// half of 4 strain units; seen: 0.0546 ± 0.0017 for 0.05 — at N = 200 the
-/// pressure spikes are large and the servo answers spikes faster than dips,
-/// like the plates' servo, so the mean sits a few % low), changes only L_y (L_x, L_z keep their prepared
+/// half of 9 strain units; seen 0.0443 ± 0.0021 for 0.05, and 0.0494 ± 0.0015
+/// over the averaging window of the same run to 12 strain: 200 spheres give
+/// slow pressure swings the servo follows with a lag), ends its transient, changes only L_y (L_x, L_z keep their prepared
 /// values, so φ follows from L_y), keeps U = γ̇ L_y and the peculiar momentum;
 /// checkpoints taken under the servo and a 2-thread run give the same bits.
 #[test]
 fn lees_edwards_pressure_servo_holds_the_imposed_pressure() {
     let iv = 0.05;
-    let p = Params { phi: None, iv: Some(iv), max_strain: 10.0, ..small_le(200, 0.45) };
+    let p = Params { phi: None, iv: Some(iv), max_strain: 20.0, ..small_le(200, 0.45) };
     let mut sim = Simulation::new(p.clone()).unwrap();
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
     }
     let (lx, lz, ly0) = (sim.cell().lx, sim.cell().lz, sim.cell().gap());
     let steps_at_shear = sim.progress().steps;
-    shear_until(&mut sim, 4.0);
+    // The end-of-transient test reads the cell pressure (regression: it read
+    // the wall traction, 0 here, and every point ended not steady). Seen:
+    // the transient ends at 7.0 strain units.
+    shear_until(&mut sim, 9.0);
+    let ended = sim.progress().phase != Phase::Transient;
+    assert!(ended, "the transient did not end in 9 strain units: {:?}", sim.progress().phase);
     let c = sim.cell();
     assert_eq!((c.lx, c.lz), (lx, lz), "the servo must move L_y only");
     assert!((c.gap() / ly0 - 1.0).abs() > 1e-4, "L_y did not move: {} → {}", ly0, c.gap());
