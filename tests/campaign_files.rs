@@ -51,7 +51,7 @@ fn check_invariants(c: &Campaign) {
 
 #[test]
 fn shipped_campaigns_load() {
-    let expected = [("smoke.toml", 10), ("paper.toml", 158), ("paper-small.toml", 53), ("le-servo-mu04.toml", 5)];
+    let expected = [("smoke.toml", 10), ("paper.toml", 158), ("paper-small.toml", 53), ("le-servo.toml", 15)];
     let dir = root().join("campaigns");
     let files = toml_files(&dir);
     for f in &files {
