@@ -35,6 +35,12 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Instead of the table: per N, alternate the scalar and the vector
+    /// (AVX-512) gather of the pair stage on one prepared system for this
+    /// many rounds of `--steps` steps each, and report the fastest round of
+    /// each and their ratio (a same-run baseline; the results are identical).
+    #[arg(long, default_value_t = 0)]
+    pub ab_gather: usize,
 }
 
 /// One measured configuration.
@@ -62,8 +68,8 @@ pub struct BenchRow {
     pub stages: Vec<(String, f64)>,
 }
 
-/// Prepares and times one system.
-pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> Result<BenchRow> {
+/// The reference system of `n` spheres, prepared and warmed up.
+fn prepared(n: usize, threads: usize, phi: f64, stokes: f64) -> Result<Simulation> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
     let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, ..Params::default() };
     let mut sim = Simulation::new(p)?;
@@ -74,6 +80,34 @@ pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> R
     if let Some(r) = sim.result() {
         anyhow::bail!("N = {n}: the reference system ended during preparation: {}", r.reason);
     }
+    Ok(sim)
+}
+
+/// `--ab-gather`: the scalar and the vector gather alternating on one system.
+fn ab_gather(a: &BenchArgs) -> Result<u8> {
+    println!("{:>7} {:>18} {:>18} {:>8}", "N", "scalar ns/p-step", "vector ns/p-step", "ratio");
+    for &n in &a.n {
+        eprintln!("preparing N = {n} …");
+        let mut sim = prepared(n, 1, a.phi, a.stokes)?;
+        let mut best = [f64::INFINITY; 2];
+        for _ in 0..a.ab_gather {
+            for (k, on) in [false, true].into_iter().enumerate() {
+                sim_core::gather::set_vector_gather(on);
+                let t0 = Instant::now();
+                sim.advance(a.steps);
+                best[k] = best[k].min(t0.elapsed().as_secs_f64() * 1e9 / (n as f64 * a.steps as f64));
+            }
+        }
+        sim_core::gather::set_vector_gather(true);
+        println!("{:>7} {:>18.1} {:>18.1} {:>8.3}", n, best[0], best[1], best[0] / best[1]);
+    }
+    println!("fastest of {} rounds of {} steps each, alternating on the same system.", a.ab_gather, a.steps);
+    Ok(0)
+}
+
+/// Prepares and times one system.
+pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> Result<BenchRow> {
+    let mut sim = prepared(n, threads, phi, stokes)?;
     let before = sim.timings();
     let t0 = Instant::now();
     sim.advance(steps);
@@ -97,6 +131,9 @@ pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> R
 
 /// Entry point of `sweep bench`.
 pub fn main(a: BenchArgs) -> Result<u8> {
+    if a.ab_gather > 0 {
+        return ab_gather(&a);
+    }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {
         let mut base: Option<f64> = None;

@@ -10,6 +10,7 @@
 
 pub mod boundary;
 pub mod fastmath;
+pub mod gather;
 pub mod laws;
 pub mod measure;
 pub mod neighbours;

@@ -208,8 +208,16 @@ impl Cell {
     /// Wraps a position into the primary cell in x and z.
     #[inline]
     pub fn wrap(&self, p: &mut V3) {
-        p.x -= self.lx * (p.x / self.lx).floor();
-        p.z -= self.lz * (p.z / self.lz).floor();
+        // x − L⌊x/L⌋, skipped when ⌊x/L⌋ = 0 (same bits: x − L·0 = x);
+        // `floor` is a libm call on baseline x86-64 and showed at 1.3 %.
+        let qx = p.x / self.lx;
+        if !(0.0..1.0).contains(&qx) {
+            p.x -= self.lx * qx.floor();
+        }
+        let qz = p.z / self.lz;
+        if !(0.0..1.0).contains(&qz) {
+            p.z -= self.lz * qz.floor();
+        }
     }
 
     /// Lees–Edwards wrap in y of a moving body (no-op with plates): a body that

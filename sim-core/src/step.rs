@@ -10,6 +10,7 @@
 //!
 //! Forces at step n use positions x(t_n) and velocities v(t_n − dt/2).
 
+use crate::gather;
 use crate::laws::batch::{self, Batch};
 use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin, PairShape, StepConsts};
 use crate::measure::{Slab, VirialAcc};
@@ -154,6 +155,8 @@ struct Near {
 #[inline(always)]
 fn near(v: View, cell: &Cell, pair: &mut Pair, cutoff: f64) -> Option<Near> {
     let (i, j) = (pair.i as usize, pair.j as usize);
+    // Two checks for the eight loads of the pair (the arrays have one length).
+    assert!(i < v.pos.len() && j < v.pos.len());
     let (r1, r2) = (v.radius[i], v.radius[j]);
     let (d, dv) = cell.delta_shift(&v.pos[i], &v.pos[j]);
     let dist2 = d.norm_squared();
@@ -304,7 +307,7 @@ fn pairs_batched(
     ) {
         batch::run(b, law, sc, cutoff);
         let mut scalar_out: PairOut;
-        for k in 0..b.len {
+        for k in 0..b.len.min(batch::LANES) {
             let idx = b.pair[k] as usize;
             let pair = &mut pairs[idx];
             if !b.active[k] {
@@ -334,50 +337,23 @@ fn pairs_batched(
         b.len = 0;
     }
     b.len = 0;
-    for idx in 0..pairs.len() {
-        let pair = &mut pairs[idx];
-        let Some(Near { i, j, r1, r2, d, dist2, dv: shift }) = near(v, cell, pair, cutoff) else {
-            continue;
-        };
-        if !pair.shape.is_set() {
-            pair.shape = PairShape::new(r1, r2);
+    let isa = batch::Isa::chosen();
+    let mut far = gather::Far::default();
+    let mut next = 0;
+    while next < pairs.len() {
+        // The reach test appends the near pairs to the batch.
+        let first = b.len;
+        far.len = 0;
+        gather::reach(isa, b, &mut far, pairs, &mut next, v.pos, v.radius, cell, cutoff);
+        for &idx in &far.idx[..far.len] {
+            reset(&mut pairs[idx as usize]);
         }
-        let k = b.len;
-        b.pair[k] = idx as u32;
-        // Velocity of j's Lees–Edwards image (as `one_pair`).
-        let mut v2 = v.vel[j];
-        if shift != 0.0 {
-            v2.x += shift;
-        }
-        let dv = v2 - v.vel[i];
-        let (w1, w2) = (v.spin[i], v.spin[j]);
-        let hs = &pair.hist;
-        for c in 0..3 {
-            b.d[c][k] = d[c];
-            b.dv[c][k] = dv[c];
-            b.w1[c][k] = w1[c];
-            b.w2[c][k] = w2[c];
-            b.fs[c][k] = hs.fs_contact[c];
-            b.n_prev[c][k] = hs.n_prev[c];
-        }
-        b.dist2[k] = dist2;
-        b.r1[k] = r1;
-        b.r2[k] = r2;
-        let sh = &pair.shape;
-        b.a[k] = sh.a;
-        b.inv_a[k] = sh.inv_a;
-        b.ln_a[k] = sh.ln_a;
-        b.two_r_red[k] = sh.two_r_red;
-        b.u[k] = hs.u;
-        b.udot[k] = hs.udot;
-        b.init[k] = !hs.initialised;
-        b.len += 1;
-        if b.len == batch::LANES {
+        gather::fill(isa, b, first, pairs, v.vel, v.spin);
+        // A batch is run when it cannot take another eight pairs (its size
+        // does not change the bits: every lane is computed alone).
+        if b.len + 8 > batch::LANES || (next == pairs.len() && b.len > 0) {
             flush(v, cell, pairs, law, sc, cutoff, b, &mut emit);
         }
-    }
-    if b.len > 0 {
-        flush(v, cell, pairs, law, sc, cutoff, b, &mut emit);
     }
 }
 
@@ -429,7 +405,9 @@ pub fn pair_forces(
     n_mobile: usize,
 ) -> PairStats {
     let Particles { pos, vel, spin, radius, force, torque, .. } = parts;
-    let view = View { pos, vel, spin, radius };
+    // One length for all arrays, so that one bounds check covers them all.
+    let nb = pos.len();
+    let view = View { pos, vel: &vel[..nb], spin: &spin[..nb], radius: &radius[..nb] };
     for f in force.iter_mut() {
         *f = V3::zeros();
     }
@@ -595,7 +573,12 @@ pub fn pair_forces(
             });
         }
     }
-    stats.non_finite = force[..n_mobile].iter().chain(&torque[..n_mobile]).any(|v| !v.iter().all(|c| c.is_finite()));
+    // An OR over all components, no early exit (which kept the scan from vectorising).
+    let mut bad = false;
+    for v in force[..n_mobile].iter().chain(&torque[..n_mobile]) {
+        bad |= !(v.x.is_finite() & v.y.is_finite() & v.z.is_finite());
+    }
+    stats.non_finite = bad;
     stats
 }
 

@@ -44,6 +44,9 @@ pub struct Batch {
     /// Radii (a).
     pub r1: Lanes,
     pub r2: Lanes,
+    /// Velocity of j's Lees–Edwards image relative to j in x (a γ̇; 0 with
+    /// plates): scratch of the caller's gather, not read by the kernel.
+    pub shift: Lanes,
     /// Pair constants ([`super::PairShape`]).
     pub a: Lanes,
     pub inv_a: Lanes,
@@ -97,6 +100,7 @@ impl Default for Batch {
             dist2: z,
             r1: z,
             r2: z,
+            shift: z,
             a: z,
             inv_a: z,
             ln_a: z,
@@ -618,7 +622,7 @@ fn root_neg_c<V: Lane>(b: V, c: V) -> V {
     V::sel(b.ge(V::splat(0.0)), V::splat(-2.0) * c / (b + s), V::splat(0.5) * (s - b))
 }
 
-/// Instruction set of the kernel: 8 lanes (AVX-512 F/DQ), 4 lanes (AVX2 +
+/// Instruction set of the kernel: 8 lanes (AVX-512 F/DQ/VL), 4 lanes (AVX2 +
 /// FMA) or 1 lane (portable). All give the same bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
@@ -640,7 +644,11 @@ impl Isa {
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 v.push(Isa::Avx2);
-                if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
+                // VL: the reach test's 256-bit compress-stores (`crate::reach`).
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512dq")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                {
                     v.push(Isa::Avx512);
                 }
             }

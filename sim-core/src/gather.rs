@@ -1,0 +1,514 @@
+//! The gather of the pair stage: the inputs of the batched kernel's lanes
+//! from the pair list and the body arrays, in two steps.
+//!
+//! 1. [`reach`]: which listed pairs are within cutoff + r₁ + r₂ this step,
+//!    with their separation, compacted into the lanes of a [`Batch`] in pair order;
+//! 2. [`fill`]: the rest of those lanes' inputs (relative velocity, spins,
+//!    history, pair constants).
+//!
+//! For a listed pair (i, j) with positions x, radii r:
+//!
+//! d = x_j − x_i (minimum image, Lees–Edwards shift included, [`Cell::delta_shift`]),
+//! near ⇔ ¬(|d|² > ((cutoff + r₁ + r₂)(1 + 10⁻¹²))²)   (units of a; NaN counts as near).
+//!
+//! Two implementations with the same bits: [`reach_scalar`] (any CPU) and,
+//! with AVX-512, eight pairs at a time with gathers for the body data and
+//! register compresses for the compaction (`reach_avx512`). The test was a
+//! quarter of the pair stage in the scalar loop (profile at N = 5000: ~25
+//! cycles per listed pair, a data-dependent branch that resolves late, after
+//! two dependent position loads); the vector form has no branch on the outcome.
+//! Checked lane for lane against the scalar form by `tests::vector_reach_matches_the_scalar_reach`.
+//!
+//! [`fill`] likewise has a scalar and an AVX-512 form; the vector form
+//! gathers eight lanes' values and stores each input array once per eight
+//! lanes (the scalar form stores ~25 values per lane into as many cache
+//! lines, one line per store). Checked by `tests::vector_fill_matches_the_scalar_fill`.
+
+use crate::laws::batch::{Batch, Isa, LANES};
+use crate::laws::{PairHistory, PairShape};
+use crate::state::{Cell, Pair, V3};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether [`reach`] and [`fill`] use their AVX-512 forms where the CPU has
+/// them (default). Switched off only by benchmarks, to time the scalar forms
+/// in the same run (`sweep bench --ab-gather`); the results are the same.
+static VECTOR: AtomicBool = AtomicBool::new(true);
+
+/// Benchmarks: use the vector forms of the gather (`true`, the default) or
+/// the scalar ones (same bits).
+pub fn set_vector_gather(on: bool) {
+    VECTOR.store(on, Ordering::Relaxed);
+}
+
+/// Far pairs seen by one call of [`reach`] (indices in the pair slice); the
+/// caller resets their histories.
+pub struct Far {
+    /// Number of entries in use.
+    pub len: usize,
+    /// Pair indices, in pair order.
+    pub idx: [u32; FAR_CAP],
+}
+
+/// Capacity of [`Far`].
+pub const FAR_CAP: usize = 256;
+
+impl Default for Far {
+    fn default() -> Self {
+        Far { len: 0, idx: [0; FAR_CAP] }
+    }
+}
+
+/// Runs the reach test on `pairs[*next..]`, in order: near pairs get the next
+/// lanes of `b` (from `b.len`: `pair`, `d`, `dist2`, `r1`, `r2`, `shift`), far
+/// pairs go to `far`. Stops at the end of `pairs`, or when fewer than eight
+/// lanes of `b` or slots of `far` are free; `*next` is then the first pair not tested.
+///
+/// # Panics
+/// If a pair names a body beyond `pos` (or `radius` is shorter than `pos`).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn reach(
+    isa: Isa,
+    b: &mut Batch,
+    far: &mut Far,
+    pairs: &[Pair],
+    next: &mut usize,
+    pos: &[V3],
+    radius: &[f64],
+    cell: &Cell,
+    cutoff: f64,
+) {
+    assert!(radius.len() >= pos.len());
+    #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512 && VECTOR.load(Ordering::Relaxed) && Isa::available().contains(&Isa::Avx512) {
+        // SAFETY: the CPU has the features; indices are checked inside.
+        unsafe { reach_avx512(b, far, pairs, next, pos, radius, cell, cutoff) };
+    }
+    let _ = isa;
+    reach_scalar(b, far, pairs, next, pos, radius, cell, cutoff);
+}
+
+/// The reach test of one pair: (d, |d|², r₁, r₂, shift, near).
+#[inline(always)]
+fn one(pair: &Pair, pos: &[V3], radius: &[f64], cell: &Cell, cutoff: f64) -> (V3, f64, f64, f64, f64, bool) {
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    // Two checks for the six loads (the arrays have one length).
+    assert!(i < pos.len() && j < pos.len());
+    let (r1, r2) = (radius[i], radius[j]);
+    let (d, shift) = cell.delta_shift(&pos[i], &pos[j]);
+    let dist2 = d.norm_squared();
+    let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
+    // NaN counts as near (the kernel then flags the lane).
+    let far = dist2 > reach * reach;
+    (d, dist2, r1, r2, shift, !far)
+}
+
+/// [`reach`] one pair at a time (any CPU; the tail of the vector form).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn reach_scalar(
+    b: &mut Batch,
+    far: &mut Far,
+    pairs: &[Pair],
+    next: &mut usize,
+    pos: &[V3],
+    radius: &[f64],
+    cell: &Cell,
+    cutoff: f64,
+) {
+    while *next < pairs.len() && b.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
+        let idx = *next;
+        *next += 1;
+        let (d, dist2, r1, r2, shift, near) = one(&pairs[idx], pos, radius, cell, cutoff);
+        if !near {
+            far.idx[far.len] = idx as u32;
+            far.len += 1;
+            continue;
+        }
+        let k = b.len;
+        b.pair[k] = idx as u32;
+        for c in 0..3 {
+            b.d[c][k] = d[c];
+        }
+        b.dist2[k] = dist2;
+        b.r1[k] = r1;
+        b.r2[k] = r2;
+        b.shift[k] = shift;
+        b.len += 1;
+    }
+}
+
+/// [`reach`] eight pairs at a time with AVX-512 (the tail is left to
+/// [`reach_scalar`]). Same operations as [`Cell::delta_shift`] and
+/// [`one`], branches replaced by blends, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn reach_avx512(
+    b: &mut Batch,
+    far: &mut Far,
+    pairs: &[Pair],
+    next: &mut usize,
+    pos: &[V3],
+    radius: &[f64],
+    cell: &Cell,
+    cutoff: f64,
+) {
+    use std::arch::x86_64::*;
+    // Byte offsets of the keys inside a pair, and the stride.
+    const OFF_I: usize = std::mem::offset_of!(Pair, i);
+    const OFF_J: usize = std::mem::offset_of!(Pair, j);
+    const STRIDE: i32 = std::mem::size_of::<Pair>() as i32;
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let offs = _mm256_mullo_epi32(lane, _mm256_set1_epi32(STRIDE));
+    let nb = _mm256_set1_epi32(i32::try_from(pos.len()).expect("body count fits in i32"));
+    let px = pos.as_ptr() as *const f64;
+    let rp = radius.as_ptr();
+    let three = _mm256_set1_epi32(3);
+    let sp = _mm512_set1_pd;
+    let (lx, lz) = (cell.lx, cell.lz);
+    let (hx, hz) = (0.5 * lx, 0.5 * lz);
+    let (vlx, vlz, vhx, vhz, vnhx, vnhz) = (sp(lx), sp(lz), sp(hx), sp(hz), sp(-hx), sp(-hz));
+    let le = cell.le.map(|le| {
+        let ly = cell.gap();
+        (sp(ly), sp(0.5 * ly), sp(-0.5 * ly), sp(le.offset), sp(-le.velocity), sp(le.velocity))
+    });
+    let vcut = sp(cutoff);
+    let margin = sp(1.0 + 1e-12);
+    let zero = _mm512_setzero_pd();
+    while *next + 8 <= pairs.len() && b.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
+        let p0 = *next;
+        let base = (pairs.as_ptr() as *const u8).add(p0 * STRIDE as usize);
+        let vi = _mm256_i32gather_epi32::<1>(base.add(OFF_I) as *const i32, offs);
+        let vj = _mm256_i32gather_epi32::<1>(base.add(OFF_J) as *const i32, offs);
+        // Unsigned compare: a key ≥ the body count (or negative as i32) is a bug.
+        let bad = _mm256_cmpge_epu32_mask(vi, nb) | _mm256_cmpge_epu32_mask(vj, nb);
+        assert!(bad == 0, "pair names a body beyond the {} bodies", pos.len());
+        let (i3, j3) = (_mm256_mullo_epi32(vi, three), _mm256_mullo_epi32(vj, three));
+        let xi = _mm512_i32gather_pd::<8>(i3, px);
+        let yi = _mm512_i32gather_pd::<8>(i3, px.add(1));
+        let zi = _mm512_i32gather_pd::<8>(i3, px.add(2));
+        let xj = _mm512_i32gather_pd::<8>(j3, px);
+        let yj = _mm512_i32gather_pd::<8>(j3, px.add(1));
+        let zj = _mm512_i32gather_pd::<8>(j3, px.add(2));
+        let r1 = _mm512_i32gather_pd::<8>(vi, rp);
+        let r2 = _mm512_i32gather_pd::<8>(vj, rp);
+        let mut dx = _mm512_sub_pd(xj, xi);
+        let mut dy = _mm512_sub_pd(yj, yi);
+        let dz = _mm512_sub_pd(zj, zi);
+        let mut shift = zero;
+        if let Some((ly, hy, nhy, off, nvel, vel)) = le {
+            // `Cell::delta_le`: the y image first (x shifted by ∓δ), then x and z.
+            let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(dy, hy);
+            let dn = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dy, nhy) & !up;
+            dy = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dy, _mm512_add_pd(dy, ly)), _mm512_sub_pd(dy, ly));
+            dx = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dx, _mm512_add_pd(dx, off)), _mm512_sub_pd(dx, off));
+            shift = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, zero, vel), nvel);
+        }
+        // `min_image`: d − L above L/2, d + L below −L/2.
+        let min_image = |d: __m512d, l: __m512d, h: __m512d, nh: __m512d| {
+            let gt = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, h);
+            let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, nh) & !gt;
+            _mm512_mask_blend_pd(gt, _mm512_mask_blend_pd(lt, d, _mm512_add_pd(d, l)), _mm512_sub_pd(d, l))
+        };
+        let dx = min_image(dx, vlx, vhx, vnhx);
+        let dz = min_image(dz, vlz, vhz, vnhz);
+        // |d|² as nalgebra sums it: (x² + y²) + z².
+        let dist2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+        let reach = _mm512_mul_pd(_mm512_add_pd(_mm512_add_pd(vcut, r1), r2), margin);
+        let near = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(dist2, _mm512_mul_pd(reach, reach));
+        let ids = _mm256_add_epi32(_mm256_set1_epi32(p0 as i32), lane);
+        // Compressed in registers, stored whole (the room for eight is
+        // checked above; lanes past the count are overwritten later).
+        let k = b.len;
+        _mm256_storeu_si256(b.pair.as_mut_ptr().add(k) as *mut _, _mm256_maskz_compress_epi32(near, ids));
+        _mm512_storeu_pd(b.d[0].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dx));
+        _mm512_storeu_pd(b.d[1].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dy));
+        _mm512_storeu_pd(b.d[2].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dz));
+        _mm512_storeu_pd(b.dist2.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dist2));
+        _mm512_storeu_pd(b.r1.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, r1));
+        _mm512_storeu_pd(b.r2.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, r2));
+        _mm512_storeu_pd(b.shift.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, shift));
+        _mm256_storeu_si256(far.idx.as_mut_ptr().add(far.len) as *mut _, _mm256_maskz_compress_epi32(!near, ids));
+        let n_near = near.count_ones() as usize;
+        b.len += n_near;
+        far.len += 8 - n_near;
+        *next += 8;
+    }
+}
+
+/// Fills the inputs of lanes `first..b.len` of `b` that [`reach`] did not:
+/// v₂ − v₁ (with the Lees–Edwards image velocity `b.shift`), ω₁, ω₂, the
+/// history (u, u̇, tangential force, previous normal, fresh flag) and the pair
+/// constants, which are computed first for a pair that has none yet.
+///
+/// # Panics
+/// If a lane names a pair beyond `pairs` or a pair a body beyond `vel`.
+#[inline]
+pub fn fill(isa: Isa, b: &mut Batch, first: usize, pairs: &mut [Pair], vel: &[V3], spin: &[V3]) {
+    assert!(spin.len() >= vel.len() && b.len <= LANES);
+    #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512
+        && VECTOR.load(Ordering::Relaxed)
+        && Isa::available().contains(&Isa::Avx512)
+        && pairs.len() < (i32::MAX as usize) / PAIR_SIZE
+    {
+        // SAFETY: the CPU has the features; indices are checked inside.
+        unsafe { fill_avx512(b, first, pairs, vel, spin) };
+        return;
+    }
+    let _ = isa;
+    fill_scalar(b, first, pairs, vel, spin);
+}
+
+const PAIR_SIZE: usize = std::mem::size_of::<Pair>();
+
+/// [`fill`] one lane at a time.
+#[inline(always)]
+pub fn fill_scalar(b: &mut Batch, first: usize, pairs: &mut [Pair], vel: &[V3], spin: &[V3]) {
+    for k in first..b.len.min(LANES) {
+        let pair = &mut pairs[b.pair[k] as usize];
+        let (i, j) = (pair.i as usize, pair.j as usize);
+        assert!(i < vel.len() && j < vel.len());
+        if !pair.shape.is_set() {
+            pair.shape = PairShape::new(b.r1[k], b.r2[k]);
+        }
+        // Velocity of j's Lees–Edwards image (as `step::one_pair`).
+        let mut v2 = vel[j];
+        let shift = b.shift[k];
+        if shift != 0.0 {
+            v2.x += shift;
+        }
+        let dv = v2 - vel[i];
+        let (w1, w2) = (spin[i], spin[j]);
+        let hs = &pair.hist;
+        for c in 0..3 {
+            b.dv[c][k] = dv[c];
+            b.w1[c][k] = w1[c];
+            b.w2[c][k] = w2[c];
+            b.fs[c][k] = hs.fs_contact[c];
+            b.n_prev[c][k] = hs.n_prev[c];
+        }
+        let sh = &pair.shape;
+        b.a[k] = sh.a;
+        b.inv_a[k] = sh.inv_a;
+        b.ln_a[k] = sh.ln_a;
+        b.two_r_red[k] = sh.two_r_red;
+        b.u[k] = hs.u;
+        b.udot[k] = hs.udot;
+        b.init[k] = !hs.initialised;
+    }
+}
+
+/// [`fill`] eight lanes at a time with AVX-512 gathers (masked on the last
+/// group), same values as [`fill_scalar`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn fill_avx512(b: &mut Batch, first: usize, pairs: &mut [Pair], vel: &[V3], spin: &[V3]) {
+    use std::arch::x86_64::*;
+    use std::mem::offset_of;
+    const OFF_I: usize = offset_of!(Pair, i);
+    const OFF_J: usize = offset_of!(Pair, j);
+    const OFF_H: usize = offset_of!(Pair, hist);
+    const OFF_S: usize = offset_of!(Pair, shape);
+    const OFF_U: usize = OFF_H + offset_of!(PairHistory, u);
+    const OFF_UDOT: usize = OFF_H + offset_of!(PairHistory, udot);
+    const OFF_FS: usize = OFF_H + offset_of!(PairHistory, fs_contact);
+    const OFF_NP: usize = OFF_H + offset_of!(PairHistory, n_prev);
+    const OFF_A: usize = OFF_S + offset_of!(PairShape, a);
+    const OFF_INV_A: usize = OFF_S + offset_of!(PairShape, inv_a);
+    const OFF_LN_A: usize = OFF_S + offset_of!(PairShape, ln_a);
+    const OFF_TRR: usize = OFF_S + offset_of!(PairShape, two_r_red);
+    let len = b.len.min(LANES);
+    let np = _mm256_set1_epi32(pairs.len() as i32);
+    let nb = _mm256_set1_epi32(i32::try_from(vel.len()).expect("body count fits in i32"));
+    let stride = _mm256_set1_epi32(PAIR_SIZE as i32);
+    let three = _mm256_set1_epi32(3);
+    let base = pairs.as_mut_ptr() as *const u8;
+    let (vp, wp) = (vel.as_ptr() as *const f64, spin.as_ptr() as *const f64);
+    let zd = _mm512_setzero_pd();
+    let zi = _mm256_setzero_si256();
+    let mut k = first;
+    while k < len {
+        let m: __mmask8 = if len - k >= 8 { 0xff } else { (1u8 << (len - k)) - 1 };
+        let pidx = _mm256_maskz_loadu_epi32(m, b.pair.as_ptr().add(k) as *const i32);
+        assert!(_mm256_mask_cmpge_epu32_mask(m, pidx, np) == 0, "lane names a pair beyond the list");
+        let offs = _mm256_mullo_epi32(pidx, stride);
+        let g32 = |off: usize| _mm256_mmask_i32gather_epi32::<1>(zi, m, offs, base.add(off) as *const i32);
+        let (vi, vj) = (g32(OFF_I), g32(OFF_J));
+        let bad = _mm256_mask_cmpge_epu32_mask(m, vi, nb) | _mm256_mask_cmpge_epu32_mask(m, vj, nb);
+        assert!(bad == 0, "pair names a body beyond the {} bodies", vel.len());
+        let (i3, j3) = (_mm256_mullo_epi32(vi, three), _mm256_mullo_epi32(vj, three));
+        let gb = |idx: __m256i, p: *const f64, c: usize| _mm512_mask_i32gather_pd::<8>(zd, m, idx, p.add(c));
+        let gp = |off: usize| _mm512_mask_i32gather_pd::<1>(zd, m, offs, base.add(off) as *const f64);
+        let st = |dst: *mut f64, v: __m512d| _mm512_mask_storeu_pd(dst.add(k), m, v);
+        // v₂ − v₁, j's image velocity added where the shift is non-zero.
+        let shift = _mm512_maskz_loadu_pd(m, b.shift.as_ptr().add(k));
+        let shifted = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(shift, zd);
+        for c in 0..3 {
+            let mut v2 = gb(j3, vp, c);
+            if c == 0 {
+                v2 = _mm512_mask_add_pd(v2, shifted, v2, shift);
+            }
+            st(b.dv[c].as_mut_ptr(), _mm512_sub_pd(v2, gb(i3, vp, c)));
+            st(b.w1[c].as_mut_ptr(), gb(i3, wp, c));
+            st(b.w2[c].as_mut_ptr(), gb(j3, wp, c));
+            st(b.fs[c].as_mut_ptr(), gp(OFF_FS + 8 * c));
+            st(b.n_prev[c].as_mut_ptr(), gp(OFF_NP + 8 * c));
+        }
+        st(b.u.as_mut_ptr(), gp(OFF_U));
+        st(b.udot.as_mut_ptr(), gp(OFF_UDOT));
+        let a = gp(OFF_A);
+        let unset = _mm512_mask_cmp_pd_mask::<_CMP_EQ_OQ>(m, a, zd);
+        st(b.a.as_mut_ptr(), a);
+        st(b.inv_a.as_mut_ptr(), gp(OFF_INV_A));
+        st(b.ln_a.as_mut_ptr(), gp(OFF_LN_A));
+        st(b.two_r_red.as_mut_ptr(), gp(OFF_TRR));
+        let end = (k + 8).min(len);
+        if unset != 0 {
+            // Pairs without constants yet (first time near since listed).
+            for l in k..end {
+                let pair = &mut pairs[b.pair[l] as usize];
+                if !pair.shape.is_set() {
+                    pair.shape = PairShape::new(b.r1[l], b.r2[l]);
+                    let sh = &pair.shape;
+                    (b.a[l], b.inv_a[l], b.ln_a[l], b.two_r_red[l]) = (sh.a, sh.inv_a, sh.ln_a, sh.two_r_red);
+                }
+            }
+        }
+        for l in k..end {
+            b.init[l] = !pairs[b.pair[l] as usize].hist.initialised;
+        }
+        k += 8;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::laws::PairHistory;
+    use crate::rng::Rng;
+    use crate::state::LeShift;
+
+    /// Random bodies in a cell, every pair listed (many far, some across
+    /// each periodic boundary), for plates and Lees–Edwards.
+    fn case(le: bool, seed: u64) -> (Cell, Vec<V3>, Vec<f64>, Vec<Pair>) {
+        let mut rng = Rng::new(seed);
+        let (lx, lz, ly) = (9.0, 7.0, 8.0);
+        let mut cell = Cell::plates(lx, lz, 0.0, ly);
+        if le {
+            cell.le = Some(LeShift { offset: 2.3, velocity: 8.0, travelled: 2.3 });
+        }
+        let n = 60;
+        let pos: Vec<V3> =
+            (0..n).map(|_| V3::new(rng.uniform() * lx, rng.uniform() * ly, rng.uniform() * lz)).collect();
+        let radius: Vec<f64> = (0..n).map(|_| 0.8 + 0.4 * rng.uniform()).collect();
+        let mut pairs = vec![];
+        for i in 0..n as u32 {
+            for j in i + 1..n as u32 {
+                pairs.push(Pair { i, j, hist: PairHistory::new(), shape: Default::default() });
+            }
+        }
+        (cell, pos, radius, pairs)
+    }
+
+    fn run(isa: Isa, cell: &Cell, pos: &[V3], radius: &[f64], pairs: &[Pair]) -> (Vec<[u64; 7]>, Vec<u32>) {
+        let (mut lanes, mut fars) = (vec![], vec![]);
+        let mut b = Box::new(Batch::default());
+        let mut far = Far::default();
+        let mut next = 0;
+        while next < pairs.len() {
+            b.len = 0;
+            far.len = 0;
+            reach(isa, &mut b, &mut far, pairs, &mut next, pos, radius, cell, 1.0);
+            for k in 0..b.len {
+                let v = [b.pair[k] as f64, b.d[0][k], b.d[1][k], b.d[2][k], b.dist2[k], b.r1[k], b.r2[k]];
+                let mut bits = v.map(f64::to_bits);
+                bits[0] ^= b.shift[k].to_bits().rotate_left(7);
+                lanes.push(bits);
+            }
+            fars.extend_from_slice(&far.idx[..far.len]);
+        }
+        (lanes, fars)
+    }
+
+    #[test]
+    fn vector_reach_matches_the_scalar_reach() {
+        for le in [false, true] {
+            let (cell, pos, radius, pairs) = case(le, 11 + le as u64);
+            let (lanes, fars) = run(Isa::Portable, &cell, &pos, &radius, &pairs);
+            // Some of each: near, far, across the boundaries, image-shifted.
+            assert!(lanes.len() > 100 && fars.len() > 100, "{} near, {} far", lanes.len(), fars.len());
+            assert_eq!(lanes.len() + fars.len(), pairs.len());
+            for isa in Isa::available() {
+                let (l2, f2) = run(*isa, &cell, &pos, &radius, &pairs);
+                assert_eq!(l2, lanes, "{isa:?}, le = {le}");
+                assert_eq!(f2, fars, "{isa:?}, le = {le}");
+            }
+            // The lanes agree with the cell's own separation.
+            let (mut b, mut far, mut next) = (Box::new(Batch::default()), Far::default(), 0);
+            reach(Isa::chosen(), &mut b, &mut far, &pairs, &mut next, &pos, &radius, &cell, 1.0);
+            for k in 0..b.len {
+                let p = &pairs[b.pair[k] as usize];
+                let (d, shift) = cell.delta_shift(&pos[p.i as usize], &pos[p.j as usize]);
+                assert_eq!([b.d[0][k], b.d[1][k], b.d[2][k], b.shift[k]], [d.x, d.y, d.z, shift]);
+            }
+            if le {
+                assert!((0..b.len).any(|k| b.shift[k] != 0.0), "no image-shifted pair tested");
+            }
+        }
+    }
+
+    #[test]
+    fn vector_fill_matches_the_scalar_fill() {
+        let (cell, pos, radius, mut pairs) = case(true, 5);
+        let mut rng = Rng::new(9);
+        let n = pos.len();
+        let vel: Vec<V3> = (0..n).map(|_| V3::new(rng.normal(), rng.normal(), rng.normal())).collect();
+        let spin: Vec<V3> = (0..n).map(|_| V3::new(rng.normal(), rng.normal(), rng.normal())).collect();
+        // Some pairs with a history and constants, some fresh.
+        for (k, p) in pairs.iter_mut().enumerate() {
+            if k % 3 != 0 {
+                p.hist = PairHistory {
+                    u: rng.uniform(),
+                    udot: rng.normal(),
+                    fs_contact: V3::new(rng.normal(), rng.normal(), rng.normal()),
+                    n_prev: V3::new(rng.normal(), rng.normal(), rng.normal()),
+                    initialised: k % 2 == 0,
+                };
+                p.shape = PairShape::new(radius[p.i as usize], radius[p.j as usize]);
+            }
+        }
+        let all = |b: &Batch, k: usize| {
+            let mut v = vec![b.u[k], b.udot[k], b.a[k], b.inv_a[k], b.ln_a[k], b.two_r_red[k], b.init[k] as u8 as f64];
+            for c in 0..3 {
+                v.extend([b.dv[c][k], b.w1[c][k], b.w2[c][k], b.fs[c][k], b.n_prev[c][k]]);
+            }
+            v.into_iter().map(f64::to_bits).collect::<Vec<u64>>()
+        };
+        let mut per_isa = vec![];
+        for isa in Isa::available() {
+            let mut ps = pairs.clone();
+            let (mut b, mut far, mut next) = (Box::new(Batch::default()), Far::default(), 0);
+            let mut lanes = vec![];
+            while next < ps.len() {
+                // Start mid-batch (first ≠ 0) and end on partial groups of eight.
+                b.len = 3;
+                far.len = 0;
+                reach(Isa::Portable, &mut b, &mut far, &ps, &mut next, &pos, &radius, &cell, 1.0);
+                fill(*isa, &mut b, 3, &mut ps, &vel, &spin);
+                lanes.extend((3..b.len).map(|k| all(&b, k)));
+            }
+            assert!(lanes.len() > 100);
+            let shapes: Vec<PairShape> = ps.iter().map(|p| p.shape).collect();
+            per_isa.push((*isa, lanes, shapes));
+        }
+        let (_, l0, s0) = &per_isa[0];
+        for (isa, l, s) in &per_isa[1..] {
+            assert!(l == l0, "{isa:?}: lanes differ from the portable fill");
+            assert!(s.iter().zip(s0).all(|(a, b)| a.a.to_bits() == b.a.to_bits()), "{isa:?}: constants differ");
+        }
+        // Shapes were filled for the near pairs that had none.
+        assert!(s0.iter().filter(|s| s.is_set()).count() > pairs.iter().filter(|p| p.shape.is_set()).count());
+    }
+}
