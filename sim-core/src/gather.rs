@@ -88,9 +88,17 @@ pub fn reach(
     reach_scalar(b, far, pairs, next, pos, radius, cell, cutoff);
 }
 
-/// The reach test of one pair: (d, |d|², r₁, r₂, shift, near).
+/// The reach test of one pair: (d, |d|², r₁, r₂, shift, near); shared with
+/// the scalar pair path (`step::one_pair`). The margin 10⁻¹² keeps it
+/// conservative under rounding; the exact test on the gap decides later.
 #[inline(always)]
-fn one(pair: &Pair, pos: &[V3], radius: &[f64], cell: &Cell, cutoff: f64) -> (V3, f64, f64, f64, f64, bool) {
+pub(crate) fn reach_one(
+    pair: &Pair,
+    pos: &[V3],
+    radius: &[f64],
+    cell: &Cell,
+    cutoff: f64,
+) -> (V3, f64, f64, f64, f64, bool) {
     let (i, j) = (pair.i as usize, pair.j as usize);
     // Two checks for the six loads (the arrays have one length).
     assert!(i < pos.len() && j < pos.len());
@@ -119,7 +127,7 @@ pub fn reach_scalar(
     while *next < pairs.len() && b.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
         let idx = *next;
         *next += 1;
-        let (d, dist2, r1, r2, shift, near) = one(&pairs[idx], pos, radius, cell, cutoff);
+        let (d, dist2, r1, r2, shift, near) = reach_one(&pairs[idx], pos, radius, cell, cutoff);
         if !near {
             far.idx[far.len] = idx as u32;
             far.len += 1;
@@ -140,7 +148,7 @@ pub fn reach_scalar(
 
 /// [`reach`] eight pairs at a time with AVX-512 (the tail is left to
 /// [`reach_scalar`]). Same operations as [`Cell::delta_shift`] and
-/// [`one`], branches replaced by blends, so the same bits.
+/// [`reach_one`], branches replaced by blends, so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 #[allow(clippy::too_many_arguments)]

@@ -148,24 +148,17 @@ struct Near {
     dv: f64,
 }
 
-/// The reach test shared by the scalar and the batched paths: `None` (and the
-/// history reset) when |d| exceeds cutoff + r₁ + r₂, before any square root.
-/// The margin keeps it conservative under rounding; the exact test on the gap
-/// decides later.
+/// The reach test of the scalar path ([`gather::reach_one`], the one the
+/// batched path's gather uses): `None` (and the history reset) when |d|
+/// exceeds cutoff + r₁ + r₂, before any square root.
 #[inline(always)]
 fn near(v: View, cell: &Cell, pair: &mut Pair, cutoff: f64) -> Option<Near> {
-    let (i, j) = (pair.i as usize, pair.j as usize);
-    // Two checks for the eight loads of the pair (the arrays have one length).
-    assert!(i < v.pos.len() && j < v.pos.len());
-    let (r1, r2) = (v.radius[i], v.radius[j]);
-    let (d, dv) = cell.delta_shift(&v.pos[i], &v.pos[j]);
-    let dist2 = d.norm_squared();
-    let reach = (cutoff + r1 + r2) * (1.0 + 1e-12);
-    if dist2 > reach * reach {
+    let (d, dist2, r1, r2, dv, is_near) = gather::reach_one(pair, v.pos, v.radius, cell, cutoff);
+    if !is_near {
         reset(pair);
         return None;
     }
-    Some(Near { i, j, r1, r2, d, dist2, dv })
+    Some(Near { i: pair.i as usize, j: pair.j as usize, r1, r2, d, dist2, dv })
 }
 
 /// Laws of one listed pair with the scalar law: `None` beyond the cutoff (the
