@@ -2,16 +2,20 @@
 //!
 //! For each N: a cell of the paper's shape scaled to N (L_x = L_z = 30a at
 //! N = 5000, ∝ N^{1/3}, so the plate gap is ≈ 55a for every N; plates,
-//! imposed volume φ = 0.5, μ_m = 0.4, ϵ = 0.02, E/(ηγ̇) = 1e6, St = 1e-2)
-//! is prepared (not timed), then
-//! `--steps` shear steps are timed. Reported: particle-steps per second
-//! (mobile spheres × steps / s), wall seconds per unit strain, per-stage
-//! timings, and the cost per particle-step relative to the smallest N of the
-//! same run (the flatness figure). Ratios, never absolute thresholds: the
-//! machine's speed varies.
+//! imposed volume φ = 0.5, μ_m = 0.4, ϵ = 0.02, E/(ηγ̇) = 1e6, St = 1e-2),
+//! or with `--boundary lees_edwards` the cubic periodic cell at the same φ
+//! (the case of the Yade comparison, `bench/yade/run.sh`), is prepared (not
+//! timed), then `--steps` shear steps are timed, `--rounds` times on the same
+//! system (the fastest round is reported; every round is in the JSON).
+//! `--between CMD` runs a shell command between rounds, so that another code
+//! can be timed on the same core in turn (interleaved rounds see the same
+//! machine noise). Reported: particle-steps per second (mobile spheres ×
+//! steps / s), wall seconds per unit strain, per-stage timings, and the cost
+//! per particle-step relative to the smallest N of the same run (the flatness
+//! figure). Ratios, never absolute thresholds: the machine's speed varies.
 
-use anyhow::Result;
-use sim_core::{Params, Phase, Simulation};
+use anyhow::{Context, Result};
+use sim_core::{BoundaryKind, Params, Phase, Simulation};
 use std::time::Instant;
 
 /// Arguments of `sweep bench`.
@@ -41,6 +45,28 @@ pub struct BenchArgs {
     /// each and their ratio (a same-run baseline; the results are identical).
     #[arg(long, default_value_t = 0)]
     pub ab_gather: usize,
+    /// Boundary of the reference systems: `plates` (rough walls) or
+    /// `lees_edwards` (cubic periodic cell, the Yade comparison's case).
+    #[arg(long, value_enum, default_value_t = BenchBoundary::Plates)]
+    pub boundary: BenchBoundary,
+    /// Timed windows of `--steps` steps per system (the fastest is reported).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub rounds: u32,
+    /// Shell command run after every round but the last (environment:
+    /// `SWEEP_BENCH_N`, `SWEEP_BENCH_ROUND` from 0), not timed; a non-zero
+    /// exit stops the bench with an error.
+    #[arg(long)]
+    pub between: Option<String>,
+}
+
+/// `--boundary` of `sweep bench`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchBoundary {
+    /// Rough plates, gap ≈ 55a.
+    Plates,
+    /// Cubic Lees–Edwards cell (spelt as in campaign files).
+    #[value(name = "lees_edwards")]
+    LeesEdwards,
 }
 
 /// One measured configuration.
@@ -60,18 +86,26 @@ pub struct BenchRow {
     pub particle_steps_per_s: f64,
     /// Wall seconds per unit strain.
     pub seconds_per_strain: f64,
-    /// Nanoseconds per particle-step.
+    /// Nanoseconds per particle-step (the fastest round).
     pub ns_per_particle_step: f64,
+    /// Nanoseconds per particle-step of every round, in order.
+    pub rounds_ns: Vec<f64>,
+    /// `plates` or `lees_edwards`.
+    pub boundary: String,
     /// Cost per particle-step relative to the first row of the same thread count.
     pub cost_ratio: f64,
-    /// Seconds per stage over the timed steps.
+    /// Seconds per stage over the timed steps of all rounds.
     pub stages: Vec<(String, f64)>,
 }
 
 /// The reference system of `n` spheres, prepared and warmed up.
-fn prepared(n: usize, threads: usize, phi: f64, stokes: f64) -> Result<Simulation> {
+fn prepared(n: usize, threads: usize, phi: f64, stokes: f64, boundary: BenchBoundary) -> Result<Simulation> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
-    let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, ..Params::default() };
+    let boundary = match boundary {
+        BenchBoundary::Plates => None,
+        BenchBoundary::LeesEdwards => Some(BoundaryKind::LeesEdwards),
+    };
+    let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, boundary, ..Params::default() };
     let mut sim = Simulation::new(p)?;
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
@@ -88,7 +122,7 @@ fn ab_gather(a: &BenchArgs) -> Result<u8> {
     println!("{:>7} {:>18} {:>18} {:>8}", "N", "scalar ns/p-step", "vector ns/p-step", "ratio");
     for &n in &a.n {
         eprintln!("preparing N = {n} …");
-        let mut sim = prepared(n, 1, a.phi, a.stokes)?;
+        let mut sim = prepared(n, 1, a.phi, a.stokes, a.boundary)?;
         let mut best = [f64::INFINITY; 2];
         for _ in 0..a.ab_gather {
             for (k, on) in [false, true].into_iter().enumerate() {
@@ -105,16 +139,35 @@ fn ab_gather(a: &BenchArgs) -> Result<u8> {
     Ok(0)
 }
 
-/// Prepares and times one system.
-pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> Result<BenchRow> {
-    let mut sim = prepared(n, threads, phi, stokes)?;
+/// Prepares one system and times `a.rounds` windows of `a.steps` steps,
+/// running `a.between` after every round but the last.
+pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
+    let mut sim = prepared(n, threads, a.phi, a.stokes, a.boundary)?;
     let before = sim.timings();
-    let t0 = Instant::now();
-    sim.advance(steps);
-    let el = t0.elapsed().as_secs_f64();
+    let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
+    for r in 0..a.rounds {
+        let t0 = Instant::now();
+        sim.advance(a.steps);
+        let el = t0.elapsed().as_secs_f64();
+        rounds_ns.push(el * 1e9 / (n as f64 * a.steps as f64));
+        if let (Some(cmd), true) = (&a.between, r + 1 < a.rounds) {
+            let st = std::process::Command::new("sh")
+                .arg("-c")
+                .arg(cmd)
+                .env("SWEEP_BENCH_N", n.to_string())
+                .env("SWEEP_BENCH_ROUND", r.to_string())
+                .status()
+                .with_context(|| format!("--between: cannot run `{cmd}`"))?;
+            anyhow::ensure!(st.success(), "--between: `{cmd}` failed after round {r} ({st})");
+        }
+    }
+    if let Some(r) = sim.result() {
+        anyhow::bail!("N = {n}: the reference system ended during the timed steps: {}", r.reason);
+    }
     let after = sim.timings();
     let stages = after.stages.iter().zip(&before.stages).map(|((k, a), (_, b))| (k.clone(), a - b)).collect();
-    let ps = n as f64 * steps as f64 / el;
+    let ns = rounds_ns.iter().cloned().fold(f64::INFINITY, f64::min);
+    let ps = 1e9 / ns;
     Ok(BenchRow {
         n,
         bodies: sim.bodies(),
@@ -122,8 +175,14 @@ pub fn measure(n: usize, threads: usize, steps: u64, phi: f64, stokes: f64) -> R
         threads,
         dt: sim.dt(),
         particle_steps_per_s: ps,
-        seconds_per_strain: el / (steps as f64 * sim.dt()),
-        ns_per_particle_step: 1e9 / ps,
+        seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
+        ns_per_particle_step: ns,
+        rounds_ns,
+        boundary: match a.boundary {
+            BenchBoundary::Plates => "plates",
+            BenchBoundary::LeesEdwards => "lees_edwards",
+        }
+        .into(),
         cost_ratio: 1.0,
         stages,
     })
@@ -139,7 +198,7 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         let mut base: Option<f64> = None;
         for &n in &a.n {
             eprintln!("preparing N = {n} ({t} thread{}) …", if t == 1 { "" } else { "s" });
-            let mut r = measure(n, t, a.steps, a.phi, a.stokes)?;
+            let mut r = measure(n, t, &a)?;
             let b = *base.get_or_insert(r.ns_per_particle_step);
             r.cost_ratio = r.ns_per_particle_step / b;
             rows.push(r);
@@ -171,5 +230,12 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         );
     }
     println!("cost = ns per particle-step relative to the first N of the same thread count (flat = 1.00).");
+    if a.rounds > 1 {
+        println!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps);
+        for r in &rows {
+            let all: Vec<String> = r.rounds_ns.iter().map(|x| format!("{x:.1}")).collect();
+            println!("  N = {} ({} thr): {}", r.n, r.threads, all.join(" "));
+        }
+    }
     Ok(0)
 }

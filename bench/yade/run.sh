@@ -6,7 +6,11 @@
 #
 # Environment knobs (defaults in brackets):
 #   SIZES ["1000"]          N of the throughput runs (e.g. "1000 5000")
-#   STEPS [2000]            timed steps per run (both codes)
+#   STEPS [2000]            timed steps per round (both codes)
+#   ROUNDS [3]              timed rounds per code and N, interleaved on core 0
+#                           (sweep, Yade, sweep, Yade, ...: both see the same
+#                           machine noise); the fastest round of each is the
+#                           headline, the per-round ratios are in summary.json
 #   YADE_TRANSIENT [1.0]    strain sheared in Yade before averaging (N = first size)
 #   YADE_AVERAGE [2.0]      strain averaged in Yade (0: throughput only)
 #   OURS_MAX_STRAIN [15]    strain budget of sweep's steady-state run
@@ -18,6 +22,7 @@ out="${1:-$root/target/bench-yade}"
 mkdir -p "$out"
 SIZES="${SIZES:-1000}"
 STEPS="${STEPS:-2000}"
+ROUNDS="${ROUNDS:-3}"
 YADE_TRANSIENT="${YADE_TRANSIENT:-1.0}"
 YADE_AVERAGE="${YADE_AVERAGE:-2.0}"
 OURS_MAX_STRAIN="${OURS_MAX_STRAIN:-15}"
@@ -50,34 +55,41 @@ rev="$(cd "$root" && git rev-parse --short HEAD 2>/dev/null || echo unknown)$(cd
 first=""
 for n in $SIZES; do
 	first="${first:-$n}"
-	echo "== sweep bench N=$n, 1 thread" >&2
-	l0="$(load)"
-	"${pin0[@]}" "$bin" bench --n "$n" --steps "$STEPS" --threads 1 --json > "$out/ours_${n}_t1.json"
-	echo "{\"before\": \"$l0\", \"after\": \"$(load)\"}" > "$out/ours_${n}_t1.load.json"
-	dt="$(python3 -c "import json,sys; r=json.load(open(sys.argv[1]))[0]; assert r['ns_per_particle_step'] > 1.0, 'sweep bench did not run (preparation failed?)'; print(repr(r['dt']))" "$out/ours_${n}_t1.json")"
+	bargs=(bench --n "$n" --steps "$STEPS" --rounds "$ROUNDS" --boundary lees_edwards --json)
 	echo "== sweep bench N=$n, 2 threads" >&2
 	l0="$(load)"
-	"$bin" bench --n "$n" --steps "$STEPS" --threads 2 --json > "$out/ours_${n}_t2.json"
+	"$bin" "${bargs[@]}" --threads 2 > "$out/ours_${n}_t2.json"
 	echo "{\"before\": \"$l0\", \"after\": \"$(load)\"}" > "$out/ours_${n}_t2.load.json"
+	dt="$(python3 -c "import json,sys; r=json.load(open(sys.argv[1]))[0]; assert r['ns_per_particle_step'] > 1.0, 'sweep bench did not run (preparation failed?)'; print(repr(r['dt']))" "$out/ours_${n}_t2.json")"
 
 	avg=0
 	if [ "$n" = "$first" ] && [ "$SKIP_STEADY" != 1 ]; then avg="$YADE_AVERAGE"; fi
-	echo "== yade N=$n at dt=$dt (average $avg strain)" >&2
+	echo "== yade N=$n at dt=$dt ($ROUNDS rounds interleaved with sweep's, then average $avg strain)" >&2
 	rm -f "$out/yade_${n}.json"
+	hs="$out/handshake_$n"
+	rm -rf "$hs"
+	mkdir -p "$hs"
 	l0="$(load)"
-	yade_run --n "$n" --dt "$dt" --warm-steps 500 --timed-steps "$STEPS" --transient "$YADE_TRANSIENT" --average "$avg" \
-		--out "$out/yade_${n}.json" > "$out/yade_${n}.log" &
+	yade_run --n "$n" --dt "$dt" --warm-steps 500 --timed-steps "$STEPS" --rounds "$ROUNDS" --handshake "$hs" \
+		--transient "$YADE_TRANSIENT" --average "$avg" --out "$out/yade_${n}.json" > "$out/yade_${n}.log" &
 	ypid=$!
-	# The timed window ends when the JSON first appears; then sweep's steady run may use core 1.
+	while [ ! -e "$hs/ready" ]; do
+		kill -0 "$ypid" 2>/dev/null || { echo "Yade exited during its preparation (see $out/yade_${n}.log)" >&2; exit 1; }
+		sleep 1
+	done
+	echo "== sweep bench N=$n, 1 thread, interleaved with Yade" >&2
+	"${pin0[@]}" "$bin" "${bargs[@]}" --threads 1 --between "bash '$here/handshake.sh' '$hs' $ypid" > "$out/ours_${n}_t1.json"
+	SWEEP_BENCH_ROUND=$((ROUNDS - 1)) bash "$here/handshake.sh" "$hs" "$ypid"
+	echo "{\"before\": \"$l0\", \"after_timed_rounds\": \"$(load)\"}" > "$out/yade_${n}.load.json"
+	# Yade's JSON appears after its last round; then sweep's steady run may use core 1.
 	while [ ! -s "$out/yade_${n}.json" ] && kill -0 "$ypid" 2>/dev/null; do sleep 2; done
-	echo "{\"before\": \"$l0\", \"after_timed_window\": \"$(load)\"}" > "$out/yade_${n}.load.json"
 	if [ "$avg" != 0 ]; then
-		cat > "$out/ours_steady.toml" <<EOF
+		cat > "$out/ours_steady.toml" <<EOT
 n = $n
 phi = 0.5
 max_strain = $OURS_MAX_STRAIN
 boundary = "$OURS_BOUNDARY"
-EOF
+EOT
 		echo "== sweep run N=$n (steady state, core 1)" >&2
 		"${pin1[@]}" "$bin" run "$out/ours_steady.toml" -q --out "$out/ours_steady.result.json" || true
 	fi
@@ -94,10 +106,19 @@ res = {"sweep_revision": rev, "sizes": {}}
 for n in sizes:
     o1, o2, y = rd(f"ours_{n}_t1.json"), rd(f"ours_{n}_t2.json"), rd(f"yade_{n}.json")
     row = {"ours_1thread": o1 and o1[0], "ours_2threads": o2 and o2[0], "yade": y,
-           "load": {"ours_1thread": rd(f"ours_{n}_t1.load.json"), "ours_2threads": rd(f"ours_{n}_t2.load.json"), "yade": rd(f"yade_{n}.load.json")}}
+           "load": {"ours_2threads": rd(f"ours_{n}_t2.load.json"), "interleaved_rounds": rd(f"yade_{n}.load.json")}}
     if o1 and y:
+        # Fastest round of each code (the headline), and the ratio of each
+        # interleaved pair of rounds (sweep round r, then Yade round r).
         row["throughput_ratio_1core"] = o1[0]["particle_steps_per_s"] / y["particle_steps_per_wall_s"]
         row["throughput_ratio_1core_vs_yade_cpu"] = o1[0]["particle_steps_per_s"] / y["particle_steps_per_cpu_s"]
+        ys = y.get("rounds_particle_steps_per_cpu_s", [y["particle_steps_per_cpu_s"]])
+        pr = [1e9 / ns / yr for ns, yr in zip(o1[0]["rounds_ns"], ys)]
+        row["paired_round_ratios_vs_yade_cpu"] = pr
+        row["paired_round_ratio_median"] = sorted(pr)[len(pr) // 2]
+        row["paired_round_ratio_min"] = min(pr)
+    if o1 and o2:
+        row["threads_2_vs_1"] = o1[0]["ns_per_particle_step"] / o2[0]["ns_per_particle_step"]
     res["sizes"][n] = row
 st = rd("ours_steady.result.json")
 if st:

@@ -17,7 +17,7 @@
 #     positive, so P = -sigma_yy); utils.getStress() has the opposite sign for this law
 #     (checked once at the end and reported as sign_check).
 # Boundary: fully periodic Lees-Edwards cell (O.cell.velGrad), imposed volume.
-import sys, json, math, time, random, argparse
+import sys, os, json, math, time, random, argparse
 
 ap = argparse.ArgumentParser(prog="shear.py")
 ap.add_argument("--n", type=int, default=1000, help="number of spheres")
@@ -37,6 +37,8 @@ ap.add_argument("--compress-rate", type=float, default=5.0, help="compression st
 ap.add_argument("--phi0", type=float, default=0.25, help="solid fraction of the random initial cloud")
 ap.add_argument("--warm-steps", type=int, default=500, help="shear steps before the timed window")
 ap.add_argument("--timed-steps", type=int, default=2000, help="steps of the timed window")
+ap.add_argument("--rounds", type=int, default=1, help="timed windows (the fastest is the headline figure)")
+ap.add_argument("--handshake", default="", help="directory: write 'ready' after the warm-up, then before round r wait for 'go_r' and after it write 'done_r' (interleaved with another code on the same core)")
 ap.add_argument("--transient", type=float, default=0.0, help="strain sheared (untimed, unsampled) after the timed window before averaging")
 ap.add_argument("--average", type=float, default=0.0, help="strain of the averaging window (0: throughput only)")
 ap.add_argument("--sample-strain", type=float, default=0.01)
@@ -182,10 +184,30 @@ def run_chunks(nsteps, chunk=1000):
 
 run_chunks(args.warm_steps)
 n_inter = len([i for i in O.interactions if i.isReal])
-c0, w0 = time.process_time(), time.time()
-run_chunks(args.timed_steps)
-cpu = time.process_time() - c0
-wall = time.time() - w0
+
+
+def touch(name):
+	if args.handshake:
+		with open(os.path.join(args.handshake, name), "w") as fh:
+			fh.write("%f\n" % time.time())
+
+
+def wait_for(name):
+	if args.handshake:
+		while not os.path.exists(os.path.join(args.handshake, name)):
+			time.sleep(0.1)
+
+
+touch("ready")
+rounds = []
+for r in range(max(1, args.rounds)):
+	wait_for("go_%d" % r)
+	c0, w0 = time.process_time(), time.time()
+	run_chunks(args.timed_steps)
+	rounds.append({"cpu_s": time.process_time() - c0, "wall_s": time.time() - w0})
+	touch("done_%d" % r)
+best = min(rounds, key=lambda x: x["cpu_s"])
+cpu, wall = best["cpu_s"], best["wall_s"]
 n_inter_end = len([i for i in O.interactions if i.isReal])
 contacts = len([i for i in O.interactions if i.isReal and i.phys.contact])
 out = {
@@ -204,6 +226,8 @@ out = {
         "timed_steps": args.timed_steps,
         "interactions": [n_inter, n_inter_end],
         "asperity_contacts_per_particle": 2.0 * contacts / args.n,
+        "rounds": rounds,
+        "rounds_particle_steps_per_cpu_s": [args.n * args.timed_steps / x["cpu_s"] for x in rounds],
         "cpu_s": cpu,
         "wall_s": wall,
         "particle_steps_per_cpu_s": args.n * args.timed_steps / cpu,
