@@ -45,6 +45,10 @@ pub struct BenchArgs {
     /// each and their ratio (a same-run baseline; the results are identical).
     #[arg(long, default_value_t = 0)]
     pub ab_gather: usize,
+    /// As `--ab-gather`, for the placement of the lanes: in pair order
+    /// against predicted asperity contacts first (`gather::CONTACT_SPLIT`).
+    #[arg(long, default_value_t = 0)]
+    pub ab_split: usize,
     /// Boundary of the reference systems: `plates` (rough walls) or
     /// `lees_edwards` (cubic periodic cell, the Yade comparison's case).
     #[arg(long, value_enum, default_value_t = BenchBoundary::Plates)]
@@ -117,25 +121,32 @@ fn prepared(n: usize, threads: usize, phi: f64, stokes: f64, boundary: BenchBoun
     Ok(sim)
 }
 
-/// `--ab-gather`: the scalar and the vector gather alternating on one system.
-fn ab_gather(a: &BenchArgs) -> Result<u8> {
-    println!("{:>7} {:>18} {:>18} {:>8}", "N", "scalar ns/p-step", "vector ns/p-step", "ratio");
+/// `--ab-gather` / `--ab-split`: two variants of the pair stage (same bits)
+/// alternating on one system, `set(false)` then `set(true)` in each round.
+fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
+    println!(
+        "{:>7} {:>22} {:>22} {:>8}",
+        "N",
+        format!("{} ns/p-step", names[0]),
+        format!("{} ns/p-step", names[1]),
+        "ratio"
+    );
     for &n in &a.n {
         eprintln!("preparing N = {n} …");
         let mut sim = prepared(n, 1, a.phi, a.stokes, a.boundary)?;
         let mut best = [f64::INFINITY; 2];
-        for _ in 0..a.ab_gather {
+        for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
-                sim_core::gather::set_vector_gather(on);
+                set(on);
                 let t0 = Instant::now();
                 sim.advance(a.steps);
                 best[k] = best[k].min(t0.elapsed().as_secs_f64() * 1e9 / (n as f64 * a.steps as f64));
             }
         }
-        sim_core::gather::set_vector_gather(true);
-        println!("{:>7} {:>18.1} {:>18.1} {:>8.3}", n, best[0], best[1], best[0] / best[1]);
+        set(true);
+        println!("{:>7} {:>22.1} {:>22.1} {:>8.3}", n, best[0], best[1], best[0] / best[1]);
     }
-    println!("fastest of {} rounds of {} steps each, alternating on the same system.", a.ab_gather, a.steps);
+    println!("fastest of {rounds} rounds of {} steps each, alternating on the same system.", a.steps);
     Ok(0)
 }
 
@@ -191,7 +202,10 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
 /// Entry point of `sweep bench`.
 pub fn main(a: BenchArgs) -> Result<u8> {
     if a.ab_gather > 0 {
-        return ab_gather(&a);
+        return ab(&a, a.ab_gather, ["scalar gather", "vector gather"], sim_core::gather::set_vector_gather);
+    }
+    if a.ab_split > 0 {
+        return ab(&a, a.ab_split, ["pair order", "contacts first"], sim_core::gather::set_contact_split);
     }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {

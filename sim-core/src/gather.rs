@@ -2,9 +2,18 @@
 //! from the pair list and the body arrays, in two steps.
 //!
 //! 1. [`reach`]: which listed pairs are within cutoff + r₁ + r₂ this step,
-//!    with their separation, compacted into the lanes of a [`Batch`] in pair order;
+//!    with their separation, compacted into the lanes of a [`Batch`]; then
+//!    [`close`];
 //! 2. [`fill`]: the rest of those lanes' inputs (relative velocity, spins,
 //!    history, pair constants).
+//!
+//! Placement: the near pairs predicted in asperity contact (gap below
+//! [`CONTACT_SPLIT`] ε) take the first lanes, the others the last ones, each
+//! part in pair order, and [`Batch::order`] maps pair order to lanes. The
+//! kernel skips, per group of eight lanes, the pieces no lane needs (the
+//! tangential spring, the contact status's second film root), which a mixed
+//! group cannot; the pair stage reads the results back through `order`, so
+//! the forces are still added in pair order and the bits do not change.
 //!
 //! For a listed pair (i, j) with positions x, radii r:
 //!
@@ -58,34 +67,95 @@ impl Default for Far {
     }
 }
 
-/// Runs the reach test on `pairs[*next..]`, in order: near pairs get the next
-/// lanes of `b` (from `b.len`: `pair`, `d`, `dist2`, `r1`, `r2`, `shift`), far
-/// pairs go to `far`. Stops at the end of `pairs`, or when fewer than eight
-/// lanes of `b` or slots of `far` are free; `*next` is then the first pair not tested.
+/// What the reach test reads: bodies, cell, cutoff and the contact split.
+#[derive(Clone, Copy)]
+pub struct Reach<'a> {
+    /// Body positions (a).
+    pub pos: &'a [V3],
+    /// Body radii (a); at least as long as `pos`.
+    pub radius: &'a [f64],
+    /// The cell (minimum image, Lees–Edwards shift).
+    pub cell: &'a Cell,
+    /// Lubrication cutoff on the surface gap (a).
+    pub cutoff: f64,
+    /// A near pair whose geometric gap is below this (a) is predicted in
+    /// asperity contact and placed among the first lanes ([`split_of`]).
+    pub split: f64,
+}
+
+/// The contact split of [`Reach`] for roughness `eps`: [`CONTACT_SPLIT`] ε
+/// (+∞, every lane in pair order, when switched off by [`set_contact_split`]).
+pub fn split_of(eps: f64) -> f64 {
+    if SPLIT.load(Ordering::Relaxed) {
+        CONTACT_SPLIT * eps
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Whether [`split_of`] places the predicted contacts first (default).
+static SPLIT: AtomicBool = AtomicBool::new(true);
+
+/// Benchmarks: place the lanes by predicted contact (`true`, the default) or
+/// in pair order (`false`, as before the split; same bits).
+pub fn set_contact_split(on: bool) {
+    SPLIT.store(on, Ordering::Relaxed);
+}
+
+/// Pairs with a geometric gap below `CONTACT_SPLIT` ε are placed among the
+/// "contact" lanes. The prediction only decides where a lane sits, never its
+/// result: asperity contact is h < ε on the film gap h at the end of the step,
+/// which differs from the gap g by the elastic deflection (~1e-4 a) and the
+/// approach in one step (~γ̇ a dt), so a margin of ε/2 catches nearly all.
+pub const CONTACT_SPLIT: f64 = 1.5;
+
+/// Marks an entry of [`Batch::order`] that points into [`Batch::held`] until
+/// [`close`] (lanes are < 64).
+const HELD: u8 = 128;
+
+/// Runs the reach test on `pairs[*next..]`, in order. Near pairs get the next
+/// lanes: those predicted in contact (`|d| < r₁ + r₂ + split`) the lanes of
+/// `b` from `b.len`, the others the lanes of `b.held` (outputs `pair`, `d`,
+/// `dist2`, `r1`, `r2`, `shift`); `b.order` records each near pair's lane in
+/// pair order (a held lane marked); far pairs go to `far`. Stops at the end of
+/// `pairs`, or when fewer than eight lanes of `b` (both parts) or slots of
+/// `far` are free; `*next` is then the first pair not tested. [`close`] then
+/// appends the held lanes.
 ///
 /// # Panics
 /// If a pair names a body beyond `pos` (or `radius` is shorter than `pos`).
-#[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn reach(
-    isa: Isa,
-    b: &mut Batch,
-    far: &mut Far,
-    pairs: &[Pair],
-    next: &mut usize,
-    pos: &[V3],
-    radius: &[f64],
-    cell: &Cell,
-    cutoff: f64,
-) {
-    assert!(radius.len() >= pos.len());
+pub fn reach(isa: Isa, b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut usize, ctx: &Reach) {
+    assert!(ctx.radius.len() >= ctx.pos.len() && b.len + b.held.len <= LANES);
     #[cfg(target_arch = "x86_64")]
     if isa == Isa::Avx512 && VECTOR.load(Ordering::Relaxed) && Isa::available().contains(&Isa::Avx512) {
         // SAFETY: the CPU has the features; indices are checked inside.
-        unsafe { reach_avx512(b, far, pairs, next, pos, radius, cell, cutoff) };
+        unsafe { reach_avx512(b, far, pairs, next, ctx) };
     }
     let _ = isa;
-    reach_scalar(b, far, pairs, next, pos, radius, cell, cutoff);
+    reach_scalar(b, far, pairs, next, ctx);
+}
+
+/// Closes a batch filled by [`reach`]: the held lanes go after the others, so
+/// the kernel's groups of eight are homogeneous in predicted contact, and
+/// `b.order[k]` becomes the lane of the k-th near pair in pair order.
+pub fn close(b: &mut Batch) {
+    let (na, nh) = (b.len, b.held.len);
+    assert!(na + nh <= LANES);
+    let h = &b.held;
+    b.pair[na..na + nh].copy_from_slice(&h.pair[..nh]);
+    for c in 0..3 {
+        b.d[c][na..na + nh].copy_from_slice(&h.d[c][..nh]);
+    }
+    b.dist2[na..na + nh].copy_from_slice(&h.dist2[..nh]);
+    b.r1[na..na + nh].copy_from_slice(&h.r1[..nh]);
+    b.r2[na..na + nh].copy_from_slice(&h.r2[..nh]);
+    b.shift[na..na + nh].copy_from_slice(&h.shift[..nh]);
+    for o in &mut b.order[..na + nh] {
+        *o = if *o >= HELD { *o - HELD + na as u8 } else { *o };
+    }
+    b.len = na + nh;
+    b.held.len = 0;
 }
 
 /// The reach test of one pair: (d, |d|², r₁, r₂, shift, near); shared with
@@ -112,37 +182,45 @@ pub(crate) fn reach_one(
 }
 
 /// [`reach`] one pair at a time (any CPU; the tail of the vector form).
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn reach_scalar(
-    b: &mut Batch,
-    far: &mut Far,
-    pairs: &[Pair],
-    next: &mut usize,
-    pos: &[V3],
-    radius: &[f64],
-    cell: &Cell,
-    cutoff: f64,
-) {
-    while *next < pairs.len() && b.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
+pub fn reach_scalar(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut usize, ctx: &Reach) {
+    while *next < pairs.len() && b.len + b.held.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
         let idx = *next;
         *next += 1;
-        let (d, dist2, r1, r2, shift, near) = reach_one(&pairs[idx], pos, radius, cell, cutoff);
+        let (d, dist2, r1, r2, shift, near) = reach_one(&pairs[idx], ctx.pos, ctx.radius, ctx.cell, ctx.cutoff);
         if !near {
             far.idx[far.len] = idx as u32;
             far.len += 1;
             continue;
         }
-        let k = b.len;
-        b.pair[k] = idx as u32;
-        for c in 0..3 {
-            b.d[c][k] = d[c];
+        let rank = b.len + b.held.len;
+        let s = r1 + r2 + ctx.split;
+        if dist2 < s * s {
+            let k = b.len;
+            b.pair[k] = idx as u32;
+            for c in 0..3 {
+                b.d[c][k] = d[c];
+            }
+            b.dist2[k] = dist2;
+            b.r1[k] = r1;
+            b.r2[k] = r2;
+            b.shift[k] = shift;
+            b.order[rank] = k as u8;
+            b.len += 1;
+        } else {
+            let h = &mut b.held;
+            let k = h.len;
+            h.pair[k] = idx as u32;
+            for c in 0..3 {
+                h.d[c][k] = d[c];
+            }
+            h.dist2[k] = dist2;
+            h.r1[k] = r1;
+            h.r2[k] = r2;
+            h.shift[k] = shift;
+            b.order[rank] = HELD | k as u8;
+            h.len += 1;
         }
-        b.dist2[k] = dist2;
-        b.r1[k] = r1;
-        b.r2[k] = r2;
-        b.shift[k] = shift;
-        b.len += 1;
     }
 }
 
@@ -151,22 +229,13 @@ pub fn reach_scalar(
 /// [`reach_one`], branches replaced by blends, so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn reach_avx512(
-    b: &mut Batch,
-    far: &mut Far,
-    pairs: &[Pair],
-    next: &mut usize,
-    pos: &[V3],
-    radius: &[f64],
-    cell: &Cell,
-    cutoff: f64,
-) {
+unsafe fn reach_avx512(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut usize, ctx: &Reach) {
     use std::arch::x86_64::*;
     // Byte offsets of the keys inside a pair, and the stride.
     const OFF_I: usize = std::mem::offset_of!(Pair, i);
     const OFF_J: usize = std::mem::offset_of!(Pair, j);
     const STRIDE: i32 = std::mem::size_of::<Pair>() as i32;
+    let (pos, radius, cell) = (ctx.pos, ctx.radius, ctx.cell);
     let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let offs = _mm256_mullo_epi32(lane, _mm256_set1_epi32(STRIDE));
     let nb = _mm256_set1_epi32(i32::try_from(pos.len()).expect("body count fits in i32"));
@@ -181,10 +250,10 @@ unsafe fn reach_avx512(
         let ly = cell.gap();
         (sp(ly), sp(0.5 * ly), sp(-0.5 * ly), sp(le.offset), sp(-le.velocity), sp(le.velocity))
     });
-    let vcut = sp(cutoff);
+    let (vcut, vsplit) = (sp(ctx.cutoff), sp(ctx.split));
     let margin = sp(1.0 + 1e-12);
     let zero = _mm512_setzero_pd();
-    while *next + 8 <= pairs.len() && b.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
+    while *next + 8 <= pairs.len() && b.len + b.held.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
         let p0 = *next;
         let base = (pairs.as_ptr() as *const u8).add(p0 * STRIDE as usize);
         let vi = _mm256_i32gather_epi32::<1>(base.add(OFF_I) as *const i32, offs);
@@ -225,21 +294,40 @@ unsafe fn reach_avx512(
         let dist2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
         let reach = _mm512_mul_pd(_mm512_add_pd(_mm512_add_pd(vcut, r1), r2), margin);
         let near = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(dist2, _mm512_mul_pd(reach, reach));
+        // Predicted contact: |d|² < (r₁ + r₂ + split)², as `reach_scalar`.
+        let s = _mm512_add_pd(_mm512_add_pd(r1, r2), vsplit);
+        let con = near & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dist2, _mm512_mul_pd(s, s));
+        let hold = near & !con;
         let ids = _mm256_add_epi32(_mm256_set1_epi32(p0 as i32), lane);
         // Compressed in registers, stored whole (the room for eight is
         // checked above; lanes past the count are overwritten later).
-        let k = b.len;
-        _mm256_storeu_si256(b.pair.as_mut_ptr().add(k) as *mut _, _mm256_maskz_compress_epi32(near, ids));
-        _mm512_storeu_pd(b.d[0].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dx));
-        _mm512_storeu_pd(b.d[1].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dy));
-        _mm512_storeu_pd(b.d[2].as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dz));
-        _mm512_storeu_pd(b.dist2.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, dist2));
-        _mm512_storeu_pd(b.r1.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, r1));
-        _mm512_storeu_pd(b.r2.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, r2));
-        _mm512_storeu_pd(b.shift.as_mut_ptr().add(k), _mm512_maskz_compress_pd(near, shift));
+        let (ka, kh) = (b.len, b.held.len);
+        let h = &mut b.held;
+        _mm256_storeu_si256(b.pair.as_mut_ptr().add(ka) as *mut _, _mm256_maskz_compress_epi32(con, ids));
+        _mm256_storeu_si256(h.pair.as_mut_ptr().add(kh) as *mut _, _mm256_maskz_compress_epi32(hold, ids));
+        for (v, c) in [(dx, 0), (dy, 1), (dz, 2)] {
+            _mm512_storeu_pd(b.d[c].as_mut_ptr().add(ka), _mm512_maskz_compress_pd(con, v));
+            _mm512_storeu_pd(h.d[c].as_mut_ptr().add(kh), _mm512_maskz_compress_pd(hold, v));
+        }
+        _mm512_storeu_pd(b.dist2.as_mut_ptr().add(ka), _mm512_maskz_compress_pd(con, dist2));
+        _mm512_storeu_pd(h.dist2.as_mut_ptr().add(kh), _mm512_maskz_compress_pd(hold, dist2));
+        _mm512_storeu_pd(b.r1.as_mut_ptr().add(ka), _mm512_maskz_compress_pd(con, r1));
+        _mm512_storeu_pd(h.r1.as_mut_ptr().add(kh), _mm512_maskz_compress_pd(hold, r1));
+        _mm512_storeu_pd(b.r2.as_mut_ptr().add(ka), _mm512_maskz_compress_pd(con, r2));
+        _mm512_storeu_pd(h.r2.as_mut_ptr().add(kh), _mm512_maskz_compress_pd(hold, r2));
+        _mm512_storeu_pd(b.shift.as_mut_ptr().add(ka), _mm512_maskz_compress_pd(con, shift));
+        _mm512_storeu_pd(h.shift.as_mut_ptr().add(kh), _mm512_maskz_compress_pd(hold, shift));
+        // Lane of each near pair in pair order: its rank among its kind
+        // (expand of 0, 1, 2, …) past the lanes of that kind so far.
+        let oa = _mm256_add_epi32(_mm256_maskz_expand_epi32(con, lane), _mm256_set1_epi32(ka as i32));
+        let oh =
+            _mm256_add_epi32(_mm256_maskz_expand_epi32(hold, lane), _mm256_set1_epi32((HELD as usize + kh) as i32));
+        let o = _mm256_maskz_compress_epi32(near, _mm256_mask_blend_epi32(con, oh, oa));
+        _mm_storel_epi64(b.order.as_mut_ptr().add(ka + kh) as *mut __m128i, _mm256_cvtepi32_epi8(o));
         _mm256_storeu_si256(far.idx.as_mut_ptr().add(far.len) as *mut _, _mm256_maskz_compress_epi32(!near, ids));
-        let n_near = near.count_ones() as usize;
-        b.len += n_near;
+        let (n_con, n_near) = (con.count_ones() as usize, near.count_ones() as usize);
+        b.len += n_con;
+        b.held.len += n_near - n_con;
         far.len += 8 - n_near;
         *next += 8;
     }
@@ -420,16 +508,25 @@ mod tests {
         (cell, pos, radius, pairs)
     }
 
-    fn run(isa: Isa, cell: &Cell, pos: &[V3], radius: &[f64], pairs: &[Pair]) -> (Vec<[u64; 7]>, Vec<u32>) {
-        let (mut lanes, mut fars) = (vec![], vec![]);
+    /// Lanes in pair order (as the pair stage reads them back), far pairs,
+    /// and the number of lanes predicted in contact.
+    fn run(isa: Isa, ctx: &Reach, pairs: &[Pair]) -> (Vec<[u64; 7]>, Vec<u32>, usize) {
+        let (mut lanes, mut fars, mut con) = (vec![], vec![], 0);
         let mut b = Box::new(Batch::default());
         let mut far = Far::default();
         let mut next = 0;
         while next < pairs.len() {
             b.len = 0;
             far.len = 0;
-            reach(isa, &mut b, &mut far, pairs, &mut next, pos, radius, cell, 1.0);
-            for k in 0..b.len {
+            reach(isa, &mut b, &mut far, pairs, &mut next, ctx);
+            con += b.len;
+            close(&mut b);
+            let mut seen = [false; LANES];
+            for rank in 0..b.len {
+                let k = b.order[rank] as usize;
+                assert!(k < b.len && !seen[k], "order is not a permutation of the lanes");
+                seen[k] = true;
+                assert!(rank == 0 || b.pair[b.order[rank - 1] as usize] < b.pair[k], "not in pair order");
                 let v = [b.pair[k] as f64, b.d[0][k], b.d[1][k], b.d[2][k], b.dist2[k], b.r1[k], b.r2[k]];
                 let mut bits = v.map(f64::to_bits);
                 bits[0] ^= b.shift[k].to_bits().rotate_left(7);
@@ -437,29 +534,45 @@ mod tests {
             }
             fars.extend_from_slice(&far.idx[..far.len]);
         }
-        (lanes, fars)
+        (lanes, fars, con)
     }
 
     #[test]
     fn vector_reach_matches_the_scalar_reach() {
         for le in [false, true] {
             let (cell, pos, radius, pairs) = case(le, 11 + le as u64);
-            let (lanes, fars) = run(Isa::Portable, &cell, &pos, &radius, &pairs);
-            // Some of each: near, far, across the boundaries, image-shifted.
+            let ctx = Reach { pos: &pos, radius: &radius, cell: &cell, cutoff: 1.0, split: 0.3 };
+            let (lanes, fars, con) = run(Isa::Portable, &ctx, &pairs);
+            // Some of each: near (predicted in contact or not), far, across
+            // the boundaries, image-shifted.
             assert!(lanes.len() > 100 && fars.len() > 100, "{} near, {} far", lanes.len(), fars.len());
+            assert!(con > 20 && lanes.len() - con > 20, "{con} of {} near predicted in contact", lanes.len());
             assert_eq!(lanes.len() + fars.len(), pairs.len());
             for isa in Isa::available() {
-                let (l2, f2) = run(*isa, &cell, &pos, &radius, &pairs);
+                let (l2, f2, c2) = run(*isa, &ctx, &pairs);
                 assert_eq!(l2, lanes, "{isa:?}, le = {le}");
                 assert_eq!(f2, fars, "{isa:?}, le = {le}");
+                assert_eq!(c2, con, "{isa:?}, le = {le}");
             }
-            // The lanes agree with the cell's own separation.
+            // The lanes agree with the cell's own separation, come in pair
+            // order, and the predicted contacts come first.
             let (mut b, mut far, mut next) = (Box::new(Batch::default()), Far::default(), 0);
-            reach(Isa::chosen(), &mut b, &mut far, &pairs, &mut next, &pos, &radius, &cell, 1.0);
-            for k in 0..b.len {
+            reach(Isa::chosen(), &mut b, &mut far, &pairs, &mut next, &ctx);
+            let n_con = b.len;
+            close(&mut b);
+            let mut last = None;
+            for rank in 0..b.len {
+                let k = b.order[rank] as usize;
                 let p = &pairs[b.pair[k] as usize];
+                assert!(last < Some(b.pair[k]), "not in pair order");
+                last = Some(b.pair[k]);
                 let (d, shift) = cell.delta_shift(&pos[p.i as usize], &pos[p.j as usize]);
                 assert_eq!([b.d[0][k], b.d[1][k], b.d[2][k], b.shift[k]], [d.x, d.y, d.z, shift]);
+                // Lanes 0..n_con: gap below the split (up to rounding at the edge).
+                let g = b.dist2[k].sqrt() - b.r1[k] - b.r2[k];
+                if (g - 0.3).abs() > 1e-9 {
+                    assert_eq!(k < n_con, g < 0.3, "lane {k}, gap {g}");
+                }
             }
             if le {
                 assert!((0..b.len).any(|k| b.shift[k] != 0.0), "no image-shifted pair tested");
@@ -498,12 +611,17 @@ mod tests {
         for isa in Isa::available() {
             let mut ps = pairs.clone();
             let (mut b, mut far, mut next) = (Box::new(Batch::default()), Far::default(), 0);
+            let ctx = Reach { pos: &pos, radius: &radius, cell: &cell, cutoff: 1.0, split: 0.3 };
             let mut lanes = vec![];
             while next < ps.len() {
                 // Start mid-batch (first ≠ 0) and end on partial groups of eight.
-                b.len = 3;
+                b.len = 0;
                 far.len = 0;
-                reach(Isa::Portable, &mut b, &mut far, &ps, &mut next, &pos, &radius, &cell, 1.0);
+                reach(Isa::Portable, &mut b, &mut far, &ps, &mut next, &ctx);
+                close(&mut b);
+                if b.len < 3 {
+                    continue;
+                }
                 fill(*isa, &mut b, 3, &mut ps, &vel, &spin);
                 lanes.extend((3..b.len).map(|k| all(&b, k)));
             }

@@ -300,7 +300,9 @@ fn pairs_batched(
     ) {
         batch::run(b, law, sc, cutoff);
         let mut scalar_out: PairOut;
-        for k in 0..b.len.min(batch::LANES) {
+        // In pair order (the summation order), each pair read from its lane.
+        for rank in 0..b.len.min(batch::LANES) {
+            let k = b.order[rank] as usize;
             let idx = b.pair[k] as usize;
             let pair = &mut pairs[idx];
             if !b.active[k] {
@@ -330,21 +332,25 @@ fn pairs_batched(
         b.len = 0;
     }
     b.len = 0;
+    b.held.len = 0;
     let isa = batch::Isa::chosen();
+    let ctx = gather::Reach { pos: v.pos, radius: v.radius, cell, cutoff, split: gather::split_of(law.eps) };
     let mut far = gather::Far::default();
     let mut next = 0;
     while next < pairs.len() {
         // The reach test appends the near pairs to the batch.
-        let first = b.len;
         far.len = 0;
-        gather::reach(isa, b, &mut far, pairs, &mut next, v.pos, v.radius, cell, cutoff);
+        gather::reach(isa, b, &mut far, pairs, &mut next, &ctx);
         for &idx in &far.idx[..far.len] {
             reset(&mut pairs[idx as usize]);
         }
-        gather::fill(isa, b, first, pairs, v.vel, v.spin);
         // A batch is run when it cannot take another eight pairs (its size
-        // does not change the bits: every lane is computed alone).
-        if b.len + 8 > batch::LANES || (next == pairs.len() && b.len > 0) {
+        // and the placement of the pairs in it do not change the bits: every
+        // lane is computed alone, results are added in pair order).
+        let n = b.len + b.held.len;
+        if n + 8 > batch::LANES || (next == pairs.len() && n > 0) {
+            gather::close(b);
+            gather::fill(isa, b, 0, pairs, v.vel, v.spin);
             flush(v, cell, pairs, law, sc, cutoff, b, &mut emit);
         }
     }

@@ -36,6 +36,14 @@ pub struct Batch {
     pub len: usize,
     /// Index of each lane's pair in the caller's pair slice.
     pub pair: [u32; LANES],
+    /// Lane of the k-th pair in pair order (a permutation of `0..len` once
+    /// the gather closed the batch, `crate::gather::close`): lanes are placed
+    /// so that groups of eight are homogeneous in asperity contact, results
+    /// are read back in pair order.
+    pub order: [u8; LANES],
+    /// Near pairs the gather holds back until the batch is closed (caller's
+    /// scratch, not read by the kernel).
+    pub held: Held,
     // ---- inputs ----
     /// Separation x₂ − x₁ (a), periodic image included.
     pub d: Lanes3,
@@ -89,6 +97,28 @@ pub struct Batch {
     pub t2: Lanes3,
 }
 
+/// Lanes held back by the gather (`crate::gather::reach`): near pairs
+/// predicted free of asperity contact, which `crate::gather::close` puts after
+/// the predicted contacts. The reach outputs of [`Batch`], same meaning.
+#[derive(Clone)]
+pub struct Held {
+    /// Lanes in use.
+    pub len: usize,
+    pub pair: [u32; LANES],
+    pub d: Lanes3,
+    pub dist2: Lanes,
+    pub r1: Lanes,
+    pub r2: Lanes,
+    pub shift: Lanes,
+}
+
+impl Default for Held {
+    fn default() -> Self {
+        let z = [0.0; LANES];
+        Held { len: 0, pair: [0; LANES], d: [z; 3], dist2: z, r1: z, r2: z, shift: z }
+    }
+}
+
 impl Default for Batch {
     fn default() -> Self {
         let z = [0.0; LANES];
@@ -96,6 +126,8 @@ impl Default for Batch {
         Batch {
             len: 0,
             pair: [0; LANES],
+            order: [0; LANES],
+            held: Held::default(),
             d: z3,
             dist2: z,
             r1: z,
