@@ -110,7 +110,7 @@ pub fn set_contact_split(on: bool) {
 pub const CONTACT_SPLIT: f64 = 1.5;
 
 /// Marks an entry of [`Batch::order`] that points into [`Batch::held`] until
-/// [`close`] (lanes are < 64).
+/// [`close`] (lanes are < 128, so a lane or a held index fits the other 7 bits).
 const HELD: u8 = 128;
 
 /// Runs the reach test on `pairs[*next..]`, in order. Near pairs get the next

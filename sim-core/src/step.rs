@@ -84,7 +84,7 @@ pub struct PairScratch {
     incid_pairs: Option<usize>,
     /// The lanes of the batched kernel (serial path).
     batch: Box<Batch>,
-    /// One batch per chunk of the threaded path (kept: a fresh 26 kB batch
+    /// One batch per chunk of the threaded path (kept: a fresh 60 kB batch
     /// per task would cost a memset per chunk and step).
     batches: Vec<Batch>,
 }

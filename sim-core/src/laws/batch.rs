@@ -23,8 +23,14 @@
 use super::{normal::FILM_FLOOR_REL, LawParams, NormalScheme, StepConsts};
 use std::ops::{Add, Div, Mul, Sub};
 
-/// Pairs per batch: 64 lanes × ~50 arrays of f64 ≈ 26 kB, within L1.
-pub const LANES: usize = 64;
+/// Pairs per batch: 128 lanes × ~58 arrays of f64 ≈ 60 kB. Measured against
+/// 64 and 32 lanes in the same process (the gather's lane cap switched
+/// between rounds, LE cell, N = 1000 and 5000): 128 is 1.5–5 % faster than 64,
+/// 32 is 5–8 % slower; fewer partial groups of eight and batch ends weigh more
+/// than the batch spilling out of L1. At most 128: [`Batch::order`] keeps a
+/// lane in 7 bits.
+pub const LANES: usize = 128;
+const _: () = assert!(LANES <= 128 && LANES % 8 == 0);
 
 type Lanes = [f64; LANES];
 type Lanes3 = [[f64; LANES]; 3];
