@@ -195,32 +195,20 @@ pub fn reach_scalar(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut usi
         }
         let rank = b.len + b.held.len;
         let s = r1 + r2 + ctx.split;
-        if dist2 < s * s {
-            let k = b.len;
-            b.pair[k] = idx as u32;
-            for c in 0..3 {
-                b.d[c][k] = d[c];
-            }
-            b.dist2[k] = dist2;
-            b.r1[k] = r1;
-            b.r2[k] = r2;
-            b.shift[k] = shift;
-            b.order[rank] = k as u8;
-            b.len += 1;
-        } else {
-            let h = &mut b.held;
-            let k = h.len;
-            h.pair[k] = idx as u32;
-            for c in 0..3 {
-                h.d[c][k] = d[c];
-            }
-            h.dist2[k] = dist2;
-            h.r1[k] = r1;
-            h.r2[k] = r2;
-            h.shift[k] = shift;
-            b.order[rank] = HELD | k as u8;
-            h.len += 1;
+        // The reach outputs go to lane `len` of `b` or of `b.held` (same field names).
+        macro_rules! put {
+            ($t:expr) => {{
+                let k = $t.len;
+                $t.pair[k] = idx as u32;
+                for c in 0..3 {
+                    $t.d[c][k] = d[c];
+                }
+                ($t.dist2[k], $t.r1[k], $t.r2[k], $t.shift[k]) = (dist2, r1, r2, shift);
+                $t.len += 1;
+                k as u8
+            }};
         }
+        b.order[rank] = if dist2 < s * s { put!(b) } else { HELD | put!(b.held) };
     }
 }
 
