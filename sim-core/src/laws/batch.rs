@@ -682,7 +682,7 @@ impl Isa {
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 v.push(Isa::Avx2);
-                // VL: the reach test's 256-bit compress-stores (`crate::reach`).
+                // VL: the reach test's 256-bit compress-stores (`crate::gather::reach`).
                 if std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512dq")
                     && std::arch::is_x86_feature_detected!("avx512vl")
