@@ -1085,9 +1085,11 @@ mod tests {
         (b.u[0], b.udot[0]) = (0.005, 0.0);
         b.fs[0][0] = 1.0;
         b.n_prev[1][0] = 1.0;
-        // Spin about the normal: twist = dt · 2 = 2e-3 ≥ 1e-3.
-        b.w1[1][0] = 1.0;
-        b.w2[1][0] = 1.0;
+        // Spin about the normal: twist = (dt/2) n·(ω₁ + ω₂) = 2e-3, clear of
+        // the 1e-3 edge (with ω = 1 it sat exactly on it, n being 1 only up
+        // to rounding).
+        b.w1[1][0] = 2.0;
+        b.w2[1][0] = 2.0;
         run(&mut b, &p, &sc, 1.0);
         assert!(b.active[0] && b.contact[0] && b.scalar[0]);
         b.w1[1][0] = 0.1;
