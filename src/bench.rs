@@ -73,6 +73,17 @@ pub enum BenchBoundary {
     LeesEdwards,
 }
 
+impl BenchBoundary {
+    /// The simulation's boundary (`None`: the default, plates) and the name
+    /// written to the JSON (as on the command line).
+    fn kind_and_name(self) -> (Option<BoundaryKind>, &'static str) {
+        match self {
+            BenchBoundary::Plates => (None, "plates"),
+            BenchBoundary::LeesEdwards => (Some(BoundaryKind::LeesEdwards), "lees_edwards"),
+        }
+    }
+}
+
 /// One measured configuration.
 #[derive(Debug, serde::Serialize)]
 pub struct BenchRow {
@@ -105,10 +116,7 @@ pub struct BenchRow {
 /// The reference system of `n` spheres, prepared and warmed up.
 fn prepared(n: usize, threads: usize, phi: f64, stokes: f64, boundary: BenchBoundary) -> Result<Simulation> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
-    let boundary = match boundary {
-        BenchBoundary::Plates => None,
-        BenchBoundary::LeesEdwards => Some(BoundaryKind::LeesEdwards),
-    };
+    let boundary = boundary.kind_and_name().0;
     let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, boundary, ..Params::default() };
     let mut sim = Simulation::new(p)?;
     while sim.progress().phase == Phase::Preparing {
@@ -189,11 +197,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
         ns_per_particle_step: ns,
         rounds_ns,
-        boundary: match a.boundary {
-            BenchBoundary::Plates => "plates",
-            BenchBoundary::LeesEdwards => "lees_edwards",
-        }
-        .into(),
+        boundary: a.boundary.kind_and_name().1.into(),
         cost_ratio: 1.0,
         stages,
     })
