@@ -49,6 +49,10 @@ pub struct BenchArgs {
     /// against predicted asperity contacts first (`gather::CONTACT_SPLIT`).
     #[arg(long, default_value_t = 0)]
     pub ab_split: usize,
+    /// As `--ab-gather`, for the history write-back: scalar stores against
+    /// the AVX-512 transpose (`scatter::histories`).
+    #[arg(long, default_value_t = 0)]
+    pub ab_scatter: usize,
     /// Boundary of the reference systems: `plates` (rough walls) or
     /// `lees_edwards` (cubic periodic cell, the Yade comparison's case).
     #[arg(long, value_enum, default_value_t = BenchBoundary::Plates)]
@@ -210,6 +214,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_split > 0 {
         return ab(&a, a.ab_split, ["pair order", "contacts first"], sim_core::gather::set_contact_split);
+    }
+    if a.ab_scatter > 0 {
+        return ab(&a, a.ab_scatter, ["scalar write-back", "vector write-back"], sim_core::scatter::set_vector_scatter);
     }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {

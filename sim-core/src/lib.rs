@@ -18,6 +18,7 @@ pub mod outcome;
 pub mod params;
 pub mod prepare;
 pub mod rng;
+pub mod scatter;
 pub mod sim;
 pub mod state;
 pub mod stats;

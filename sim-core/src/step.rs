@@ -299,6 +299,9 @@ fn pairs_batched(
         emit: &mut impl Emit,
     ) {
         batch::run(b, law, sc, cutoff);
+        // New histories of the kernel's lanes (not of the lanes reset or
+        // recomputed below).
+        crate::scatter::histories(batch::Isa::chosen(), b, pairs);
         let mut scalar_out: PairOut;
         // In pair order (the summation order), each pair read from its lane.
         for rank in 0..b.len.min(batch::LANES) {
@@ -318,12 +321,6 @@ fn pairs_batched(
                     None => continue,
                 }
             } else {
-                let h = &mut pair.hist;
-                h.u = b.u_new[k];
-                h.udot = b.udot_new[k];
-                h.fs_contact = lane3(&b.f_ct, k);
-                h.n_prev = lane3(&b.n, k);
-                h.initialised = true;
                 Out::Lane(b, k)
             };
             // One call site, so that `emit` is inlined here.

@@ -123,8 +123,11 @@ impl LawParams {
     }
 }
 
-/// Per-pair history, plain data.
+/// Per-pair history, plain data. `repr(C)`: the first eight f64 (u, u̇,
+/// the spring, the previous normal) are contiguous, so that the pair stage
+/// writes them back with one 64-byte store per pair (`crate::scatter`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct PairHistory {
     /// Film gap u of the implicit normal law (a), > 0 once initialised.
     pub u: f64,
