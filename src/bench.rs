@@ -133,7 +133,7 @@ fn prepared(n: usize, threads: usize, phi: f64, stokes: f64, boundary: BenchBoun
     Ok(sim)
 }
 
-/// `--ab-gather` / `--ab-split`: two variants of the pair stage (same bits)
+/// `--ab-gather` / `--ab-split` / `--ab-scatter`: two variants of the pair stage (same bits)
 /// alternating on one system, `set(false)` then `set(true)` in each round.
 fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
     println!(
