@@ -60,11 +60,27 @@ pub struct BenchArgs {
     /// Timed windows of `--steps` steps per system (the fastest is reported).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub rounds: u32,
+    /// Strain sheared after the preparation and before the first timed
+    /// round (not timed): 0 times the start of shear, a strain of order one
+    /// the steady state a campaign spends its time in. At least 200 steps
+    /// are always run.
+    #[arg(long, default_value_t = 0.0, value_parser = warm_strain)]
+    pub warm_strain: f64,
     /// Shell command run after every round but the last (environment:
     /// `SWEEP_BENCH_N`, `SWEEP_BENCH_ROUND` from 0), not timed; a non-zero
     /// exit stops the bench with an error.
     #[arg(long)]
     pub between: Option<String>,
+}
+
+/// `--warm-strain`: a finite strain in [0, 100].
+fn warm_strain(s: &str) -> Result<f64, String> {
+    let x: f64 = s.parse().map_err(|e| format!("`{s}` is not a number: {e}"))?;
+    if (0.0..=100.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("{x} is outside the allowed range [0, 100] (strain)"))
+    }
 }
 
 /// `--boundary` of `sweep bench`.
@@ -109,6 +125,10 @@ pub struct BenchRow {
     pub ns_per_particle_step: f64,
     /// Nanoseconds per particle-step of every round, in order.
     pub rounds_ns: Vec<f64>,
+    /// Asperity contacts per mobile sphere at the last sample of every round
+    /// (NaN if the round took none): the cost of a step depends on it, so a
+    /// comparison of codes should see the same microstructure.
+    pub rounds_z: Vec<f64>,
     /// `plates` or `lees_edwards`.
     pub boundary: String,
     /// Cost per particle-step relative to the first row of the same thread count.
@@ -117,18 +137,48 @@ pub struct BenchRow {
     pub stages: Vec<(String, f64)>,
 }
 
-/// The reference system of `n` spheres, prepared and warmed up.
-fn prepared(n: usize, threads: usize, phi: f64, stokes: f64, boundary: BenchBoundary) -> Result<Simulation> {
+/// The reference system of `n` spheres, prepared and warmed up: at least 200
+/// steps, and at least `warm_strain` of shear.
+fn prepared(
+    n: usize,
+    threads: usize,
+    phi: f64,
+    stokes: f64,
+    boundary: BenchBoundary,
+    warm_strain: f64,
+) -> Result<Simulation> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
     let boundary = boundary.kind_and_name().0;
-    let p = Params { n, lx: l, lz: l, phi: Some(phi), stokes, threads, max_strain: 1e5, boundary, ..Params::default() };
+    // Budgets that never end the run: it only shears.
+    let p = Params {
+        n,
+        lx: l,
+        lz: l,
+        phi: Some(phi),
+        stokes,
+        threads,
+        max_strain: 1e5,
+        min_average_strain: 1e4,
+        boundary,
+        ..Params::default()
+    };
     let mut sim = Simulation::new(p)?;
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
     }
-    sim.advance(200); // warm-up
+    let warm = ((warm_strain / sim.dt()).ceil() as u64).max(200);
+    let mut done = 0;
+    while done < warm {
+        // In chunks, so that a run that ends early stops the loop.
+        let k = (warm - done).min(5000);
+        sim.advance(k);
+        done += k;
+        if sim.result().is_some() {
+            break;
+        }
+    }
     if let Some(r) = sim.result() {
-        anyhow::bail!("N = {n}: the reference system ended during preparation: {}", r.reason);
+        anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
     }
     Ok(sim)
 }
@@ -145,7 +195,7 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
     );
     for &n in &a.n {
         eprintln!("preparing N = {n} …");
-        let mut sim = prepared(n, 1, a.phi, a.stokes, a.boundary)?;
+        let mut sim = prepared(n, 1, a.phi, a.stokes, a.boundary, a.warm_strain)?;
         let mut best = [f64::INFINITY; 2];
         for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
@@ -165,14 +215,17 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
 /// Prepares one system and times `a.rounds` windows of `a.steps` steps,
 /// running `a.between` after every round but the last.
 pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
-    let mut sim = prepared(n, threads, a.phi, a.stokes, a.boundary)?;
+    let mut sim = prepared(n, threads, a.phi, a.stokes, a.boundary, a.warm_strain)?;
     let before = sim.timings();
     let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
+    let mut rounds_z = Vec::with_capacity(a.rounds as usize);
     for r in 0..a.rounds {
+        let seen = sim.samples().len();
         let t0 = Instant::now();
         sim.advance(a.steps);
         let el = t0.elapsed().as_secs_f64();
         rounds_ns.push(el * 1e9 / (n as f64 * a.steps as f64));
+        rounds_z.push(sim.samples()[seen..].last().map_or(f64::NAN, |s| s.z));
         if let (Some(cmd), true) = (&a.between, r + 1 < a.rounds) {
             let st = std::process::Command::new("sh")
                 .arg("-c")
@@ -201,6 +254,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
         ns_per_particle_step: ns,
         rounds_ns,
+        rounds_z,
         boundary: a.boundary.kind_and_name().1.into(),
         cost_ratio: 1.0,
         stages,

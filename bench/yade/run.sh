@@ -15,6 +15,11 @@
 #   YADE_AVERAGE [2.0]      strain averaged in Yade (0: throughput only)
 #   OURS_MAX_STRAIN [15]    strain budget of sweep's steady-state run
 #   SKIP_STEADY [0]         1: throughput only
+#   WARM_STRAIN [0]         strain both codes shear (untimed) before the first
+#                           timed round: 0 times the start of shear; ~0.5 the
+#                           sheared microstructure a campaign spends its time
+#                           in (contacts per particle of each round are in the
+#                           JSON; Yade takes ~25 min per 0.5 strain at N = 5000)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -30,6 +35,7 @@ OURS_MAX_STRAIN="${OURS_MAX_STRAIN:-15}"
 # Yade's, exact phi) or plates (rough walls, bulk phi differs from nominal).
 OURS_BOUNDARY="${OURS_BOUNDARY:-lees_edwards}"
 SKIP_STEADY="${SKIP_STEADY:-0}"
+WARM_STRAIN="${WARM_STRAIN:-0}"
 export OMP_NUM_THREADS=1
 
 if ! command -v yade >/dev/null 2>&1; then
@@ -55,7 +61,7 @@ rev="$(cd "$root" && git rev-parse --short HEAD 2>/dev/null || echo unknown)$(cd
 first=""
 for n in $SIZES; do
 	first="${first:-$n}"
-	bargs=(bench --n "$n" --steps "$STEPS" --rounds "$ROUNDS" --boundary lees_edwards --json)
+	bargs=(bench --n "$n" --steps "$STEPS" --rounds "$ROUNDS" --boundary lees_edwards --warm-strain "$WARM_STRAIN" --json)
 	echo "== sweep bench N=$n, 2 threads" >&2
 	l0="$(load)"
 	"$bin" "${bargs[@]}" --threads 2 > "$out/ours_${n}_t2.json"
@@ -70,7 +76,8 @@ for n in $SIZES; do
 	rm -rf "$hs"
 	mkdir -p "$hs"
 	l0="$(load)"
-	yade_run --n "$n" --dt "$dt" --warm-steps 500 --timed-steps "$STEPS" --rounds "$ROUNDS" --handshake "$hs" \
+	warm="$(python3 -c "import math,sys; print(max(500, math.ceil(float(sys.argv[1]) / float(sys.argv[2]))))" "$WARM_STRAIN" "$dt")"
+	yade_run --n "$n" --dt "$dt" --warm-steps "$warm" --timed-steps "$STEPS" --rounds "$ROUNDS" --handshake "$hs" \
 		--transient "$YADE_TRANSIENT" --average "$avg" --out "$out/yade_${n}.json" > "$out/yade_${n}.log" &
 	ypid=$!
 	while [ ! -e "$hs/ready" ]; do
@@ -117,6 +124,10 @@ for n in sizes:
         row["paired_round_ratios_vs_yade_cpu"] = pr
         row["paired_round_ratio_median"] = sorted(pr)[len(pr) // 2]
         row["paired_round_ratio_min"] = min(pr)
+        # Contacts per particle at the end of each round (sweep, Yade): the
+        # cost per step depends on the microstructure, which evolves over rounds.
+        zy = [r.get("asperity_contacts_per_particle") for r in y.get("rounds", [])]
+        row["paired_round_z"] = [list(p) for p in zip(o1[0].get("rounds_z", []), zy)]
     if o1 and o2:
         row["threads_2_vs_1"] = o1[0]["ns_per_particle_step"] / o2[0]["ns_per_particle_step"]
     res["sizes"][n] = row

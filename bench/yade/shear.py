@@ -205,6 +205,9 @@ for r in range(max(1, args.rounds)):
 	c0, w0 = time.process_time(), time.time()
 	run_chunks(args.timed_steps)
 	rounds.append({"cpu_s": time.process_time() - c0, "wall_s": time.time() - w0})
+	# Microstructure at the end of the round (outside the timed window): a
+	# code's cost per step depends on how many pairs are in asperity contact.
+	rounds[-1]["asperity_contacts_per_particle"] = 2.0 * len([i for i in O.interactions if i.isReal and i.phys.contact]) / args.n
 	touch("done_%d" % r)
 best = min(rounds, key=lambda x: x["cpu_s"])
 cpu, wall = best["cpu_s"], best["wall_s"]
