@@ -125,6 +125,10 @@ pub struct BenchRow {
     pub ns_per_particle_step: f64,
     /// Nanoseconds per particle-step of every round, in order.
     pub rounds_ns: Vec<f64>,
+    /// Wall seconds of the preparation, warm-up excluded (deterministic work,
+    /// the same for a given N, so its time tells how fast the machine ran for
+    /// this code; the Yade script records its own `prepare_wall_s`).
+    pub prepare_wall_s: f64,
     /// Asperity contacts per mobile sphere at the last sample of every round
     /// (NaN if the round took none): the cost of a step depends on it, so a
     /// comparison of codes should see the same microstructure.
@@ -137,8 +141,9 @@ pub struct BenchRow {
     pub stages: Vec<(String, f64)>,
 }
 
-/// The reference system of `n` spheres, prepared and warmed up: at least 200
-/// steps, and at least `warm_strain` of shear.
+/// The reference system of `n` spheres, prepared and warmed up (at least 200
+/// steps, and at least `warm_strain` of shear), and the wall seconds of the
+/// preparation alone.
 fn prepared(
     n: usize,
     threads: usize,
@@ -146,7 +151,7 @@ fn prepared(
     stokes: f64,
     boundary: BenchBoundary,
     warm_strain: f64,
-) -> Result<Simulation> {
+) -> Result<(Simulation, f64)> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
     let boundary = boundary.kind_and_name().0;
     // Budgets that never end the run: it only shears.
@@ -162,10 +167,12 @@ fn prepared(
         boundary,
         ..Params::default()
     };
+    let t0 = Instant::now();
     let mut sim = Simulation::new(p)?;
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
     }
+    let prepare_s = t0.elapsed().as_secs_f64();
     let warm = ((warm_strain / sim.dt()).ceil() as u64).max(200);
     let mut done = 0;
     while done < warm {
@@ -180,7 +187,7 @@ fn prepared(
     if let Some(r) = sim.result() {
         anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
     }
-    Ok(sim)
+    Ok((sim, prepare_s))
 }
 
 /// `--ab-gather` / `--ab-split` / `--ab-scatter`: two variants of the pair stage (same bits)
@@ -195,7 +202,7 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
     );
     for &n in &a.n {
         eprintln!("preparing N = {n} …");
-        let mut sim = prepared(n, 1, a.phi, a.stokes, a.boundary, a.warm_strain)?;
+        let (mut sim, _) = prepared(n, 1, a.phi, a.stokes, a.boundary, a.warm_strain)?;
         let mut best = [f64::INFINITY; 2];
         for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
@@ -215,7 +222,7 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
 /// Prepares one system and times `a.rounds` windows of `a.steps` steps,
 /// running `a.between` after every round but the last.
 pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
-    let mut sim = prepared(n, threads, a.phi, a.stokes, a.boundary, a.warm_strain)?;
+    let (mut sim, prepare_wall_s) = prepared(n, threads, a.phi, a.stokes, a.boundary, a.warm_strain)?;
     let before = sim.timings();
     let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
     let mut rounds_z = Vec::with_capacity(a.rounds as usize);
@@ -254,6 +261,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
         ns_per_particle_step: ns,
         rounds_ns,
+        prepare_wall_s,
         rounds_z,
         boundary: a.boundary.kind_and_name().1.into(),
         cost_ratio: 1.0,
@@ -317,4 +325,20 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         }
     }
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::warm_strain;
+
+    #[test]
+    fn warm_strain_takes_a_strain_in_range_and_names_the_range_otherwise() {
+        assert_eq!(warm_strain("0.5"), Ok(0.5));
+        assert_eq!(warm_strain("0"), Ok(0.0));
+        for bad in ["-0.1", "101", "NaN", "inf"] {
+            let e = warm_strain(bad).unwrap_err();
+            assert!(e.contains("[0, 100]"), "{bad}: {e}");
+        }
+        assert!(warm_strain("half").unwrap_err().contains("not a number"));
+    }
 }
