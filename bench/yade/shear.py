@@ -208,6 +208,9 @@ for r in range(max(1, args.rounds)):
 	# Microstructure at the end of the round (outside the timed window): a
 	# code's cost per step depends on how many pairs are in asperity contact.
 	rounds[-1]["asperity_contacts_per_particle"] = 2.0 * len([i for i in O.interactions if i.isReal and i.phys.contact]) / args.n
+	# Yade's loop also walks the potential (not real) interactions the collider keeps.
+	rounds[-1]["interactions_real"] = len([i for i in O.interactions if i.isReal])
+	rounds[-1]["interactions_all"] = len(O.interactions)
 	touch("done_%d" % r)
 best = min(rounds, key=lambda x: x["cpu_s"])
 cpu, wall = best["cpu_s"], best["wall_s"]
