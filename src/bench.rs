@@ -173,17 +173,8 @@ fn prepared(
         sim.advance(500);
     }
     let prepare_s = t0.elapsed().as_secs_f64();
-    let warm = ((warm_strain / sim.dt()).ceil() as u64).max(200);
-    let mut done = 0;
-    while done < warm {
-        // In chunks, so that a run that ends early stops the loop.
-        let k = (warm - done).min(5000);
-        sim.advance(k);
-        done += k;
-        if sim.result().is_some() {
-            break;
-        }
-    }
+    // `advance` stops by itself if the run ends.
+    sim.advance(((warm_strain / sim.dt()).ceil() as u64).max(200));
     if let Some(r) = sim.result() {
         anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
     }
