@@ -53,6 +53,15 @@ pub struct BenchArgs {
     /// the AVX-512 transpose (`scatter::histories`).
     #[arg(long, default_value_t = 0)]
     pub ab_scatter: usize,
+    /// As `--ab-gather`, for the neighbour list's skin criterion: lab-frame
+    /// displacements against displacements relative to the mean shear
+    /// (`neighbours::Skin::needs_rebuild`; the same pairs are within the
+    /// cutoff either way, only the rebuilds differ).
+    #[arg(long, default_value_t = 0)]
+    pub ab_skin: usize,
+    /// Verlet skin of the neighbour list (a), as the job key `skin`.
+    #[arg(long, default_value_t = Params::default().skin)]
+    pub skin: f64,
     /// Boundary of the reference systems: `plates` (rough walls) or
     /// `lees_edwards` (cubic periodic cell, the Yade comparison's case).
     #[arg(long, value_enum, default_value_t = BenchBoundary::Plates)]
@@ -139,28 +148,24 @@ pub struct BenchRow {
     pub cost_ratio: f64,
     /// Seconds per stage over the timed steps of all rounds.
     pub stages: Vec<(String, f64)>,
+    /// Neighbour-list builds during the timed steps of all rounds.
+    pub rebuilds: u64,
 }
 
 /// The reference system of `n` spheres, prepared and warmed up (at least 200
 /// steps, and at least `warm_strain` of shear), and the wall seconds of the
 /// preparation alone.
-fn prepared(
-    n: usize,
-    threads: usize,
-    phi: f64,
-    stokes: f64,
-    boundary: BenchBoundary,
-    warm_strain: f64,
-) -> Result<(Simulation, f64)> {
+fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
-    let boundary = boundary.kind_and_name().0;
+    let boundary = a.boundary.kind_and_name().0;
     // Budgets that never end the run: it only shears.
     let p = Params {
         n,
         lx: l,
         lz: l,
-        phi: Some(phi),
-        stokes,
+        phi: Some(a.phi),
+        stokes: a.stokes,
+        skin: a.skin,
         threads,
         max_strain: 1e5,
         min_average_strain: 1e4,
@@ -174,14 +179,14 @@ fn prepared(
     }
     let prepare_s = t0.elapsed().as_secs_f64();
     // `advance` stops by itself if the run ends.
-    sim.advance(((warm_strain / sim.dt()).ceil() as u64).max(200));
+    sim.advance(((a.warm_strain / sim.dt()).ceil() as u64).max(200));
     if let Some(r) = sim.result() {
         anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
     }
     Ok((sim, prepare_s))
 }
 
-/// `--ab-gather` / `--ab-split` / `--ab-scatter`: two variants of the pair stage (same bits)
+/// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin`: two variants of the step
 /// alternating on one system, `set(false)` then `set(true)` in each round.
 fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
     println!(
@@ -193,7 +198,7 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
     );
     for &n in &a.n {
         eprintln!("preparing N = {n} …");
-        let (mut sim, _) = prepared(n, 1, a.phi, a.stokes, a.boundary, a.warm_strain)?;
+        let (mut sim, _) = prepared(n, 1, a)?;
         let mut best = [f64::INFINITY; 2];
         for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
@@ -213,8 +218,9 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
 /// Prepares one system and times `a.rounds` windows of `a.steps` steps,
 /// running `a.between` after every round but the last.
 pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
-    let (mut sim, prepare_wall_s) = prepared(n, threads, a.phi, a.stokes, a.boundary, a.warm_strain)?;
+    let (mut sim, prepare_wall_s) = prepared(n, threads, a)?;
     let before = sim.timings();
+    let builds0 = sim.neighbour_builds();
     let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
     let mut rounds_z = Vec::with_capacity(a.rounds as usize);
     for r in 0..a.rounds {
@@ -257,6 +263,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         boundary: a.boundary.kind_and_name().1.into(),
         cost_ratio: 1.0,
         stages,
+        rebuilds: sim.neighbour_builds() - builds0,
     })
 }
 
@@ -267,6 +274,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_split > 0 {
         return ab(&a, a.ab_split, ["pair order", "contacts first"], sim_core::gather::set_contact_split);
+    }
+    if a.ab_skin > 0 {
+        return ab(&a, a.ab_skin, ["lab-frame skin", "sheared-frame skin"], sim_core::neighbours::set_affine_skin);
     }
     if a.ab_scatter > 0 {
         return ab(&a, a.ab_scatter, ["scalar write-back", "vector write-back"], sim_core::scatter::set_vector_scatter);

@@ -32,7 +32,7 @@ pub use sim::{Simulation, StageTimings};
 /// for the same parameters (laws, integration, measurement, statistics): the
 /// campaign store keys results on it, and the golden tests in
 /// `sim-core/tests/golden.rs` fail until it is bumped.
-pub const MODEL_VERSION: &str = "3";
+pub const MODEL_VERSION: &str = "4";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

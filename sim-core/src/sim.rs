@@ -30,7 +30,9 @@ use std::time::Instant;
 pub const Z_ELASTIC: f64 = 8.0;
 
 /// Spatial sorting of the mobile spheres happens at every this many neighbour
-/// rebuilds (rebuilds come every few hundred steps; sorting costs O(N log N)).
+/// rebuilds (in steady shear a rebuild comes every ~0.03 strain, a few
+/// thousand steps, so the order is renewed every ~0.3 strain; sorting costs
+/// O(N log N)).
 pub const SORT_EVERY_BUILDS: u64 = 10;
 
 /// Side of the cubes of the spatial sort, in units of a.

@@ -259,7 +259,7 @@ impl Cell {
 
 /// Minimum image of a separation `d` with |d| < 2L along a period L.
 #[inline]
-fn min_image(d: f64, l: f64) -> f64 {
+pub(crate) fn min_image(d: f64, l: f64) -> f64 {
     let h = 0.5 * l;
     if d > h {
         d - l
