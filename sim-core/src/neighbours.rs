@@ -200,7 +200,9 @@ impl Skin {
     /// Δd = w_j − w_i + g d_y x̂, and |d_y| ≤ 2 r_max + cutoff when the pair is
     /// within the cutoff now. So no unlisted pair can be within the cutoff while
     ///
-    ///   2 max_b |w_b| + |g| (2 r_max + cutoff) + |L_y − L_y,build| < skin.
+    ///   2 max_b |w_b| + |g| (2 r_max + cutoff) + |L_y − L_y,build| < skin
+    ///
+    /// (the last term only in a Lees–Edwards cell).
     ///
     /// g is the strain since the build: Δ`travelled` / L_y in a Lees–Edwards
     /// cell, the plates' relative displacement over their distance with plates
@@ -305,7 +307,8 @@ impl Skin {
                 (g, x0, c, span) = ((dt - db) / h, db, p.pos[ib].y, 2.0 * h);
             }
         }
-        let extra = g.abs() * within + (cell.gap() - self.ly_at_build).abs();
+        // No L_y term: without periodic images in y the plates' motion is in w.
+        let extra = g.abs() * within;
         // The second test keeps |Δx| < 2 L_x below (bodies lie within 2h of the bottom plate).
         if !(extra < skin && g.abs() * span < 0.5 * lx) {
             return true;

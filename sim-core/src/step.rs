@@ -175,7 +175,7 @@ fn one_pair(v: View, cell: &Cell, pair: &mut Pair, law: &LawParams, sc: &StepCon
     if !pair.shape.is_set() {
         pair.shape = PairShape::new(r1, r2);
     }
-    let geom = PairGeom { n: d / dist, gap, r1, r2 };
+    let geom = PairGeom { n: laws::unit_normal(d, dist), gap, r1, r2 };
     let mut kin = PairKin { v1: v.vel[i], v2: v.vel[j], w1: v.spin[i], w2: v.spin[j] };
     if dv != 0.0 {
         kin.v2.x += dv;

@@ -793,7 +793,9 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let (r1, r2) = (V::load(&b.r1[k..]), V::load(&b.r2[k..]));
     let g = dist - r1 - r2;
     let active = V::not(g.gt(c(cutoff)));
-    let n = [d[0] / dist, d[1] / dist, d[2] / dist];
+    // n = d (1/|d|), as `super::unit_normal`.
+    let inv_dist = c(1.0) / dist;
+    let n = [d[0] * inv_dist, d[1] * inv_dist, d[2] * inv_dist];
 
     // Pair parameters.
     let a = V::load(&b.a[k..]);
@@ -1043,7 +1045,7 @@ mod tests {
                     continue;
                 }
                 assert!(!b.scalar[k], "lane {k} of round {round} needs the scalar law");
-                let geom = PairGeom { n: d / dist, gap, r1: *r1, r2: *r2 };
+                let geom = PairGeom { n: crate::laws::unit_normal(*d, dist), gap, r1: *r1, r2: *r2 };
                 let mut h = h0.clone();
                 let f = interact_with(&geom, kin, &mut h, &p, &sc, shape);
                 let bits = |v: V3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];

@@ -57,6 +57,14 @@ pub struct PairGeom {
     pub r2: f64,
 }
 
+/// The unit normal n = d (1/|d|) of a separation d with |d| = `dist`: one
+/// division and three products (since model version 4; three divisions
+/// before), the same expression in the scalar and the batched laws.
+#[inline(always)]
+pub fn unit_normal(d: V3, dist: f64) -> V3 {
+    d * (1.0 / dist)
+}
+
 /// Kinematics of a pair: translational and angular velocities. `v2 − v1` is
 /// the relative velocity of 2 with respect to 1, periodic image shift included.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -22,7 +22,7 @@ pub(super) fn params(e: f64) -> LawParams {
 fn geom(x1: V3, x2: V3, r1: f64, r2: f64) -> PairGeom {
     let d = x2 - x1;
     let dist = d.norm();
-    PairGeom { n: d / dist, gap: dist - r1 - r2, r1, r2 }
+    PairGeom { n: unit_normal(d, dist), gap: dist - r1 - r2, r1, r2 }
 }
 
 fn at_rest() -> PairKin {
