@@ -200,16 +200,27 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
         eprintln!("preparing N = {n} …");
         let (mut sim, _) = prepared(n, 1, a)?;
         let mut best = [f64::INFINITY; 2];
+        let mut builds = [0; 2];
         for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
                 set(on);
+                let b0 = sim.neighbour_builds();
                 let t0 = Instant::now();
                 sim.advance(a.steps);
                 best[k] = best[k].min(t0.elapsed().as_secs_f64() * 1e9 / (n as f64 * a.steps as f64));
+                builds[k] += sim.neighbour_builds() - b0;
             }
         }
         set(true);
-        println!("{:>7} {:>22.1} {:>22.1} {:>8.3}", n, best[0], best[1], best[0] / best[1]);
+        println!(
+            "{:>7} {:>22.1} {:>22.1} {:>8.3}   neighbour rebuilds {} / {}",
+            n,
+            best[0],
+            best[1],
+            best[0] / best[1],
+            builds[0],
+            builds[1]
+        );
     }
     println!("fastest of {rounds} rounds of {} steps each, alternating on the same system.", a.steps);
     Ok(0)

@@ -259,6 +259,8 @@ impl Skin {
 
     /// The bound relative to the mean shear in a Lees–Edwards cell of
     /// unchanged L_x (see [`Skin::needs_rebuild`]).
+    // `!(x <= lim)`: a NaN displacement asks for a rebuild.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn sheared_le(&self, p: &Particles, cell: &Cell, le: &LeShift, travelled0: f64, skin: f64, within: f64) -> bool {
         let (lx, lz, ly) = (cell.lx, cell.lz, cell.gap());
         let moved = le.travelled - travelled0;
@@ -292,6 +294,8 @@ impl Skin {
 
     /// The bound relative to the mean shear between plates (see
     /// [`Skin::needs_rebuild`]); g = 0 when the plates are not known.
+    // `!(x <= lim)`: a NaN displacement asks for a rebuild.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn sheared_plates(&self, p: &Particles, cell: &Cell, skin: f64, within: f64) -> bool {
         let (lx, lz) = (cell.lx, cell.lz);
         let (mut g, mut x0, mut c, mut span) = (0.0, 0.0, 0.0, 0.0);
