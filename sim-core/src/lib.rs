@@ -32,6 +32,10 @@ pub use sim::{Simulation, StageTimings};
 /// for the same parameters (laws, integration, measurement, statistics): the
 /// campaign store keys results on it, and the golden tests in
 /// `sim-core/tests/golden.rs` fail until it is bumped.
+///
+/// 4: the neighbour list's skin bound relative to the mean shear (rebuilds and
+/// the spatial sort at other steps) and the unit normal as d·(1/|d|); rounding
+/// only (golden numbers within 10⁻¹¹), bumped for the checkpoint layout.
 pub const MODEL_VERSION: &str = "4";
 
 /// Errors of the simulation library.

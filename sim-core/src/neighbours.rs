@@ -259,8 +259,6 @@ impl Skin {
 
     /// The bound relative to the mean shear in a Lees–Edwards cell of
     /// unchanged L_x (see [`Skin::needs_rebuild`]).
-    // `!(x <= lim)`: a NaN displacement asks for a rebuild.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn sheared_le(&self, p: &Particles, cell: &Cell, le: &LeShift, travelled0: f64, skin: f64, within: f64) -> bool {
         let (lx, lz, ly) = (cell.lx, cell.lz, cell.gap());
         let moved = le.travelled - travelled0;
@@ -275,6 +273,9 @@ impl Skin {
         up -= lx * (up / lx).round();
         let c = 0.5 * ly;
         let lim = 0.5 * (skin - extra) - SLACK;
+        if lim <= 0.0 {
+            return true;
+        }
         let lim2 = lim * lim;
         p.pos.iter().zip(&self.reference).any(|(x, r)| {
             let mut d = x - r;
@@ -286,16 +287,12 @@ impl Skin {
                 d.y += ly;
                 d.x += up;
             }
-            d.x = min_image(d.x, lx);
-            d.z = min_image(d.z, lz);
-            !(d.norm_squared() <= lim2)
+            beyond(d, lx, lz, lim2)
         })
     }
 
     /// The bound relative to the mean shear between plates (see
     /// [`Skin::needs_rebuild`]); g = 0 when the plates are not known.
-    // `!(x <= lim)`: a NaN displacement asks for a rebuild.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn sheared_plates(&self, p: &Particles, cell: &Cell, skin: f64, within: f64) -> bool {
         let (lx, lz) = (cell.lx, cell.lz);
         let (mut g, mut x0, mut c, mut span) = (0.0, 0.0, 0.0, 0.0);
@@ -318,6 +315,9 @@ impl Skin {
             return true;
         }
         let lim = 0.5 * (skin - extra) - SLACK;
+        if lim <= 0.0 {
+            return true;
+        }
         let lim2 = lim * lim;
         p.pos.iter().zip(&self.reference).any(|(x, r)| {
             let mut d = x - r;
@@ -325,9 +325,7 @@ impl Skin {
                 return true;
             }
             d.x -= x0 + g * (x.y - c);
-            d.x = min_image(d.x, lx);
-            d.z = min_image(d.z, lz);
-            !(d.norm_squared() <= lim2)
+            beyond(d, lx, lz, lim2)
         })
     }
 
@@ -344,6 +342,16 @@ impl Skin {
             _ => None,
         };
     }
+}
+
+/// Whether the sheared-frame displacement `d` (x and z not yet wrapped,
+/// |d.x| < 2 L_x) lies beyond √`lim2`; a NaN counts as beyond.
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn beyond(mut d: V3, lx: f64, lz: f64, lim2: f64) -> bool {
+    d.x = min_image(d.x, lx);
+    d.z = min_image(d.z, lz);
+    !(d.norm_squared() <= lim2)
 }
 
 #[cfg(test)]
