@@ -272,11 +272,9 @@ impl Skin {
         let mut up = le.offset - moved;
         up -= lx * (up / lx).round();
         let c = 0.5 * ly;
-        let lim = 0.5 * (skin - extra) - SLACK;
-        if lim <= 0.0 {
+        let Some(lim2) = margin2(skin, extra) else {
             return true;
-        }
-        let lim2 = lim * lim;
+        };
         p.pos.iter().zip(&self.reference).any(|(x, r)| {
             let mut d = x - r;
             d.x -= g * (x.y - c);
@@ -314,11 +312,9 @@ impl Skin {
         if !(extra < skin && g.abs() * span < 0.5 * lx) {
             return true;
         }
-        let lim = 0.5 * (skin - extra) - SLACK;
-        if lim <= 0.0 {
+        let Some(lim2) = margin2(skin, extra) else {
             return true;
-        }
-        let lim2 = lim * lim;
+        };
         p.pos.iter().zip(&self.reference).any(|(x, r)| {
             let mut d = x - r;
             if x.y - c > span || c - x.y > span {
@@ -342,6 +338,14 @@ impl Skin {
             _ => None,
         };
     }
+}
+
+/// The square of the largest displacement the sheared-frame bound allows,
+/// ((skin − extra)/2 − [`SLACK`])², or `None` when that margin is used up.
+#[inline]
+fn margin2(skin: f64, extra: f64) -> Option<f64> {
+    let lim = 0.5 * (skin - extra) - SLACK;
+    (lim > 0.0).then_some(lim * lim)
 }
 
 /// Whether the sheared-frame displacement `d` (x and z not yet wrapped,
