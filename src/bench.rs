@@ -59,6 +59,12 @@ pub struct BenchArgs {
     /// cutoff either way, only the rebuilds differ).
     #[arg(long, default_value_t = 0)]
     pub ab_skin: usize,
+    /// As `--ab-gather`, for the pages of large blocks: small (4 KiB)
+    /// against transparent huge pages (`hugealloc`). The system is restored
+    /// from its checkpoint at the start of every round, so that its arrays
+    /// are allocated anew under the variant being timed (same bits).
+    #[arg(long, default_value_t = 0)]
+    pub ab_huge: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -189,6 +195,13 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
 /// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin`: two variants of the step
 /// alternating on one system, `set(false)` then `set(true)` in each round.
 fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
+    ab_with(a, rounds, names, set, false)
+}
+
+/// [`ab`]; with `reallocate`, the system is restored from its own
+/// checkpoint after each `set`, so that its arrays are allocated anew
+/// (`--ab-huge`). Restoring continues the run bit for bit.
+fn ab_with(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool), reallocate: bool) -> Result<u8> {
     println!(
         "{:>7} {:>22} {:>22} {:>8}",
         "N",
@@ -204,6 +217,9 @@ fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u
         for _ in 0..rounds {
             for (k, on) in [false, true].into_iter().enumerate() {
                 set(on);
+                if reallocate {
+                    sim = Simulation::restore(&sim.checkpoint())?;
+                }
                 let b0 = sim.neighbour_builds();
                 let t0 = Instant::now();
                 sim.advance(a.steps);
@@ -288,6 +304,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_skin > 0 {
         return ab(&a, a.ab_skin, ["lab-frame skin", "sheared-frame skin"], sim_core::neighbours::set_affine_skin);
+    }
+    if a.ab_huge > 0 {
+        return ab_with(&a, a.ab_huge, ["small pages", "huge pages"], crate::hugealloc::set_huge, true);
     }
     if a.ab_scatter > 0 {
         return ab(&a, a.ab_scatter, ["scalar write-back", "vector write-back"], sim_core::scatter::set_vector_scatter);

@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod campaign;
 pub mod fit;
+pub mod hugealloc;
 pub mod pool;
 pub mod report;
 pub mod runjob;
