@@ -65,6 +65,8 @@ pub struct BenchArgs {
     /// are allocated anew under the variant being timed (same bits).
     #[arg(long, default_value_t = 0)]
     pub ab_huge: usize,
+    #[arg(long, default_value_t = 0)]
+    pub ab_soa: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -304,6 +306,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_skin > 0 {
         return ab(&a, a.ab_skin, ["lab-frame skin", "sheared-frame skin"], sim_core::neighbours::set_affine_skin);
+    }
+    if a.ab_soa > 0 {
+        return ab(&a, a.ab_soa, ["pair records", "SoA prototype"], sim_core::soa::set_soa);
     }
     if a.ab_huge > 0 {
         return ab_with(&a, a.ab_huge, ["small pages", "huge pages"], crate::hugealloc::set_huge, true);

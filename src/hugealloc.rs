@@ -133,7 +133,7 @@ mod tests {
         unsafe {
             let l = Layout::from_size_align(3 << 20, 64).unwrap();
             let p = a.alloc_zeroed(l);
-            assert!(!p.is_null() && p as usize % HUGE == 0);
+            assert!(!p.is_null() && (p as usize).is_multiple_of(HUGE));
             assert!((0..l.size()).step_by(4096).all(|k| *p.add(k) == 0));
             for k in (0..l.size()).step_by(1000) {
                 *p.add(k) = (k % 251) as u8;

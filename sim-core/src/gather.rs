@@ -231,16 +231,9 @@ unsafe fn reach_avx512(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut 
     let rp = radius.as_ptr();
     let three = _mm256_set1_epi32(3);
     let sp = _mm512_set1_pd;
-    let (lx, lz) = (cell.lx, cell.lz);
-    let (hx, hz) = (0.5 * lx, 0.5 * lz);
-    let (vlx, vlz, vhx, vhz, vnhx, vnhz) = (sp(lx), sp(lz), sp(hx), sp(hz), sp(-hx), sp(-hz));
-    let le = cell.le.map(|le| {
-        let ly = cell.gap();
-        (sp(ly), sp(0.5 * ly), sp(-0.5 * ly), sp(le.offset), sp(-le.velocity), sp(le.velocity))
-    });
+    let image = Image8::new(cell);
     let (vcut, vsplit) = (sp(ctx.cutoff), sp(ctx.split));
     let margin = sp(1.0 + 1e-12);
-    let zero = _mm512_setzero_pd();
     while *next + 8 <= pairs.len() && b.len + b.held.len + 8 <= LANES && far.len + 8 <= FAR_CAP {
         let p0 = *next;
         let base = (pairs.as_ptr() as *const u8).add(p0 * STRIDE as usize);
@@ -258,26 +251,7 @@ unsafe fn reach_avx512(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut 
         let zj = _mm512_i32gather_pd::<8>(j3, px.add(2));
         let r1 = _mm512_i32gather_pd::<8>(vi, rp);
         let r2 = _mm512_i32gather_pd::<8>(vj, rp);
-        let mut dx = _mm512_sub_pd(xj, xi);
-        let mut dy = _mm512_sub_pd(yj, yi);
-        let dz = _mm512_sub_pd(zj, zi);
-        let mut shift = zero;
-        if let Some((ly, hy, nhy, off, nvel, vel)) = le {
-            // `Cell::delta_le`: the y image first (x shifted by ∓δ), then x and z.
-            let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(dy, hy);
-            let dn = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dy, nhy) & !up;
-            dy = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dy, _mm512_add_pd(dy, ly)), _mm512_sub_pd(dy, ly));
-            dx = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dx, _mm512_add_pd(dx, off)), _mm512_sub_pd(dx, off));
-            shift = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, zero, vel), nvel);
-        }
-        // `min_image`: d − L above L/2, d + L below −L/2.
-        let min_image = |d: __m512d, l: __m512d, h: __m512d, nh: __m512d| {
-            let gt = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, h);
-            let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, nh) & !gt;
-            _mm512_mask_blend_pd(gt, _mm512_mask_blend_pd(lt, d, _mm512_add_pd(d, l)), _mm512_sub_pd(d, l))
-        };
-        let dx = min_image(dx, vlx, vhx, vnhx);
-        let dz = min_image(dz, vlz, vhz, vnhz);
+        let [dx, dy, dz, shift] = image.separation(xi, yi, zi, xj, yj, zj);
         // |d|² as nalgebra sums it: (x² + y²) + z².
         let dist2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
         let reach = _mm512_mul_pd(_mm512_add_pd(_mm512_add_pd(vcut, r1), r2), margin);
@@ -318,6 +292,74 @@ unsafe fn reach_avx512(b: &mut Batch, far: &mut Far, pairs: &[Pair], next: &mut 
         b.held.len += n_near - n_con;
         far.len += 8 - n_near;
         *next += 8;
+    }
+}
+
+/// The cell's minimum image and Lees–Edwards shift for eight pairs at a
+/// time: the operations of [`Cell::delta_shift`], branches replaced by
+/// blends, so the same bits (shared by the reach and `crate::soa`).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Image8 {
+    l: [std::arch::x86_64::__m512d; 2],
+    h: [std::arch::x86_64::__m512d; 2],
+    nh: [std::arch::x86_64::__m512d; 2],
+    /// L_y, L_y/2, −L_y/2, δ, −U, U of the Lees–Edwards images.
+    le: Option<[std::arch::x86_64::__m512d; 6]>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Image8 {
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    pub(crate) unsafe fn new(cell: &Cell) -> Self {
+        use std::arch::x86_64::*;
+        let sp = _mm512_set1_pd;
+        let (lx, lz) = (cell.lx, cell.lz);
+        let le = cell.le.map(|le| {
+            let ly = cell.gap();
+            [sp(ly), sp(0.5 * ly), sp(-0.5 * ly), sp(le.offset), sp(-le.velocity), sp(le.velocity)]
+        });
+        Image8 { l: [sp(lx), sp(lz)], h: [sp(0.5 * lx), sp(0.5 * lz)], nh: [sp(-0.5 * lx), sp(-0.5 * lz)], le }
+    }
+
+    /// (d_x, d_y, d_z, shift) of x_j − x_i: the y image first (x shifted by
+    /// ∓δ, `Cell::delta_le`), then x and z (`min_image`: d − L above L/2,
+    /// d + L below −L/2).
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn separation(
+        &self,
+        xi: std::arch::x86_64::__m512d,
+        yi: std::arch::x86_64::__m512d,
+        zi: std::arch::x86_64::__m512d,
+        xj: std::arch::x86_64::__m512d,
+        yj: std::arch::x86_64::__m512d,
+        zj: std::arch::x86_64::__m512d,
+    ) -> [std::arch::x86_64::__m512d; 4] {
+        use std::arch::x86_64::*;
+        let zero = _mm512_setzero_pd();
+        let mut dx = _mm512_sub_pd(xj, xi);
+        let mut dy = _mm512_sub_pd(yj, yi);
+        let dz = _mm512_sub_pd(zj, zi);
+        let mut shift = zero;
+        if let Some([ly, hy, nhy, off, nvel, vel]) = self.le {
+            let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(dy, hy);
+            let dn = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dy, nhy) & !up;
+            dy = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dy, _mm512_add_pd(dy, ly)), _mm512_sub_pd(dy, ly));
+            dx = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, dx, _mm512_add_pd(dx, off)), _mm512_sub_pd(dx, off));
+            shift = _mm512_mask_blend_pd(up, _mm512_mask_blend_pd(dn, zero, vel), nvel);
+        }
+        let min_image = |d: __m512d, c: usize| {
+            let gt = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, self.h[c]);
+            let lt = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, self.nh[c]) & !gt;
+            _mm512_mask_blend_pd(
+                gt,
+                _mm512_mask_blend_pd(lt, d, _mm512_add_pd(d, self.l[c])),
+                _mm512_sub_pd(d, self.l[c]),
+            )
+        };
+        [min_image(dx, 0), dy, min_image(dz, 1), shift]
     }
 }
 

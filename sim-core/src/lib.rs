@@ -20,6 +20,7 @@ pub mod prepare;
 pub mod rng;
 pub mod scatter;
 pub mod sim;
+pub mod soa;
 pub mod state;
 pub mod stats;
 pub mod step;

@@ -212,6 +212,7 @@ impl Simulation {
 
         // 1. neighbours
         if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin, 2.0 * r_max + reach) {
+            self.scratch.buf.sync_soa(&mut self.pairs.pairs);
             if self.skin.builds % SORT_EVERY_BUILDS == 0 {
                 self.sort_spatially();
             }
@@ -513,6 +514,7 @@ impl Simulation {
 
     /// Full state as bytes (model version, particles, pair histories, servo, statistics).
     pub fn checkpoint(&self) -> Vec<u8> {
+        assert!(!self.scratch.buf.soa_live(), "checkpoint with the SoA prototype on: switch it off first (crate::soa)");
         let mut out = MODEL_VERSION.as_bytes().to_vec();
         out.push(0);
         out.extend(postcard::to_stdvec(self).expect("serialising plain data cannot fail"));

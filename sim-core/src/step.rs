@@ -87,6 +87,8 @@ pub struct PairScratch {
     /// One batch per chunk of the threaded path (kept: a fresh 60 kB batch
     /// per task would cost a memset per chunk and step).
     batches: Vec<Batch>,
+    /// PROTOTYPE: the SoA copy of the pair store while [`crate::soa`] is on.
+    soa: Option<crate::soa::SoaPairs>,
 }
 
 impl PairScratch {
@@ -94,6 +96,18 @@ impl PairScratch {
     /// incidence must be rebuilt before the next threaded step.
     pub fn pairs_changed(&mut self) {
         self.incid_pairs = None;
+    }
+
+    /// PROTOTYPE: whether the SoA copy is live (the pair records are stale).
+    pub fn soa_live(&self) -> bool {
+        self.soa.is_some()
+    }
+
+    /// PROTOTYPE: writes the SoA copy back into `pairs` and drops it.
+    pub fn sync_soa(&mut self, pairs: &mut [Pair]) {
+        if let Some(s) = self.soa.take() {
+            s.sync_back(pairs);
+        }
     }
 
     /// Builds the incidence of `pairs` over `bodies` bodies (counting sort,
@@ -369,16 +383,88 @@ fn add_pair(
     gap: f64,
     dy: f64,
 ) {
-    let (i, j) = (pair.i as usize, pair.j as usize);
+    add_ij(force, torque, stats, pair.i, pair.j, tot, t1, t2, gap, dy)
+}
+
+/// [`add_pair`] for the pair of bodies (i, j).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_ij(
+    force: &mut [V3],
+    torque: &mut [V3],
+    stats: &mut PairStats,
+    pi: u32,
+    pj: u32,
+    tot: V3,
+    t1: V3,
+    t2: V3,
+    gap: f64,
+    dy: f64,
+) {
+    let (i, j) = (pi as usize, pj as usize);
     force[i] += tot;
     force[j] -= tot;
     torque[i] += t1;
     torque[j] += t2;
     if gap < stats.min_gap {
         stats.min_gap = gap;
-        stats.min_pair = (pair.i, pair.j);
+        stats.min_pair = (pi, pj);
     }
     stats.virial_yy += tot.y * dy;
+}
+
+/// PROTOTYPE: the serial pair stage on the SoA copy ([`crate::soa`]): lanes
+/// in list order, every listed pair a lane, results added in list order.
+#[allow(clippy::too_many_arguments)]
+fn pairs_soa(
+    v: View,
+    cell: &Cell,
+    soa: &mut crate::soa::SoaPairs,
+    law: &LawParams,
+    sc: &StepConsts,
+    cutoff: f64,
+    b: &mut Batch,
+    force: &mut [V3],
+    torque: &mut [V3],
+    stats: &mut PairStats,
+) {
+    let n = soa.n;
+    let mut start = 0;
+    while start < n {
+        let len = (n - start).min(batch::LANES);
+        let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
+        soa.fill(b, start, len, &bodies);
+        batch::run(b, law, sc, cutoff);
+        soa.write_back(b, start, len);
+        for l in 0..len {
+            if !b.active[l] {
+                continue;
+            }
+            let k = start + l;
+            if b.scalar[l] {
+                let mut p = soa.pair(k);
+                let r = one_pair(v, cell, &mut p, law, sc, cutoff);
+                soa.set(k, &p);
+                if let Some((f, d, gap)) = r {
+                    add_ij(force, torque, stats, p.i, p.j, f.total(), f.t1, f.t2, gap, d.y);
+                }
+            } else {
+                add_ij(
+                    force,
+                    torque,
+                    stats,
+                    soa.i[k],
+                    soa.j[k],
+                    lane3(&b.tot, l),
+                    lane3(&b.t1, l),
+                    lane3(&b.t2, l),
+                    b.gap[l],
+                    b.d[1][l],
+                );
+            }
+        }
+        start += len;
+    }
 }
 
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
@@ -414,6 +500,10 @@ pub fn pair_forces(
     let sc = StepConsts::new(law, dt);
     let batched = batch::supported(law);
     let sampling_step = sampling.is_some();
+    let use_soa = pool.is_none() && batched && !sampling_step && crate::soa::on();
+    if !use_soa {
+        scratch.sync_soa(pairs);
+    }
     let mut apply = |pair: &Pair, out: Out| {
         let i = pair.i as usize;
         let (f, d, gap) = out.to_pair_out();
@@ -430,6 +520,10 @@ pub fn pair_forces(
         }
     };
     match pool {
+        None if use_soa => {
+            let soa = scratch.soa.get_or_insert_with(|| crate::soa::SoaPairs::from_pairs(pairs));
+            pairs_soa(view, cell, soa, law, &sc, cutoff, &mut scratch.batch, force, torque, &mut stats);
+        }
         None if batched && !sampling_step => {
             let acc = Accumulate { force, torque, stats: &mut stats };
             pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, acc);

@@ -1,0 +1,351 @@
+//! PROTOTYPE (benchmark only, off by default): the pair stage on a struct-of-
+//! arrays copy of the pair store in list order, the kernel run on every
+//! listed pair (far lanes inactive), without the reach's compaction, the
+//! held lanes, the history gathers or the write-back transpose.
+//!
+//! The lanes are the pairs in list order and the kernel computes each lane
+//! alone, so forces are added in the same order and the bits are those of
+//! the current path (`tests::soa_path_gives_the_same_bits`). The copy is
+//! authoritative while it exists; [`SoaPairs::sync_back`] writes it into the
+//! pair records before anything else reads them (neighbour rebuild,
+//! sampling steps, the threaded path, checkpoints).
+
+use crate::laws::batch::{Batch, LANES};
+use crate::laws::{PairHistory, PairShape};
+use crate::state::{Cell, Pair, V3};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static ON: AtomicBool = AtomicBool::new(false);
+
+/// Benchmarks: run the serial pair stage on the SoA copy (`true`) or on the
+/// pair records (`false`, the default).
+pub fn set_soa(on: bool) {
+    ON.store(on, Ordering::Relaxed);
+}
+
+/// Whether the SoA path is switched on.
+pub fn on() -> bool {
+    ON.load(Ordering::Relaxed)
+}
+
+/// What the fill reads of the bodies and the cell.
+#[derive(Clone, Copy)]
+pub struct Bodies<'a> {
+    pub pos: &'a [V3],
+    pub radius: &'a [f64],
+    pub vel: &'a [V3],
+    pub spin: &'a [V3],
+    pub cell: &'a Cell,
+}
+
+/// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
+#[derive(Default)]
+pub struct SoaPairs {
+    pub n: usize,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub u: Vec<f64>,
+    pub udot: Vec<f64>,
+    pub fs: [Vec<f64>; 3],
+    pub np: [Vec<f64>; 3],
+    /// True for a fresh pair (not initialised).
+    pub fresh: Vec<bool>,
+    pub a: Vec<f64>,
+    pub inv_a: Vec<f64>,
+    pub ln_a: Vec<f64>,
+    pub trr: Vec<f64>,
+}
+
+impl SoaPairs {
+    /// The copy of `pairs` (padding: pair 0 repeated, never used).
+    pub fn from_pairs(pairs: &[Pair]) -> Self {
+        let n = pairs.len();
+        let cap = n.div_ceil(LANES) * LANES;
+        let pad = |k: usize| if k < n { k } else { 0 };
+        let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|k| g(&pairs[pad(k)])).collect::<Vec<f64>>();
+        SoaPairs {
+            n,
+            i: (0..cap).map(|k| pairs[pad(k)].i).collect(),
+            j: (0..cap).map(|k| pairs[pad(k)].j).collect(),
+            u: f(&|p| p.hist.u),
+            udot: f(&|p| p.hist.udot),
+            fs: [f(&|p| p.hist.fs_contact.x), f(&|p| p.hist.fs_contact.y), f(&|p| p.hist.fs_contact.z)],
+            np: [f(&|p| p.hist.n_prev.x), f(&|p| p.hist.n_prev.y), f(&|p| p.hist.n_prev.z)],
+            fresh: (0..cap).map(|k| !pairs[pad(k)].hist.initialised).collect(),
+            a: f(&|p| p.shape.a),
+            inv_a: f(&|p| p.shape.inv_a),
+            ln_a: f(&|p| p.shape.ln_a),
+            trr: f(&|p| p.shape.two_r_red),
+        }
+    }
+
+    /// Writes the copy back into the pair records.
+    pub fn sync_back(&self, pairs: &mut [Pair]) {
+        assert_eq!(pairs.len(), self.n);
+        for (k, p) in pairs.iter_mut().enumerate() {
+            let q = self.pair(k);
+            (p.hist, p.shape) = (q.hist, q.shape);
+        }
+    }
+
+    /// The history of pair k as a record (for the scalar law).
+    pub fn pair(&self, k: usize) -> Pair {
+        Pair {
+            i: self.i[k],
+            j: self.j[k],
+            hist: PairHistory {
+                u: self.u[k],
+                udot: self.udot[k],
+                fs_contact: V3::new(self.fs[0][k], self.fs[1][k], self.fs[2][k]),
+                n_prev: V3::new(self.np[0][k], self.np[1][k], self.np[2][k]),
+                initialised: !self.fresh[k],
+            },
+            shape: PairShape { a: self.a[k], inv_a: self.inv_a[k], ln_a: self.ln_a[k], two_r_red: self.trr[k] },
+        }
+    }
+
+    /// Stores a record's history and shape as pair k.
+    pub fn set(&mut self, k: usize, p: &Pair) {
+        let h = &p.hist;
+        (self.u[k], self.udot[k], self.fresh[k]) = (h.u, h.udot, !h.initialised);
+        for c in 0..3 {
+            self.fs[c][k] = h.fs_contact[c];
+            self.np[c][k] = h.n_prev[c];
+        }
+        let s = &p.shape;
+        (self.a[k], self.inv_a[k], self.ln_a[k], self.trr[k]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
+    }
+
+    /// Fills all kernel inputs of lanes 0..len for pairs `start..start + len`.
+    pub fn fill(&mut self, b: &mut Batch, start: usize, len: usize, bodies: &Bodies) {
+        let Bodies { pos, radius, vel, spin, cell } = *bodies;
+        b.len = len;
+        #[cfg(target_arch = "x86_64")]
+        if crate::laws::batch::Isa::available().contains(&crate::laws::batch::Isa::Avx512) {
+            // SAFETY: the CPU has the features.
+            unsafe { self.fill_bodies_avx512(b, start, len, bodies) };
+            return self.fill_copies(b, start);
+        }
+        for l in 0..len {
+            let k = start + l;
+            let (i, j) = (self.i[k] as usize, self.j[k] as usize);
+            let (d, shift) = cell.delta_shift(&pos[i], &pos[j]);
+            let (r1, r2) = (radius[i], radius[j]);
+            b.pair[l] = k as u32;
+            b.order[l] = l as u8;
+            for c in 0..3 {
+                b.d[c][l] = d[c];
+            }
+            b.dist2[l] = d.norm_squared();
+            (b.r1[l], b.r2[l], b.shift[l]) = (r1, r2, shift);
+            if self.a[k] == 0.0 {
+                let s = PairShape::new(r1, r2);
+                (self.a[k], self.inv_a[k], self.ln_a[k], self.trr[k]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
+            }
+            let mut v2 = vel[j];
+            if shift != 0.0 {
+                v2.x += shift;
+            }
+            let dv = v2 - vel[i];
+            for c in 0..3 {
+                b.dv[c][l] = dv[c];
+                b.w1[c][l] = spin[i][c];
+                b.w2[c][l] = spin[j][c];
+            }
+        }
+        self.fill_copies(b, start);
+    }
+
+    /// The history and constants of lanes 0..LANES: contiguous copies.
+    fn fill_copies(&mut self, b: &mut Batch, start: usize) {
+        let r = start..start + LANES;
+        b.a.copy_from_slice(&self.a[r.clone()]);
+        b.inv_a.copy_from_slice(&self.inv_a[r.clone()]);
+        b.ln_a.copy_from_slice(&self.ln_a[r.clone()]);
+        b.two_r_red.copy_from_slice(&self.trr[r.clone()]);
+        b.u.copy_from_slice(&self.u[r.clone()]);
+        b.udot.copy_from_slice(&self.udot[r.clone()]);
+        for c in 0..3 {
+            b.fs[c].copy_from_slice(&self.fs[c][r.clone()]);
+            b.n_prev[c].copy_from_slice(&self.np[c][r.clone()]);
+        }
+        b.init.copy_from_slice(&self.fresh[r]);
+    }
+
+    /// [`Self::fill`]'s body data, eight lanes at a time (as `gather::reach_avx512` and `gather::fill_avx512`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    unsafe fn fill_bodies_avx512(&mut self, b: &mut Batch, start: usize, len: usize, bodies: &Bodies) {
+        let Bodies { pos, radius, vel, spin, cell } = *bodies;
+        use std::arch::x86_64::*;
+        let nb = pos.len();
+        assert!(radius.len() >= nb && vel.len() >= nb && spin.len() >= nb);
+        let px = pos.as_ptr() as *const f64;
+        let (vp, wp) = (vel.as_ptr() as *const f64, spin.as_ptr() as *const f64);
+        let rp = radius.as_ptr();
+        let three = _mm256_set1_epi32(3);
+        let image = crate::gather::Image8::new(cell);
+        let zero = _mm512_setzero_pd();
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let vnb = _mm256_set1_epi32(nb as i32);
+        let mut l = 0;
+        while l < len {
+            let k = start + l;
+            let vi = _mm256_loadu_si256(self.i.as_ptr().add(k) as *const __m256i);
+            let vj = _mm256_loadu_si256(self.j.as_ptr().add(k) as *const __m256i);
+            let bad = _mm256_cmpge_epu32_mask(vi, vnb) | _mm256_cmpge_epu32_mask(vj, vnb);
+            assert!(bad == 0, "pair names a body beyond the {nb} bodies");
+            let (i3, j3) = (_mm256_mullo_epi32(vi, three), _mm256_mullo_epi32(vj, three));
+            let g = |idx: __m256i, p: *const f64, c: usize| _mm512_i32gather_pd::<8>(idx, p.add(c));
+            let [dx, dy, dz, shift] =
+                image.separation(g(i3, px, 0), g(i3, px, 1), g(i3, px, 2), g(j3, px, 0), g(j3, px, 1), g(j3, px, 2));
+            let dist2 =
+                _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+            let st = |dst: *mut f64, v: __m512d| _mm512_storeu_pd(dst.add(l), v);
+            st(b.d[0].as_mut_ptr(), dx);
+            st(b.d[1].as_mut_ptr(), dy);
+            st(b.d[2].as_mut_ptr(), dz);
+            st(b.dist2.as_mut_ptr(), dist2);
+            let (r1, r2) = (_mm512_i32gather_pd::<8>(vi, rp), _mm512_i32gather_pd::<8>(vj, rp));
+            st(b.r1.as_mut_ptr(), r1);
+            st(b.r2.as_mut_ptr(), r2);
+            st(b.shift.as_mut_ptr(), shift);
+            let shifted = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(shift, zero);
+            for c in 0..3 {
+                let mut v2 = g(j3, vp, c);
+                if c == 0 {
+                    v2 = _mm512_mask_add_pd(v2, shifted, v2, shift);
+                }
+                st(b.dv[c].as_mut_ptr(), _mm512_sub_pd(v2, g(i3, vp, c)));
+                st(b.w1[c].as_mut_ptr(), g(i3, wp, c));
+                st(b.w2[c].as_mut_ptr(), g(j3, wp, c));
+            }
+            let ids = _mm256_add_epi32(_mm256_set1_epi32(k as i32), lane);
+            _mm256_storeu_si256(b.pair.as_mut_ptr().add(l) as *mut __m256i, ids);
+            // Constants of pairs that have none yet.
+            let a = _mm512_loadu_pd(self.a.as_ptr().add(k));
+            let unset = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(a, zero);
+            if unset != 0 {
+                for m in 0..8 {
+                    if unset & (1 << m) != 0 {
+                        let s = PairShape::new(b.r1[l + m], b.r2[l + m]);
+                        let q = k + m;
+                        (self.a[q], self.inv_a[q], self.ln_a[q], self.trr[q]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
+                    }
+                }
+            }
+            l += 8;
+        }
+        for (m, o) in b.order.iter_mut().enumerate().take(len) {
+            *o = m as u8;
+        }
+    }
+
+    /// [`Self::write_back`] eight lanes at a time with masked stores.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    unsafe fn write_back_avx512(&mut self, b: &Batch, start: usize, len: usize) {
+        use std::arch::x86_64::*;
+        let zero = _mm512_setzero_pd();
+        let mut l = 0;
+        while l < len {
+            let k = start + l;
+            let (mut mw, mut mr) = (0u8, 0u8);
+            for m in 0..(len - l).min(8) {
+                mw |= ((b.active[l + m] & !b.scalar[l + m]) as u8) << m;
+                mr |= ((!b.active[l + m] & !self.fresh[k + m]) as u8) << m;
+            }
+            let put = |dst: &mut Vec<f64>, src: &[f64; LANES]| {
+                let p = dst.as_mut_ptr().add(k);
+                _mm512_mask_storeu_pd(p, mw, _mm512_loadu_pd(src.as_ptr().add(l)));
+                _mm512_mask_storeu_pd(p, mr, zero);
+            };
+            put(&mut self.u, &b.u_new);
+            put(&mut self.udot, &b.udot_new);
+            for c in 0..3 {
+                put(&mut self.fs[c], &b.f_ct[c]);
+                put(&mut self.np[c], &b.n[c]);
+            }
+            if mw | mr != 0 {
+                for m in 0..8 {
+                    if (mw | mr) & (1 << m) != 0 {
+                        self.fresh[k + m] = mr & (1 << m) != 0;
+                    }
+                }
+            }
+            l += 8;
+        }
+    }
+
+    /// New histories of lanes 0..len (active, not scalar); inactive lanes reset.
+    pub fn write_back(&mut self, b: &Batch, start: usize, len: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::laws::batch::Isa::available().contains(&crate::laws::batch::Isa::Avx512) {
+            // SAFETY: the CPU has the features; the arrays are padded to whole batches.
+            unsafe { self.write_back_avx512(b, start, len) };
+            return;
+        }
+        for l in 0..len {
+            let k = start + l;
+            if !b.active[l] {
+                if !self.fresh[k] {
+                    (self.u[k], self.udot[k], self.fresh[k]) = (0.0, 0.0, true);
+                    for c in 0..3 {
+                        self.fs[c][k] = 0.0;
+                        self.np[c][k] = 0.0;
+                    }
+                }
+            } else if !b.scalar[l] {
+                (self.u[k], self.udot[k], self.fresh[k]) = (b.u_new[l], b.udot_new[l], false);
+                for c in 0..3 {
+                    self.fs[c][k] = b.f_ct[c][l];
+                    self.np[c][k] = b.n[c][l];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::params::BoundaryKind;
+    use crate::{Params, Simulation};
+
+    /// Two copies of one sheared system, one on the SoA path: the same
+    /// positions, velocities and spins, bit for bit.
+    #[test]
+    fn soa_path_gives_the_same_bits() {
+        for boundary in [BoundaryKind::Plates, BoundaryKind::LeesEdwards] {
+            let p = Params {
+                n: 400,
+                lx: 10.0,
+                lz: 10.0,
+                phi: Some(0.5),
+                seed: 5,
+                boundary: Some(boundary),
+                ..Params::default()
+            };
+            let mut a = Simulation::new(p.clone()).unwrap();
+            while a.progress().phase == crate::Phase::Preparing {
+                a.advance(200);
+            }
+            a.advance(300);
+            let mut b = Simulation::restore(&a.checkpoint()).unwrap();
+            a.advance(2000);
+            super::set_soa(true);
+            b.advance(2000);
+            super::set_soa(false);
+            let bits = |s: &Simulation| {
+                let q = s.particles();
+                q.pos
+                    .iter()
+                    .chain(&q.vel)
+                    .chain(&q.spin)
+                    .flat_map(|v| [v.x, v.y, v.z])
+                    .map(f64::to_bits)
+                    .collect::<Vec<_>>()
+            };
+            assert!(bits(&a) == bits(&b), "{boundary:?}: the SoA path changed the trajectory");
+        }
+    }
+}
