@@ -65,6 +65,9 @@ pub struct BenchArgs {
     /// are allocated anew under the variant being timed (same bits).
     #[arg(long, default_value_t = 0)]
     pub ab_huge: usize,
+    /// As `--ab-gather`, for the pair stage: on the pair records against the
+    /// struct-of-arrays prototype (`sim_core::soa`, every listed pair a lane;
+    /// same bits). Use with a small `--skin` (e.g. 0.07).
     #[arg(long, default_value_t = 0)]
     pub ab_soa: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
@@ -194,8 +197,8 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
     Ok((sim, prepare_s))
 }
 
-/// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin`: two variants of the step
-/// alternating on one system, `set(false)` then `set(true)` in each round.
+/// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin` / `--ab-soa`: two variants
+/// of the step alternating on one system, `set(false)` then `set(true)` in each round.
 fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
     ab_with(a, rounds, names, set, false)
 }

@@ -429,10 +429,10 @@ fn pairs_soa(
     stats: &mut PairStats,
 ) {
     let n = soa.n;
+    let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
     let mut start = 0;
     while start < n {
         let len = (n - start).min(batch::LANES);
-        let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
         soa.fill(b, start, len, &bodies);
         batch::run(b, law, sc, cutoff);
         soa.write_back(b, start, len);
