@@ -363,6 +363,40 @@ impl Image8 {
     }
 }
 
+/// Lanes `k..k + 8` (mask `m`) of v₂ − v₁ (j's Lees–Edwards image velocity
+/// `shift` added where it is non-zero), ω₁ and ω₂, gathered from the body
+/// arrays `vp`, `wp` (3 f64 per body) at `i3`, `j3` = 3 × the bodies.
+/// Shared by [`fill`] and `crate::soa`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn kinematics8(
+    b: &mut Batch,
+    k: usize,
+    m: u8,
+    i3: std::arch::x86_64::__m256i,
+    j3: std::arch::x86_64::__m256i,
+    shift: std::arch::x86_64::__m512d,
+    vp: *const f64,
+    wp: *const f64,
+) {
+    use std::arch::x86_64::*;
+    let zd = _mm512_setzero_pd();
+    let g = |idx: __m256i, p: *const f64, c: usize| _mm512_mask_i32gather_pd::<8>(zd, m, idx, p.add(c));
+    let st = |dst: *mut f64, v: __m512d| _mm512_mask_storeu_pd(dst.add(k), m, v);
+    let shifted = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(shift, zd);
+    for c in 0..3 {
+        let mut v2 = g(j3, vp, c);
+        if c == 0 {
+            v2 = _mm512_mask_add_pd(v2, shifted, v2, shift);
+        }
+        st(b.dv[c].as_mut_ptr(), _mm512_sub_pd(v2, g(i3, vp, c)));
+        st(b.w1[c].as_mut_ptr(), g(i3, wp, c));
+        st(b.w2[c].as_mut_ptr(), g(j3, wp, c));
+    }
+}
+
 /// Fills the inputs of lanes `first..b.len` of `b` that [`reach`] did not:
 /// v₂ − v₁ (with the Lees–Edwards image velocity `b.shift`), ω₁, ω₂, the
 /// history (u, u̇, tangential force, previous normal, fresh flag) and the pair
@@ -465,20 +499,11 @@ unsafe fn fill_avx512(b: &mut Batch, first: usize, pairs: &mut [Pair], vel: &[V3
         let bad = _mm256_mask_cmpge_epu32_mask(m, vi, nb) | _mm256_mask_cmpge_epu32_mask(m, vj, nb);
         assert!(bad == 0, "pair names a body beyond the {} bodies", vel.len());
         let (i3, j3) = (_mm256_mullo_epi32(vi, three), _mm256_mullo_epi32(vj, three));
-        let gb = |idx: __m256i, p: *const f64, c: usize| _mm512_mask_i32gather_pd::<8>(zd, m, idx, p.add(c));
         let gp = |off: usize| _mm512_mask_i32gather_pd::<1>(zd, m, offs, base.add(off) as *const f64);
         let st = |dst: *mut f64, v: __m512d| _mm512_mask_storeu_pd(dst.add(k), m, v);
-        // v₂ − v₁, j's image velocity added where the shift is non-zero.
         let shift = _mm512_maskz_loadu_pd(m, b.shift.as_ptr().add(k));
-        let shifted = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(shift, zd);
+        kinematics8(b, k, m, i3, j3, shift, vp, wp);
         for c in 0..3 {
-            let mut v2 = gb(j3, vp, c);
-            if c == 0 {
-                v2 = _mm512_mask_add_pd(v2, shifted, v2, shift);
-            }
-            st(b.dv[c].as_mut_ptr(), _mm512_sub_pd(v2, gb(i3, vp, c)));
-            st(b.w1[c].as_mut_ptr(), gb(i3, wp, c));
-            st(b.w2[c].as_mut_ptr(), gb(j3, wp, c));
             st(b.fs[c].as_mut_ptr(), gp(OFF_FS + 8 * c));
             st(b.n_prev[c].as_mut_ptr(), gp(OFF_NP + 8 * c));
         }

@@ -23,9 +23,13 @@ pub fn set_soa(on: bool) {
     ON.store(on, Ordering::Relaxed);
 }
 
-/// Whether the SoA path is switched on.
+/// Whether the SoA path is switched on (it exists only in AVX-512 form).
 pub fn on() -> bool {
-    ON.load(Ordering::Relaxed)
+    ON.load(Ordering::Relaxed) && avx512()
+}
+
+fn avx512() -> bool {
+    crate::laws::batch::Isa::available().contains(&crate::laws::batch::Isa::Avx512)
 }
 
 /// What the fill reads of the bodies and the cell.
@@ -117,42 +121,17 @@ impl SoaPairs {
     }
 
     /// Fills all kernel inputs of lanes 0..len for pairs `start..start + len`.
+    ///
+    /// # Panics
+    /// Without AVX-512 ([`on`] is then false and the pair stage never calls this).
     pub fn fill(&mut self, b: &mut Batch, start: usize, len: usize, bodies: &Bodies) {
-        let Bodies { pos, radius, vel, spin, cell } = *bodies;
+        assert!(avx512(), "the SoA prototype needs AVX-512");
         b.len = len;
         #[cfg(target_arch = "x86_64")]
-        if crate::laws::batch::Isa::available().contains(&crate::laws::batch::Isa::Avx512) {
-            // SAFETY: the CPU has the features.
-            unsafe { self.fill_bodies_avx512(b, start, len, bodies) };
-            return self.fill_copies(b, start);
-        }
-        for l in 0..len {
-            let k = start + l;
-            let (i, j) = (self.i[k] as usize, self.j[k] as usize);
-            let (d, shift) = cell.delta_shift(&pos[i], &pos[j]);
-            let (r1, r2) = (radius[i], radius[j]);
-            b.pair[l] = k as u32;
-            b.order[l] = l as u8;
-            for c in 0..3 {
-                b.d[c][l] = d[c];
-            }
-            b.dist2[l] = d.norm_squared();
-            (b.r1[l], b.r2[l], b.shift[l]) = (r1, r2, shift);
-            if self.a[k] == 0.0 {
-                let s = PairShape::new(r1, r2);
-                (self.a[k], self.inv_a[k], self.ln_a[k], self.trr[k]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
-            }
-            let mut v2 = vel[j];
-            if shift != 0.0 {
-                v2.x += shift;
-            }
-            let dv = v2 - vel[i];
-            for c in 0..3 {
-                b.dv[c][l] = dv[c];
-                b.w1[c][l] = spin[i][c];
-                b.w2[c][l] = spin[j][c];
-            }
-        }
+        // SAFETY: the CPU has the features (checked above).
+        unsafe {
+            self.fill_bodies_avx512(b, start, len, bodies)
+        };
         self.fill_copies(b, start);
     }
 
@@ -210,16 +189,7 @@ impl SoaPairs {
             st(b.r1.as_mut_ptr(), r1);
             st(b.r2.as_mut_ptr(), r2);
             st(b.shift.as_mut_ptr(), shift);
-            let shifted = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(shift, zero);
-            for c in 0..3 {
-                let mut v2 = g(j3, vp, c);
-                if c == 0 {
-                    v2 = _mm512_mask_add_pd(v2, shifted, v2, shift);
-                }
-                st(b.dv[c].as_mut_ptr(), _mm512_sub_pd(v2, g(i3, vp, c)));
-                st(b.w1[c].as_mut_ptr(), g(i3, wp, c));
-                st(b.w2[c].as_mut_ptr(), g(j3, wp, c));
-            }
+            crate::gather::kinematics8(b, l, 0xff, i3, j3, shift, vp, wp);
             let ids = _mm256_add_epi32(_mm256_set1_epi32(k as i32), lane);
             _mm256_storeu_si256(b.pair.as_mut_ptr().add(l) as *mut __m256i, ids);
             // Constants of pairs that have none yet.
@@ -278,31 +248,16 @@ impl SoaPairs {
     }
 
     /// New histories of lanes 0..len (active, not scalar); inactive lanes reset.
+    ///
+    /// # Panics
+    /// Without AVX-512.
     pub fn write_back(&mut self, b: &Batch, start: usize, len: usize) {
+        assert!(avx512(), "the SoA prototype needs AVX-512");
         #[cfg(target_arch = "x86_64")]
-        if crate::laws::batch::Isa::available().contains(&crate::laws::batch::Isa::Avx512) {
-            // SAFETY: the CPU has the features; the arrays are padded to whole batches.
-            unsafe { self.write_back_avx512(b, start, len) };
-            return;
-        }
-        for l in 0..len {
-            let k = start + l;
-            if !b.active[l] {
-                if !self.fresh[k] {
-                    (self.u[k], self.udot[k], self.fresh[k]) = (0.0, 0.0, true);
-                    for c in 0..3 {
-                        self.fs[c][k] = 0.0;
-                        self.np[c][k] = 0.0;
-                    }
-                }
-            } else if !b.scalar[l] {
-                (self.u[k], self.udot[k], self.fresh[k]) = (b.u_new[l], b.udot_new[l], false);
-                for c in 0..3 {
-                    self.fs[c][k] = b.f_ct[c][l];
-                    self.np[c][k] = b.n[c][l];
-                }
-            }
-        }
+        // SAFETY: the CPU has the features; the arrays are padded to whole batches.
+        unsafe {
+            self.write_back_avx512(b, start, len)
+        };
     }
 }
 
@@ -315,6 +270,10 @@ mod tests {
     /// positions, velocities and spins, bit for bit.
     #[test]
     fn soa_path_gives_the_same_bits() {
+        if !super::avx512() {
+            eprintln!("no AVX-512: the SoA prototype does not run on this CPU");
+            return;
+        }
         for boundary in [BoundaryKind::Plates, BoundaryKind::LeesEdwards] {
             let p = Params {
                 n: 400,
