@@ -177,7 +177,12 @@ impl Simulation {
 
     /// Number of pairs currently listed.
     pub fn pair_count(&self) -> usize {
-        self.pairs.pairs.len()
+        self.pairs.len()
+    }
+
+    /// Whether the pair store's struct-of-arrays form is live ([`crate::soa`]; tests).
+    pub fn pairs_live(&self) -> bool {
+        self.pairs.arrays_live()
     }
 
     /// Runs at most `max_steps` time steps (fewer if the run finishes) and returns the progress.
@@ -212,7 +217,6 @@ impl Simulation {
 
         // 1. neighbours
         if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin, 2.0 * r_max + reach) {
-            self.scratch.buf.sync_soa(&mut self.pairs.pairs);
             if self.skin.builds % SORT_EVERY_BUILDS == 0 {
                 self.sort_spatially();
             }
@@ -230,7 +234,7 @@ impl Simulation {
         let ps = step::pair_forces(
             &mut self.parts,
             &self.cell,
-            &mut self.pairs.pairs,
+            &mut self.pairs,
             &law,
             self.params.lub_cutoff,
             self.dt,
@@ -514,7 +518,6 @@ impl Simulation {
 
     /// Full state as bytes (model version, particles, pair histories, servo, statistics).
     pub fn checkpoint(&self) -> Vec<u8> {
-        assert!(!self.scratch.buf.soa_live(), "checkpoint with the SoA prototype on: switch it off first (crate::soa)");
         let mut out = MODEL_VERSION.as_bytes().to_vec();
         out.push(0);
         out.extend(postcard::to_stdvec(self).expect("serialising plain data cannot fail"));

@@ -1,29 +1,36 @@
-//! PROTOTYPE (benchmark only, off by default): the pair stage on a struct-of-
-//! arrays copy of the pair store in list order, the kernel run on every
-//! listed pair (far lanes inactive), without the reach's compaction, the
-//! held lanes, the history gathers or the write-back transpose.
+//! The serial pair stage on the struct-of-arrays form of the pair store
+//! ([`SoaPairs`], held by [`crate::state::PairStore`]): the lanes are the
+//! listed pairs in list order, 128 at a time; keys and histories are vector
+//! loads, body data are gathered, the separation is computed for every lane
+//! and the kernel runs on all of them (pairs beyond the cutoff come out
+//! inactive and their histories are reset by masked stores). There is no
+//! compaction, no held lanes, no history gather and no write-back transpose.
 //!
-//! The lanes are the pairs in list order and the kernel computes each lane
-//! alone, so forces are added in the same order and the bits are those of
-//! the current path (`tests::soa_path_gives_the_same_bits`). The copy is
-//! authoritative while it exists; [`SoaPairs::sync_back`] writes it into the
-//! pair records before anything else reads them (neighbour rebuild,
-//! sampling steps, the threaded path, checkpoints).
+//! Each lane is computed alone and forces are added in list order, so the
+//! bits are those of the records path (`tests::soa_path_gives_the_same_bits`).
+//! The arrays are authoritative while they exist; the store writes them back
+//! into the records ([`SoaPairs::sync_back`]) before anything else reads
+//! those (neighbour rebuild and renumbering, the threaded path, clones and
+//! checkpoints).
+//!
+//! On by default where the CPU has AVX-512 (the only form it has: elsewhere,
+//! and with a thread pool, the pair stage runs on the records, `step.rs`).
+//! `sweep bench --ab-soa` times it against the records path.
 
 use crate::laws::batch::{Batch, LANES};
 use crate::laws::{PairHistory, PairShape};
 use crate::state::{Cell, Pair, V3};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-static ON: AtomicBool = AtomicBool::new(false);
+static ON: AtomicBool = AtomicBool::new(true);
 
-/// Benchmarks: run the serial pair stage on the SoA copy (`true`) or on the
-/// pair records (`false`, the default).
+/// Benchmarks and tests: run the serial pair stage on the arrays (`true`, the
+/// default) or on the pair records (`false`).
 pub fn set_soa(on: bool) {
     ON.store(on, Ordering::Relaxed);
 }
 
-/// Whether the SoA path is switched on (it exists only in AVX-512 form).
+/// Whether the serial pair stage runs on the arrays: switched on and AVX-512 present.
 pub fn on() -> bool {
     ON.load(Ordering::Relaxed) && avx512()
 }
@@ -43,7 +50,7 @@ pub struct Bodies<'a> {
 }
 
 /// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
-#[derive(Default)]
+#[derive(Debug, Default)]
 pub struct SoaPairs {
     pub n: usize,
     pub i: Vec<u32>,
@@ -125,7 +132,7 @@ impl SoaPairs {
     /// # Panics
     /// Without AVX-512 ([`on`] is then false and the pair stage never calls this).
     pub fn fill(&mut self, b: &mut Batch, start: usize, len: usize, bodies: &Bodies) {
-        assert!(avx512(), "the SoA prototype needs AVX-512");
+        assert!(avx512(), "the SoA pair stage needs AVX-512");
         b.len = len;
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has the features (checked above).
@@ -252,7 +259,7 @@ impl SoaPairs {
     /// # Panics
     /// Without AVX-512.
     pub fn write_back(&mut self, b: &Batch, start: usize, len: usize) {
-        assert!(avx512(), "the SoA prototype needs AVX-512");
+        assert!(avx512(), "the SoA pair stage needs AVX-512");
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has the features; the arrays are padded to whole batches.
         unsafe {
@@ -266,12 +273,15 @@ mod tests {
     use crate::params::BoundaryKind;
     use crate::{Params, Simulation};
 
-    /// Two copies of one sheared system, one on the SoA path: the same
-    /// positions, velocities and spins, bit for bit.
+    /// Two copies of one sheared system, one on the records path and one on
+    /// the arrays (the default): the same checkpoint bytes, bit for bit (the
+    /// positions, velocities, spins, pair histories and every sample, so the
+    /// sampling steps' virial too), with the checkpoint, a clone and a
+    /// comparison taken while the arrays are live.
     #[test]
     fn soa_path_gives_the_same_bits() {
         if !super::avx512() {
-            eprintln!("no AVX-512: the SoA prototype does not run on this CPU");
+            eprintln!("no AVX-512: the SoA pair stage does not run on this CPU");
             return;
         }
         for boundary in [BoundaryKind::Plates, BoundaryKind::LeesEdwards] {
@@ -285,15 +295,21 @@ mod tests {
                 ..Params::default()
             };
             let mut a = Simulation::new(p.clone()).unwrap();
+            // The preparation on the arrays (the Lees–Edwards one reads the virial at every step).
             while a.progress().phase == crate::Phase::Preparing {
                 a.advance(200);
             }
             a.advance(300);
-            let mut b = Simulation::restore(&a.checkpoint()).unwrap();
+            // Both from the same bytes (a restored `Params` spells the default boundary as `None`).
+            let bytes = a.checkpoint();
+            let (mut a, mut b) = (Simulation::restore(&bytes).unwrap(), Simulation::restore(&bytes).unwrap());
+            super::set_soa(false);
             a.advance(2000);
             super::set_soa(true);
-            b.advance(2000);
-            super::set_soa(false);
+            b.advance(1999);
+            let c = b.clone();
+            b.advance(1);
+            assert!(b.pairs_live(), "the arrays should be live after a serial step");
             let bits = |s: &Simulation| {
                 let q = s.particles();
                 q.pos
@@ -305,6 +321,17 @@ mod tests {
                     .collect::<Vec<_>>()
             };
             assert!(bits(&a) == bits(&b), "{boundary:?}: the SoA path changed the trajectory");
+            let (ca, cb) = (a.checkpoint(), b.checkpoint());
+            let first = ca.iter().zip(&cb).position(|(x, y)| x != y);
+            assert!(
+                ca == cb,
+                "{boundary:?}: the SoA path changed the state: lengths {} {}, first difference at byte {first:?}",
+                ca.len(),
+                cb.len()
+            );
+            let mut c = c;
+            c.advance(1);
+            assert!(c.checkpoint() == b.checkpoint(), "{boundary:?}: a clone taken on the arrays differs");
         }
     }
 }

@@ -8,6 +8,7 @@
 //! tractions and the servo read.
 
 use crate::laws::{PairHistory, PairShape};
+use crate::soa::SoaPairs;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -296,18 +297,95 @@ impl PartialEq for Pair {
 /// of pairs present before and after a rebuild are carried over (merge on the
 /// sorted keys, so the order, and hence the summation order, is canonical).
 /// Swapping i and j never happens: i < j always.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+///
+/// Two forms of the same list: the records (`Vec<Pair>`, what the neighbour
+/// merge, the renumbering, the threaded pair stage and the checkpoint use)
+/// and, while the serial pair stage runs on it, a struct of arrays in the
+/// same order ([`SoaPairs`], see [`crate::soa`]). At most one is
+/// authoritative: [`PairStore::records`] writes the arrays back first, and
+/// cloning, comparing and serialising see the records as they would be after
+/// that write-back (the checkpoint bytes do not depend on which form was live).
+#[derive(Debug, Default, Deserialize)]
 pub struct PairStore {
-    /// Pairs sorted by (i, j).
-    pub pairs: Vec<Pair>,
+    /// Pairs sorted by (i, j); stale while `soa` is `Some`.
+    pairs: Vec<Pair>,
+    /// The struct-of-arrays form, authoritative when present.
+    #[serde(skip)]
+    soa: Option<SoaPairs>,
+}
+
+impl Clone for PairStore {
+    fn clone(&self) -> Self {
+        PairStore { pairs: self.synced().into_owned(), soa: None }
+    }
+}
+
+impl PartialEq for PairStore {
+    fn eq(&self, other: &Self) -> bool {
+        self.synced() == other.synced()
+    }
+}
+
+impl Serialize for PairStore {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        // The layout the derive gives a struct with the one field `pairs`.
+        #[derive(Serialize)]
+        #[serde(rename = "PairStore")]
+        struct Wire<'a> {
+            pairs: &'a [Pair],
+        }
+        Wire { pairs: &self.synced() }.serialize(s)
+    }
 }
 
 impl PairStore {
+    /// Number of listed pairs.
+    pub fn len(&self) -> usize {
+        self.soa.as_ref().map_or(self.pairs.len(), |s| s.n)
+    }
+
+    /// Whether no pair is listed.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The records, up to date (the arrays written back and dropped).
+    pub fn records(&mut self) -> &mut [Pair] {
+        if let Some(s) = self.soa.take() {
+            s.sync_back(&mut self.pairs);
+        }
+        &mut self.pairs
+    }
+
+    /// The struct-of-arrays form, built from the records if it is not live.
+    pub fn arrays(&mut self) -> &mut SoaPairs {
+        let pairs = &self.pairs;
+        self.soa.get_or_insert_with(|| SoaPairs::from_pairs(pairs))
+    }
+
+    /// Whether the struct-of-arrays form is live.
+    pub fn arrays_live(&self) -> bool {
+        self.soa.is_some()
+    }
+
+    /// The records as they are after a write-back, without changing the store.
+    fn synced(&self) -> std::borrow::Cow<'_, [Pair]> {
+        match &self.soa {
+            None => std::borrow::Cow::Borrowed(&self.pairs),
+            Some(s) => {
+                let mut p = self.pairs.clone();
+                s.sync_back(&mut p);
+                std::borrow::Cow::Owned(p)
+            }
+        }
+    }
+
     /// Renumbers the bodies of every pair through `new_of_old` (bodies not
     /// renumbered map to themselves), keeping i < j: a swapped pair negates
     /// the vectors of its history that point from 1 to 2 or act on 1
     /// (`PairHistory::swap`). The store is then re-sorted.
     pub fn renumber(&mut self, new_of_old: &[u32]) {
+        self.records();
         let map = |k: u32| new_of_old.get(k as usize).copied().unwrap_or(k);
         for p in &mut self.pairs {
             let (i, j) = (map(p.i), map(p.j));
@@ -324,6 +402,7 @@ impl PairStore {
     /// Replaces the pair set by `keys` (sorted, unique, i < j), keeping the
     /// histories of pairs already present.
     pub fn rebuild(&mut self, keys: &[(u32, u32)]) {
+        self.records();
         let old = std::mem::take(&mut self.pairs);
         let mut it = old.into_iter().peekable();
         let mut out = Vec::with_capacity(keys.len());

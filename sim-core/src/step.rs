@@ -14,7 +14,7 @@ use crate::gather;
 use crate::laws::batch::{self, Batch};
 use crate::laws::{self, LawParams, PairForces, PairGeom, PairHistory, PairKin, PairShape, StepConsts};
 use crate::measure::{Slab, VirialAcc};
-use crate::state::{Cell, Pair, Particles, V3};
+use crate::state::{Cell, Pair, PairStore, Particles, V3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -87,8 +87,6 @@ pub struct PairScratch {
     /// One batch per chunk of the threaded path (kept: a fresh 60 kB batch
     /// per task would cost a memset per chunk and step).
     batches: Vec<Batch>,
-    /// PROTOTYPE: the SoA copy of the pair store while [`crate::soa`] is on.
-    soa: Option<crate::soa::SoaPairs>,
 }
 
 impl PairScratch {
@@ -96,18 +94,6 @@ impl PairScratch {
     /// incidence must be rebuilt before the next threaded step.
     pub fn pairs_changed(&mut self) {
         self.incid_pairs = None;
-    }
-
-    /// PROTOTYPE: whether the SoA copy is live (the pair records are stale).
-    pub fn soa_live(&self) -> bool {
-        self.soa.is_some()
-    }
-
-    /// PROTOTYPE: writes the SoA copy back into `pairs` and drops it.
-    pub fn sync_soa(&mut self, pairs: &mut [Pair]) {
-        if let Some(s) = self.soa.take() {
-            s.sync_back(pairs);
-        }
     }
 
     /// Builds the incidence of `pairs` over `bodies` bodies (counting sort,
@@ -413,8 +399,45 @@ fn add_ij(
     stats.virial_yy += tot.y * dy;
 }
 
-/// PROTOTYPE: the serial pair stage on the SoA copy ([`crate::soa`]): lanes
-/// in list order, every listed pair a lane, results added in list order.
+/// Receiver of the results of [`pairs_soa`]: `emit(i, j, result)`, in list order.
+trait EmitIj {
+    fn emit(&mut self, i: u32, j: u32, out: Out);
+}
+
+impl<F: FnMut(u32, u32, Out)> EmitIj for F {
+    #[inline(always)]
+    fn emit(&mut self, i: u32, j: u32, out: Out) {
+        self(i, j, out)
+    }
+}
+
+impl EmitIj for Accumulate<'_> {
+    #[inline(always)]
+    fn emit(&mut self, i: u32, j: u32, out: Out) {
+        match out {
+            Out::Lane(b, l) => add_ij(
+                self.force,
+                self.torque,
+                self.stats,
+                i,
+                j,
+                lane3(&b.tot, l),
+                lane3(&b.t1, l),
+                lane3(&b.t2, l),
+                b.gap[l],
+                b.d[1][l],
+            ),
+            Out::Scalar((f, d, gap)) => {
+                add_ij(self.force, self.torque, self.stats, i, j, f.total(), f.t1, f.t2, *gap, d.y)
+            }
+        }
+    }
+}
+
+/// The serial pair stage on the struct-of-arrays form of the store
+/// ([`crate::soa`]): lanes in list order, every listed pair a lane; `emit` is
+/// called for every pair within the cutoff, in list order. Same bits as
+/// [`pairs_batched`] on the records.
 #[allow(clippy::too_many_arguments)]
 fn pairs_soa(
     v: View,
@@ -424,9 +447,7 @@ fn pairs_soa(
     sc: &StepConsts,
     cutoff: f64,
     b: &mut Batch,
-    force: &mut [V3],
-    torque: &mut [V3],
-    stats: &mut PairStats,
+    mut emit: impl EmitIj,
 ) {
     let n = soa.n;
     let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
@@ -445,22 +466,11 @@ fn pairs_soa(
                 let mut p = soa.pair(k);
                 let r = one_pair(v, cell, &mut p, law, sc, cutoff);
                 soa.set(k, &p);
-                if let Some((f, d, gap)) = r {
-                    add_ij(force, torque, stats, p.i, p.j, f.total(), f.t1, f.t2, gap, d.y);
+                if let Some(r) = r {
+                    emit.emit(p.i, p.j, Out::Scalar(&r));
                 }
             } else {
-                add_ij(
-                    force,
-                    torque,
-                    stats,
-                    soa.i[k],
-                    soa.j[k],
-                    lane3(&b.tot, l),
-                    lane3(&b.t1, l),
-                    lane3(&b.t2, l),
-                    b.gap[l],
-                    b.d[1][l],
-                );
+                emit.emit(soa.i[k], soa.j[k], Out::Lane(b, l));
             }
         }
         start += len;
@@ -477,7 +487,7 @@ fn pairs_soa(
 pub fn pair_forces(
     parts: &mut Particles,
     cell: &Cell,
-    pairs: &mut [Pair],
+    store: &mut PairStore,
     law: &LawParams,
     cutoff: f64,
     dt: f64,
@@ -500,16 +510,11 @@ pub fn pair_forces(
     let sc = StepConsts::new(law, dt);
     let batched = batch::supported(law);
     let sampling_step = sampling.is_some();
-    let use_soa = pool.is_none() && batched && !sampling_step && crate::soa::on();
-    if !use_soa {
-        scratch.sync_soa(pairs);
-    }
-    let mut apply = |pair: &Pair, out: Out| {
-        let i = pair.i as usize;
+    let mut apply = |i: u32, j: u32, out: Out| {
         let (f, d, gap) = out.to_pair_out();
-        add_pair(force, torque, &mut stats, pair, f.total(), f.t1, f.t2, gap, d.y);
+        add_ij(force, torque, &mut stats, i, j, f.total(), f.t1, f.t2, gap, d.y);
         if let Some((slab, acc)) = sampling.as_mut() {
-            let yi = view.pos[i].y;
+            let yi = view.pos[i as usize].y;
             let w = slab.fraction(yi, yi + d.y);
             if w > 0.0 {
                 acc.add([&f.f_cn, &f.f_ct, &f.f_ln, &f.f_ls], &d, w);
@@ -519,24 +524,32 @@ pub fn pair_forces(
             }
         }
     };
-    match pool {
-        None if use_soa => {
-            let soa = scratch.soa.get_or_insert_with(|| crate::soa::SoaPairs::from_pairs(pairs));
-            pairs_soa(view, cell, soa, law, &sc, cutoff, &mut scratch.batch, force, torque, &mut stats);
+    if pool.is_none() && batched && crate::soa::on() {
+        let soa = store.arrays();
+        let b = &mut scratch.batch;
+        if sampling_step {
+            pairs_soa(view, cell, soa, law, &sc, cutoff, b, &mut apply);
+        } else {
+            let acc = Accumulate { force, torque, stats: &mut stats };
+            pairs_soa(view, cell, soa, law, &sc, cutoff, b, acc);
         }
+        return finish(force, torque, stats, n_mobile);
+    }
+    let pairs = store.records();
+    match pool {
         None if batched && !sampling_step => {
             let acc = Accumulate { force, torque, stats: &mut stats };
             pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, acc);
         }
         None if batched => {
             pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, |_, pair: &Pair, r: Out| {
-                apply(pair, r)
+                apply(pair.i, pair.j, r)
             });
         }
         None => {
             for pair in pairs.iter_mut() {
                 if let Some(r) = one_pair(view, cell, pair, law, &sc, cutoff) {
-                    apply(pair, Out::Scalar(&r));
+                    apply(pair.i, pair.j, Out::Scalar(&r));
                 }
             }
         }
@@ -565,7 +578,7 @@ pub fn pair_forces(
             });
             for (pair, r) in pairs.iter().zip(out.iter()) {
                 if let Some(r) = r {
-                    apply(pair, Out::Scalar(r));
+                    apply(pair.i, pair.j, Out::Scalar(r));
                 }
             }
         }
@@ -663,6 +676,11 @@ pub fn pair_forces(
             });
         }
     }
+    finish(force, torque, stats, n_mobile)
+}
+
+/// The end of stage 2: flags a force or torque on a mobile sphere that is not finite.
+fn finish(force: &[V3], torque: &[V3], mut stats: PairStats, n_mobile: usize) -> PairStats {
     // An OR over all components, no early exit (which kept the scan from vectorising).
     let mut bad = false;
     for v in force[..n_mobile].iter().chain(&torque[..n_mobile]) {
