@@ -65,11 +65,17 @@ pub struct BenchArgs {
     /// are allocated anew under the variant being timed (same bits).
     #[arg(long, default_value_t = 0)]
     pub ab_huge: usize,
-    /// As `--ab-gather`, for the pair stage: on the pair records against the
-    /// struct-of-arrays prototype (`sim_core::soa`, every listed pair a lane;
-    /// same bits). Use with a small `--skin` (e.g. 0.07).
+    /// As `--ab-gather`, for the serial pair stage: on the pair records
+    /// against the struct-of-arrays form of the store (`sim_core::soa`, the
+    /// default with AVX-512; every listed pair a lane; same bits). It gains
+    /// only with a small `--skin` (e.g. 0.07).
     #[arg(long, default_value_t = 0)]
     pub ab_soa: usize,
+    /// As `--ab-huge` (restored every round), for the placement of the pairs
+    /// in the struct-of-arrays form: list order against predicted contacts
+    /// first in each batch (`sim_core::soa::set_contact_order`; same bits).
+    #[arg(long, default_value_t = 0)]
+    pub ab_order: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -311,7 +317,10 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         return ab(&a, a.ab_skin, ["lab-frame skin", "sheared-frame skin"], sim_core::neighbours::set_affine_skin);
     }
     if a.ab_soa > 0 {
-        return ab(&a, a.ab_soa, ["pair records", "SoA prototype"], sim_core::soa::set_soa);
+        return ab(&a, a.ab_soa, ["pair records", "struct of arrays"], sim_core::soa::set_soa);
+    }
+    if a.ab_order > 0 {
+        return ab_with(&a, a.ab_order, ["list order", "contacts first"], sim_core::soa::set_contact_order, true);
     }
     if a.ab_huge > 0 {
         return ab_with(&a, a.ab_huge, ["small pages", "huge pages"], crate::hugealloc::set_huge, true);

@@ -49,10 +49,33 @@ pub struct Bodies<'a> {
     pub cell: &'a Cell,
 }
 
+static ORDER: AtomicBool = AtomicBool::new(true);
+
+/// Benchmarks: place the pairs of each batch by predicted contact when the
+/// arrays are built (`true`, the default) or keep them in list order (`false`;
+/// same bits either way).
+pub fn set_contact_order(on: bool) {
+    ORDER.store(on, Ordering::Relaxed);
+}
+
 /// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
+///
+/// Slots are grouped in batches of [`LANES`] consecutive pairs of the list;
+/// within a batch the pairs whose film was in asperity contact when the
+/// arrays were built come first (`u < split`, see [`SoaPairs::from_pairs`]),
+/// then the other pairs with a history, then fresh ones, each group in list
+/// order. The kernel skips the tangential contact law in an eight-lane group
+/// with no contact, so grouping the contacts saves that work in the other
+/// groups. `slot_of[r]` is the slot of the r-th pair of the list, `rank_of`
+/// its inverse: results are added in list order through `slot_of`, so the
+/// placement never changes the bits.
 #[derive(Debug, Default)]
 pub struct SoaPairs {
     pub n: usize,
+    /// Slot of the r-th listed pair (within r's batch).
+    pub slot_of: Vec<u32>,
+    /// Rank in the list of the pair in slot s.
+    pub rank_of: Vec<u32>,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
     pub u: Vec<f64>,
@@ -68,38 +91,63 @@ pub struct SoaPairs {
 }
 
 impl SoaPairs {
-    /// The copy of `pairs` (padding: pair 0 repeated, never used).
-    pub fn from_pairs(pairs: &[Pair]) -> Self {
+    /// The arrays of `pairs`, placed by predicted contact `u < split` (a film
+    /// gap, units of a; slots in list order when [`set_contact_order`] is off).
+    /// Padding: pair 0 repeated, never used.
+    pub fn from_pairs(pairs: &[Pair], split: f64) -> Self {
         let n = pairs.len();
         let cap = n.div_ceil(LANES) * LANES;
-        let pad = |k: usize| if k < n { k } else { 0 };
-        let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|k| g(&pairs[pad(k)])).collect::<Vec<f64>>();
+        // rank_of: per batch, the ranks of group 0, then 1, then 2 (stable).
+        let group = |p: &Pair| match (p.hist.initialised, p.hist.u < split) {
+            (true, true) => 0,
+            (true, false) => 1,
+            (false, _) => 2,
+        };
+        let mut rank_of: Vec<u32> = (0..cap as u32).collect();
+        if ORDER.load(Ordering::Relaxed) {
+            for (b, chunk) in pairs.chunks(LANES).enumerate() {
+                let base = b * LANES;
+                let dst = &mut rank_of[base..base + chunk.len()];
+                dst.sort_by_key(|&r| group(&pairs[r as usize]));
+            }
+        }
+        let mut slot_of = vec![0u32; cap];
+        for (s, &r) in rank_of.iter().enumerate() {
+            slot_of[r as usize] = s as u32;
+        }
+        let src = |s: usize| {
+            let r = rank_of[s] as usize;
+            &pairs[if r < n { r } else { 0 }]
+        };
+        let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|s| g(src(s))).collect::<Vec<f64>>();
         SoaPairs {
             n,
-            i: (0..cap).map(|k| pairs[pad(k)].i).collect(),
-            j: (0..cap).map(|k| pairs[pad(k)].j).collect(),
+            i: (0..cap).map(|s| src(s).i).collect(),
+            j: (0..cap).map(|s| src(s).j).collect(),
             u: f(&|p| p.hist.u),
             udot: f(&|p| p.hist.udot),
             fs: [f(&|p| p.hist.fs_contact.x), f(&|p| p.hist.fs_contact.y), f(&|p| p.hist.fs_contact.z)],
             np: [f(&|p| p.hist.n_prev.x), f(&|p| p.hist.n_prev.y), f(&|p| p.hist.n_prev.z)],
-            fresh: (0..cap).map(|k| !pairs[pad(k)].hist.initialised).collect(),
+            fresh: (0..cap).map(|s| !src(s).hist.initialised).collect(),
             a: f(&|p| p.shape.a),
             inv_a: f(&|p| p.shape.inv_a),
             ln_a: f(&|p| p.shape.ln_a),
             trr: f(&|p| p.shape.two_r_red),
+            slot_of,
+            rank_of,
         }
     }
 
-    /// Writes the copy back into the pair records.
+    /// Writes the arrays back into the pair records (in list order).
     pub fn sync_back(&self, pairs: &mut [Pair]) {
         assert_eq!(pairs.len(), self.n);
-        for (k, p) in pairs.iter_mut().enumerate() {
-            let q = self.pair(k);
+        for (r, p) in pairs.iter_mut().enumerate() {
+            let q = self.pair(self.slot_of[r] as usize);
             (p.hist, p.shape) = (q.hist, q.shape);
         }
     }
 
-    /// The history of pair k as a record (for the scalar law).
+    /// The pair in slot k as a record (for the scalar law).
     pub fn pair(&self, k: usize) -> Pair {
         Pair {
             i: self.i[k],
@@ -115,7 +163,7 @@ impl SoaPairs {
         }
     }
 
-    /// Stores a record's history and shape as pair k.
+    /// Stores a record's history and shape in slot k.
     pub fn set(&mut self, k: usize, p: &Pair) {
         let h = &p.hist;
         (self.u[k], self.udot[k], self.fresh[k]) = (h.u, h.udot, !h.initialised);
@@ -127,7 +175,7 @@ impl SoaPairs {
         (self.a[k], self.inv_a[k], self.ln_a[k], self.trr[k]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
     }
 
-    /// Fills all kernel inputs of lanes 0..len for pairs `start..start + len`.
+    /// Fills all kernel inputs of lanes 0..len from slots `start..start + len`.
     ///
     /// # Panics
     /// Without AVX-512 ([`on`] is then false and the pair stage never calls this).

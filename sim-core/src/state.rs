@@ -357,10 +357,11 @@ impl PairStore {
         &mut self.pairs
     }
 
-    /// The struct-of-arrays form, built from the records if it is not live.
-    pub fn arrays(&mut self) -> &mut SoaPairs {
+    /// The struct-of-arrays form, built from the records if it is not live
+    /// (pairs with a film gap below `split` placed as contacts, [`SoaPairs::from_pairs`]).
+    pub fn arrays(&mut self, split: f64) -> &mut SoaPairs {
         let pairs = &self.pairs;
-        self.soa.get_or_insert_with(|| SoaPairs::from_pairs(pairs))
+        self.soa.get_or_insert_with(|| SoaPairs::from_pairs(pairs, split))
     }
 
     /// Whether the struct-of-arrays form is live.

@@ -457,11 +457,13 @@ fn pairs_soa(
         soa.fill(b, start, len, &bodies);
         batch::run(b, law, sc, cutoff);
         soa.write_back(b, start, len);
-        for l in 0..len {
+        // In list order (the summation order), each pair read from its lane.
+        for r in start..start + len {
+            let k = soa.slot_of[r] as usize;
+            let l = k - start;
             if !b.active[l] {
                 continue;
             }
-            let k = start + l;
             if b.scalar[l] {
                 let mut p = soa.pair(k);
                 let r = one_pair(v, cell, &mut p, law, sc, cutoff);
@@ -525,7 +527,7 @@ pub fn pair_forces(
         }
     };
     if pool.is_none() && batched && crate::soa::on() {
-        let soa = store.arrays();
+        let soa = store.arrays(gather::CONTACT_SPLIT * law.eps);
         let b = &mut scratch.batch;
         if sampling_step {
             pairs_soa(view, cell, soa, law, &sc, cutoff, b, &mut apply);

@@ -793,6 +793,11 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let (r1, r2) = (V::load(&b.r1[k..]), V::load(&b.r2[k..]));
     let g = dist - r1 - r2;
     let active = V::not(g.gt(c(cutoff)));
+    if !V::any(active) {
+        // No lane within the cutoff: nothing else of the group is read.
+        V::store_mask(active, &mut b.active[k..]);
+        return;
+    }
     // n = d (1/|d|), as `super::unit_normal`.
     let inv_dist = c(1.0) / dist;
     let n = [d[0] * inv_dist, d[1] * inv_dist, d[2] * inv_dist];
@@ -1015,6 +1020,12 @@ mod tests {
                 b = inputs.clone();
                 run_isa(isa, &mut b, &p, &sc, cutoff);
                 for k in 0..LANES {
+                    // Beyond the cutoff only `active` is defined (a group with
+                    // no lane within the cutoff computes nothing else).
+                    assert_eq!(b.active[k], portable.active[k]);
+                    if !b.active[k] {
+                        continue;
+                    }
                     for (x, y) in
                         [(&b.u_new, &portable.u_new), (&b.udot_new, &portable.udot_new), (&b.gap, &portable.gap)]
                     {
