@@ -37,7 +37,11 @@ pub use sim::{Simulation, StageTimings};
 /// 4: the neighbour list's skin bound relative to the mean shear (rebuilds and
 /// the spatial sort at other steps) and the unit normal as d·(1/|d|); rounding
 /// only (golden numbers within 10⁻¹¹), bumped for the checkpoint layout.
-pub const MODEL_VERSION: &str = "4";
+///
+/// 5: default skin 0.1 instead of 0.3 (other rebuild and spatial-sort steps,
+/// hence another summation order); rounding only, the laws and the pairs
+/// within the cutoff are unchanged.
+pub const MODEL_VERSION: &str = "5";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

@@ -80,7 +80,10 @@ pub struct Params {
     /// Safety factor C on the automatic time step (memo §3). Default 0.3.
     pub dt_safety: f64,
     /// Skin of the neighbour list, in units of a: the list is rebuilt when some
-    /// particle moved more than skin/2. Default 0.3.
+    /// particle moved more than skin/2. Default 0.1 (the struct-of-arrays pair
+    /// stage runs the kernel on every listed pair, so a thin skin pays; 0.07
+    /// and 0.1 measured the same, 0.04–0.05 rebuild too often, 0.3 lists 1.5×
+    /// the pairs within the cutoff; docs/benchmarks.md, session 11).
     pub skin: f64,
 
     /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4 suggests 1e-3–1e-2;
@@ -134,7 +137,7 @@ impl Default for Params {
             lub_cutoff: 1.0,
             theta: 1.0,
             dt_safety: 0.3,
-            skin: 0.3,
+            skin: 0.1,
             servo_gain: 0.1,
             servo_integral: 0.05,
             servo_filter_strain: 0.05,
