@@ -17,10 +17,10 @@
 //! and with a thread pool, the pair stage runs on the records, `step.rs`).
 //! `sweep bench --ab-soa` times it against the records path.
 
-use crate::laws::batch::{Batch, LANES};
+use crate::laws::batch::{Batch, HistRef, LANES};
 use crate::laws::{PairHistory, PairShape};
 use crate::state::{Cell, Pair, V3};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 static ON: AtomicBool = AtomicBool::new(true);
 
@@ -51,6 +51,35 @@ pub struct Bodies<'a> {
 
 static ORDER: AtomicBool = AtomicBool::new(true);
 
+static IN_PLACE: AtomicBool = AtomicBool::new(true);
+
+/// Benchmarks: the kernel reads the pair constants and histories in place in
+/// the arrays (`true`, the default) or from copies in the batch (`false`); same bits.
+pub fn set_in_place(on: bool) {
+    IN_PLACE.store(on, Ordering::Relaxed);
+}
+
+/// Whether the kernel reads the arrays in place ([`set_in_place`]).
+pub fn in_place() -> bool {
+    IN_PLACE.load(Ordering::Relaxed)
+}
+
+/// Pairs per batch of the arrays (a divisor of [`LANES`], a multiple of 8).
+static BLOCK: AtomicUsize = AtomicUsize::new(LANES);
+
+/// Benchmarks: batches of `block` pairs (a divisor of [`LANES`] and a multiple
+/// of 8; default [`LANES`]) for arrays built from now on; same bits.
+///
+/// # Panics
+/// If `block` is not such a size.
+pub fn set_block(block: usize) {
+    assert!(
+        block % 8 == 0 && block > 0 && LANES % block == 0,
+        "block {block}: not a divisor of {LANES} and a multiple of 8"
+    );
+    BLOCK.store(block, Ordering::Relaxed);
+}
+
 /// Benchmarks: place the pairs of each batch by predicted contact when the
 /// arrays are built (`true`, the default) or keep them in list order (`false`;
 /// same bits either way).
@@ -60,7 +89,8 @@ pub fn set_contact_order(on: bool) {
 
 /// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
 ///
-/// Slots are grouped in batches of [`LANES`] consecutive pairs of the list;
+/// Slots are grouped in batches of `block` consecutive pairs of the list
+/// ([`LANES`] unless [`set_block`] says otherwise);
 /// within a batch the pairs whose film was in asperity contact when the
 /// arrays were built come first (`u < split`, see [`SoaPairs::from_pairs`]),
 /// then the other pairs with a history, then fresh ones, each group in list
@@ -72,6 +102,8 @@ pub fn set_contact_order(on: bool) {
 #[derive(Debug, Default)]
 pub struct SoaPairs {
     pub n: usize,
+    /// Pairs per batch (a divisor of [`LANES`]).
+    pub block: usize,
     /// Slot of the r-th listed pair (within r's batch).
     pub slot_of: Vec<u32>,
     /// Rank in the list of the pair in slot s.
@@ -97,6 +129,7 @@ impl SoaPairs {
     pub fn from_pairs(pairs: &[Pair], split: f64) -> Self {
         let n = pairs.len();
         let cap = n.div_ceil(LANES) * LANES;
+        let block = BLOCK.load(Ordering::Relaxed);
         // rank_of: per batch, the ranks of group 0, then 1, then 2 (stable).
         let group = |p: &Pair| match (p.hist.initialised, p.hist.u < split) {
             (true, true) => 0,
@@ -105,8 +138,8 @@ impl SoaPairs {
         };
         let mut rank_of: Vec<u32> = (0..cap as u32).collect();
         if ORDER.load(Ordering::Relaxed) {
-            for (b, chunk) in pairs.chunks(LANES).enumerate() {
-                let base = b * LANES;
+            for (b, chunk) in pairs.chunks(block).enumerate() {
+                let base = b * block;
                 let dst = &mut rank_of[base..base + chunk.len()];
                 dst.sort_by_key(|&r| group(&pairs[r as usize]));
             }
@@ -122,6 +155,7 @@ impl SoaPairs {
         let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|s| g(src(s))).collect::<Vec<f64>>();
         SoaPairs {
             n,
+            block,
             i: (0..cap).map(|s| src(s).i).collect(),
             j: (0..cap).map(|s| src(s).j).collect(),
             u: f(&|p| p.hist.u),
@@ -175,7 +209,9 @@ impl SoaPairs {
         (self.a[k], self.inv_a[k], self.ln_a[k], self.trr[k]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
     }
 
-    /// Fills all kernel inputs of lanes 0..len from slots `start..start + len`.
+    /// Fills the kernel inputs of lanes 0..len from slots `start..start + len`:
+    /// the body data, and the constants and histories unless the kernel reads
+    /// those in place ([`in_place`], [`Self::hist`]).
     ///
     /// # Panics
     /// Without AVX-512 ([`on`] is then false and the pair stage never calls this).
@@ -187,23 +223,41 @@ impl SoaPairs {
         unsafe {
             self.fill_bodies_avx512(b, start, len, bodies)
         };
-        self.fill_copies(b, start);
+        if !in_place() {
+            self.fill_copies(b, start);
+        }
     }
 
-    /// The history and constants of lanes 0..LANES: contiguous copies.
-    fn fill_copies(&mut self, b: &mut Batch, start: usize) {
-        let r = start..start + LANES;
-        b.a.copy_from_slice(&self.a[r.clone()]);
-        b.inv_a.copy_from_slice(&self.inv_a[r.clone()]);
-        b.ln_a.copy_from_slice(&self.ln_a[r.clone()]);
-        b.two_r_red.copy_from_slice(&self.trr[r.clone()]);
-        b.u.copy_from_slice(&self.u[r.clone()]);
-        b.udot.copy_from_slice(&self.udot[r.clone()]);
-        for c in 0..3 {
-            b.fs[c].copy_from_slice(&self.fs[c][r.clone()]);
-            b.n_prev[c].copy_from_slice(&self.np[c][r.clone()]);
+    /// The constants and histories of slots `start..` as the kernel reads them in place.
+    pub fn hist(&self, start: usize) -> HistRef<'_> {
+        HistRef {
+            a: &self.a[start..],
+            inv_a: &self.inv_a[start..],
+            ln_a: &self.ln_a[start..],
+            two_r_red: &self.trr[start..],
+            u: &self.u[start..],
+            udot: &self.udot[start..],
+            fs: [&self.fs[0][start..], &self.fs[1][start..], &self.fs[2][start..]],
+            n_prev: [&self.np[0][start..], &self.np[1][start..], &self.np[2][start..]],
+            init: &self.fresh[start..],
         }
-        b.init.copy_from_slice(&self.fresh[r]);
+    }
+
+    /// The history and constants of lanes 0..block: contiguous copies.
+    fn fill_copies(&mut self, b: &mut Batch, start: usize) {
+        let m = self.block;
+        let r = start..start + m;
+        b.a[..m].copy_from_slice(&self.a[r.clone()]);
+        b.inv_a[..m].copy_from_slice(&self.inv_a[r.clone()]);
+        b.ln_a[..m].copy_from_slice(&self.ln_a[r.clone()]);
+        b.two_r_red[..m].copy_from_slice(&self.trr[r.clone()]);
+        b.u[..m].copy_from_slice(&self.u[r.clone()]);
+        b.udot[..m].copy_from_slice(&self.udot[r.clone()]);
+        for c in 0..3 {
+            b.fs[c][..m].copy_from_slice(&self.fs[c][r.clone()]);
+            b.n_prev[c][..m].copy_from_slice(&self.np[c][r.clone()]);
+        }
+        b.init[..m].copy_from_slice(&self.fresh[r]);
     }
 
     /// [`Self::fill`]'s body data, eight lanes at a time (as `gather::reach_avx512` and `gather::fill_avx512`).

@@ -455,9 +455,13 @@ fn pairs_soa(
     let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
     let mut start = 0;
     while start < n {
-        let len = (n - start).min(batch::LANES);
+        let len = (n - start).min(soa.block);
         soa.fill(b, start, len, &bodies);
-        batch::run(b, law, sc, cutoff);
+        if crate::soa::in_place() {
+            batch::run_in(b, &soa.hist(start), law, sc, cutoff);
+        } else {
+            batch::run(b, law, sc, cutoff);
+        }
         soa.write_back(b, start, len);
         // In list order (the summation order), each pair read from its lane.
         for r in start..start + len {

@@ -103,6 +103,58 @@ pub struct Batch {
     pub t2: Lanes3,
 }
 
+/// The pair constants and histories of a batch's lanes as slices starting
+/// at lane 0 (what [`HistIn`] hands the kernel).
+#[derive(Clone, Copy)]
+pub struct HistRef<'a> {
+    pub a: &'a [f64],
+    pub inv_a: &'a [f64],
+    pub ln_a: &'a [f64],
+    pub two_r_red: &'a [f64],
+    pub u: &'a [f64],
+    pub udot: &'a [f64],
+    pub fs: [&'a [f64]; 3],
+    pub n_prev: [&'a [f64]; 3],
+    /// True for a fresh pair.
+    pub init: &'a [bool],
+}
+
+/// Where the kernel reads the pair constants and histories of its lanes:
+/// the batch's own arrays ([`InBatch`]) or a pair store's arrays in place
+/// (`crate::soa`), so that those need no copy into the batch. The kernel
+/// borrows them through the batch it writes, hence the `b` argument.
+pub trait HistIn {
+    fn refs<'s>(&'s self, b: &'s Batch) -> HistRef<'s>;
+}
+
+/// The batch's own history arrays.
+pub struct InBatch;
+
+impl HistIn for InBatch {
+    #[inline(always)]
+    fn refs<'s>(&'s self, b: &'s Batch) -> HistRef<'s> {
+        HistRef {
+            a: &b.a,
+            inv_a: &b.inv_a,
+            ln_a: &b.ln_a,
+            two_r_red: &b.two_r_red,
+            u: &b.u,
+            udot: &b.udot,
+            fs: [&b.fs[0], &b.fs[1], &b.fs[2]],
+            n_prev: [&b.n_prev[0], &b.n_prev[1], &b.n_prev[2]],
+            init: &b.init,
+        }
+    }
+}
+
+/// Slices read in place (lane 0 = the first element of each).
+impl HistIn for HistRef<'_> {
+    #[inline(always)]
+    fn refs<'s>(&'s self, _b: &'s Batch) -> HistRef<'s> {
+        *self
+    }
+}
+
 /// Lanes held back by the gather (`crate::gather::reach`): near pairs
 /// predicted free of asperity contact, which `crate::gather::close` puts after
 /// the predicted contacts. The reach outputs of [`Batch`], same meaning.
@@ -646,6 +698,11 @@ fn get<V: Lane>(v: &Lanes3, k: usize) -> L3<V> {
 }
 
 #[inline(always)]
+fn get_s<V: Lane>(v: &[&[f64]; 3], k: usize) -> L3<V> {
+    [V::load(&v[0][k..]), V::load(&v[1][k..]), V::load(&v[2][k..])]
+}
+
+#[inline(always)]
 fn put<V: Lane>(v: &mut Lanes3, k: usize, x: L3<V>) {
     x[0].store(&mut v[0][k..]);
     x[1].store(&mut v[1][k..]);
@@ -723,48 +780,72 @@ pub fn run(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
     run_isa(Isa::chosen(), b, p, s, cutoff);
 }
 
+/// [`run`] with the pair constants and histories read from `h` (in place in
+/// a pair store) instead of the batch's own arrays.
+#[inline]
+pub fn run_in<H: HistIn>(b: &mut Batch, h: &H, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    run_isa_in(Isa::chosen(), b, h, p, s, cutoff);
+}
+
 /// The laws on every lane of `b` with the instruction set `isa`, which must
 /// be one of [`Isa::available`] (else the portable path runs).
 pub fn run_isa(isa: Isa, b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    run_isa_in(isa, b, &InBatch, p, s, cutoff)
+}
+
+/// [`run_isa`] with the constants and histories read from `h`.
+pub fn run_isa_in<H: HistIn>(isa: Isa, b: &mut Batch, h: &H, p: &LawParams, s: &StepConsts, cutoff: f64) {
     debug_assert!(supported(p));
     #[cfg(target_arch = "x86_64")]
     {
         let avail = Isa::available();
         if isa == Isa::Avx512 && avail.contains(&Isa::Avx512) {
             // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { run_avx512(b, p, s, cutoff) };
+            unsafe { run_avx512(b, h, p, s, cutoff) };
             return;
         }
         if isa == Isa::Avx2 && avail.contains(&Isa::Avx2) {
             // SAFETY: as above.
-            unsafe { run_avx2(b, p, s, cutoff) };
+            unsafe { run_avx2(b, h, p, s, cutoff) };
             return;
         }
     }
-    run_portable(b, p, s, cutoff);
+    run_portable_in(b, h, p, s, cutoff);
 }
 
 /// The portable path: one lane at a time.
 pub fn run_portable(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+    run_portable_in(b, &InBatch, p, s, cutoff)
+}
+
+fn run_portable_in<H: HistIn>(b: &mut Batch, h: &H, p: &LawParams, s: &StepConsts, cutoff: f64) {
     let len = b.len.min(LANES);
-    lanes_from::<f64>(b, 0, len, p, s, cutoff);
+    lanes_from::<f64, H>(b, h, 0, len, p, s, cutoff);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-unsafe fn run_avx512(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+unsafe fn run_avx512<H: HistIn>(b: &mut Batch, h: &H, p: &LawParams, s: &StepConsts, cutoff: f64) {
     let len = b.len.min(LANES);
-    let k = lanes_from::<avx512::F8>(b, 0, len, p, s, cutoff);
-    let k = lanes_from::<avx::F4>(b, k, len, p, s, cutoff);
-    lanes_from::<f64>(b, k, len, p, s, cutoff);
+    let k = lanes_from::<avx512::F8, H>(b, h, 0, len, p, s, cutoff);
+    let k = lanes_from::<avx::F4, H>(b, h, k, len, p, s, cutoff);
+    lanes_from::<f64, H>(b, h, k, len, p, s, cutoff);
 }
 
 /// [`lanes`] from lane `k` in steps of `V::W` while a whole step fits below
 /// `len`; returns the first lane not done.
 #[inline(always)]
-fn lanes_from<V: Lane>(b: &mut Batch, mut k: usize, len: usize, p: &LawParams, s: &StepConsts, cutoff: f64) -> usize {
+fn lanes_from<V: Lane, H: HistIn>(
+    b: &mut Batch,
+    h: &H,
+    mut k: usize,
+    len: usize,
+    p: &LawParams,
+    s: &StepConsts,
+    cutoff: f64,
+) -> usize {
     while k + V::W <= len {
-        lanes::<V>(b, k, p, s, cutoff);
+        lanes::<V, H>(b, h, k, p, s, cutoff);
         k += V::W;
     }
     k
@@ -772,15 +853,15 @@ fn lanes_from<V: Lane>(b: &mut Batch, mut k: usize, len: usize, p: &LawParams, s
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn run_avx2(b: &mut Batch, p: &LawParams, s: &StepConsts, cutoff: f64) {
+unsafe fn run_avx2<H: HistIn>(b: &mut Batch, h: &H, p: &LawParams, s: &StepConsts, cutoff: f64) {
     let len = b.len.min(LANES);
-    let k = lanes_from::<avx::F4>(b, 0, len, p, s, cutoff);
-    lanes_from::<f64>(b, k, len, p, s, cutoff);
+    let k = lanes_from::<avx::F4, H>(b, h, 0, len, p, s, cutoff);
+    lanes_from::<f64, H>(b, h, k, len, p, s, cutoff);
 }
 
 /// Lanes `k .. k + V::W`: [`super::interact_with`] with selects for branches.
 #[inline(always)]
-fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutoff: f64) {
+fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: &StepConsts, cutoff: f64) {
     let c = V::splat;
     let zero = c(0.0);
     let dt = c(sc.dt);
@@ -803,17 +884,18 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let n = [d[0] * inv_dist, d[1] * inv_dist, d[2] * inv_dist];
 
     // Pair parameters.
-    let a = V::load(&b.a[k..]);
-    let kn = c(p.e_modulus) * V::load(&b.two_r_red[k..]);
+    let hr = h.refs(b);
+    let a = V::load(&hr.a[k..]);
+    let kn = c(p.e_modulus) * V::load(&hr.two_r_red[k..]);
     let k_eps = c(p.keps) * kn;
     let nu = c(sc.nu_per_a2) * a * a;
 
     // History (a fresh pair starts from u = max(g, floor·a); θ = 1 anyway).
-    let init = V::load_mask(&b.init[k..]);
-    let u0 = V::sel(init, g.max(c(FILM_FLOOR_REL) * a), V::load(&b.u[k..]));
-    let udot0 = V::sel(init, zero, V::load(&b.udot[k..]));
-    let fs0 = sel3(init, [zero; 3], get(&b.fs, k));
-    let np = sel3(init, n, get(&b.n_prev, k));
+    let init = V::load_mask(&hr.init[k..]);
+    let u0 = V::sel(init, g.max(c(FILM_FLOOR_REL) * a), V::load(&hr.u[k..]));
+    let udot0 = V::sel(init, zero, V::load(&hr.udot[k..]));
+    let fs0 = sel3(init, [zero; 3], get_s(&hr.fs, k));
+    let np = sel3(init, n, get_s(&hr.n_prev, k));
 
     // Normal film step, θ = 1, as the scalar law: the status of u₀ first,
     // the other status only for lanes whose root lands across ε. Pieces no
@@ -902,9 +984,9 @@ fn lanes<V: Lane>(b: &mut Batch, k: usize, p: &LawParams, sc: &StepConsts, cutof
     let nxf = cross(n, add(f_ct, f_ls));
     let t1 = scale(nxf, l1);
     let t2 = scale(nxf, l2);
-    let log = (V::load(&b.ln_a[k..]) - ln_h).max(zero);
+    let log = (V::load(&hr.ln_a[k..]) - ln_h).max(zero);
     let pa2 = c(std::f64::consts::PI * p.eta) * a * a;
-    let cr = pa2 * a * (c(1.5) + c(0.126) * h_t * V::load(&b.inv_a[k..])) * log;
+    let cr = pa2 * a * (c(1.5) + c(0.126) * h_t * V::load(&hr.inv_a[k..])) * log;
     let ct = pa2 * h_t * log;
     let omega = sub(w2, w1);
     let wn = dot(omega, n);
