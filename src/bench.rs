@@ -81,13 +81,6 @@ pub struct BenchArgs {
     /// in place in the arrays (`sim_core::soa::set_in_place`; same bits).
     #[arg(long, default_value_t = 0)]
     pub ab_in_place: usize,
-    /// As `--ab-order`, for the batch size of the struct-of-arrays pair
-    /// stage: 128 pairs against `--soa-block` (same bits).
-    #[arg(long, default_value_t = 0)]
-    pub ab_block: usize,
-    /// The batch size `--ab-block` compares with 128 (a divisor of 128, a multiple of 8).
-    #[arg(long, default_value_t = 64)]
-    pub soa_block: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -215,9 +208,6 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
     Ok((sim, prepare_s))
 }
 
-/// The batch size of `--ab-block`'s second variant (`ab_with` takes a plain `fn`).
-static SOA_BLOCK: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(64);
-
 /// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin` / `--ab-soa`: two variants
 /// of the step alternating on one system, `set(false)` then `set(true)` in each round.
 fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
@@ -336,18 +326,6 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_in_place > 0 {
         return ab(&a, a.ab_in_place, ["copies in the batch", "read in place"], sim_core::soa::set_in_place);
-    }
-    if a.ab_block > 0 {
-        anyhow::ensure!(
-            a.soa_block % 8 == 0 && a.soa_block > 0 && 128 % a.soa_block == 0,
-            "--soa-block {}: must be a divisor of 128 and a multiple of 8",
-            a.soa_block
-        );
-        SOA_BLOCK.store(a.soa_block, std::sync::atomic::Ordering::Relaxed);
-        let set = |small: bool| {
-            sim_core::soa::set_block(if small { SOA_BLOCK.load(std::sync::atomic::Ordering::Relaxed) } else { 128 })
-        };
-        return ab_with(&a, a.ab_block, ["128 pairs a batch", "--soa-block"], set, true);
     }
     if a.ab_order > 0 {
         return ab_with(&a, a.ab_order, ["list order", "contacts first"], sim_core::soa::set_contact_order, true);

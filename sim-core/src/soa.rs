@@ -20,7 +20,7 @@
 use crate::laws::batch::{Batch, HistRef, LANES};
 use crate::laws::{PairHistory, PairShape};
 use crate::state::{Cell, Pair, V3};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 static ON: AtomicBool = AtomicBool::new(true);
 
@@ -64,22 +64,6 @@ pub fn in_place() -> bool {
     IN_PLACE.load(Ordering::Relaxed)
 }
 
-/// Pairs per batch of the arrays (a divisor of [`LANES`], a multiple of 8).
-static BLOCK: AtomicUsize = AtomicUsize::new(LANES);
-
-/// Benchmarks: batches of `block` pairs (a divisor of [`LANES`] and a multiple
-/// of 8; default [`LANES`]) for arrays built from now on; same bits.
-///
-/// # Panics
-/// If `block` is not such a size.
-pub fn set_block(block: usize) {
-    assert!(
-        block % 8 == 0 && block > 0 && LANES % block == 0,
-        "block {block}: not a divisor of {LANES} and a multiple of 8"
-    );
-    BLOCK.store(block, Ordering::Relaxed);
-}
-
 /// Benchmarks: place the pairs of each batch by predicted contact when the
 /// arrays are built (`true`, the default) or keep them in list order (`false`;
 /// same bits either way).
@@ -89,8 +73,7 @@ pub fn set_contact_order(on: bool) {
 
 /// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
 ///
-/// Slots are grouped in batches of `block` consecutive pairs of the list
-/// ([`LANES`] unless [`set_block`] says otherwise);
+/// Slots are grouped in batches of [`LANES`] consecutive pairs of the list;
 /// within a batch the pairs whose film was in asperity contact when the
 /// arrays were built come first (`u < split`, see [`SoaPairs::from_pairs`]),
 /// then the other pairs with a history, then fresh ones, each group in list
@@ -102,8 +85,6 @@ pub fn set_contact_order(on: bool) {
 #[derive(Debug, Default)]
 pub struct SoaPairs {
     pub n: usize,
-    /// Pairs per batch (a divisor of [`LANES`]).
-    pub block: usize,
     /// Slot of the r-th listed pair (within r's batch).
     pub slot_of: Vec<u32>,
     /// Rank in the list of the pair in slot s.
@@ -129,7 +110,6 @@ impl SoaPairs {
     pub fn from_pairs(pairs: &[Pair], split: f64) -> Self {
         let n = pairs.len();
         let cap = n.div_ceil(LANES) * LANES;
-        let block = BLOCK.load(Ordering::Relaxed);
         // rank_of: per batch, the ranks of group 0, then 1, then 2 (stable).
         let group = |p: &Pair| match (p.hist.initialised, p.hist.u < split) {
             (true, true) => 0,
@@ -138,8 +118,8 @@ impl SoaPairs {
         };
         let mut rank_of: Vec<u32> = (0..cap as u32).collect();
         if ORDER.load(Ordering::Relaxed) {
-            for (b, chunk) in pairs.chunks(block).enumerate() {
-                let base = b * block;
+            for (b, chunk) in pairs.chunks(LANES).enumerate() {
+                let base = b * LANES;
                 let dst = &mut rank_of[base..base + chunk.len()];
                 dst.sort_by_key(|&r| group(&pairs[r as usize]));
             }
@@ -155,7 +135,6 @@ impl SoaPairs {
         let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|s| g(src(s))).collect::<Vec<f64>>();
         SoaPairs {
             n,
-            block,
             i: (0..cap).map(|s| src(s).i).collect(),
             j: (0..cap).map(|s| src(s).j).collect(),
             u: f(&|p| p.hist.u),
@@ -243,9 +222,9 @@ impl SoaPairs {
         }
     }
 
-    /// The history and constants of lanes 0..block: contiguous copies.
+    /// The history and constants of lanes 0..LANES: contiguous copies.
     fn fill_copies(&mut self, b: &mut Batch, start: usize) {
-        let m = self.block;
+        let m = LANES;
         let r = start..start + m;
         b.a[..m].copy_from_slice(&self.a[r.clone()]);
         b.inv_a[..m].copy_from_slice(&self.inv_a[r.clone()]);

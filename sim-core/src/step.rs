@@ -455,7 +455,7 @@ fn pairs_soa(
     let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
     let mut start = 0;
     while start < n {
-        let len = (n - start).min(soa.block);
+        let len = (n - start).min(batch::LANES);
         soa.fill(b, start, len, &bodies);
         if crate::soa::in_place() {
             batch::run_in(b, &soa.hist(start), law, sc, cutoff);
