@@ -71,11 +71,45 @@ pub fn set_contact_order(on: bool) {
     ORDER.store(on, Ordering::Relaxed);
 }
 
-/// The pair store as a struct of arrays, padded to a multiple of [`LANES`].
+/// The pair store as a struct of arrays: consecutive runs of [`CHUNK`] pairs
+/// of the list, one [`SoaChunk`] each (the unit of work of the threaded path).
+#[derive(Debug, Default)]
+pub struct SoaPairs {
+    /// Number of pairs.
+    pub n: usize,
+    /// Pairs `c·CHUNK ..` of the list in chunk c.
+    pub chunks: Vec<SoaChunk>,
+}
+
+/// Pairs per [`SoaChunk`]: eight batches.
+pub const CHUNK: usize = 8 * LANES;
+
+impl SoaPairs {
+    /// The arrays of `pairs` (see [`SoaChunk::from_pairs`]).
+    pub fn from_pairs(pairs: &[Pair], split: f64) -> Self {
+        SoaPairs { n: pairs.len(), chunks: pairs.chunks(CHUNK).map(|c| SoaChunk::from_pairs(c, split)).collect() }
+    }
+
+    /// Writes the arrays back into the pair records (in list order).
+    pub fn sync_back(&self, pairs: &mut [Pair]) {
+        assert_eq!(pairs.len(), self.n);
+        for (c, ps) in self.chunks.iter().zip(pairs.chunks_mut(CHUNK)) {
+            c.sync_back(ps);
+        }
+    }
+
+    /// Bodies (i, j) of the listed pairs, in list order.
+    pub fn keys(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.chunks.iter().flat_map(|c| c.slot_of[..c.n].iter().map(|&k| (c.i[k as usize], c.j[k as usize])))
+    }
+}
+
+/// A run of at most [`CHUNK`] consecutive pairs of the store as a struct of
+/// arrays, padded to a multiple of [`LANES`].
 ///
 /// Slots are grouped in batches of [`LANES`] consecutive pairs of the list;
 /// within a batch the pairs whose film was in asperity contact when the
-/// arrays were built come first (`u < split`, see [`SoaPairs::from_pairs`]),
+/// arrays were built come first (`u < split`, see [`SoaChunk::from_pairs`]),
 /// then the other pairs with a history, then fresh ones, each group in list
 /// order. The kernel skips the tangential contact law in an eight-lane group
 /// with no contact, so grouping the contacts saves that work in the other
@@ -83,7 +117,7 @@ pub fn set_contact_order(on: bool) {
 /// its inverse: results are added in list order through `slot_of`, so the
 /// placement never changes the bits.
 #[derive(Debug, Default)]
-pub struct SoaPairs {
+pub struct SoaChunk {
     pub n: usize,
     /// Slot of the r-th listed pair (within r's batch).
     pub slot_of: Vec<u32>,
@@ -103,7 +137,7 @@ pub struct SoaPairs {
     pub trr: Vec<f64>,
 }
 
-impl SoaPairs {
+impl SoaChunk {
     /// The arrays of `pairs`, placed by predicted contact `u < split` (a film
     /// gap, units of a; slots in list order when [`set_contact_order`] is off).
     /// Padding: pair 0 repeated, never used.
@@ -133,7 +167,7 @@ impl SoaPairs {
             &pairs[if r < n { r } else { 0 }]
         };
         let f = |g: &dyn Fn(&Pair) -> f64| (0..cap).map(|s| g(src(s))).collect::<Vec<f64>>();
-        SoaPairs {
+        SoaChunk {
             n,
             i: (0..cap).map(|s| src(s).i).collect(),
             j: (0..cap).map(|s| src(s).j).collect(),
@@ -384,9 +418,15 @@ mod tests {
             // Both from the same bytes (a restored `Params` spells the default boundary as `None`).
             let bytes = a.checkpoint();
             let (mut a, mut b) = (Simulation::restore(&bytes).unwrap(), Simulation::restore(&bytes).unwrap());
+            // The records, serial (a) and threaded (t: the records' threaded path).
+            let mut t = Simulation::restore(&bytes).unwrap();
+            t.set_threads(2);
             super::set_soa(false);
             a.advance(2000);
+            t.advance(2000);
             super::set_soa(true);
+            t.set_threads(1); // (the thread count is a parameter, hence in the checkpoint)
+            assert!(a.checkpoint() == t.checkpoint(), "{boundary:?}: the records' threaded path differs");
             b.advance(1999);
             let c = b.clone();
             b.advance(1);

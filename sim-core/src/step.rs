@@ -98,29 +98,30 @@ impl PairScratch {
         self.incid_pairs = None;
     }
 
-    /// Builds the incidence of `pairs` over `bodies` bodies (counting sort,
-    /// so each body's list is in pair order).
-    fn build_incidence(&mut self, pairs: &[Pair], bodies: usize) {
+    /// Builds the incidence of the pairs `keys` (bodies i, j, in pair order) over `bodies` bodies (counting sort, so each body's list
+    /// is in pair order).
+    fn build_incidence(&mut self, keys: &[(u32, u32)], bodies: usize) {
+        let n_pairs = keys.len();
         self.start.clear();
         self.start.resize(bodies + 1, 0);
-        for p in pairs {
-            self.start[p.i as usize + 1] += 1;
-            self.start[p.j as usize + 1] += 1;
+        for &(i, j) in keys {
+            self.start[i as usize + 1] += 1;
+            self.start[j as usize + 1] += 1;
         }
         for b in 0..bodies {
             self.start[b + 1] += self.start[b];
         }
         self.incid.clear();
-        self.incid.resize(2 * pairs.len(), 0);
+        self.incid.resize(2 * n_pairs, 0);
         let mut next: Vec<u32> = self.start[..bodies].to_vec();
-        for (idx, p) in pairs.iter().enumerate() {
-            for (side, body) in [(0, p.i), (1, p.j)] {
+        for (idx, &(i, j)) in keys.iter().enumerate() {
+            for (side, body) in [(0, i), (1, j)] {
                 let slot = &mut next[body as usize];
                 self.incid[*slot as usize] = 2 * idx as u32 + side;
                 *slot += 1;
             }
         }
-        self.incid_pairs = Some(pairs.len());
+        self.incid_pairs = Some(n_pairs);
     }
 }
 
@@ -135,6 +136,24 @@ struct Lite {
     /// d_y = (x₂ − x₁)_y, for [`PairStats::virial_yy`].
     dy: f64,
     active: bool,
+}
+
+impl Lite {
+    /// The totals of one result.
+    #[inline(always)]
+    fn of(out: Out) -> Lite {
+        match out {
+            Out::Lane(b, k) => Lite {
+                tot: lane3(&b.tot, k),
+                t1: lane3(&b.t1, k),
+                t2: lane3(&b.t2, k),
+                gap: b.gap[k],
+                dy: b.d[1][k],
+                active: true,
+            },
+            Out::Scalar((f, d, gap)) => Lite { tot: f.total(), t1: f.t1, t2: f.t2, gap: *gap, dy: d.y, active: true },
+        }
+    }
 }
 
 /// A listed pair that passed the cheap reach test: indices, radii, the
@@ -401,21 +420,21 @@ fn add_ij(
     stats.virial_yy += tot.y * dy;
 }
 
-/// Receiver of the results of [`pairs_soa`]: `emit(i, j, result)`, in list order.
+/// Receiver of the results of [`pairs_soa`]: `emit(rank in the chunk, i, j, result)`, in list order.
 trait EmitIj {
-    fn emit(&mut self, i: u32, j: u32, out: Out);
+    fn emit(&mut self, r: usize, i: u32, j: u32, out: Out);
 }
 
-impl<F: FnMut(u32, u32, Out)> EmitIj for F {
+impl<F: FnMut(usize, u32, u32, Out)> EmitIj for F {
     #[inline(always)]
-    fn emit(&mut self, i: u32, j: u32, out: Out) {
-        self(i, j, out)
+    fn emit(&mut self, r: usize, i: u32, j: u32, out: Out) {
+        self(r, i, j, out)
     }
 }
 
 impl EmitIj for Accumulate<'_> {
     #[inline(always)]
-    fn emit(&mut self, i: u32, j: u32, out: Out) {
+    fn emit(&mut self, _r: usize, i: u32, j: u32, out: Out) {
         match out {
             Out::Lane(b, l) => add_ij(
                 self.force,
@@ -436,7 +455,7 @@ impl EmitIj for Accumulate<'_> {
     }
 }
 
-/// The serial pair stage on the struct-of-arrays form of the store
+/// The pair stage on one chunk of the struct-of-arrays form of the store
 /// ([`crate::soa`]): lanes in list order, every listed pair a lane; `emit` is
 /// called for every pair within the cutoff, in list order. Same bits as
 /// [`pairs_batched`] on the records.
@@ -444,12 +463,12 @@ impl EmitIj for Accumulate<'_> {
 fn pairs_soa(
     v: View,
     cell: &Cell,
-    soa: &mut crate::soa::SoaPairs,
+    soa: &mut crate::soa::SoaChunk,
     law: &LawParams,
     sc: &StepConsts,
     cutoff: f64,
     b: &mut Batch,
-    mut emit: impl EmitIj,
+    emit: &mut impl EmitIj,
 ) {
     let n = soa.n;
     let bodies = crate::soa::Bodies { pos: v.pos, radius: v.radius, vel: v.vel, spin: v.spin, cell };
@@ -472,17 +491,72 @@ fn pairs_soa(
             }
             if b.scalar[l] {
                 let mut p = soa.pair(k);
-                let r = one_pair(v, cell, &mut p, law, sc, cutoff);
+                let res = one_pair(v, cell, &mut p, law, sc, cutoff);
                 soa.set(k, &p);
-                if let Some(r) = r {
-                    emit.emit(p.i, p.j, Out::Scalar(&r));
+                if let Some(res) = res {
+                    emit.emit(r, p.i, p.j, Out::Scalar(&res));
                 }
             } else {
-                emit.emit(soa.i[k], soa.j[k], Out::Lane(b, l));
+                emit.emit(r, soa.i[k], soa.j[k], Out::Lane(b, l));
             }
         }
         start += len;
     }
+}
+
+/// The threaded pair stage on the struct-of-arrays form: the chunks in
+/// parallel into per-pair totals (list order), then [`sum_threaded`]; the
+/// serial path's bits.
+#[allow(clippy::too_many_arguments)]
+fn pairs_soa_threaded(
+    pool: &rayon::ThreadPool,
+    view: View,
+    cell: &Cell,
+    soa: &mut crate::soa::SoaPairs,
+    law: &LawParams,
+    sc: &StepConsts,
+    cutoff: f64,
+    scratch: &mut PairScratch,
+    force: &mut [V3],
+    torque: &mut [V3],
+    stats: &mut PairStats,
+) {
+    use crate::soa::CHUNK;
+    let n = soa.n;
+    if scratch.incid_pairs != Some(n) {
+        let keys: Vec<(u32, u32)> = soa.keys().collect();
+        scratch.build_incidence(&keys, force.len());
+    }
+    scratch.batches.resize_with(soa.chunks.len(), Batch::default);
+    scratch.lite.resize(n, Lite::default());
+    let (lite, batches) = (&mut scratch.lite, &mut scratch.batches);
+    let (incid, start) = (&scratch.incid, &scratch.start);
+    // One parallel region for both passes (the workers are woken once per step).
+    pool.install(|| {
+        let mins: Vec<(f64, usize)> = soa
+            .chunks
+            .par_iter_mut()
+            .zip(lite.par_chunks_mut(CHUNK))
+            .zip(batches.par_iter_mut())
+            .enumerate()
+            .map(|(c, ((chunk, ls), b))| {
+                // No clearing pass over all pairs: every chunk marks its entries itself.
+                for l in ls.iter_mut() {
+                    l.active = false;
+                }
+                pairs_soa(view, cell, chunk, law, sc, cutoff, b, &mut |r: usize, _: u32, _: u32, out: Out| {
+                    ls[r] = Lite::of(out)
+                });
+                first_min(ls, c * CHUNK)
+            })
+            .collect();
+        let key = |idx: usize| {
+            let c = &soa.chunks[idx / CHUNK];
+            let k = c.slot_of[idx % CHUNK] as usize;
+            (c.i[k], c.j[k])
+        };
+        sum_threaded(pool, lite, mins, key, incid, start, force, torque, stats);
+    });
 }
 
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
@@ -534,14 +608,25 @@ pub fn pair_forces(
             }
         }
     };
-    if pool.is_none() && batched && crate::soa::on() {
+    if batched && crate::soa::on() {
         let soa = store.arrays(gather::CONTACT_SPLIT * law.eps);
-        let b = &mut scratch.batch;
-        if sampling_step {
-            pairs_soa(view, cell, soa, law, &sc, cutoff, b, &mut apply);
-        } else {
-            let acc = Accumulate { force, torque, stats: &mut stats };
-            pairs_soa(view, cell, soa, law, &sc, cutoff, b, acc);
+        match pool {
+            // Sampling steps (one in `sample_every`) run serially.
+            Some(pool) if !sampling_step => {
+                pairs_soa_threaded(pool, view, cell, soa, law, &sc, cutoff, scratch, force, torque, &mut stats)
+            }
+            _ if sampling_step => {
+                let mut emit = |_: usize, i: u32, j: u32, out: Out| apply(i, j, out);
+                for chunk in soa.chunks.iter_mut() {
+                    pairs_soa(view, cell, chunk, law, &sc, cutoff, &mut scratch.batch, &mut emit);
+                }
+            }
+            _ => {
+                let mut acc = Accumulate { force: &mut *force, torque: &mut *torque, stats: &mut stats };
+                for chunk in soa.chunks.iter_mut() {
+                    pairs_soa(view, cell, chunk, law, &sc, cutoff, &mut scratch.batch, &mut acc);
+                }
+            }
         }
         return finish(force, torque, stats, n_mobile);
     }
@@ -597,21 +682,17 @@ pub fn pair_forces(
             // pairs in pair order (the incidence lists), in parallel over
             // bodies: the serial path's order of additions, hence its bits.
             const CHUNK: usize = 8 * batch::LANES;
-            const BODY_CHUNK: usize = 256;
             if scratch.incid_pairs != Some(pairs.len()) {
-                scratch.build_incidence(pairs, force.len());
+                let keys: Vec<(u32, u32)> = pairs.iter().map(|p| (p.i, p.j)).collect();
+                scratch.build_incidence(&keys, force.len());
             }
             scratch.batches.resize_with(pairs.len().div_ceil(CHUNK), Batch::default);
             let batches = &mut scratch.batches;
             let lite = &mut scratch.lite;
             // No clearing pass: every chunk marks its entries itself.
             lite.resize(pairs.len(), Lite::default());
-            let lite_of = |r: &PairOut| {
-                let (f, d, gap) = r;
-                Lite { tot: f.total(), t1: f.t1, t2: f.t2, gap: *gap, dy: d.y, active: true }
-            };
             let (incid, start) = (&scratch.incid, &scratch.start);
-            pool.install(|| {
+            let mins = pool.install(|| {
                 // Per chunk: the first pair with the smallest gap (as the serial scan finds it).
                 let mins: Vec<(f64, usize)> = pairs
                     .par_chunks_mut(CHUNK)
@@ -624,69 +705,90 @@ pub fn pair_forces(
                         }
                         if batched {
                             pairs_batched(view, cell, ps, law, &sc, cutoff, b, |idx, _: &Pair, out: Out| {
-                                ls[idx] = match out {
-                                    Out::Lane(b, k) => Lite {
-                                        tot: lane3(&b.tot, k),
-                                        t1: lane3(&b.t1, k),
-                                        t2: lane3(&b.t2, k),
-                                        gap: b.gap[k],
-                                        dy: b.d[1][k],
-                                        active: true,
-                                    },
-                                    Out::Scalar(r) => lite_of(r),
-                                }
+                                ls[idx] = Lite::of(out)
                             });
                         } else {
                             for (pair, l) in ps.iter_mut().zip(ls.iter_mut()) {
                                 if let Some(r) = one_pair(view, cell, pair, law, &sc, cutoff) {
-                                    *l = lite_of(&r);
+                                    *l = Lite::of(Out::Scalar(&r));
                                 }
                             }
                         }
-                        let mut m = (f64::INFINITY, 0);
-                        for (o, l) in ls.iter().enumerate() {
-                            if l.active && l.gap < m.0 {
-                                m = (l.gap, c * CHUNK + o);
-                            }
-                        }
-                        m
+                        first_min(ls, c * CHUNK)
                     })
                     .collect();
-                for (gap, idx) in mins {
-                    if gap < stats.min_gap {
-                        stats.min_gap = gap;
-                        stats.min_pair = (pairs[idx].i, pairs[idx].j);
-                    }
-                }
-                // In pair order, as the serial path adds it.
-                for l in lite.iter().filter(|l| l.active) {
-                    stats.virial_yy += l.tot.y * l.dy;
-                }
-                let lite = &*lite;
-                force.par_chunks_mut(BODY_CHUNK).zip(torque.par_chunks_mut(BODY_CHUNK)).enumerate().for_each(
-                    |(c, (fs, ts))| {
-                        for (o, (f, t)) in fs.iter_mut().zip(ts.iter_mut()).enumerate() {
-                            let body = c * BODY_CHUNK + o;
-                            for &e in &incid[start[body] as usize..start[body + 1] as usize] {
-                                let l = &lite[(e >> 1) as usize];
-                                if !l.active {
-                                    continue;
-                                }
-                                if e & 1 == 0 {
-                                    *f += l.tot;
-                                    *t += l.t1;
-                                } else {
-                                    *f -= l.tot;
-                                    *t += l.t2;
-                                }
-                            }
-                        }
-                    },
-                );
+                mins
             });
+            let key = |idx: usize| (pairs[idx].i, pairs[idx].j);
+            sum_threaded(pool, &scratch.lite, mins, key, incid, start, force, torque, &mut stats);
         }
     }
     finish(force, torque, stats, n_mobile)
+}
+
+/// The first pair of `ls` (indices from `base`) with the smallest gap among
+/// the active ones, as the serial scan finds it; (+∞, base) if none.
+fn first_min(ls: &[Lite], base: usize) -> (f64, usize) {
+    let mut m = (f64::INFINITY, base);
+    for (o, l) in ls.iter().enumerate() {
+        if l.active && l.gap < m.0 {
+            m = (l.gap, base + o);
+        }
+    }
+    m
+}
+
+/// The end of the threaded path, from the per-pair totals `lite` (in list
+/// order) and the per-chunk minima: the smallest gap and its pair (`key`
+/// gives the bodies of a list index), the virial sum in list order, then each
+/// body sums its pairs in list order (the incidence lists), in parallel over
+/// bodies: the serial path's order of additions, hence its bits.
+#[allow(clippy::too_many_arguments)]
+fn sum_threaded(
+    pool: &rayon::ThreadPool,
+    lite: &[Lite],
+    mins: Vec<(f64, usize)>,
+    key: impl Fn(usize) -> (u32, u32),
+    incid: &[u32],
+    start: &[u32],
+    force: &mut [V3],
+    torque: &mut [V3],
+    stats: &mut PairStats,
+) {
+    const BODY_CHUNK: usize = 256;
+    for (gap, idx) in mins {
+        if gap < stats.min_gap {
+            stats.min_gap = gap;
+            stats.min_pair = key(idx);
+        }
+    }
+    // In pair order, as the serial path adds it.
+    for l in lite.iter().filter(|l| l.active) {
+        stats.virial_yy += l.tot.y * l.dy;
+    }
+    // (Inline when already on one of the pool's threads.)
+    pool.install(|| {
+        force.par_chunks_mut(BODY_CHUNK).zip(torque.par_chunks_mut(BODY_CHUNK)).enumerate().for_each(
+            |(c, (fs, ts))| {
+                for (o, (f, t)) in fs.iter_mut().zip(ts.iter_mut()).enumerate() {
+                    let body = c * BODY_CHUNK + o;
+                    for &e in &incid[start[body] as usize..start[body + 1] as usize] {
+                        let l = &lite[(e >> 1) as usize];
+                        if !l.active {
+                            continue;
+                        }
+                        if e & 1 == 0 {
+                            *f += l.tot;
+                            *t += l.t1;
+                        } else {
+                            *f -= l.tot;
+                            *t += l.t2;
+                        }
+                    }
+                }
+            },
+        );
+    });
 }
 
 /// The end of stage 2: flags a force or torque on a mobile sphere that is not finite.
