@@ -10,11 +10,11 @@
 //! bits are those of the records path (`tests::soa_path_gives_the_same_bits`).
 //! The arrays are authoritative while they exist; the store writes them back
 //! into the records ([`SoaPairs::sync_back`]) before anything else reads
-//! those (neighbour rebuild and renumbering, the threaded path, clones and
-//! checkpoints).
+//! those (neighbour rebuild and renumbering, clones and checkpoints).
 //!
-//! On by default where the CPU has AVX-512 (the only form it has: elsewhere,
-//! and with a thread pool, the pair stage runs on the records, `step.rs`).
+//! On by default where the CPU has AVX-512 (the only form it has: elsewhere
+//! the pair stage runs on the records, `step.rs`). The arrays come in chunks
+//! of [`CHUNK`] pairs, which the threaded path runs in parallel.
 //! `sweep bench --ab-soa` times it against the records path.
 
 use crate::laws::batch::{Batch, HistRef, LANES};

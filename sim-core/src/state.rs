@@ -299,9 +299,8 @@ impl PartialEq for Pair {
 /// Swapping i and j never happens: i < j always.
 ///
 /// Two forms of the same list: the records (`Vec<Pair>`, what the neighbour
-/// merge, the renumbering, the threaded pair stage and the checkpoint use)
-/// and, while the serial pair stage runs on it, a struct of arrays in the
-/// same order ([`SoaPairs`], see [`crate::soa`]). At most one is
+/// merge, the renumbering and the checkpoint use) and, while the pair stage
+/// runs on it, a struct of arrays in the same order ([`SoaPairs`], see [`crate::soa`]). At most one is
 /// authoritative: [`PairStore::records`] writes the arrays back first, and
 /// cloning, comparing and serialising see the records as they would be after
 /// that write-back (the checkpoint bytes do not depend on which form was live).

@@ -3,8 +3,8 @@
 //! 1. `neighbours` — rebuild the pair list when some body moved more than skin/2;
 //! 2. `pair_forces` — the laws on every listed pair within the cutoff, forces
 //!    and torques accumulated in pair order (fixed order: identical bits for
-//!    any thread count), plus the virial sums on sampling steps; serial with
-//!    AVX-512 on the pair store's struct of arrays ([`crate::soa`], `pairs_soa`),
+//!    any thread count), plus the virial sums on sampling steps; with AVX-512
+//!    on the pair store's struct of arrays ([`crate::soa`], `pairs_soa`),
 //!    otherwise on its records (`pairs_batched`: gather → kernel → write-back);
 //! 3. `boundary` — wall tractions, servo, plate velocities;
 //! 4. `observe` — on sampling steps, complete the sample (stresses, φ, γ̇);
@@ -562,11 +562,11 @@ fn pairs_soa_threaded(
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
 ///
 /// The laws run through the batched kernel ([`batch`]) when it covers the
-/// law parameters (implicit scheme, θ = 1), else pair by pair. Serial with
-/// AVX-512 ([`crate::soa::on`]) it runs on the store's struct of arrays, else
-/// on its records; with a thread pool, runs of pairs are computed in parallel
-/// into `scratch` and then accumulated in pair order, so the bits do not
-/// depend on the thread count or the path.
+/// law parameters (implicit scheme, θ = 1), else pair by pair. With AVX-512
+/// ([`crate::soa::on`]) it runs on the store's struct of arrays, else on its
+/// records; with a thread pool, runs of pairs are computed in parallel into
+/// `scratch` and then accumulated in pair order (sampling steps on the arrays
+/// run serially), so the bits do not depend on the thread count or the path.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_forces(
     parts: &mut Particles,
