@@ -98,8 +98,8 @@ impl PairScratch {
         self.incid_pairs = None;
     }
 
-    /// Builds the incidence of the pairs `keys` (bodies i, j, in pair order) over `bodies` bodies (counting sort, so each body's list
-    /// is in pair order).
+    /// Builds the incidence of the pairs `keys` (bodies i, j, in pair order)
+    /// over `bodies` bodies (counting sort, so each body's list is in pair order).
     fn build_incidence(&mut self, keys: &[(u32, u32)], bodies: usize) {
         let n_pairs = keys.len();
         self.start.clear();
@@ -262,7 +262,7 @@ impl<F: FnMut(usize, &Pair, Out)> Emit for F {
     }
 }
 
-/// The serial accumulation of forces and torques ([`add_pair`]).
+/// The serial accumulation of forces and torques ([`add_ij`]).
 struct Accumulate<'a> {
     force: &'a mut [V3],
     torque: &'a mut [V3],
@@ -271,25 +271,10 @@ struct Accumulate<'a> {
 
 impl Emit for Accumulate<'_> {
     #[inline(always)]
-    fn emit(&mut self, _idx: usize, pair: &Pair, out: Out) {
+    fn emit(&mut self, idx: usize, pair: &Pair, out: Out) {
         // Lanes are read in place: the kernel summed the total force in the
         // order of `PairForces::total`.
-        match out {
-            Out::Lane(b, k) => add_pair(
-                self.force,
-                self.torque,
-                self.stats,
-                pair,
-                lane3(&b.tot, k),
-                lane3(&b.t1, k),
-                lane3(&b.t2, k),
-                b.gap[k],
-                b.d[1][k],
-            ),
-            Out::Scalar((f, d, gap)) => {
-                add_pair(self.force, self.torque, self.stats, pair, f.total(), f.t1, f.t2, *gap, d.y)
-            }
-        }
+        EmitIj::emit(self, idx, pair.i, pair.j, out)
     }
 }
 
@@ -374,26 +359,9 @@ fn pairs_batched(
     }
 }
 
-/// Adds one pair's total force on 1 (`tot`) and torques to both bodies
+/// Adds one pair's total force on 1 (`tot`) and torques to bodies (i, j)
 /// (Newton's third law for the force), tracks the smallest gap and adds
 /// tot_y d_y to [`PairStats::virial_yy`].
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn add_pair(
-    force: &mut [V3],
-    torque: &mut [V3],
-    stats: &mut PairStats,
-    pair: &Pair,
-    tot: V3,
-    t1: V3,
-    t2: V3,
-    gap: f64,
-    dy: f64,
-) {
-    add_ij(force, torque, stats, pair.i, pair.j, tot, t1, t2, gap, dy)
-}
-
-/// [`add_pair`] for the pair of bodies (i, j).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn add_ij(
