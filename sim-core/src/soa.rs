@@ -113,16 +113,13 @@ impl SoaPairs {
 /// then the other pairs with a history, then fresh ones, each group in list
 /// order. The kernel skips the tangential contact law in an eight-lane group
 /// with no contact, so grouping the contacts saves that work in the other
-/// groups. `slot_of[r]` is the slot of the r-th pair of the list, `rank_of`
-/// its inverse: results are added in list order through `slot_of`, so the
-/// placement never changes the bits.
+/// groups. `slot_of[r]` is the slot of the r-th pair of the list: results
+/// are added in list order through it, so the placement never changes the bits.
 #[derive(Debug, Default)]
 pub struct SoaChunk {
     pub n: usize,
     /// Slot of the r-th listed pair (within r's batch).
     pub slot_of: Vec<u32>,
-    /// Rank in the list of the pair in slot s.
-    pub rank_of: Vec<u32>,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
     pub u: Vec<f64>,
@@ -181,7 +178,6 @@ impl SoaChunk {
             ln_a: f(&|p| p.shape.ln_a),
             trr: f(&|p| p.shape.two_r_red),
             slot_of,
-            rank_of,
         }
     }
 
@@ -287,7 +283,6 @@ impl SoaChunk {
         let three = _mm256_set1_epi32(3);
         let image = crate::gather::Image8::new(cell);
         let zero = _mm512_setzero_pd();
-        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let vnb = _mm256_set1_epi32(nb as i32);
         let mut l = 0;
         while l < len {
@@ -312,8 +307,6 @@ impl SoaChunk {
             st(b.r2.as_mut_ptr(), r2);
             st(b.shift.as_mut_ptr(), shift);
             crate::gather::kinematics8(b, l, 0xff, i3, j3, shift, vp, wp);
-            let ids = _mm256_add_epi32(_mm256_set1_epi32(k as i32), lane);
-            _mm256_storeu_si256(b.pair.as_mut_ptr().add(l) as *mut __m256i, ids);
             // Constants of pairs that have none yet.
             let a = _mm512_loadu_pd(self.a.as_ptr().add(k));
             let unset = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(a, zero);
@@ -327,9 +320,6 @@ impl SoaChunk {
                 }
             }
             l += 8;
-        }
-        for (m, o) in b.order.iter_mut().enumerate().take(len) {
-            *o = m as u8;
         }
     }
 
