@@ -1,4 +1,4 @@
-//! The serial pair stage on the struct-of-arrays form of the pair store
+//! The pair stage on the struct-of-arrays form of the pair store
 //! ([`SoaPairs`], held by [`crate::state::PairStore`]): the lanes are the
 //! listed pairs in list order, 128 at a time; keys and histories are vector
 //! loads, body data are gathered, the separation is computed for every lane
@@ -24,13 +24,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 static ON: AtomicBool = AtomicBool::new(true);
 
-/// Benchmarks and tests: run the serial pair stage on the arrays (`true`, the
+/// Benchmarks and tests: run the pair stage on the arrays (`true`, the
 /// default) or on the pair records (`false`).
 pub fn set_soa(on: bool) {
     ON.store(on, Ordering::Relaxed);
 }
 
-/// Whether the serial pair stage runs on the arrays: switched on and AVX-512 present.
+/// Whether the pair stage runs on the arrays: switched on and AVX-512 present.
 pub fn on() -> bool {
     ON.load(Ordering::Relaxed) && avx512()
 }
@@ -49,8 +49,6 @@ pub struct Bodies<'a> {
     pub cell: &'a Cell,
 }
 
-static ORDER: AtomicBool = AtomicBool::new(true);
-
 static IN_PLACE: AtomicBool = AtomicBool::new(true);
 
 /// Benchmarks: the kernel reads the pair constants and histories in place in
@@ -63,6 +61,8 @@ pub fn set_in_place(on: bool) {
 pub fn in_place() -> bool {
     IN_PLACE.load(Ordering::Relaxed)
 }
+
+static ORDER: AtomicBool = AtomicBool::new(true);
 
 /// Benchmarks: place the pairs of each batch by predicted contact when the
 /// arrays are built (`true`, the default) or keep them in list order (`false`;

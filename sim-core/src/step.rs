@@ -619,7 +619,7 @@ pub fn pair_forces(
         Some(pool) if sampling_step => {
             // Sampling steps (one in `sample_every`): results in pair order
             // for the virial, then the serial accumulation.
-            const CHUNK: usize = 8 * batch::LANES;
+            use crate::soa::CHUNK;
             let out = &mut scratch.out;
             out.clear();
             out.resize(pairs.len(), None);
@@ -649,7 +649,7 @@ pub fn pair_forces(
             // Other steps: pair totals in parallel, then each body sums its
             // pairs in pair order (the incidence lists), in parallel over
             // bodies: the serial path's order of additions, hence its bits.
-            const CHUNK: usize = 8 * batch::LANES;
+            use crate::soa::CHUNK;
             if scratch.incid_pairs != Some(pairs.len()) {
                 let keys: Vec<(u32, u32)> = pairs.iter().map(|p| (p.i, p.j)).collect();
                 scratch.build_incidence(&keys, force.len());
