@@ -156,6 +156,7 @@ pub fn close(b: &mut Batch) {
     }
     b.len = na + nh;
     b.held.len = 0;
+    b.pre_gap = false;
 }
 
 /// The reach test of one pair: (d, |d|², r₁, r₂, shift, near); shared with

@@ -227,6 +227,7 @@ impl SoaChunk {
     pub fn fill(&mut self, b: &mut Batch, start: usize, len: usize, bodies: &Bodies) {
         assert!(avx512(), "the SoA pair stage needs AVX-512");
         b.len = len;
+        b.pre_gap = true;
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has the features (checked above).
         unsafe {
@@ -305,6 +306,10 @@ impl SoaChunk {
             let (r1, r2) = (_mm512_i32gather_pd::<8>(vi, rp), _mm512_i32gather_pd::<8>(vj, rp));
             st(b.r1.as_mut_ptr(), r1);
             st(b.r2.as_mut_ptr(), r2);
+            // |d| and the gap as the kernel computes them (`Batch::pre_gap`).
+            let dist = _mm512_sqrt_pd(dist2);
+            st(b.dist.as_mut_ptr(), dist);
+            st(b.gap.as_mut_ptr(), _mm512_sub_pd(_mm512_sub_pd(dist, r1), r2));
             st(b.shift.as_mut_ptr(), shift);
             crate::gather::kinematics8(b, l, 0xff, i3, j3, shift, vp, wp);
             // Constants of pairs that have none yet.

@@ -55,6 +55,13 @@ pub struct Batch {
     pub d: Lanes3,
     /// |d|² (a²).
     pub dist2: Lanes,
+    /// With [`Batch::pre_gap`]: |d| = √|d|² (a), and the geometric gap in
+    /// [`Batch::gap`], |d| − r₁ − r₂, filled by the caller.
+    pub dist: Lanes,
+    /// The caller filled `dist` and `gap` (the struct-of-arrays fill does,
+    /// eight lanes at a time, which takes the square root off the kernel's
+    /// dependency chain); else the kernel computes them from `dist2`.
+    pub pre_gap: bool,
     /// Radii (a).
     pub r1: Lanes,
     pub r2: Lanes,
@@ -188,6 +195,8 @@ impl Default for Batch {
             held: Held::default(),
             d: z3,
             dist2: z,
+            dist: z,
+            pre_gap: false,
             r1: z,
             r2: z,
             shift: z,
@@ -870,9 +879,13 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
 
     // Geometry (step.rs `one_pair`).
     let d: L3<V> = get(&b.d, k);
-    let dist = V::load(&b.dist2[k..]).sqrt();
     let (r1, r2) = (V::load(&b.r1[k..]), V::load(&b.r2[k..]));
-    let g = dist - r1 - r2;
+    let (dist, g) = if b.pre_gap {
+        (V::load(&b.dist[k..]), V::load(&b.gap[k..]))
+    } else {
+        let dist = V::load(&b.dist2[k..]).sqrt();
+        (dist, dist - r1 - r2)
+    };
     let active = V::not(g.gt(c(cutoff)));
     if !V::any(active) {
         // No lane within the cutoff: nothing else of the group is read.
