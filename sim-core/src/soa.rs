@@ -17,7 +17,7 @@
 //! of [`CHUNK`] pairs, which the threaded path runs in parallel.
 //! `sweep bench --ab-soa` times it against the records path.
 
-use crate::laws::batch::{Batch, HistRef, LANES};
+use crate::laws::batch::{bits_to_bools, bools_to_bits, Batch, HistRef, LANES};
 use crate::laws::{PairHistory, PairShape};
 use crate::state::{Cell, Pair, V3};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -292,6 +292,8 @@ impl SoaChunk {
             let vj = _mm256_loadu_si256(self.j.as_ptr().add(k) as *const __m256i);
             let bad = _mm256_cmpge_epu32_mask(vi, vnb) | _mm256_cmpge_epu32_mask(vj, vnb);
             assert!(bad == 0, "pair names a body beyond the {nb} bodies");
+            _mm256_storeu_si256(b.body[0].as_mut_ptr().add(l) as *mut __m256i, vi);
+            _mm256_storeu_si256(b.body[1].as_mut_ptr().add(l) as *mut __m256i, vj);
             let (i3, j3) = (_mm256_mullo_epi32(vi, three), _mm256_mullo_epi32(vj, three));
             let g = |idx: __m256i, p: *const f64, c: usize| _mm512_i32gather_pd::<8>(idx, p.add(c));
             let [dx, dy, dz, shift] =
@@ -337,11 +339,11 @@ impl SoaChunk {
         let mut l = 0;
         while l < len {
             let k = start + l;
-            let (mut mw, mut mr) = (0u8, 0u8);
-            for m in 0..(len - l).min(8) {
-                mw |= ((b.active[l + m] & !b.scalar[l + m]) as u8) << m;
-                mr |= ((!b.active[l + m] & !self.fresh[k + m]) as u8) << m;
-            }
+            // Lanes of this group below len (the flags beyond it are stale).
+            let live = if len - l >= 8 { 0xff } else { (1u8 << (len - l)) - 1 };
+            let (act, scal) = (bools_to_bits(&b.active[l..]), bools_to_bits(&b.scalar[l..]));
+            let fresh = bools_to_bits(&self.fresh[k..]);
+            let (mw, mr) = (act & !scal & live, !act & !fresh & live);
             let put = |dst: &mut Vec<f64>, src: &[f64; LANES]| {
                 let p = dst.as_mut_ptr().add(k);
                 _mm512_mask_storeu_pd(p, mw, _mm512_loadu_pd(src.as_ptr().add(l)));
@@ -354,11 +356,7 @@ impl SoaChunk {
                 put(&mut self.np[c], &b.n[c]);
             }
             if mw | mr != 0 {
-                for m in 0..8 {
-                    if (mw | mr) & (1 << m) != 0 {
-                        self.fresh[k + m] = mr & (1 << m) != 0;
-                    }
-                }
+                bits_to_bools((fresh & !(mw | mr)) | mr, &mut self.fresh[k..]);
             }
             l += 8;
         }

@@ -467,7 +467,7 @@ fn pairs_soa(
                     emit.emit(r, p.i, p.j, Out::Scalar(&res));
                 }
             } else {
-                emit.emit(r, soa.i[k], soa.j[k], Out::Lane(b, l));
+                emit.emit(r, b.body[0][l], b.body[1][l], Out::Lane(b, l));
             }
         }
         start += len;

@@ -42,6 +42,9 @@ pub struct Batch {
     pub len: usize,
     /// Index of each lane's pair in the caller's pair slice.
     pub pair: [u32; LANES],
+    /// Bodies i and j of each lane (the struct-of-arrays fill writes them, for
+    /// the caller's accumulation; not read by the kernel).
+    pub body: [[u32; LANES]; 2],
     /// Lane of the k-th pair in pair order (a permutation of `0..len` once
     /// the gather closed the batch, `crate::gather::close`): lanes are placed
     /// so that groups of eight are homogeneous in asperity contact, results
@@ -191,6 +194,7 @@ impl Default for Batch {
         Batch {
             len: 0,
             pair: [0; LANES],
+            body: [[0; LANES]; 2],
             order: [0; LANES],
             held: Held::default(),
             d: z3,
@@ -228,6 +232,41 @@ impl Default for Batch {
             t2: z3,
         }
     }
+}
+
+/// The first eight flags of `s` as bits (flag l in bit l): one load and one
+/// multiply. A bool is one byte, 0 or 1; the product places byte l's bit at
+/// bit 56 + l, and no two partial products share a bit, so nothing carries.
+#[inline(always)]
+pub fn bools_to_bits(s: &[bool]) -> u8 {
+    let s: &[bool; 8] = s[..8].try_into().expect("eight flags");
+    // SAFETY: [bool; 8] has the size of u64 and every byte is initialised.
+    let x = u64::from_le(unsafe { std::ptr::read_unaligned(s.as_ptr() as *const u64) });
+    (x.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
+}
+
+/// Bits 0..8 of `m` as the first eight flags of `s` ([`bools_to_bits`]'s inverse; one table load, one store).
+#[inline(always)]
+pub fn bits_to_bools(m: u8, s: &mut [bool]) {
+    const fn spread() -> [u64; 256] {
+        let mut t = [0u64; 256];
+        let mut b = 0;
+        while b < 256 {
+            let mut l = 0;
+            while l < 8 {
+                if b & (1 << l) != 0 {
+                    t[b] |= 1 << (8 * l);
+                }
+                l += 1;
+            }
+            b += 1;
+        }
+        t
+    }
+    static SPREAD: [u64; 256] = spread();
+    let s: &mut [bool; 8] = (&mut s[..8]).try_into().expect("eight flags");
+    // SAFETY: every byte written is 0 or 1, a valid bool.
+    unsafe { std::ptr::write_unaligned(s.as_mut_ptr() as *mut u64, SPREAD[m as usize].to_le()) };
 }
 
 /// Whether the batch reproduces the scalar laws for these parameters.
@@ -554,18 +593,11 @@ mod avx512 {
         }
         #[inline(always)]
         fn load_mask(s: &[bool]) -> __mmask8 {
-            let s = &s[..8];
-            let mut m = 0u8;
-            for (l, &b) in s.iter().enumerate() {
-                m |= (b as u8) << l;
-            }
-            m
+            super::bools_to_bits(s)
         }
         #[inline(always)]
         fn store_mask(m: __mmask8, s: &mut [bool]) {
-            for (l, o) in s[..8].iter_mut().enumerate() {
-                *o = m & (1 << l) != 0;
-            }
+            super::bits_to_bools(m, s)
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
@@ -1177,6 +1209,18 @@ mod tests {
         }
         // Every branch was exercised.
         assert!(checked.iter().all(|&c| c > 100), "{checked:?}");
+    }
+
+    #[test]
+    fn flags_to_bits_and_back() {
+        for m in 0..=255u8 {
+            let mut s = [true; 9];
+            super::bits_to_bools(m, &mut s);
+            assert!(s[8], "the ninth flag is not written");
+            let want: Vec<bool> = (0..8).map(|l| m & (1 << l) != 0).collect();
+            assert_eq!(&s[..8], &want[..], "{m:08b}");
+            assert_eq!(super::bools_to_bits(&s), m);
+        }
     }
 
     #[test]
