@@ -81,6 +81,11 @@ pub struct BenchArgs {
     /// in place in the arrays (`sim_core::soa::set_in_place`; same bits).
     #[arg(long, default_value_t = 0)]
     pub ab_in_place: usize,
+    /// As `--ab-gather`, for the radii in the struct-of-arrays fill: gathered
+    /// at every step against loaded from the arrays once gathered
+    /// (`sim_core::soa::set_cached_radii`; same bits).
+    #[arg(long, default_value_t = 0)]
+    pub ab_radii: usize,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -323,6 +328,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.ab_soa > 0 {
         return ab(&a, a.ab_soa, ["pair records", "struct of arrays"], sim_core::soa::set_soa);
+    }
+    if a.ab_radii > 0 {
+        return ab(&a, a.ab_radii, ["radii gathered", "radii loaded"], sim_core::soa::set_cached_radii);
     }
     if a.ab_in_place > 0 {
         return ab(&a, a.ab_in_place, ["copies in the batch", "read in place"], sim_core::soa::set_in_place);

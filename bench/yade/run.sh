@@ -15,10 +15,13 @@
 #   YADE_AVERAGE [2.0]      strain averaged in Yade (0: throughput only)
 #   OURS_MAX_STRAIN [15]    strain budget of sweep's steady-state run
 #   SKIP_STEADY [0]         1: throughput only
-#   WARM_STRAIN [0]         strain both codes shear (untimed) before the first
-#                           timed round: 0 times the start of shear; ~0.5 the
-#                           sheared microstructure a campaign spends its time
-#                           in (contacts per particle of each round are in the
+#   WARM_STRAIN [0.5]       strain both codes shear (untimed) before the first
+#                           timed round: 0.5 reaches the sheared microstructure
+#                           a campaign spends its time in (both codes at ~3.1
+#                           contacts per particle; docs/benchmarks.md, session
+#                           12); 0 times the start of shear, where the two
+#                           preparations leave different microstructures
+#                           (contacts per particle of each round are in the
 #                           JSON; Yade takes ~25 min per 0.5 strain at N = 5000)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -35,7 +38,7 @@ OURS_MAX_STRAIN="${OURS_MAX_STRAIN:-15}"
 # Yade's, exact phi) or plates (rough walls, bulk phi differs from nominal).
 OURS_BOUNDARY="${OURS_BOUNDARY:-lees_edwards}"
 SKIP_STEADY="${SKIP_STEADY:-0}"
-WARM_STRAIN="${WARM_STRAIN:-0}"
+WARM_STRAIN="${WARM_STRAIN:-0.5}"
 export OMP_NUM_THREADS=1
 
 if ! command -v yade >/dev/null 2>&1; then

@@ -62,6 +62,14 @@ pub fn in_place() -> bool {
     IN_PLACE.load(Ordering::Relaxed)
 }
 
+static RADII: AtomicBool = AtomicBool::new(true);
+
+/// Benchmarks: the fill loads the radii from the arrays once it has gathered
+/// them (`true`, the default) or gathers them at every step (`false`); same bits.
+pub fn set_cached_radii(on: bool) {
+    RADII.store(on, Ordering::Relaxed);
+}
+
 static ORDER: AtomicBool = AtomicBool::new(true);
 
 /// Benchmarks: place the pairs of each batch by predicted contact when the
@@ -132,6 +140,10 @@ pub struct SoaChunk {
     pub inv_a: Vec<f64>,
     pub ln_a: Vec<f64>,
     pub trr: Vec<f64>,
+    /// Radii of i and j, 0 until the fill first gathers them (not in the
+    /// records: rebuilt with the arrays, then read as vectors, not gathers).
+    pub r1: Vec<f64>,
+    pub r2: Vec<f64>,
 }
 
 impl SoaChunk {
@@ -177,6 +189,8 @@ impl SoaChunk {
             inv_a: f(&|p| p.shape.inv_a),
             ln_a: f(&|p| p.shape.ln_a),
             trr: f(&|p| p.shape.two_r_red),
+            r1: vec![0.0; cap],
+            r2: vec![0.0; cap],
             slot_of,
         }
     }
@@ -285,6 +299,7 @@ impl SoaChunk {
         let image = crate::gather::Image8::new(cell);
         let zero = _mm512_setzero_pd();
         let vnb = _mm256_set1_epi32(nb as i32);
+        let cached = RADII.load(Ordering::Relaxed);
         let mut l = 0;
         while l < len {
             let k = start + l;
@@ -305,7 +320,16 @@ impl SoaChunk {
             st(b.d[1].as_mut_ptr(), dy);
             st(b.d[2].as_mut_ptr(), dz);
             st(b.dist2.as_mut_ptr(), dist2);
-            let (r1, r2) = (_mm512_i32gather_pd::<8>(vi, rp), _mm512_i32gather_pd::<8>(vj, rp));
+            // Radii: gathered once per set of arrays, then loaded (radii are positive).
+            let (pr1, pr2) = (self.r1.as_mut_ptr().add(k), self.r2.as_mut_ptr().add(k));
+            let (mut r1, mut r2) = (_mm512_loadu_pd(pr1), _mm512_loadu_pd(pr2));
+            let new = if cached { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(r1, zero) } else { 0xff };
+            if new != 0 {
+                r1 = _mm512_mask_i32gather_pd::<8>(r1, new, vi, rp);
+                r2 = _mm512_mask_i32gather_pd::<8>(r2, new, vj, rp);
+                _mm512_storeu_pd(pr1, r1);
+                _mm512_storeu_pd(pr2, r2);
+            }
             st(b.r1.as_mut_ptr(), r1);
             st(b.r2.as_mut_ptr(), r2);
             // |d| and the gap as the kernel computes them (`Batch::pre_gap`).
