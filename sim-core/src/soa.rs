@@ -371,7 +371,10 @@ impl SoaChunk {
             let put = |dst: &mut Vec<f64>, src: &[f64; LANES]| {
                 let p = dst.as_mut_ptr().add(k);
                 _mm512_mask_storeu_pd(p, mw, _mm512_loadu_pd(src.as_ptr().add(l)));
-                _mm512_mask_storeu_pd(p, mr, zero);
+                // Resets are rare (a pair that just left the cutoff).
+                if mr != 0 {
+                    _mm512_mask_storeu_pd(p, mr, zero);
+                }
             };
             put(&mut self.u, &b.u_new);
             put(&mut self.udot, &b.udot_new);
