@@ -156,6 +156,7 @@ pub fn close(b: &mut Batch) {
     }
     b.len = na + nh;
     b.held.len = 0;
+    // The kernel computes |d| and the gap from the gather's |d|².
     b.pre_gap = false;
 }
 

@@ -319,7 +319,6 @@ impl SoaChunk {
             st(b.d[0].as_mut_ptr(), dx);
             st(b.d[1].as_mut_ptr(), dy);
             st(b.d[2].as_mut_ptr(), dz);
-            st(b.dist2.as_mut_ptr(), dist2);
             // Radii: gathered once per set of arrays, then loaded (radii are positive).
             let (pr1, pr2) = (self.r1.as_mut_ptr().add(k), self.r2.as_mut_ptr().add(k));
             let (mut r1, mut r2) = (_mm512_loadu_pd(pr1), _mm512_loadu_pd(pr2));

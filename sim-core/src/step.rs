@@ -336,8 +336,6 @@ fn pairs_batched(
     }
     b.len = 0;
     b.held.len = 0;
-    // The kernel computes |d| and the gap from the gather's |d|² here.
-    b.pre_gap = false;
     let isa = batch::Isa::chosen();
     let ctx = gather::Reach { pos: v.pos, radius: v.radius, cell, cutoff, split: gather::split_of(law.eps) };
     let mut far = gather::Far::default();

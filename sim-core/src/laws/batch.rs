@@ -56,7 +56,8 @@ pub struct Batch {
     // ---- inputs ----
     /// Separation x₂ − x₁ (a), periodic image included.
     pub d: Lanes3,
-    /// |d|² (a²).
+    /// |d|² (a²; the records path's gather fills it, the struct-of-arrays
+    /// fill fills `dist` and `gap` instead).
     pub dist2: Lanes,
     /// With [`Batch::pre_gap`]: |d| = √|d|² (a), and the geometric gap in
     /// [`Batch::gap`], |d| − r₁ − r₂, filled by the caller.
