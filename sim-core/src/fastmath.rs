@@ -1,6 +1,6 @@
 //! Elementary functions the pair kernel needs in a form the compiler can
 //! vectorise: branch-free, no library call, the same bits in scalar and in
-//! SIMD code (no fused multiply–add, fixed operation order).
+//! SIMD code (fused multiply–adds at fixed places, fixed operation order).
 //!
 //! Only `ln` is needed: the lubrication laws (Eqs. 7–9) take two logarithms
 //! per pair, and a libm call per lane would keep the pair loop scalar.
@@ -21,18 +21,24 @@ pub(crate) const REDUCE_OFFSET: u64 = 0x3ff0_0000_0000_0000 - 0x3fe6_a09e_667f_3
 pub(crate) const MAGIC_BITS: u64 = 0x4338_0000_0000_0000;
 pub(crate) const MAGIC: f64 = 6_755_399_441_055_744.0;
 
-/// Coefficients 1/(2j+1), j = 1..10, of Q(z) in [`ln`].
-pub(crate) const LN_POLY: [f64; 10] = [
-    1.0 / 3.0,
-    1.0 / 5.0,
-    1.0 / 7.0,
-    1.0 / 9.0,
-    1.0 / 11.0,
-    1.0 / 13.0,
-    1.0 / 15.0,
-    1.0 / 17.0,
-    1.0 / 19.0,
-    1.0 / 21.0,
+/// Coefficients, constant term first, of 2P(z) in [`ln`], P(z) ≈ Q(z)/z with
+/// Q(z) = artanh(√z)/√z − 1 = Σ_{j≥1} z^j/(2j+1), for z = s² ∈ [0, (3 − 2√2)²].
+///
+/// Own derivation (model version 6, `docs/derivations/ln_poly.py`): the series
+/// Q(z)/z = Σ_{j≥0} z^j/(2j+3) truncated at 16 terms, economised in exact
+/// rational arithmetic with the shifted Chebyshev polynomials of
+/// [0, 0.029437] down to degree 6, each coefficient then doubled (exact) and
+/// rounded to f64. |ΔQ| ≤ 4.7·10⁻¹⁸ on the interval (0.04 ulp of ln m), against
+/// 1.4·10⁻²⁰ for the 10-term Taylor sum of model versions ≤ 5, with 3 fewer
+/// terms.
+pub(crate) const LN_POLY2: [f64; 7] = [
+    f64::from_bits(0x3fe5_5555_5555_5558), // 2 × 0.3333333333333335
+    f64::from_bits(0x3fd9_9999_9999_5288), // 2 × 0.19999999999949503
+    f64::from_bits(0x3fd2_4924_92df_9f99), // 2 × 0.14285714313086542
+    f64::from_bits(0x3fcc_71c6_2dba_5f9e), // 2 × 0.1111110555306127
+    f64::from_bits(0x3fc7_462b_7312_fff6), // 2 × 0.09091445502690462
+    f64::from_bits(0x3fc3_9fe1_424b_8937), // 2 × 0.07665832394153403
+    f64::from_bits(0x3fc2_b5ba_aa01_e3aa), // 2 × 0.07308546686716846
 ];
 
 /// `(m, k)` with x = 2ᵏ m, m ∈ [√2/2, √2), k as f64 (integer operations on
@@ -46,31 +52,40 @@ pub(crate) fn reduce(x: f64) -> (f64, f64) {
     (m, kf)
 }
 
-/// Natural logarithm of a positive, finite, normal `x`; NaN for NaN or
-/// negative input, −∞ for 0, +∞ for +∞ (as libm). Subnormal inputs are not
-/// reduced correctly (the laws never pass one: their gaps are floored at
-/// 0.1 ε ≫ 1e-308).
+/// Natural logarithm of a positive, finite, normal `x`, without the special
+/// values of [`ln`] (the batched kernel's form: its arguments are gaps floored
+/// at 0.1 ε and 2a + h). Same bits as [`ln`] for such `x`.
 ///
 /// Method (own derivation): x = 2ᵏ m with m ∈ [√2/2, √2), f = m − 1,
-/// s = f/(2 + f) ∈ [−0.1716, 0.1716], and ln m = 2 artanh s
-/// = 2s + 2s·Q(s²) with Q(z) = Σ_{j=1..10} z^j/(2j+1) (the next term is
-/// below 2·10⁻²⁰ relative). Since 2s = f − s f, ln m = f − s (f − 2Q), which
-/// keeps the leading term f exact; then ln x = k·LN2_HI + (ln m + k·LN2_LO).
-/// Accuracy: within 2 ulp of libm on the test grid (`tests::matches_libm`).
-/// The batched pair kernel evaluates the same operations on SIMD lanes.
+/// s = f/(2 + f) ∈ [−0.1716, 0.1716], and ln m = 2 artanh s = 2s + 2s·Q(s²)
+/// with 2Q(z) = z·2P(z), 2P of [`LN_POLY2`] by Horner's rule in fused
+/// multiply–adds. Since 2s = f − s f, ln m = f − s (f − 2Q), which keeps the
+/// leading term f exact; then ln x = k·LN2_HI + (ln m + k·LN2_LO) (k·LN2_HI is
+/// exact, so both fused steps round once). Accuracy: within 2 ulp of libm on
+/// the test grid (`tests::matches_libm`). The batched pair kernel evaluates
+/// the same operations on SIMD lanes.
 #[inline(always)]
-pub fn ln(x: f64) -> f64 {
+pub fn ln_positive(x: f64) -> f64 {
     let (m, kf) = reduce(x);
     let f = m - 1.0;
     let s = f / (2.0 + f);
     let z = s * s;
-    let mut q = LN_POLY[LN_POLY.len() - 1];
-    for &c in LN_POLY[..LN_POLY.len() - 1].iter().rev() {
-        q = c + z * q;
+    let mut p = LN_POLY2[LN_POLY2.len() - 1];
+    for &c in LN_POLY2[..LN_POLY2.len() - 1].iter().rev() {
+        p = p.mul_add(z, c);
     }
-    let q = z * q;
-    let ln_m = f - s * (f - 2.0 * q);
-    let r = kf * LN2_HI + (ln_m + kf * LN2_LO);
+    let q2 = z * p;
+    let ln_m = (-s).mul_add(f - q2, f);
+    kf.mul_add(LN2_HI, kf.mul_add(LN2_LO, ln_m))
+}
+
+/// Natural logarithm: [`ln_positive`] for positive, finite, normal `x`; NaN
+/// for NaN or negative input, −∞ for 0, +∞ for +∞ (as libm). Subnormal
+/// inputs are not reduced correctly (the laws never pass one: their gaps are
+/// floored at 0.1 ε ≫ 1e-308).
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    let r = ln_positive(x);
     // Special values (selects): the reduction is only meaningful for positive finite x.
     let r = if x == f64::INFINITY { f64::INFINITY } else { r };
     let r = if x == 0.0 { f64::NEG_INFINITY } else { r };
@@ -116,6 +131,27 @@ mod tests {
             }
         }
         assert!(worst <= 2, "worst error {worst} ulp");
+    }
+
+    /// The bit patterns of [`LN_POLY2`] are twice the decimal coefficients
+    /// printed by `docs/derivations/ln_poly.py` (a typo in a hex digit shows here,
+    /// not as a few ulp in `matches_libm`).
+    #[test]
+    fn poly_bits_are_the_derived_coefficients() {
+        let derived = [
+            0.3333333333333335,
+            0.19999999999949503,
+            0.14285714313086542,
+            0.1111110555306127,
+            0.09091445502690462,
+            0.07665832394153403,
+            0.07308546686716846,
+        ];
+        for (c, d) in LN_POLY2.iter().zip(derived) {
+            assert_eq!(*c, 2.0 * d);
+        }
+        // The leading coefficients tend to the Taylor ones, 2/(2j + 3).
+        assert!((LN_POLY2[0] - 2.0 / 3.0).abs() < 1e-15 && (LN_POLY2[1] - 0.4).abs() < 1e-11);
     }
 
     #[test]

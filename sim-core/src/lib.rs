@@ -41,7 +41,15 @@ pub use sim::{Simulation, StageTimings};
 /// 5: default skin 0.1 instead of 0.3 (other rebuild and spatial-sort steps,
 /// hence another summation order); rounding only, the laws and the pairs
 /// within the cutoff are unchanged.
-pub const MODEL_VERSION: &str = "5";
+///
+/// 6: fused multiply–adds in the pair laws (dot and cross products, the
+/// film step's discriminant and target, the lever arms and couples), the
+/// logarithm's polynomial economised from 10 to 7 terms (`fastmath`), the
+/// twist's Taylor terms as products, backward Euler's c = −r u₀ without the
+/// (1 − θ) u̇₀ term, and the total pair force as (F_C,s + F_L,s) − F n;
+/// rounding only (the golden numbers of version 5 still pass at 10⁻⁹), the
+/// scalar and the batched laws still give the same bits.
+pub const MODEL_VERSION: &str = "6";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

@@ -242,6 +242,7 @@ impl Simulation {
             self.scratch.pool.as_ref(),
             &mut self.scratch.buf,
             self.n_mobile,
+            matches!(&self.boundary, Boundary::LeesEdwards(le) if le.servo()),
         );
         t = self.scratch.timers.stamp(1, t);
 

@@ -51,7 +51,8 @@ pub struct PairStats {
     /// A force or torque was not finite.
     pub non_finite: bool,
     /// Σ F_y d_y over the pairs within the cutoff (η γ̇ a³), F the total force
-    /// on 1 and d = x₂ − x₁, summed in pair order on every path: −1/V times
+    /// on 1 and d = x₂ − x₁, summed in pair order on every path when the
+    /// caller asks for it (`want_yy` of [`pair_forces`]), else 0: −1/V times
     /// it is the pairs' part of the virial pressure −σ_yy, which the
     /// Lees–Edwards servo reads at every step.
     pub virial_yy: f64,
@@ -239,6 +240,7 @@ impl Out<'_> {
                     f_ls: lane3(&b.f_ls, k),
                     t1: lane3(&b.t1, k),
                     t2: lane3(&b.t2, k),
+                    tot: lane3(&b.tot, k),
                     in_contact: b.contact[k],
                 };
                 (f, lane3(&b.d, k), b.gap[k])
@@ -262,14 +264,16 @@ impl<F: FnMut(usize, &Pair, Out)> Emit for F {
     }
 }
 
-/// The serial accumulation of forces and torques ([`add_ij`]).
-struct Accumulate<'a> {
+/// The serial accumulation of forces and torques ([`add_ij`]), with the
+/// virial sum `YY` (only the Lees–Edwards servo reads it: a load and a
+/// dependent add per pair saved elsewhere).
+struct Accumulate<'a, const YY: bool> {
     force: &'a mut [V3],
     torque: &'a mut [V3],
     stats: &'a mut PairStats,
 }
 
-impl Emit for Accumulate<'_> {
+impl<const YY: bool> Emit for Accumulate<'_, YY> {
     #[inline(always)]
     fn emit(&mut self, idx: usize, pair: &Pair, out: Out) {
         // Lanes are read in place: the kernel summed the total force in the
@@ -360,11 +364,11 @@ fn pairs_batched(
 }
 
 /// Adds one pair's total force on 1 (`tot`) and torques to bodies (i, j)
-/// (Newton's third law for the force), tracks the smallest gap and adds
-/// tot_y d_y to [`PairStats::virial_yy`].
+/// (Newton's third law for the force), tracks the smallest gap and, with
+/// `YY`, adds tot_y d_y to [`PairStats::virial_yy`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn add_ij(
+fn add_ij<const YY: bool>(
     force: &mut [V3],
     torque: &mut [V3],
     stats: &mut PairStats,
@@ -385,7 +389,9 @@ fn add_ij(
         stats.min_gap = gap;
         stats.min_pair = (pi, pj);
     }
-    stats.virial_yy += tot.y * dy;
+    if YY {
+        stats.virial_yy += tot.y * dy;
+    }
 }
 
 /// Receiver of the results of [`pairs_soa`]: `emit(rank in the chunk, i, j, result)`, in list order.
@@ -400,11 +406,11 @@ impl<F: FnMut(usize, u32, u32, Out)> EmitIj for F {
     }
 }
 
-impl EmitIj for Accumulate<'_> {
+impl<const YY: bool> EmitIj for Accumulate<'_, YY> {
     #[inline(always)]
     fn emit(&mut self, _r: usize, i: u32, j: u32, out: Out) {
         match out {
-            Out::Lane(b, l) => add_ij(
+            Out::Lane(b, l) => add_ij::<YY>(
                 self.force,
                 self.torque,
                 self.stats,
@@ -417,7 +423,7 @@ impl EmitIj for Accumulate<'_> {
                 b.d[1][l],
             ),
             Out::Scalar((f, d, gap)) => {
-                add_ij(self.force, self.torque, self.stats, i, j, f.total(), f.t1, f.t2, *gap, d.y)
+                add_ij::<YY>(self.force, self.torque, self.stats, i, j, f.total(), f.t1, f.t2, *gap, d.y)
             }
         }
     }
@@ -527,7 +533,8 @@ fn pairs_soa_threaded(
     });
 }
 
-/// Stage 2: all pair forces. `sampling` gets the virial sums of this step.
+/// Stage 2: all pair forces. `sampling` gets the virial sums of this step;
+/// `want_yy` asks for [`PairStats::virial_yy`].
 ///
 /// The laws run through the batched kernel ([`batch`]) when it covers the
 /// law parameters (implicit scheme, θ = 1), else pair by pair. With AVX-512
@@ -547,6 +554,7 @@ pub fn pair_forces(
     pool: Option<&rayon::ThreadPool>,
     scratch: &mut PairScratch,
     n_mobile: usize,
+    want_yy: bool,
 ) -> PairStats {
     let Particles { pos, vel, spin, radius, force, torque, .. } = parts;
     // One length for all arrays, so that one bounds check covers them all.
@@ -564,7 +572,7 @@ pub fn pair_forces(
     let sampling_step = sampling.is_some();
     let mut apply = |i: u32, j: u32, out: Out| {
         let (f, d, gap) = out.to_pair_out();
-        add_ij(force, torque, &mut stats, i, j, f.total(), f.t1, f.t2, gap, d.y);
+        add_ij::<true>(force, torque, &mut stats, i, j, f.total(), f.t1, f.t2, gap, d.y);
         if let Some((slab, acc)) = sampling.as_mut() {
             let yi = view.pos[i as usize].y;
             let w = slab.fraction(yi, yi + d.y);
@@ -589,19 +597,25 @@ pub fn pair_forces(
                     pairs_soa(view, cell, chunk, law, &sc, cutoff, &mut scratch.batch, &mut emit);
                 }
             }
+            _ if want_yy => {
+                let mut acc = Accumulate::<true> { force: &mut *force, torque: &mut *torque, stats: &mut stats };
+                for chunk in soa.chunks.iter_mut() {
+                    pairs_soa(view, cell, chunk, law, &sc, cutoff, &mut scratch.batch, &mut acc);
+                }
+            }
             _ => {
-                let mut acc = Accumulate { force: &mut *force, torque: &mut *torque, stats: &mut stats };
+                let mut acc = Accumulate::<false> { force: &mut *force, torque: &mut *torque, stats: &mut stats };
                 for chunk in soa.chunks.iter_mut() {
                     pairs_soa(view, cell, chunk, law, &sc, cutoff, &mut scratch.batch, &mut acc);
                 }
             }
         }
-        return finish(force, torque, stats, n_mobile);
+        return finish(force, torque, stats, n_mobile, want_yy);
     }
     let pairs = store.records();
     match pool {
         None if batched && !sampling_step => {
-            let acc = Accumulate { force, torque, stats: &mut stats };
+            let acc = Accumulate::<true> { force, torque, stats: &mut stats };
             pairs_batched(view, cell, pairs, law, &sc, cutoff, &mut scratch.batch, acc);
         }
         None if batched => {
@@ -691,7 +705,7 @@ pub fn pair_forces(
             sum_threaded(pool, &scratch.lite, mins, key, incid, start, force, torque, &mut stats);
         }
     }
-    finish(force, torque, stats, n_mobile)
+    finish(force, torque, stats, n_mobile, want_yy)
 }
 
 /// The first pair of `ls` (indices from `base`) with the smallest gap among
@@ -759,8 +773,12 @@ fn sum_threaded(
     });
 }
 
-/// The end of stage 2: flags a force or torque on a mobile sphere that is not finite.
-fn finish(force: &[V3], torque: &[V3], mut stats: PairStats, n_mobile: usize) -> PairStats {
+/// The end of stage 2: flags a force or torque on a mobile sphere that is not
+/// finite; the virial sum is 0 unless asked for (`want_yy`), whatever the path.
+fn finish(force: &[V3], torque: &[V3], mut stats: PairStats, n_mobile: usize, want_yy: bool) -> PairStats {
+    if !want_yy {
+        stats.virial_yy = 0.0;
+    }
     // An OR over all components, no early exit (which kept the scan from vectorising).
     let mut bad = false;
     for v in force[..n_mobile].iter().chain(&torque[..n_mobile]) {

@@ -289,6 +289,12 @@ trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> 
     fn load_mask(s: &[bool]) -> Self::M;
     fn store_mask(m: Self::M, s: &mut [bool]);
     fn sqrt(self) -> Self;
+    /// self·b + c, rounded once (`f64::mul_add`).
+    fn mul_add(self, b: Self, c: Self) -> Self;
+    /// self·b − c, rounded once.
+    fn mul_sub(self, b: Self, c: Self) -> Self;
+    /// c − self·b, rounded once.
+    fn nmul_add(self, b: Self, c: Self) -> Self;
     /// −self (sign flip, also of zeros).
     fn neg(self) -> Self;
     /// `f64::max` for a non-NaN second argument.
@@ -337,6 +343,18 @@ impl Lane for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        f64::mul_add(self, b, c)
+    }
+    #[inline(always)]
+    fn mul_sub(self, b: Self, c: Self) -> Self {
+        f64::mul_add(self, b, -c)
+    }
+    #[inline(always)]
+    fn nmul_add(self, b: Self, c: Self) -> Self {
+        f64::mul_add(-self, b, c)
     }
     #[inline(always)]
     fn neg(self) -> Self {
@@ -469,6 +487,18 @@ mod avx {
         #[inline(always)]
         fn sqrt(self) -> Self {
             F4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn mul_add(self, b: Self, c: Self) -> Self {
+            F4(unsafe { _mm256_fmadd_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn mul_sub(self, b: Self, c: Self) -> Self {
+            F4(unsafe { _mm256_fmsub_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn nmul_add(self, b: Self, c: Self) -> Self {
+            F4(unsafe { _mm256_fnmadd_pd(self.0, b.0, c.0) })
         }
         #[inline(always)]
         fn neg(self) -> Self {
@@ -605,6 +635,18 @@ mod avx512 {
             F8(unsafe { _mm512_sqrt_pd(self.0) })
         }
         #[inline(always)]
+        fn mul_add(self, b: Self, c: Self) -> Self {
+            F8(unsafe { _mm512_fmadd_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn mul_sub(self, b: Self, c: Self) -> Self {
+            F8(unsafe { _mm512_fmsub_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn nmul_add(self, b: Self, c: Self) -> Self {
+            F8(unsafe { _mm512_fnmadd_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
         fn neg(self) -> Self {
             F8(unsafe { _mm512_xor_pd(self.0, _mm512_set1_pd(-0.0)) })
         }
@@ -679,39 +721,55 @@ mod avx512 {
     }
 }
 
-/// [`crate::fastmath::ln`] on lanes.
+/// [`crate::fastmath::ln_positive`] on lanes (positive, finite, normal `x`:
+/// the kernel's gaps are floored at 0.1 ε and a NaN film gap floors to it, so
+/// the special values of [`crate::fastmath::ln`] are not needed).
 #[inline(always)]
 fn ln<V: Lane>(x: V) -> V {
-    use crate::fastmath::{LN2_HI, LN2_LO, LN_POLY};
+    use crate::fastmath::{LN2_HI, LN2_LO, LN_POLY2};
     let (m, kf) = x.reduce();
-    let one = V::splat(1.0);
-    let f = m - one;
+    let f = m - V::splat(1.0);
     let s = f / (V::splat(2.0) + f);
     let z = s * s;
-    let mut q = V::splat(LN_POLY[LN_POLY.len() - 1]);
-    for &c in LN_POLY[..LN_POLY.len() - 1].iter().rev() {
-        q = V::splat(c) + z * q;
+    let mut p = V::splat(LN_POLY2[LN_POLY2.len() - 1]);
+    for &c in LN_POLY2[..LN_POLY2.len() - 1].iter().rev() {
+        p = p.mul_add(z, V::splat(c));
     }
-    let q = z * q;
-    let ln_m = f - s * (f - V::splat(2.0) * q);
-    let r = kf * V::splat(LN2_HI) + (ln_m + kf * V::splat(LN2_LO));
-    let zero = V::splat(0.0);
-    let r = V::sel(x.eq(V::splat(f64::INFINITY)), V::splat(f64::INFINITY), r);
-    let r = V::sel(x.eq(zero), V::splat(f64::NEG_INFINITY), r);
-    V::sel(V::or(x.gt(zero), x.eq(zero)), r, V::splat(f64::NAN))
+    let q2 = z * p;
+    let ln_m = s.nmul_add(f - q2, f);
+    kf.mul_add(V::splat(LN2_HI), kf.mul_add(V::splat(LN2_LO), ln_m))
 }
 
 type L3<V> = [V; 3];
 
+/// [`super::fused::cross`] on lanes.
 #[inline(always)]
 fn cross<V: Lane>(a: L3<V>, b: L3<V>) -> L3<V> {
-    // nalgebra's order.
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [a[1].mul_sub(b[2], a[2] * b[1]), a[2].mul_sub(b[0], a[0] * b[2]), a[0].mul_sub(b[1], a[1] * b[0])]
 }
 
+/// [`super::fused::dot`] on lanes.
 #[inline(always)]
 fn dot<V: Lane>(a: L3<V>, b: L3<V>) -> V {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    a[2].mul_add(b[2], a[1].mul_add(b[1], a[0] * b[0]))
+}
+
+/// [`super::fused::mul_add`] on lanes: a s + c.
+#[inline(always)]
+fn mul_add3<V: Lane>(a: L3<V>, s: V, c: L3<V>) -> L3<V> {
+    [a[0].mul_add(s, c[0]), a[1].mul_add(s, c[1]), a[2].mul_add(s, c[2])]
+}
+
+/// [`super::fused::mul_sub`] on lanes: a s − c.
+#[inline(always)]
+fn mul_sub3<V: Lane>(a: L3<V>, s: V, c: L3<V>) -> L3<V> {
+    [a[0].mul_sub(s, c[0]), a[1].mul_sub(s, c[1]), a[2].mul_sub(s, c[2])]
+}
+
+/// [`super::fused::nmul_add`] on lanes: c − a s.
+#[inline(always)]
+fn nmul_add3<V: Lane>(a: L3<V>, s: V, c: L3<V>) -> L3<V> {
+    [a[0].nmul_add(s, c[0]), a[1].nmul_add(s, c[1]), a[2].nmul_add(s, c[2])]
 }
 
 #[inline(always)]
@@ -754,7 +812,7 @@ fn put<V: Lane>(v: &mut Lanes3, k: usize, x: L3<V>) {
 /// Positive root of x² + b x + c = 0 for c < 0 ([`super::normal::positive_root`]'s first branch).
 #[inline(always)]
 fn root_neg_c<V: Lane>(b: V, c: V) -> V {
-    let d = b * b - V::splat(4.0) * c;
+    let d = b.mul_add(b, V::splat(-4.0) * c);
     let s = d.sqrt();
     V::sel(b.ge(V::splat(0.0)), V::splat(-2.0) * c / (b + s), V::splat(0.5) * (s - b))
 }
@@ -939,7 +997,6 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
     // History (a fresh pair starts from u = max(g, floor·a); θ = 1 anyway).
     let init = V::load_mask(&hr.init[k..]);
     let u0 = V::sel(init, g.max(c(FILM_FLOOR_REL) * a), V::load(&hr.u[k..]));
-    let udot0 = V::sel(init, zero, V::load(&hr.udot[k..]));
     let fs0 = sel3(init, [zero; 3], get_s(&hr.fs, k));
     let np = sel3(init, n, get_s(&hr.n_prev, k));
 
@@ -948,23 +1005,23 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
     // lane of the group needs are skipped (same bits: skipped values are
     // never selected); `target_c` is computed at most once.
     let ke_c = kn + k_eps;
-    let target_c_of = || (kn * g + k_eps * eps) / ke_c;
+    let target_c_of = || kn.mul_add(g, k_eps * eps) / ke_c;
     let contact0 = u0.lt(eps);
     let mut target_c = if V::any(contact0) { Some(target_c_of()) } else { None };
     let (ke0, tg0) = (V::sel(contact0, ke_c, kn), V::sel(contact0, target_c.unwrap_or(g), g));
-    // c = −(r u₀ + (1 − θ) q u̇₀)/θ with θ = 1, term by term as in the scalar law.
+    // θ = 1: b = r − U, c = −r u₀ with r = ν/(k_eff dt), as the scalar law.
     let q0 = nu / ke0;
     let rr0 = q0 * inv_dt;
-    let c0 = (rr0 * u0 + c(0.0) * q0 * udot0).neg() * c(1.0);
-    let ua = root_neg_c(rr0 * c(1.0) - tg0, c0);
+    let c0 = (rr0 * u0).neg();
+    let ua = root_neg_c(rr0 - tg0, c0);
     let flip = V::xor(ua.lt(eps), contact0);
     let (h, healthy) = if V::any(flip) {
         let tc = *target_c.get_or_insert_with(target_c_of);
         let (ke1, tg1) = (V::sel(contact0, kn, ke_c), V::sel(contact0, g, tc));
         let q1 = nu / ke1;
         let rr1 = q1 * inv_dt;
-        let c1 = (rr1 * u0 + c(0.0) * q1 * udot0).neg() * c(1.0);
-        let ub = root_neg_c(rr1 * c(1.0) - tg1, c1);
+        let c1 = (rr1 * u0).neg();
+        let ub = root_neg_c(rr1 - tg1, c1);
         (V::sel(flip, ub, ua), V::and(c0.lt(zero), c1.lt(zero)))
     } else {
         (ua, c0.lt(zero))
@@ -978,12 +1035,12 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
     let f_c = V::sel(in_contact, k_eps * (eps - h), zero);
 
     // Relative surface velocity at the mid-gap point.
-    let l1 = r1 + c(0.5) * g;
-    let l2 = r2 + c(0.5) * g;
+    let l1 = c(0.5).mul_add(g, r1);
+    let l2 = c(0.5).mul_add(g, r2);
     let (w1, w2): (L3<V>, L3<V>) = (get(&b.w1, k), get(&b.w2, k));
-    let wl = add(scale(w1, l1), scale(w2, l2));
+    let wl = mul_add3(w2, l2, scale(w1, l1));
     let dv = sub(get(&b.dv, k), cross(wl, n));
-    let v_s = sub(dv, scale(n, dot(n, dv)));
+    let v_s = nmul_add3(n, dot(n, dv), dv);
 
     // Tangential contact (only lanes in asperity contact keep a spring):
     // rotate the spring with the pair, increment, cap. A group without a
@@ -995,19 +1052,20 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
         let kx = cross(np, n);
         let cth = dot(np, n);
         let kv = cross(kx, fs0);
-        let r_tilt = add(add(fs0, kv), scale(cross(kx, kv), c(1.0) / (c(1.0) + cth)));
+        let r_tilt = mul_add3(cross(kx, kv), c(1.0) / (c(1.0) + cth), add(fs0, kv));
         let r = sel3(cth.gt(c(-0.5)), r_tilt, fs0);
         let t2w = twist * twist;
-        let sn = twist * (c(1.0) - t2w / c(6.0));
-        let co = c(1.0) - c(0.5) * t2w * (c(1.0) - t2w / c(12.0));
-        let r_tw = add(scale(r, co), scale(cross(n, r), sn));
+        let one = c(1.0);
+        let sn = twist * t2w.mul_add(c(-super::tangential_contact::SIXTH), one);
+        let co = (c(-0.5) * t2w).mul_add(t2w.mul_add(c(-super::tangential_contact::TWELFTH), one), one);
+        let r_tw = mul_add3(cross(n, r), sn, scale(r, co));
         let r = sel3(twist.ne(zero), r_tw, r);
-        let r = sub(r, scale(n, dot(n, r)));
+        let r = nmul_add3(n, dot(n, r), r);
         let m2 = dot(r, r);
         let r = sel3(m2.gt(zero), scale(r, (mag2 / m2).sqrt()), r);
         let rotated = sel3(mag2.eq(zero), fs0, r);
         let ks = c(p.ks_over_kn) * kn;
-        let f_inc = add(rotated, scale(v_s, ks * dt));
+        let f_inc = mul_add3(v_s, ks * dt, rotated);
         let cap = c(p.mu_m) * f_c;
         let fm2 = dot(f_inc, f_inc);
         let capped = V::and(fm2.gt(cap * cap), fm2.gt(zero));
@@ -1023,28 +1081,28 @@ fn lanes<V: Lane, H: HistIn>(b: &mut Batch, h: &H, k: usize, p: &LawParams, sc: 
     let ln_h = ln(h_t);
     let two_a = c(2.0) * a;
     let s_sum = two_a + h_t;
-    let c_t = c(sc.shear_pref) * (s_sum * (ln(s_sum) - ln_h) - two_a);
+    let c_t = c(sc.shear_pref) * s_sum.mul_sub(ln(s_sum) - ln_h, two_a);
     let f_ls = scale(v_s, c_t);
 
     // Torques: lever arms, then rolling and twisting couples (Eqs. 8–9).
-    let nxf = cross(n, add(f_ct, f_ls));
-    let t1 = scale(nxf, l1);
-    let t2 = scale(nxf, l2);
+    let f_s = add(f_ct, f_ls);
+    let nxf = cross(n, f_s);
     let log = (V::load(&hr.ln_a[k..]) - ln_h).max(zero);
     let pa2 = c(std::f64::consts::PI * p.eta) * a * a;
-    let cr = pa2 * a * (c(1.5) + c(0.126) * h_t * V::load(&hr.inv_a[k..])) * log;
+    let cr = pa2 * a * (c(0.126) * h_t).mul_add(V::load(&hr.inv_a[k..]), c(1.5)) * log;
     let ct = pa2 * h_t * log;
     let omega = sub(w2, w1);
     let wn = dot(omega, n);
-    let tr = add(scale(sub(omega, scale(n, wn)), cr), scale(n, wn * ct));
-    let couples = if p.torques { h_t.lt(a) } else { V::not(zero.eq(zero)) };
-    let t1 = sel3(couples, add(t1, tr), t1);
-    let t2 = sel3(couples, sub(t2, tr), t2);
+    let tr = mul_add3(nmul_add3(n, wn, omega), cr, scale(n, wn * ct));
+    let (t1, t2) = if !p.torques {
+        (scale(nxf, l1), scale(nxf, l2))
+    } else {
+        let couples = h_t.lt(a);
+        (sel3(couples, mul_add3(nxf, l1, tr), scale(nxf, l1)), sel3(couples, mul_sub3(nxf, l2, tr), scale(nxf, l2)))
+    };
 
-    // Outputs.
-    let f_cn = scale(n, f_c.neg());
-    let f_ln = scale(n, f_c - f_tot);
-    let tot = add(add(add(f_cn, f_ct), f_ln), f_ls);
+    // Outputs: the total force on 1, (F_C,s + F_L,s) − F n.
+    let tot = nmul_add3(n, f_tot, f_s);
     put(&mut b.n, k, n);
     g.store(&mut b.gap[k..]);
     V::store_mask(active, &mut b.active[k..]);

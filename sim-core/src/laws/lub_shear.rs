@@ -22,7 +22,7 @@ pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
 pub(crate) fn coefficient_ln(pref: f64, a: f64, h: f64, ln_h: f64) -> f64 {
     let two_a = 2.0 * a;
     let s = two_a + h;
-    pref * (s * (crate::fastmath::ln(s) - ln_h) - two_a)
+    pref * s.mul_add(crate::fastmath::ln(s) - ln_h, -two_a)
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 //! Eq. 8 uses 3/2 as in the seed paper and Yade's `Lubrication` law; Yade's
 //! older FlowEngine uses 3/20 (memo §1, flagged for a sensitivity check).
 
-use super::V3;
+use super::{fused, V3};
 
 /// `(c_r, c_t)`: rolling (Eq. 8) and twisting (Eq. 9) coefficients, units η a³,
 /// or `(0, 0)` when `h ≥ a`.
@@ -32,7 +32,7 @@ pub(crate) fn coefficients(eta: f64, a: f64, h: f64) -> (f64, f64) {
 pub(crate) fn coefficients_ln(eta: f64, a: f64, inv_a: f64, h: f64, log: f64) -> (f64, f64) {
     let log = log.max(0.0);
     let pa2 = std::f64::consts::PI * eta * a * a;
-    (pa2 * a * (1.5 + 0.126 * h * inv_a) * log, pa2 * h * log)
+    (pa2 * a * (0.126 * h).mul_add(inv_a, 1.5) * log, pa2 * h * log)
 }
 
 /// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`
@@ -49,8 +49,8 @@ pub(crate) fn torque(eta: f64, a: f64, h: f64, n: V3, omega: V3) -> V3 {
 /// Torque on particle 1 from the coefficients `(cr, ct)` of [`coefficients`].
 #[inline(always)]
 pub(crate) fn torque_from(cr: f64, ct: f64, n: V3, omega: V3) -> V3 {
-    let wn = omega.dot(&n);
-    (omega - n * wn) * cr + n * (wn * ct)
+    let wn = fused::dot(&omega, &n);
+    fused::mul_add(&fused::nmul_add(&n, wn, &omega), cr, &(n * (wn * ct)))
 }
 
 #[cfg(test)]

@@ -34,6 +34,7 @@
 //! `n_prev` must be negated; `u` and `udot` are symmetric.
 
 pub mod batch;
+pub mod fused;
 pub mod lub_shear;
 pub mod lub_torques;
 pub mod normal;
@@ -186,15 +187,19 @@ pub struct PairForces {
     pub t1: V3,
     /// Torque on 2 about its centre.
     pub t2: V3,
+    /// Total force on 1, `(F_C,s + F_L,s) − F n` with F the total normal
+    /// force (the sum of the parts to rounding; since model version 6 the one
+    /// the bodies receive, so that the force needs no sum of four vectors).
+    pub tot: V3,
     /// Asperity contact at the end of the step (u < ε).
     pub in_contact: bool,
 }
 
 impl PairForces {
-    /// Total force on particle 1.
+    /// Total force on particle 1 ([`PairForces::tot`]).
     #[inline]
     pub fn total(&self) -> V3 {
-        self.f_cn + self.f_ct + self.f_ln + self.f_ls
+        self.tot
     }
 }
 
@@ -321,14 +326,14 @@ pub fn interact_with(
     let in_contact = h < p.eps;
 
     // Relative surface velocity at the mid-gap point.
-    let l1 = r1 + 0.5 * g;
-    let l2 = r2 + 0.5 * g;
-    let dv = kin.v2 - kin.v1 - (kin.w1 * l1 + kin.w2 * l2).cross(&n);
-    let v_s = dv - n * n.dot(&dv);
+    let l1 = 0.5f64.mul_add(g, r1);
+    let l2 = 0.5f64.mul_add(g, r2);
+    let dv = (kin.v2 - kin.v1) - fused::cross(&fused::mul_add(&kin.w2, l2, &(kin.w1 * l1)), &n);
+    let v_s = fused::nmul_add(&n, fused::dot(&n, &dv), &dv);
 
     // Tangential contact.
     let f_ct = if in_contact {
-        let twist = 0.5 * dt * n.dot(&(kin.w1 + kin.w2));
+        let twist = 0.5 * dt * fused::dot(&n, &(kin.w1 + kin.w2));
         let rotated = tangential_contact::rotate(hist.fs_contact, hist.n_prev, n, twist);
         tangential_contact::increment(rotated, p.ks_over_kn * kn, v_s, dt, p.mu_m * f_c)
     } else {
@@ -347,17 +352,26 @@ pub fn interact_with(
     let f_ls = v_s * lub_shear::coefficient_ln(s.shear_pref, a, h_t, ln_h);
 
     // Torques: lever arms of the tangential forces, then the couples.
-    let nxf = n.cross(&(f_ct + f_ls));
-    let mut t1 = nxf * l1;
-    let mut t2 = nxf * l2;
-    if p.torques && h_t < a {
+    let f_s = f_ct + f_ls;
+    let nxf = fused::cross(&n, &f_s);
+    let (t1, t2) = if p.torques && h_t < a {
         let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, shape.inv_a, h_t, shape.ln_a - ln_h);
         let tr = lub_torques::torque_from(cr, ct, n, kin.w2 - kin.w1);
-        t1 += tr;
-        t2 -= tr;
-    }
+        (fused::mul_add(&nxf, l1, &tr), fused::mul_sub(&nxf, l2, &tr))
+    } else {
+        (nxf * l1, nxf * l2)
+    };
 
-    PairForces { f_cn: n * (-f_c), f_ct, f_ln: n * (f_c - f_tot), f_ls, t1, t2, in_contact }
+    PairForces {
+        f_cn: n * (-f_c),
+        f_ct,
+        f_ln: n * (f_c - f_tot),
+        f_ls,
+        t1,
+        t2,
+        tot: fused::nmul_add(&n, f_tot, &f_s),
+        in_contact,
+    }
 }
 
 /// Floor of the gap seen by the shear-lubrication force and the rolling and

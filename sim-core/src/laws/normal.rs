@@ -64,7 +64,7 @@ impl FilmLaw {
     fn target(&self, g: f64, contact: bool) -> (f64, f64) {
         if contact {
             let ke = self.k + self.k_eps;
-            (ke, (self.k * g + self.k_eps * self.eps) / ke)
+            (ke, self.k.mul_add(g, self.k_eps * self.eps) / ke)
         } else {
             (self.k, g)
         }
@@ -99,8 +99,9 @@ impl FilmLaw {
         let (ke, target) = self.target(g, contact);
         let q = self.nu / ke;
         let r = q * inv_dt;
-        let b = r * inv_theta - target;
-        let c = -(r * u0 + (1.0 - theta) * q * udot0) * inv_theta;
+        let b = r.mul_add(inv_theta, -target);
+        // Backward Euler needs no u̇₀ (the batched kernel's form).
+        let c = if theta == 1.0 { -(r * u0) } else { -(r.mul_add(u0, (1.0 - theta) * q * udot0)) * inv_theta };
         positive_root(b, c, u0)
     }
 
@@ -175,7 +176,7 @@ impl FilmLaw {
 /// memo's `−c/b` when `|c| ≪ b²` without its truncation error.
 #[inline]
 pub(crate) fn positive_root(b: f64, c: f64, x_near: f64) -> Option<f64> {
-    let d = b * b - 4.0 * c;
+    let d = b.mul_add(b, -4.0 * c);
     if d.is_nan() || d < 0.0 {
         return None;
     }

@@ -11,7 +11,12 @@
 //!
 //! `F_s` is the force on particle 1 (units η γ̇ a²): 2 moving past 1 drags 1 along.
 
-use super::V3;
+use super::{fused, V3};
+
+/// 1/6 and 1/12 rounded, the Taylor coefficients of the twist's sine and cosine
+/// (products instead of the divisions of model versions ≤ 5).
+pub(crate) const SIXTH: f64 = 1.0 / 6.0;
+pub(crate) const TWELFTH: f64 = 1.0 / 12.0;
 
 /// Rotates the stored tangential force with the pair: the exact minimal rotation
 /// taking `n_prev` to `n`, then a twist by `twist` radians about `n`
@@ -19,16 +24,16 @@ use super::V3;
 /// and rescaled to `|f|`, so a rigid rotation never changes the magnitude.
 #[inline(always)]
 pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
-    let mag2 = f.norm_squared();
+    let mag2 = fused::dot(&f, &f);
     if mag2 == 0.0 {
         return f;
     }
     // Rodrigues for the rotation n_prev → n: R v = v + k×v + k×(k×v)/(1+c), k = n_prev×n.
-    let k = n_prev.cross(&n);
-    let c = n_prev.dot(&n);
+    let k = fused::cross(&n_prev, &n);
+    let c = fused::dot(&n_prev, &n);
     let mut r = if c > -0.5 {
-        let kv = k.cross(&f);
-        f + kv + k.cross(&kv) * (1.0 / (1.0 + c))
+        let kv = fused::cross(&k, &f);
+        fused::mul_add(&fused::cross(&k, &kv), 1.0 / (1.0 + c), &(f + kv))
     } else {
         // Normal flipped by more than 120° in one step: no meaningful rotation.
         f
@@ -39,14 +44,14 @@ pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
         // to rounding there and avoid sin_cos in the hot loop.
         let (s, co) = if twist.abs() < 1e-3 {
             let t2 = twist * twist;
-            (twist * (1.0 - t2 / 6.0), 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0))
+            (twist * t2.mul_add(-SIXTH, 1.0), (-0.5 * t2).mul_add(t2.mul_add(-TWELFTH, 1.0), 1.0))
         } else {
             twist.sin_cos()
         };
-        r = r * co + n.cross(&r) * s;
+        r = fused::mul_add(&fused::cross(&n, &r), s, &(r * co));
     }
-    r -= n * n.dot(&r);
-    let m2 = r.norm_squared();
+    r = fused::nmul_add(&n, fused::dot(&n, &r), &r);
+    let m2 = fused::dot(&r, &r);
     if m2 > 0.0 {
         r * (mag2 / m2).sqrt()
     } else {
@@ -58,8 +63,8 @@ pub(crate) fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
 /// caps it at `cap = μ_m F_C`, keeping its direction (sliding).
 #[inline(always)]
 pub(crate) fn increment(f_rot: V3, ks: f64, v_s: V3, dt: f64, cap: f64) -> V3 {
-    let f = f_rot + v_s * (ks * dt);
-    let m2 = f.norm_squared();
+    let f = fused::mul_add(&v_s, ks * dt, &f_rot);
+    let m2 = fused::dot(&f, &f);
     if m2 > cap * cap {
         if m2 > 0.0 {
             f * (cap / m2.sqrt())
