@@ -17,8 +17,11 @@
 //! Compiled three times (baseline x86-64: 1 lane; AVX2+FMA: 4 lanes;
 //! AVX-512 F/DQ: 8 lanes with k-register masks), chosen at run time
 //! ([`Isa::chosen`]; `SWEEP_KERNEL=avx2|portable` forces a narrower one for
-//! benchmarks): FMA is only enabled, never contracted into, so all give the
-//! same bits (checked against the portable path for every set the CPU has).
+//! benchmarks). Fused multiply–adds appear only where the scalar laws have
+//! `f64::mul_add` ([`super::fused`], [`Lane::mul_add`]; the compiler never
+//! contracts on its own), so all give the same bits (checked against the
+//! portable path for every set the CPU has). The portable path is compiled
+//! without FMA, so there each fused step is libm's exact `fma`, a call.
 
 use super::{normal::FILM_FLOOR_REL, LawParams, NormalScheme, StepConsts};
 use std::ops::{Add, Div, Mul, Sub};
