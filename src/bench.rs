@@ -39,53 +39,11 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Instead of the table: per N, alternate the scalar and the vector
-    /// (AVX-512) gather of the pair stage on one prepared system for this
-    /// many rounds of `--steps` steps each, and report the fastest round of
-    /// each and their ratio (a same-run baseline; the results are identical).
-    #[arg(long, default_value_t = 0)]
-    pub ab_gather: usize,
-    /// As `--ab-gather`, for the placement of the lanes: in pair order
-    /// against predicted asperity contacts first (`gather::CONTACT_SPLIT`).
-    #[arg(long, default_value_t = 0)]
-    pub ab_split: usize,
-    /// As `--ab-gather`, for the history write-back: scalar stores against
-    /// the AVX-512 transpose (`scatter::histories`).
-    #[arg(long, default_value_t = 0)]
-    pub ab_scatter: usize,
-    /// As `--ab-gather`, for the neighbour list's skin criterion: lab-frame
-    /// displacements against displacements relative to the mean shear
-    /// (`neighbours::Skin::needs_rebuild`; the same pairs are within the
-    /// cutoff either way, only the rebuilds differ).
-    #[arg(long, default_value_t = 0)]
-    pub ab_skin: usize,
-    /// As `--ab-gather`, for the pages of large blocks: small (4 KiB)
-    /// against transparent huge pages (`hugealloc`). The system is restored
-    /// from its checkpoint at the start of every round, so that its arrays
-    /// are allocated anew under the variant being timed (same bits).
-    #[arg(long, default_value_t = 0)]
-    pub ab_huge: usize,
-    /// As `--ab-gather`, for the serial pair stage: on the pair records
-    /// against the struct-of-arrays form of the store (`sim_core::soa`, the
-    /// default with AVX-512; every listed pair a lane; same bits). It gains
-    /// only with a small `--skin` (e.g. 0.07).
-    #[arg(long, default_value_t = 0)]
-    pub ab_soa: usize,
-    /// As `--ab-huge` (restored every round), for the placement of the pairs
-    /// in the struct-of-arrays form: list order against predicted contacts
-    /// first in each batch (`sim_core::soa::set_contact_order`; same bits).
-    #[arg(long, default_value_t = 0)]
-    pub ab_order: usize,
-    /// As `--ab-gather`, for the kernel's reads of the pair constants and
-    /// histories on the struct-of-arrays path: copies in the batch against
-    /// in place in the arrays (`sim_core::soa::set_in_place`; same bits).
-    #[arg(long, default_value_t = 0)]
-    pub ab_in_place: usize,
-    /// As `--ab-gather`, for the radii in the struct-of-arrays fill: gathered
-    /// at every step against loaded from the arrays once gathered
-    /// (`sim_core::soa::set_cached_radii`; same bits).
-    #[arg(long, default_value_t = 0)]
-    pub ab_radii: usize,
+    /// Instruction set of the pair stage: `portable`, `avx2` or `avx512`
+    /// (default: the widest this CPU runs; a set it lacks falls back to that
+    /// one, which the table names). The results are the same bits for all.
+    #[arg(long)]
+    pub isa: Option<sim_core::Isa>,
     /// Verlet skin of the neighbour list (a), as the job key `skin`.
     #[arg(long, default_value_t = Params::default().skin)]
     pub skin: f64,
@@ -151,6 +109,8 @@ pub struct BenchRow {
     pub pairs: usize,
     /// Threads of the pair stage.
     pub threads: usize,
+    /// Instruction set of the pair stage (`portable`, `avx2`, `avx512`).
+    pub isa: String,
     /// Time step (1/γ̇).
     pub dt: f64,
     /// Mobile particle-steps per wall second.
@@ -201,6 +161,9 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
     };
     let t0 = Instant::now();
     let mut sim = Simulation::new(p)?;
+    if let Some(isa) = a.isa {
+        sim.set_isa(isa);
+    }
     while sim.progress().phase == Phase::Preparing {
         sim.advance(500);
     }
@@ -211,56 +174,6 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
         anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
     }
     Ok((sim, prepare_s))
-}
-
-/// `--ab-gather` / `--ab-split` / `--ab-scatter` / `--ab-skin` / `--ab-soa`: two variants
-/// of the step alternating on one system, `set(false)` then `set(true)` in each round.
-fn ab(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool)) -> Result<u8> {
-    ab_with(a, rounds, names, set, false)
-}
-
-/// [`ab`]; with `reallocate`, the system is restored from its own
-/// checkpoint after each `set`, so that its arrays are allocated anew
-/// (`--ab-huge`). Restoring continues the run bit for bit.
-fn ab_with(a: &BenchArgs, rounds: usize, names: [&str; 2], set: fn(bool), reallocate: bool) -> Result<u8> {
-    println!(
-        "{:>7} {:>22} {:>22} {:>8}",
-        "N",
-        format!("{} ns/p-step", names[0]),
-        format!("{} ns/p-step", names[1]),
-        "ratio"
-    );
-    for &n in &a.n {
-        eprintln!("preparing N = {n} …");
-        let (mut sim, _) = prepared(n, 1, a)?;
-        let mut best = [f64::INFINITY; 2];
-        let mut builds = [0; 2];
-        for _ in 0..rounds {
-            for (k, on) in [false, true].into_iter().enumerate() {
-                set(on);
-                if reallocate {
-                    sim = Simulation::restore(&sim.checkpoint())?;
-                }
-                let b0 = sim.neighbour_builds();
-                let t0 = Instant::now();
-                sim.advance(a.steps);
-                best[k] = best[k].min(t0.elapsed().as_secs_f64() * 1e9 / (n as f64 * a.steps as f64));
-                builds[k] += sim.neighbour_builds() - b0;
-            }
-        }
-        set(true);
-        println!(
-            "{:>7} {:>22.1} {:>22.1} {:>8.3}   neighbour rebuilds {} / {}",
-            n,
-            best[0],
-            best[1],
-            best[0] / best[1],
-            builds[0],
-            builds[1]
-        );
-    }
-    println!("fastest of {rounds} rounds of {} steps each, alternating on the same system.", a.steps);
-    Ok(0)
 }
 
 /// Prepares one system and times `a.rounds` windows of `a.steps` steps,
@@ -301,6 +214,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         bodies: sim.bodies(),
         pairs: sim.pair_count(),
         threads,
+        isa: sim.isa().name().to_string(),
         dt: sim.dt(),
         particle_steps_per_s: ps,
         seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
@@ -317,33 +231,6 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
 
 /// Entry point of `sweep bench`.
 pub fn main(a: BenchArgs) -> Result<u8> {
-    if a.ab_gather > 0 {
-        return ab(&a, a.ab_gather, ["scalar gather", "vector gather"], sim_core::gather::set_vector_gather);
-    }
-    if a.ab_split > 0 {
-        return ab(&a, a.ab_split, ["pair order", "contacts first"], sim_core::gather::set_contact_split);
-    }
-    if a.ab_skin > 0 {
-        return ab(&a, a.ab_skin, ["lab-frame skin", "sheared-frame skin"], sim_core::neighbours::set_affine_skin);
-    }
-    if a.ab_soa > 0 {
-        return ab(&a, a.ab_soa, ["pair records", "struct of arrays"], sim_core::soa::set_soa);
-    }
-    if a.ab_radii > 0 {
-        return ab(&a, a.ab_radii, ["radii gathered", "radii loaded"], sim_core::soa::set_cached_radii);
-    }
-    if a.ab_in_place > 0 {
-        return ab(&a, a.ab_in_place, ["copies in the batch", "read in place"], sim_core::soa::set_in_place);
-    }
-    if a.ab_order > 0 {
-        return ab_with(&a, a.ab_order, ["list order", "contacts first"], sim_core::soa::set_contact_order, true);
-    }
-    if a.ab_huge > 0 {
-        return ab_with(&a, a.ab_huge, ["small pages", "huge pages"], crate::hugealloc::set_huge, true);
-    }
-    if a.ab_scatter > 0 {
-        return ab(&a, a.ab_scatter, ["scalar write-back", "vector write-back"], sim_core::scatter::set_vector_scatter);
-    }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {
         let mut base: Option<f64> = None;
@@ -360,18 +247,19 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         return Ok(0);
     }
     println!(
-        "{:>7} {:>7} {:>8} {:>3} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
-        "N", "bodies", "pairs", "thr", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
+        "{:>7} {:>7} {:>8} {:>3} {:>8} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
+        "N", "bodies", "pairs", "thr", "isa", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
     );
     for r in &rows {
         let total: f64 = r.stages.iter().map(|s| s.1).sum();
         let st: Vec<String> = r.stages.iter().map(|(k, s)| format!("{k} {:.0}", 100.0 * s / total)).collect();
         println!(
-            "{:>7} {:>7} {:>8} {:>3} {:>10.3e} {:>14.3e} {:>10.1} {:>9.1} {:>6.2}  {}",
+            "{:>7} {:>7} {:>8} {:>3} {:>8} {:>10.3e} {:>14.3e} {:>10.1} {:>9.1} {:>6.2}  {}",
             r.n,
             r.bodies,
             r.pairs,
             r.threads,
+            r.isa,
             r.dt,
             r.particle_steps_per_s,
             r.seconds_per_strain,

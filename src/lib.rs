@@ -11,7 +11,6 @@
 pub mod bench;
 pub mod campaign;
 pub mod fit;
-pub mod hugealloc;
 pub mod pool;
 pub mod report;
 pub mod runjob;

@@ -47,10 +47,6 @@ enum Cmd {
     Worker(sweep::pool::WorkerArgs),
 }
 
-/// Large blocks (the pair store, the body arrays) on transparent huge pages.
-#[global_allocator]
-static ALLOC: sweep::hugealloc::HugeAlloc = sweep::hugealloc::HugeAlloc;
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res: Result<u8> = match cli.cmd {

@@ -5,6 +5,8 @@
 //! Only `ln` is needed: the lubrication laws (Eqs. 7–9) take two logarithms
 //! per pair, and a libm call per lane would keep the pair loop scalar.
 
+use crate::real::Real;
+
 /// ln 2 split for an exact `k · LN2_HI`: LN2_HI is ln 2 rounded to f64 with its
 /// 21 low mantissa bits cleared (so k · LN2_HI is exact for |k| < 2²¹), LN2_LO
 /// the rest, ln 2 − LN2_HI, rounded (computed in 60-digit decimal arithmetic).
@@ -66,17 +68,23 @@ pub(crate) fn reduce(x: f64) -> (f64, f64) {
 /// the same operations on SIMD lanes.
 #[inline(always)]
 pub fn ln_positive(x: f64) -> f64 {
-    let (m, kf) = reduce(x);
-    let f = m - 1.0;
-    let s = f / (2.0 + f);
+    ln_real(x)
+}
+
+/// [`ln_positive`] on every lane of a [`Real`] (the one copy of the method).
+#[inline(always)]
+pub(crate) fn ln_real<V: Real>(x: V) -> V {
+    let (m, kf) = x.reduce();
+    let f = m - V::splat(1.0);
+    let s = f / (V::splat(2.0) + f);
     let z = s * s;
-    let mut p = LN_POLY2[LN_POLY2.len() - 1];
+    let mut p = V::splat(LN_POLY2[LN_POLY2.len() - 1]);
     for &c in LN_POLY2[..LN_POLY2.len() - 1].iter().rev() {
-        p = p.mul_add(z, c);
+        p = p.mul_add(z, V::splat(c));
     }
     let q2 = z * p;
-    let ln_m = (-s).mul_add(f - q2, f);
-    kf.mul_add(LN2_HI, kf.mul_add(LN2_LO, ln_m))
+    let ln_m = s.nmul_add(f - q2, f);
+    kf.mul_add(V::splat(LN2_HI), kf.mul_add(V::splat(LN2_LO), ln_m))
 }
 
 /// Natural logarithm: [`ln_positive`] for positive, finite, normal `x`; NaN

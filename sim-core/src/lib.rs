@@ -10,23 +10,23 @@
 
 pub mod boundary;
 pub mod fastmath;
-pub mod gather;
 pub mod laws;
 pub mod measure;
 pub mod neighbours;
 pub mod outcome;
+pub mod pairs;
 pub mod params;
 pub mod prepare;
+pub(crate) mod real;
 pub mod rng;
-pub mod scatter;
 pub mod sim;
-pub mod soa;
 pub mod state;
 pub mod stats;
 pub mod step;
 
 pub use outcome::{Estimate, Outcome, RunResult};
 pub use params::{BoundaryKind, Control, ParamError, Params, RawInputs};
+pub use real::Isa;
 pub use sim::{Simulation, StageTimings};
 
 /// Version of the physics. Bump it whenever the output of a simulation changes

@@ -23,7 +23,6 @@
 
 use crate::state::{min_image, Cell, Kind, LeShift, Particles, V3};
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Finds candidate pairs. Implementations must return pairs with i < j,
 /// sorted and unique, and never a plate–plate pair.
@@ -156,18 +155,6 @@ impl PairFinder for Neighbours {
     }
 }
 
-/// Whether [`Skin::needs_rebuild`] measures displacements relative to the
-/// mean shear since the build (default) or in the lab frame (the criterion
-/// before model version 4). Switched only by benchmarks (`sweep bench
-/// --ab-skin`); both are safe bounds, the lab-frame one rebuilds far more often.
-static AFFINE: AtomicBool = AtomicBool::new(true);
-
-/// Benchmarks: the skin criterion relative to the mean shear (`true`, the
-/// default) or in the lab frame.
-pub fn set_affine_skin(on: bool) {
-    AFFINE.store(on, Ordering::Relaxed);
-}
-
 /// Margin (a) of the sheared-frame bound for rounding: δ and `travelled` are
 /// advanced separately, and the reach test accepts gaps 10⁻¹² above the cutoff.
 const SLACK: f64 = 1e-8;
@@ -215,7 +202,7 @@ impl Skin {
     /// boundary while the servo changes L_y. Not used while the preparation
     /// scales the cell (L_x ≠ L_x,build): then the lab-frame bound applies.
     ///
-    /// **Lab frame** (`set_affine_skin(false)`, and while the cell is scaled).
+    /// **Lab frame** (while the cell is scaled; the tests compare both bounds).
     /// Lees–Edwards cell: a pair across the y boundary also approaches by the
     /// change Δδ of the shift, and a body that crossed the boundary was shifted
     /// by δ at its crossing, not by the current δ (its displacement read through
@@ -225,7 +212,7 @@ impl Skin {
     /// reference positions are scaled before comparing). So the bound is
     /// 2 (max |Δx| + Δδ) + Δδ + |1 − s| max_centre ≤ skin; with plates, 2 max |Δx| ≤ skin.
     pub fn needs_rebuild(&self, p: &Particles, cell: &Cell, skin: f64, max_centre: f64) -> bool {
-        self.needs_rebuild_in(p, cell, skin, max_centre, AFFINE.load(Ordering::Relaxed))
+        self.needs_rebuild_in(p, cell, skin, max_centre, true)
     }
 
     /// [`Skin::needs_rebuild`] relative to the mean shear (`affine`) or in the lab frame.

@@ -314,12 +314,26 @@ impl Params {
         match (self.boundary_kind(), self.control()) {
             (BoundaryKind::LeesEdwards, _) => {
                 // At imposed pressure: the preparation's target (the servo then changes L_y only).
-                let phi = crate::prepare::compression_target(self);
+                let phi = self.compression_target();
                 let s2 = self.polydispersity * self.polydispersity;
                 let v = self.n as f64 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * s2);
                 Some((v / phi).cbrt())
             }
             (BoundaryKind::Plates, _) => None,
+        }
+    }
+
+    /// Target of the compression stage: the imposed φ, or for imposed pressure
+    /// 90 % of a first guess from the paper's own laws (Eqs. 13 and 15); the
+    /// compression also stops when the wall pressure reaches the target, and the
+    /// servo does the rest under shear. The guess only shortens the transient.
+    pub fn compression_target(&self) -> f64 {
+        match self.control() {
+            Control::ImposedVolume { phi } => phi,
+            Control::ImposedPressure { iv } => {
+                let phi_m = 0.6301 - 0.0794 * (1.0 - (-self.mu_m / 0.4032).exp());
+                (0.9 * phi_m / (1.0 + iv.sqrt())).clamp(0.05, 0.58)
+            }
         }
     }
 
@@ -441,7 +455,7 @@ mod tests {
         // Imposed pressure: the side at the preparation's target φ.
         let p = Params { iv: Some(0.01), phi: None, ..p };
         p.validate().unwrap();
-        let phi = crate::prepare::compression_target(&p);
+        let phi = p.compression_target();
         let expect = (1000.0 * 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * p.polydispersity.powi(2)) / phi).cbrt();
         assert!((p.le_side().unwrap() - expect).abs() < 1e-9, "{:?} vs {expect}", p.le_side());
     }

@@ -54,20 +54,6 @@ pub fn phi_for_gap(solid: f64, area: f64, gap: f64) -> f64 {
     solid / (area * (gap - 2.0 * PLATE_EXCLUSION))
 }
 
-/// Target of the compression stage: the imposed φ, or for imposed pressure
-/// 90 % of a first guess from the paper's own laws (Eqs. 13 and 15); the
-/// compression also stops when the wall pressure reaches the target, and the
-/// servo does the rest under shear. The guess only shortens the transient.
-pub fn compression_target(p: &Params) -> f64 {
-    match p.control() {
-        Control::ImposedVolume { phi } => phi,
-        Control::ImposedPressure { iv } => {
-            let phi_m = 0.6301 - 0.0794 * (1.0 - (-p.mu_m / 0.4032).exp());
-            (0.9 * phi_m / (1.0 + iv.sqrt())).clamp(0.05, 0.58)
-        }
-    }
-}
-
 /// Wall pressure at which the compression stage stops early: the target
 /// pressure at imposed pressure, none at imposed volume.
 pub fn compression_pressure_stop(p: &Params) -> f64 {

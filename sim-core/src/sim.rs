@@ -17,7 +17,8 @@ use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
 use crate::outcome::{names, Estimate, Outcome, RunResult};
 use crate::prepare;
-use crate::state::{Cell, PairStore, Particles};
+use crate::pairs::{self, PairStage, PairStore};
+use crate::state::{Cell, Particles};
 use crate::stats;
 use crate::step::{self, Timers, STAGES};
 use crate::{Params, Phase, Progress, SimError, MODEL_VERSION};
@@ -54,7 +55,8 @@ pub struct StageTimings {
 struct Scratch {
     finder: Neighbours,
     keys: Vec<(u32, u32)>,
-    buf: step::PairScratch,
+    /// The pair stage's scratch and instruction set.
+    stage: PairStage,
     pool: Option<rayon::ThreadPool>,
     timers: Timers,
     /// Largest radius (for the Lees–Edwards skin bound), computed on first use.
@@ -63,7 +65,7 @@ struct Scratch {
 
 impl Clone for Scratch {
     fn clone(&self) -> Self {
-        Scratch { timers: self.timers.clone(), ..Scratch::default() }
+        Scratch { timers: self.timers.clone(), stage: PairStage::new(self.stage.isa), ..Scratch::default() }
     }
 }
 
@@ -122,9 +124,9 @@ impl Simulation {
         let boundary = if cell.le.is_some() {
             // The cube shrinks to V_solid/φ (at imposed pressure φ is the
             // preparation's estimate; the servo then adjusts L_y).
-            Boundary::LeesEdwards(LeesEdwards::compressing(solid / prepare::compression_target(&params)))
+            Boundary::LeesEdwards(LeesEdwards::compressing(solid / params.compression_target()))
         } else {
-            let target = prepare::gap_for_phi(solid, cell.area(), prepare::compression_target(&params));
+            let target = prepare::gap_for_phi(solid, cell.area(), params.compression_target());
             let p_stop = prepare::compression_pressure_stop(&params);
             Boundary::Plates(Plates::compressing(target, p_stop))
         };
@@ -180,9 +182,19 @@ impl Simulation {
         self.pairs.len()
     }
 
-    /// Whether the pair store's struct-of-arrays form is live ([`crate::soa`]; tests).
-    pub fn pairs_live(&self) -> bool {
-        self.pairs.arrays_live()
+    /// The instruction set of the pair stage: the widest this CPU runs unless
+    /// set by [`Simulation::set_isa`]. A tuning value, not a parameter: the
+    /// results do not depend on it, it is not checkpointed, and a clone keeps it.
+    pub fn isa(&self) -> crate::Isa {
+        self.scratch.stage.isa
+    }
+
+    /// Runs the pair stage with the instruction set `isa` from now on (the
+    /// widest one this CPU runs if it lacks `isa`; returns the one in use).
+    /// [`crate::Isa::Portable`] is the plain-`f64` reference path.
+    pub fn set_isa(&mut self, isa: crate::Isa) -> crate::Isa {
+        self.scratch.stage.isa = isa.or_widest();
+        self.scratch.stage.isa
     }
 
     /// Runs at most `max_steps` time steps (fewer if the run finishes) and returns the progress.
@@ -223,7 +235,7 @@ impl Simulation {
             let sc = &mut self.scratch;
             sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
             self.pairs.rebuild(&sc.keys);
-            sc.buf.pairs_changed();
+            sc.stage.pairs_changed();
             self.skin.record(&self.parts, &self.cell);
         }
         t = self.scratch.timers.stamp(0, t);
@@ -231,7 +243,7 @@ impl Simulation {
         // 2. pair forces
         let slab = if periodic { Slab::unbounded() } else { Slab::bulk(&self.cell, self.params.bulk_margin) };
         let mut acc = VirialAcc::default();
-        let ps = step::pair_forces(
+        let ps = pairs::pair_forces(
             &mut self.parts,
             &self.cell,
             &mut self.pairs,
@@ -240,7 +252,7 @@ impl Simulation {
             self.dt,
             if virial { Some((&slab, &mut acc)) } else { None },
             self.scratch.pool.as_ref(),
-            &mut self.scratch.buf,
+            &mut self.scratch.stage,
             self.n_mobile,
             matches!(&self.boundary, Boundary::LeesEdwards(le) if le.servo()),
         );
@@ -333,12 +345,12 @@ impl Simulation {
         self.pairs.renumber(&new_of_old);
     }
 
-    fn instability(&self, ps: step::PairStats) -> Option<String> {
+    fn instability(&self, ps: pairs::PairStats) -> Option<String> {
         if self.phase == Phase::Preparing && self.steps as f64 * self.dt > PREPARATION_TIME_LIMIT {
             return Some(format!(
                 "jammed during preparation: the packing stalled at nominal φ {:.3} below the target {:.3}",
                 self.nominal_phi(),
-                prepare::compression_target(&self.params)
+                self.params.compression_target()
             ));
         }
         if ps.non_finite {

@@ -1,5 +1,5 @@
-//! Simulation state as plain data: particles in struct-of-arrays, the cell, and
-//! the pair store with its histories.
+//! Simulation state as plain data: particles in struct-of-arrays and the
+//! cell (the pair store is the pair stage's, [`crate::pairs::PairStore`]).
 //!
 //! Layout of the particle arrays: indices `0..n_mobile` are the mobile
 //! spheres, then the bottom plate's spheres, then the top plate's. Plate
@@ -7,8 +7,6 @@
 //! forces); the force the suspension exerts on them is what the wall
 //! tractions and the servo read.
 
-use crate::laws::{PairHistory, PairShape};
-use crate::soa::SoaPairs;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -271,195 +269,9 @@ pub(crate) fn min_image(d: f64, l: f64) -> f64 {
     }
 }
 
-/// One entry of the pair store: a pair (i < j) within the neighbour reach and its history.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Pair {
-    /// Lower index.
-    pub i: u32,
-    /// Higher index.
-    pub j: u32,
-    /// History of the laws (film gap, tangential spring …).
-    pub hist: PairHistory,
-    /// Radius-only constants of the laws, filled by the pair stage on first
-    /// use. A cache: not serialised (a restored store refills it with the
-    /// same values) and ignored by `==`.
-    #[serde(skip)]
-    pub shape: PairShape,
-}
-
-impl PartialEq for Pair {
-    fn eq(&self, other: &Self) -> bool {
-        self.i == other.i && self.j == other.j && self.hist == other.hist
-    }
-}
-
-/// The pair store: sorted by (i, j), rebuilt by the neighbour stage; histories
-/// of pairs present before and after a rebuild are carried over (merge on the
-/// sorted keys, so the order, and hence the summation order, is canonical).
-/// Swapping i and j never happens: i < j always.
-///
-/// Two forms of the same list: the records (`Vec<Pair>`, what the neighbour
-/// merge, the renumbering and the checkpoint use) and, while the pair stage
-/// runs on it, a struct of arrays in the same order ([`SoaPairs`], see [`crate::soa`]). At most one is
-/// authoritative: [`PairStore::records`] writes the arrays back first, and
-/// cloning, comparing and serialising see the records as they would be after
-/// that write-back (the checkpoint bytes do not depend on which form was live).
-#[derive(Debug, Default, Deserialize)]
-pub struct PairStore {
-    /// Pairs sorted by (i, j); stale while `soa` is `Some`.
-    pairs: Vec<Pair>,
-    /// The struct-of-arrays form, authoritative when present.
-    #[serde(skip)]
-    soa: Option<SoaPairs>,
-}
-
-impl Clone for PairStore {
-    fn clone(&self) -> Self {
-        PairStore { pairs: self.synced().into_owned(), soa: None }
-    }
-}
-
-impl PartialEq for PairStore {
-    fn eq(&self, other: &Self) -> bool {
-        self.synced() == other.synced()
-    }
-}
-
-impl Serialize for PairStore {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        // The layout the derive gives a struct with the one field `pairs`.
-        #[derive(Serialize)]
-        #[serde(rename = "PairStore")]
-        struct Wire<'a> {
-            pairs: &'a [Pair],
-        }
-        Wire { pairs: &self.synced() }.serialize(s)
-    }
-}
-
-impl PairStore {
-    /// Number of listed pairs.
-    pub fn len(&self) -> usize {
-        self.soa.as_ref().map_or(self.pairs.len(), |s| s.n)
-    }
-
-    /// Whether no pair is listed.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The records, up to date (the arrays written back and dropped).
-    pub fn records(&mut self) -> &mut [Pair] {
-        if let Some(s) = self.soa.take() {
-            s.sync_back(&mut self.pairs);
-        }
-        &mut self.pairs
-    }
-
-    /// The struct-of-arrays form, built from the records if it is not live
-    /// (pairs with a film gap below `split` placed as contacts, [`SoaPairs::from_pairs`]).
-    pub fn arrays(&mut self, split: f64) -> &mut SoaPairs {
-        let pairs = &self.pairs;
-        self.soa.get_or_insert_with(|| SoaPairs::from_pairs(pairs, split))
-    }
-
-    /// Whether the struct-of-arrays form is live.
-    pub fn arrays_live(&self) -> bool {
-        self.soa.is_some()
-    }
-
-    /// The records as they are after a write-back, without changing the store.
-    fn synced(&self) -> std::borrow::Cow<'_, [Pair]> {
-        match &self.soa {
-            None => std::borrow::Cow::Borrowed(&self.pairs),
-            Some(s) => {
-                let mut p = self.pairs.clone();
-                s.sync_back(&mut p);
-                std::borrow::Cow::Owned(p)
-            }
-        }
-    }
-
-    /// Renumbers the bodies of every pair through `new_of_old` (bodies not
-    /// renumbered map to themselves), keeping i < j: a swapped pair negates
-    /// the vectors of its history that point from 1 to 2 or act on 1
-    /// (`PairHistory::swap`). The store is then re-sorted.
-    pub fn renumber(&mut self, new_of_old: &[u32]) {
-        self.records();
-        let map = |k: u32| new_of_old.get(k as usize).copied().unwrap_or(k);
-        for p in &mut self.pairs {
-            let (i, j) = (map(p.i), map(p.j));
-            if i < j {
-                (p.i, p.j) = (i, j);
-            } else {
-                (p.i, p.j) = (j, i);
-                p.hist.swap();
-            }
-        }
-        self.pairs.sort_by_key(|p| (p.i, p.j));
-    }
-
-    /// Replaces the pair set by `keys` (sorted, unique, i < j), keeping the
-    /// histories of pairs already present.
-    pub fn rebuild(&mut self, keys: &[(u32, u32)]) {
-        self.records();
-        let old = std::mem::take(&mut self.pairs);
-        let mut it = old.into_iter().peekable();
-        let mut out = Vec::with_capacity(keys.len());
-        for &(i, j) in keys {
-            while let Some(p) = it.peek() {
-                if (p.i, p.j) < (i, j) {
-                    it.next();
-                } else {
-                    break;
-                }
-            }
-            let hist = match it.peek() {
-                Some(p) if (p.i, p.j) == (i, j) => it.next().map(|p| p.hist).unwrap_or_else(PairHistory::new),
-                _ => PairHistory::new(),
-            };
-            out.push(Pair { i, j, hist, shape: PairShape::UNSET });
-        }
-        self.pairs = out;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rebuild_keeps_histories_of_surviving_pairs() {
-        let mut s = PairStore::default();
-        s.rebuild(&[(0, 1), (0, 2), (3, 4)]);
-        s.pairs[0].hist.u = 0.5;
-        s.pairs[2].hist.u = 0.7;
-        s.rebuild(&[(0, 1), (1, 2), (3, 4), (5, 6)]);
-        let keys: Vec<_> = s.pairs.iter().map(|p| (p.i, p.j)).collect();
-        assert_eq!(keys, vec![(0, 1), (1, 2), (3, 4), (5, 6)]);
-        assert_eq!(s.pairs[0].hist.u, 0.5);
-        assert_eq!(s.pairs[2].hist.u, 0.7);
-        assert_eq!(s.pairs[1].hist, PairHistory::new());
-    }
-
-    #[test]
-    fn renumbering_keeps_histories_and_swaps_their_vectors() {
-        let mut s = PairStore::default();
-        s.rebuild(&[(0, 1), (1, 2), (2, 5)]);
-        s.pairs[0].hist.fs_contact = V3::new(1.0, 0.0, 0.0);
-        s.pairs[0].hist.n_prev = V3::new(0.0, 1.0, 0.0);
-        s.pairs[0].hist.u = 0.3;
-        s.pairs[2].hist.u = 0.9;
-        // 0 ↔ 2 exchanged, 1 stays; 5 is beyond the map (a plate sphere).
-        s.renumber(&[2, 1, 0]);
-        let keys: Vec<_> = s.pairs.iter().map(|p| (p.i, p.j)).collect();
-        assert_eq!(keys, vec![(0, 1), (0, 5), (1, 2)]);
-        let swapped = &s.pairs[2].hist; // old (0, 1) is now (2, 1) → (1, 2), swapped
-        assert_eq!(swapped.u, 0.3);
-        assert_eq!(swapped.fs_contact, V3::new(-1.0, 0.0, 0.0));
-        assert_eq!(swapped.n_prev, V3::new(0.0, -1.0, 0.0));
-        assert_eq!(s.pairs[1].hist.u, 0.9); // old (2, 5) → (0, 5), not swapped
-    }
 
     #[test]
     fn minimum_image() {

@@ -6,7 +6,8 @@
 
 use sim_core::laws::LawParams;
 use sim_core::outcome::names;
-use sim_core::state::{Cell, Kind, LeShift, PairStore, Particles, V3};
+use sim_core::pairs::{self, PairStage, PairStore};
+use sim_core::state::{Cell, Kind, LeShift, Particles, V3};
 use sim_core::step;
 use sim_core::{BoundaryKind, Params, Phase, Simulation};
 
@@ -49,8 +50,8 @@ impl Two {
     }
 
     fn step(&mut self, law: &LawParams, dt: f64) -> (V3, V3, V3, V3) {
-        let mut buf = step::PairScratch::default();
-        step::pair_forces(&mut self.parts, &self.cell, &mut self.pairs, law, 1.0, dt, None, None, &mut buf, 2, true);
+        let mut buf = PairStage::default();
+        pairs::pair_forces(&mut self.parts, &self.cell, &mut self.pairs, law, 1.0, dt, None, None, &mut buf, 2, true);
         let out = (self.parts.force[0], self.parts.force[1], self.parts.torque[0], self.parts.torque[1]);
         self.cell.advance_shift(dt);
         step::integrate(&mut self.parts, &self.cell, 2, dt);

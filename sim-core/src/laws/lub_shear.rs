@@ -10,6 +10,8 @@
 //! (memo §2, plain parallel sum), so its time-step bound is
 //! [`super::DtLimits::shear_damping`].
 
+use crate::real::Real;
+
 /// `c_t(h)` of Eq. 7 (units η a), for `h > 0`.
 #[inline]
 pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
@@ -18,11 +20,12 @@ pub(crate) fn coefficient(eta: f64, a: f64, h: f64) -> f64 {
 
 /// `c_t(h)` of Eq. 7 from the prefactor `pref = π η / 2` and `ln_h = ln h`
 /// (shared with the torques of Eqs. 8–9): `ln((2a+h)/h) = ln(2a+h) − ln h`.
+/// The one copy of Eq. 7: the scalar laws and the batched pair stage call it.
 #[inline(always)]
-pub(crate) fn coefficient_ln(pref: f64, a: f64, h: f64, ln_h: f64) -> f64 {
-    let two_a = 2.0 * a;
+pub(crate) fn coefficient_ln<V: Real>(pref: V, a: V, h: V, ln_h: V) -> V {
+    let two_a = V::splat(2.0) * a;
     let s = two_a + h;
-    pref * s.mul_add(crate::fastmath::ln(s) - ln_h, -two_a)
+    pref * s.mul_sub(crate::fastmath::ln_real(s) - ln_h, two_a)
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 //! Eq. 8 uses 3/2 as in the seed paper and Yade's `Lubrication` law; Yade's
 //! older FlowEngine uses 3/20 (memo §1, flagged for a sensitivity check).
 
-use super::{fused, V3};
+use crate::real::{dot, mul_add3, nmul_add3, scale, Real, R3};
 
 /// `(c_r, c_t)`: rolling (Eq. 8) and twisting (Eq. 9) coefficients, units η a³,
 /// or `(0, 0)` when `h ≥ a`.
@@ -27,35 +27,34 @@ pub(crate) fn coefficients(eta: f64, a: f64, h: f64) -> (f64, f64) {
 
 /// `(c_r, c_t)` for `h < a` from `inv_a = 1/a` and `log = ln(a/h)` (the caller
 /// shares ln h with Eq. 7). `log` is floored at 0: computed as ln a − ln h it
-/// may round to a tiny negative value just below h = a, where both torques vanish.
+/// may round to a tiny negative value just below h = a, where both torques
+/// vanish. The one copy of Eqs. 8–9's coefficients.
 #[inline(always)]
-pub(crate) fn coefficients_ln(eta: f64, a: f64, inv_a: f64, h: f64, log: f64) -> (f64, f64) {
-    let log = log.max(0.0);
-    let pa2 = std::f64::consts::PI * eta * a * a;
-    (pa2 * a * (0.126 * h).mul_add(inv_a, 1.5) * log, pa2 * h * log)
+pub(crate) fn coefficients_ln<V: Real>(eta: f64, a: V, inv_a: V, h: V, log: V) -> (V, V) {
+    let log = log.max(V::splat(0.0));
+    let pa2 = V::splat(std::f64::consts::PI * eta) * a * a;
+    (pa2 * a * (V::splat(0.126) * h).mul_add(inv_a, V::splat(1.5)) * log, pa2 * h * log)
 }
 
-/// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`
-/// (the hot loop uses [`coefficients_ln`] and [`torque_from`]).
-#[cfg(test)]
-pub(crate) fn torque(eta: f64, a: f64, h: f64, n: V3, omega: V3) -> V3 {
-    let (cr, ct) = coefficients(eta, a, h);
-    if cr == 0.0 {
-        return V3::zeros();
-    }
-    torque_from(cr, ct, n, omega)
-}
-
-/// Torque on particle 1 from the coefficients `(cr, ct)` of [`coefficients`].
+/// Torque on particle 1 from the coefficients `(cr, ct)` of [`coefficients`],
+/// `ω = ω₂ − ω₁`: `c_r (ω − (ω·n) n) + c_t (ω·n) n`.
 #[inline(always)]
-pub(crate) fn torque_from(cr: f64, ct: f64, n: V3, omega: V3) -> V3 {
-    let wn = fused::dot(&omega, &n);
-    fused::mul_add(&fused::nmul_add(&n, wn, &omega), cr, &(n * (wn * ct)))
+pub(crate) fn torque_from<V: Real>(cr: V, ct: V, n: R3<V>, omega: R3<V>) -> R3<V> {
+    let wn = dot(omega, n);
+    mul_add3(nmul_add3(n, wn, omega), cr, scale(n, wn * ct))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::laws::V3;
+    use crate::real::{r3, v3};
+
+    /// Torque on particle 1 (particle 2 gets its opposite), `ω = ω₂ − ω₁`.
+    fn torque(eta: f64, a: f64, h: f64, n: V3, omega: V3) -> V3 {
+        let (cr, ct) = coefficients(eta, a, h);
+        v3(torque_from(cr, ct, r3(&n), r3(&omega)))
+    }
 
     #[test]
     fn hand_values_and_cutoff() {

@@ -7,8 +7,12 @@
 //! - [`lub_shear`]: shear lubrication dashpot (Eq. 7);
 //! - [`lub_torques`]: rolling and twisting lubrication torques (Eqs. 8–9).
 //!
-//! [`interact`] composes them for one pair. All quantities are in internal
-//! units (a = η = γ̇ = 1, see [`crate::params`]).
+//! [`pair_law`] composes them: geometry → pair parameters → laws. Every law
+//! is written once, generic over the number type ([`crate::real::Real`]):
+//! [`interact`] runs them on one pair in plain `f64` (the reference), the
+//! pair stage (`crate::pairs`) on four or eight pairs at a time in SIMD
+//! lanes, with the same bits. All quantities are in internal units
+//! (a = η = γ̇ = 1, see [`crate::params`]).
 //!
 //! # Conventions
 //! - Particle 1 and particle 2, `n` the unit vector from 1 to 2, geometric gap
@@ -33,13 +37,12 @@
 //! and particle 1 = `i`. If the roles were ever swapped, `fs_contact` and
 //! `n_prev` must be negated; `u` and `udot` are symmetric.
 
-pub mod batch;
-pub mod fused;
-pub mod lub_shear;
-pub mod lub_torques;
-pub mod normal;
-pub mod tangential_contact;
+pub(crate) mod lub_shear;
+pub(crate) mod lub_torques;
+pub(crate) mod normal;
+pub(crate) mod tangential_contact;
 
+use crate::real::{add, cross, dot, mul_add3, mul_sub3, nmul_add3, r3, scale, sel3, sub, v3, zero3, Real, R3};
 use serde::{Deserialize, Serialize};
 
 /// 3-vector of the laws.
@@ -60,10 +63,16 @@ pub struct PairGeom {
 
 /// The unit normal n = d (1/|d|) of a separation d with |d| = `dist`: one
 /// division and three products (since model version 4; three divisions
-/// before), the same expression in the scalar and the batched laws.
+/// before).
 #[inline(always)]
 pub fn unit_normal(d: V3, dist: f64) -> V3 {
-    d * (1.0 / dist)
+    v3(unit_normal_of(r3(&d), dist))
+}
+
+/// [`unit_normal`] on any [`Real`] (the pair stage's lanes).
+#[inline(always)]
+pub(crate) fn unit_normal_of<V: Real>(d: R3<V>, dist: V) -> R3<V> {
+    scale(d, V::splat(1.0) / dist)
 }
 
 /// Kinematics of a pair: translational and angular velocities. `v2 − v1` is
@@ -132,11 +141,8 @@ impl LawParams {
     }
 }
 
-/// Per-pair history, plain data. `repr(C)`: the first eight f64 (u, u̇,
-/// the spring, the previous normal) are contiguous, so that the pair stage
-/// writes them back with one 64-byte store per pair (`crate::scatter`).
+/// Per-pair history, plain data.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[repr(C)]
 pub struct PairHistory {
     /// Film gap u of the implicit normal law (a), > 0 once initialised.
     pub u: f64,
@@ -205,7 +211,7 @@ impl PairForces {
 
 /// Constants of one pair that depend on the radii only (never on the law
 /// parameters or the step), so the pair store can cache them
-/// ([`crate::state::Pair::shape`]).
+/// ([`crate::pairs::Pair::shape`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairShape {
     /// Mean radius a = (r₁+r₂)/2 (a); 0 marks an unfilled cache entry.
@@ -284,8 +290,8 @@ pub fn interact(geom: &PairGeom, kin: &PairKin, hist: &mut PairHistory, p: &LawP
 }
 
 /// [`interact`] with the step invariants `s` and the pair constants `shape`
-/// (of `geom.r1`, `geom.r2`) precomputed: the hot-loop entry point.
-#[inline(always)]
+/// (of `geom.r1`, `geom.r2`) precomputed: [`pair_law`] on one pair in `f64`.
+#[inline]
 pub fn interact_with(
     geom: &PairGeom,
     kin: &PairKin,
@@ -294,84 +300,173 @@ pub fn interact_with(
     s: &StepConsts,
     shape: &PairShape,
 ) -> PairForces {
+    let n = r3(&geom.n);
+    let x = LawIn {
+        n,
+        gap: geom.gap,
+        r1: geom.r1,
+        r2: geom.r2,
+        dv: r3(&(kin.v2 - kin.v1)),
+        w1: r3(&kin.w1),
+        w2: r3(&kin.w2),
+        a: shape.a,
+        inv_a: shape.inv_a,
+        ln_a: shape.ln_a,
+        two_r_red: shape.two_r_red,
+        u: hist.u,
+        udot: hist.udot,
+        fs: r3(&hist.fs_contact),
+        n_prev: r3(&hist.n_prev),
+        fresh: !hist.initialised,
+    };
+    let o = pair_law(&x, p, s);
+    *hist = PairHistory { u: o.u, udot: o.udot, fs_contact: v3(o.f_ct), n_prev: geom.n, initialised: true };
     let n = geom.n;
-    let g = geom.gap;
-    let (r1, r2) = (geom.r1, geom.r2);
-    let dt = s.dt;
+    PairForces {
+        f_cn: n * (-o.f_c),
+        f_ct: v3(o.f_ct),
+        f_ln: n * (o.f_c - o.f_tot),
+        f_ls: v3(o.f_ls),
+        t1: v3(o.t1),
+        t2: v3(o.t2),
+        tot: v3(o.tot),
+        in_contact: o.contact,
+    }
+}
+
+/// What the laws read of one pair (`V = f64`) or of one pair per lane:
+/// geometry, kinematics, the radius-only constants ([`PairShape`]) and the
+/// history ([`PairHistory`]).
+#[derive(Clone, Copy)]
+pub(crate) struct LawIn<V: Real> {
+    /// Unit normal from 1 to 2.
+    pub n: R3<V>,
+    /// Geometric gap g (a).
+    pub gap: V,
+    pub r1: V,
+    pub r2: V,
+    /// v₂ − v₁, periodic image included (a γ̇).
+    pub dv: R3<V>,
+    pub w1: R3<V>,
+    pub w2: R3<V>,
+    /// [`PairShape`]'s fields.
+    pub a: V,
+    pub inv_a: V,
+    pub ln_a: V,
+    pub two_r_red: V,
+    /// [`PairHistory`]'s fields; `fresh` = not initialised.
+    pub u: V,
+    pub udot: V,
+    pub fs: R3<V>,
+    pub n_prev: R3<V>,
+    pub fresh: V::M,
+}
+
+/// What the laws give: the new history (film gap, its rate, the spring
+/// `f_ct`; the new previous normal is `n`), the normal force split, the
+/// tangential forces on 1, the total force on 1 and the torques.
+#[derive(Clone, Copy)]
+pub(crate) struct LawOut<V: Real> {
+    pub u: V,
+    pub udot: V,
+    /// Total normal force F and its asperity part F_C, repulsion positive.
+    pub f_tot: V,
+    pub f_c: V,
+    /// Asperity contact at the end of the step (u < ε).
+    pub contact: V::M,
+    pub f_ct: R3<V>,
+    pub f_ls: R3<V>,
+    /// (F_C,s + F_L,s) − F n.
+    pub tot: R3<V>,
+    pub t1: R3<V>,
+    pub t2: R3<V>,
+}
+
+/// The laws of one step for one pair or one pair per lane: pair parameters,
+/// the normal film step (`normal`), the relative surface velocity at the
+/// mid-gap point, the tangential spring (`tangential_contact`), shear
+/// lubrication (`lub_shear`, Eq. 7), lever arms and the rolling and twisting
+/// couples (`lub_torques`, Eqs. 8–9). Branches are selects; a piece no lane
+/// needs is skipped (the spring without any contact, the couples beyond a).
+#[inline(always)]
+pub(crate) fn pair_law<V: Real>(x: &LawIn<V>, p: &LawParams, s: &StepConsts) -> LawOut<V> {
+    let c = V::splat;
+    let zero = c(0.0);
+    let (n, g) = (x.n, x.gap);
 
     // Pair parameters.
-    let a = shape.a;
-    let kn = p.e_modulus * shape.two_r_red;
-    let film = normal::FilmLaw { k: kn, k_eps: p.keps * kn, eps: p.eps, nu: s.nu_per_a2 * a * a };
+    let a = x.a;
+    let kn = c(p.e_modulus) * x.two_r_red;
+    let eps = c(p.eps);
+    let film = normal::FilmLaw { k: kn, k_eps: c(p.keps) * kn, eps, nu: c(s.nu_per_a2) * a * a };
+
+    // History; a fresh pair starts from u = max(g, floor·a) with one backward-Euler step.
+    let fresh = x.fresh;
+    let u0 = V::sel(fresh, g.max(c(normal::FILM_FLOOR_REL) * a), x.u);
+    let fs0 = sel3(fresh, zero3(), x.fs);
+    let n_prev = sel3(fresh, n, x.n_prev);
 
     // Normal: film gap, then the split of the normal force.
-    let (mut theta, mut inv_theta) = (p.theta, s.inv_theta);
-    if !hist.initialised {
-        hist.u = g.max(normal::FILM_FLOOR_REL * a);
-        hist.udot = 0.0;
-        hist.fs_contact = V3::zeros();
-        hist.n_prev = n;
-        hist.initialised = true;
-        theta = 1.0;
-        inv_theta = 1.0;
-    }
     let step = match p.normal {
-        NormalScheme::Implicit => film.step_implicit_inv(hist.u, hist.udot, g, theta, inv_theta, s.inv_dt),
-        NormalScheme::Explicit => film.step_explicit(hist.u, g, dt),
+        NormalScheme::Implicit => {
+            let udot0 = V::sel(fresh, zero, x.udot);
+            let all_euler = p.theta == 1.0;
+            let one = c(1.0);
+            let th = normal::Theta {
+                theta: V::sel(fresh, one, c(p.theta)),
+                inv_theta: V::sel(fresh, one, c(s.inv_theta)),
+                euler: if all_euler { V::not(V::none()) } else { fresh },
+                all_euler,
+            };
+            film.step_implicit(u0, udot0, g, &th, c(s.inv_dt))
+        }
+        NormalScheme::Explicit => film.step_explicit(u0, g, c(s.dt)),
     };
-    hist.u = step.u;
-    hist.udot = step.udot;
     let h = step.u;
     let (f_tot, f_c) = film.forces(h, g);
-    let in_contact = h < p.eps;
+    let contact = h.lt(eps);
 
     // Relative surface velocity at the mid-gap point.
-    let l1 = 0.5f64.mul_add(g, r1);
-    let l2 = 0.5f64.mul_add(g, r2);
-    let dv = (kin.v2 - kin.v1) - fused::cross(&fused::mul_add(&kin.w2, l2, &(kin.w1 * l1)), &n);
-    let v_s = fused::nmul_add(&n, fused::dot(&n, &dv), &dv);
+    let l1 = c(0.5).mul_add(g, x.r1);
+    let l2 = c(0.5).mul_add(g, x.r2);
+    let dv = sub(x.dv, cross(mul_add3(x.w2, l2, scale(x.w1, l1)), n));
+    let v_s = nmul_add3(n, dot(n, dv), dv);
 
-    // Tangential contact.
-    let f_ct = if in_contact {
-        let twist = 0.5 * dt * fused::dot(&n, &(kin.w1 + kin.w2));
-        let rotated = tangential_contact::rotate(hist.fs_contact, hist.n_prev, n, twist);
-        tangential_contact::increment(rotated, p.ks_over_kn * kn, v_s, dt, p.mu_m * f_c)
+    // Tangential contact: only pairs in asperity contact keep a spring.
+    let f_ct = if V::any(contact) {
+        let dt = c(s.dt);
+        let twist = c(0.5) * dt * dot(n, add(x.w1, x.w2));
+        let rotated = tangential_contact::rotate(fs0, n_prev, n, twist);
+        let ks = c(p.ks_over_kn) * kn;
+        sel3(contact, tangential_contact::increment(rotated, ks, v_s, dt, c(p.mu_m) * f_c), zero3())
     } else {
-        V3::zeros()
-    };
-    hist.fs_contact = f_ct;
-    hist.n_prev = n;
-
-    // Shear lubrication.
-    // Tangential dashpots see the film gap floored at TANGENTIAL_GAP_FLOOR·ε:
-    // under loads above k_ε ε the film collapses towards 0 and ln(1/h) would
-    // make these explicit dashpots unstable (see `dt_limits`).
-    // Eqs. 7–9 share ln h: ln((2a+h)/h) = ln(2a+h) − ln h, ln(a/h) = ln a − ln h.
-    let h_t = h.max(s.h_floor);
-    let ln_h = crate::fastmath::ln(h_t);
-    let f_ls = v_s * lub_shear::coefficient_ln(s.shear_pref, a, h_t, ln_h);
-
-    // Torques: lever arms of the tangential forces, then the couples.
-    let f_s = f_ct + f_ls;
-    let nxf = fused::cross(&n, &f_s);
-    let (t1, t2) = if p.torques && h_t < a {
-        let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, shape.inv_a, h_t, shape.ln_a - ln_h);
-        let tr = lub_torques::torque_from(cr, ct, n, kin.w2 - kin.w1);
-        (fused::mul_add(&nxf, l1, &tr), fused::mul_sub(&nxf, l2, &tr))
-    } else {
-        (nxf * l1, nxf * l2)
+        zero3()
     };
 
-    PairForces {
-        f_cn: n * (-f_c),
-        f_ct,
-        f_ln: n * (f_c - f_tot),
-        f_ls,
-        t1,
-        t2,
-        tot: fused::nmul_add(&n, f_tot, &f_s),
-        in_contact,
+    // Shear lubrication. The tangential dashpots see the film gap floored at
+    // TANGENTIAL_GAP_FLOOR·ε: under loads above k_ε ε the film collapses
+    // towards 0 and ln(1/h) would make these explicit dashpots unstable (see
+    // `dt_limits`). Eqs. 7–9 share ln h: ln((2a+h)/h) = ln(2a+h) − ln h,
+    // ln(a/h) = ln a − ln h.
+    let h_t = h.max(c(s.h_floor));
+    let ln_h = crate::fastmath::ln_real(h_t);
+    let f_ls = scale(v_s, lub_shear::coefficient_ln(c(s.shear_pref), a, h_t, ln_h));
+
+    // Torques: lever arms of the tangential forces, then the couples (h < a).
+    let f_s = add(f_ct, f_ls);
+    let nxf = cross(n, f_s);
+    let (mut t1, mut t2) = (scale(nxf, l1), scale(nxf, l2));
+    if p.torques {
+        let couples = h_t.lt(a);
+        if V::any(couples) {
+            let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, x.inv_a, h_t, x.ln_a - ln_h);
+            let tr = lub_torques::torque_from(cr, ct, n, sub(x.w2, x.w1));
+            t1 = sel3(couples, mul_add3(nxf, l1, tr), t1);
+            t2 = sel3(couples, mul_sub3(nxf, l2, tr), t2);
+        }
     }
+
+    LawOut { u: h, udot: step.udot, f_tot, f_c, contact, f_ct, f_ls, tot: nmul_add3(n, f_tot, f_s), t1, t2 }
 }
 
 /// Floor of the gap seen by the shear-lubrication force and the rolling and

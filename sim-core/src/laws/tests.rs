@@ -4,7 +4,7 @@
 use super::*;
 use std::f64::consts::PI;
 
-/// The laws' test parameters with modulus `e` (also used by `batch.rs`'s tests).
+/// The laws' test parameters with modulus `e` (also used by the pair stage's tests).
 pub(super) fn params(e: f64) -> LawParams {
     LawParams {
         eta: 1.0,

@@ -1,0 +1,277 @@
+//! The batched execution of the pair stage: for a batch of at most
+//! [`LANES`] slots of a [`SoaChunk`], `V::W` lanes at a time, the body data
+//! are gathered (positions, minimum image and Lees–Edwards shift, radii,
+//! velocities and spins), the laws run ([`crate::laws::pair_law`], the one
+//! copy of every law), the new histories are written back into the arrays
+//! (pairs beyond the cutoff reset) and the results go to a [`Batch`], which
+//! the caller reads in list order.
+//!
+//! `V` is `f64` (the portable path), [`F4`](crate::real::avx2::F4) (AVX2 +
+//! FMA) or [`F8`](crate::real::avx512::F8) (AVX-512), chosen by the caller's
+//! [`Isa`]; each vector entry is compiled with its target features and
+//! entered only on a CPU that has them. Every lane is computed alone with
+//! the same operations, so every instance gives the same bits
+//! (`tests::every_instruction_set_gives_the_portable_bits`).
+
+use super::store::SoaChunk;
+use crate::laws::{self, LawIn, LawParams, PairShape, StepConsts};
+use crate::real::{sub, Isa, Real, R3};
+use crate::state::{Cell, V3};
+
+/// Pairs per batch: 128 lanes of outputs ≈ 30 kB, a multiple of every lane width.
+pub(crate) const LANES: usize = 128;
+const _: () = assert!(LANES % 8 == 0);
+
+type Lanes = [f64; LANES];
+type Lanes3 = [[f64; LANES]; 3];
+
+/// Results of one batch, lane l = slot `start + l` of the chunk (plain data,
+/// reused between batches). Only `active` is defined for a lane beyond the cutoff.
+#[derive(Clone)]
+pub(crate) struct Batch {
+    /// Within the force cutoff (g ≤ cutoff).
+    pub active: [bool; LANES],
+    /// Geometric gap (a).
+    pub gap: Lanes,
+    /// Separation x₂ − x₁ (a), periodic image included.
+    pub d: Lanes3,
+    /// Total force on 1, torques on 1 and 2.
+    pub tot: Lanes3,
+    pub t1: Lanes3,
+    pub t2: Lanes3,
+    /// With `full` only (sampling steps): the unit normal, the normal force
+    /// split (total F, contact part F_C; repulsion positive), the tangential
+    /// forces on 1 and the asperity-contact flag.
+    pub n: Lanes3,
+    pub f_tot: Lanes,
+    pub f_c: Lanes,
+    pub f_ct: Lanes3,
+    pub f_ls: Lanes3,
+    pub contact: [bool; LANES],
+}
+
+impl Default for Batch {
+    fn default() -> Self {
+        let z = [0.0; LANES];
+        let z3 = [z; 3];
+        Batch {
+            active: [false; LANES],
+            gap: z,
+            d: z3,
+            tot: z3,
+            t1: z3,
+            t2: z3,
+            n: z3,
+            f_tot: z,
+            f_c: z,
+            f_ct: z3,
+            f_ls: z3,
+            contact: [false; LANES],
+        }
+    }
+}
+
+/// The lane of a [`Batch`] as a vector.
+#[inline(always)]
+pub(crate) fn lane3(v: &Lanes3, l: usize) -> V3 {
+    V3::new(v[0][l], v[1][l], v[2][l])
+}
+
+/// What the batch reads of the bodies and the cell.
+#[derive(Clone, Copy)]
+pub(crate) struct Bodies<'a> {
+    pub pos: &'a [V3],
+    pub radius: &'a [f64],
+    pub vel: &'a [V3],
+    pub spin: &'a [V3],
+    pub cell: &'a Cell,
+}
+
+/// The laws and the cutoff of one step.
+#[derive(Clone, Copy)]
+pub(crate) struct StepLaws<'a> {
+    pub law: &'a LawParams,
+    pub consts: &'a StepConsts,
+    /// Lubrication cutoff on the surface gap (a).
+    pub cutoff: f64,
+}
+
+/// Slots `start .. start + len` of `chunk` (a whole number of lanes of every
+/// width: `len` is rounded up within the chunk's padding) into `out`, with
+/// the instruction set `isa` (the widest available one if the CPU lacks it).
+/// `full` also writes the sampling outputs.
+pub(crate) fn run(
+    isa: Isa,
+    chunk: &mut SoaChunk,
+    start: usize,
+    len: usize,
+    bodies: &Bodies,
+    laws: &StepLaws,
+    out: &mut Batch,
+    full: bool,
+) {
+    let len = len.div_ceil(8) * 8;
+    assert!(len <= LANES && start + len <= chunk.i.len(), "a batch within the chunk's padded arrays");
+    let nb = bodies.pos.len();
+    assert!(bodies.radius.len() >= nb && bodies.vel.len() >= nb && bodies.spin.len() >= nb);
+    match isa.or_widest() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has the features the function is compiled for (`or_widest`).
+        Isa::Avx512 => unsafe { run_avx512(chunk, start, len, bodies, laws, out, full) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { run_avx2(chunk, start, len, bodies, laws, out, full) },
+        _ => groups::<f64>(chunk, start, len, bodies, laws, out, full),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn run_avx512(c: &mut SoaChunk, s: usize, len: usize, b: &Bodies, l: &StepLaws, o: &mut Batch, full: bool) {
+    groups::<crate::real::avx512::F8>(c, s, len, b, l, o, full)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2(c: &mut SoaChunk, s: usize, len: usize, b: &Bodies, l: &StepLaws, o: &mut Batch, full: bool) {
+    groups::<crate::real::avx2::F4>(c, s, len, b, l, o, full)
+}
+
+#[inline(always)]
+fn groups<V: Real>(c: &mut SoaChunk, start: usize, len: usize, b: &Bodies, l: &StepLaws, o: &mut Batch, full: bool) {
+    let mut lane = 0;
+    while lane < len {
+        group::<V>(c, start + lane, lane, b, l, o, full);
+        lane += V::W;
+    }
+}
+
+/// x_j − x_i with the minimum image in x and z and, in a Lees–Edwards cell,
+/// the y image first (x shifted by ∓δ), and the velocity of j's image
+/// relative to j in x: [`Cell::delta_shift`] with selects for its branches.
+#[inline(always)]
+fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, V) {
+    let c = V::splat;
+    let [mut dx, mut dy, dz] = sub(xj, xi);
+    let mut shift = c(0.0);
+    if let Some(le) = &cell.le {
+        let ly = cell.gap();
+        let up = dy.gt(c(0.5 * ly));
+        let dn = V::and(dy.lt(c(-0.5 * ly)), V::not(up));
+        dy = V::sel(up, dy - c(ly), V::sel(dn, dy + c(ly), dy));
+        dx = V::sel(up, dx - c(le.offset), V::sel(dn, dx + c(le.offset), dx));
+        shift = V::sel(up, c(-le.velocity), V::sel(dn, c(le.velocity), shift));
+    }
+    let min_image = |d: V, l: f64| {
+        let h = 0.5 * l;
+        V::sel(d.gt(c(h)), d - c(l), V::sel(d.lt(c(-h)), d + c(l), d))
+    };
+    ([min_image(dx, cell.lx), dy, min_image(dz, cell.lz)], shift)
+}
+
+/// Slots `k .. k + V::W` into lanes `lane ..` of `o`.
+#[inline(always)]
+fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &StepLaws, o: &mut Batch, full: bool) {
+    let c = V::splat;
+    let zero = c(0.0);
+    let w = V::W;
+    let (ii, jj) = (&ch.i[k..k + w], &ch.j[k..k + w]);
+    let body = |v: &[V3], ix: &[u32], comp: usize| V::from_fn(|m| v[ix[m] as usize][comp]);
+    let xi = [body(b.pos, ii, 0), body(b.pos, ii, 1), body(b.pos, ii, 2)];
+    let xj = [body(b.pos, jj, 0), body(b.pos, jj, 1), body(b.pos, jj, 2)];
+    let (d, shift) = separation(b.cell, xi, xj);
+    let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+
+    // Radii: gathered once per set of arrays (radii are positive), then loaded.
+    let (mut r1, mut r2) = (V::load(&ch.r1[k..]), V::load(&ch.r2[k..]));
+    if V::any(r1.eq(zero)) {
+        r1 = V::from_fn(|m| b.radius[ii[m] as usize]);
+        r2 = V::from_fn(|m| b.radius[jj[m] as usize]);
+        r1.store(&mut ch.r1[k..]);
+        r2.store(&mut ch.r2[k..]);
+    }
+    let gap = dist - r1 - r2;
+    let active = V::not(gap.gt(c(sl.cutoff)));
+    V::store_mask(active, &mut o.active[lane..]);
+
+    // The new histories: those of the laws within the cutoff, reset beyond
+    // it (a reset history is `PairHistory::new()`: zeros, fresh).
+    let keep = |dst: &mut Vec<f64>, v: V| V::sel(active, v, zero).store(&mut dst[k..]);
+    if !V::any(active) {
+        keep(&mut ch.u, zero);
+        keep(&mut ch.udot, zero);
+        for a in 0..3 {
+            keep(&mut ch.fs[a], zero);
+            keep(&mut ch.np[a], zero);
+        }
+        V::store_mask(V::not(active), &mut ch.fresh[k..]);
+        return;
+    }
+
+    // Constants of pairs that have none yet.
+    if V::any(V::load(&ch.a[k..]).eq(zero)) {
+        for m in 0..w {
+            let q = k + m;
+            if ch.a[q] == 0.0 {
+                let s = PairShape::new(ch.r1[q], ch.r2[q]);
+                (ch.a[q], ch.inv_a[q], ch.ln_a[q], ch.trr[q]) = (s.a, s.inv_a, s.ln_a, s.two_r_red);
+            }
+        }
+    }
+
+    // Kinematics: v₂ − v₁ with j's image velocity where it is shifted.
+    let mut vj = [body(b.vel, jj, 0), body(b.vel, jj, 1), body(b.vel, jj, 2)];
+    vj[0] = V::sel(shift.ne(zero), vj[0] + shift, vj[0]);
+    let vi = [body(b.vel, ii, 0), body(b.vel, ii, 1), body(b.vel, ii, 2)];
+    let w1 = [body(b.spin, ii, 0), body(b.spin, ii, 1), body(b.spin, ii, 2)];
+    let w2 = [body(b.spin, jj, 0), body(b.spin, jj, 1), body(b.spin, jj, 2)];
+
+    let n = laws::unit_normal_of(d, dist);
+    let ld3 = |v: &[Vec<f64>; 3]| [V::load(&v[0][k..]), V::load(&v[1][k..]), V::load(&v[2][k..])];
+    let x = LawIn {
+        n,
+        gap,
+        r1,
+        r2,
+        dv: sub(vj, vi),
+        w1,
+        w2,
+        a: V::load(&ch.a[k..]),
+        inv_a: V::load(&ch.inv_a[k..]),
+        ln_a: V::load(&ch.ln_a[k..]),
+        two_r_red: V::load(&ch.trr[k..]),
+        u: V::load(&ch.u[k..]),
+        udot: V::load(&ch.udot[k..]),
+        fs: ld3(&ch.fs),
+        n_prev: ld3(&ch.np),
+        fresh: V::load_mask(&ch.fresh[k..]),
+    };
+    let r = laws::pair_law(&x, sl.law, sl.consts);
+
+    keep(&mut ch.u, r.u);
+    keep(&mut ch.udot, r.udot);
+    for a in 0..3 {
+        keep(&mut ch.fs[a], r.f_ct[a]);
+        keep(&mut ch.np[a], n[a]);
+    }
+    V::store_mask(V::not(active), &mut ch.fresh[k..]);
+
+    let put = |dst: &mut Lanes3, v: R3<V>| {
+        for a in 0..3 {
+            v[a].store(&mut dst[a][lane..]);
+        }
+    };
+    gap.store(&mut o.gap[lane..]);
+    put(&mut o.d, d);
+    put(&mut o.tot, r.tot);
+    put(&mut o.t1, r.t1);
+    put(&mut o.t2, r.t2);
+    if full {
+        put(&mut o.n, n);
+        r.f_tot.store(&mut o.f_tot[lane..]);
+        r.f_c.store(&mut o.f_c[lane..]);
+        put(&mut o.f_ct, r.f_ct);
+        put(&mut o.f_ls, r.f_ls);
+        V::store_mask(r.contact, &mut o.contact[lane..]);
+    }
+}
