@@ -534,4 +534,6 @@ pub fn dt_limits(p: &LawParams, m: f64, i: f64, a: f64, z: f64) -> DtLimits {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
+#[cfg(test)]
+mod textbook;

@@ -5,7 +5,7 @@ use super::*;
 use std::f64::consts::PI;
 
 /// The laws' test parameters with modulus `e` (also used by the pair stage's tests).
-pub(super) fn params(e: f64) -> LawParams {
+pub(crate) fn params(e: f64) -> LawParams {
     LawParams {
         eta: 1.0,
         e_modulus: e,

@@ -275,3 +275,172 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
         V::store_mask(r.contact, &mut o.contact[lane..]);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::laws::{interact_with, LawParams, NormalScheme, PairGeom, PairHistory, PairKin};
+    use crate::pairs::store::{Pair, SoaChunk};
+    use crate::rng::Rng;
+    use crate::state::LeShift;
+
+    fn v3(rng: &mut Rng, s: f64) -> V3 {
+        V3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * (2.0 * s)
+    }
+
+    /// Bodies in pairs (2k, 2k + 1) at chosen gaps over every branch of the
+    /// laws (fresh and old pairs, in and out of asperity contact, films
+    /// crossing ε, Coulomb-capped springs, large twists, gaps beyond the
+    /// torque range and beyond the cutoff), some across the Lees–Edwards
+    /// boundary; every round of 128 pairs once with groups of eight of one
+    /// kind, once mixed.
+    fn case(rng: &mut Rng, round: usize) -> (Cell, Vec<V3>, Vec<V3>, Vec<V3>, Vec<f64>, Vec<Pair>) {
+        let mut cell = Cell::lees_edwards(12.0, 9.0, 11.0);
+        cell.le = Some(LeShift { offset: 3.7, velocity: 9.0, travelled: 0.0 });
+        let (mut pos, mut vel, mut spin, mut radius, mut pairs) = (vec![], vec![], vec![], vec![], vec![]);
+        for k in 0..LANES {
+            let (r1, r2) = (0.9 + 0.2 * rng.uniform(), 0.9 + 0.2 * rng.uniform());
+            let kind = if round % 2 == 1 { (k / 8) % 5 } else { k % 5 };
+            let g = match kind {
+                0 => -0.05 + 0.1 * rng.uniform(),
+                1 => 0.03 * rng.uniform(),
+                2 => 1.2 * rng.uniform(),
+                3 => 0.0195 + 0.001 * rng.uniform(),
+                _ => 0.01 * rng.uniform(),
+            };
+            let n = v3(rng, 1.0).normalize();
+            let mut xi = V3::new(12.0 * rng.uniform(), 9.0 * rng.uniform(), 11.0 * rng.uniform());
+            if k % 3 == 0 {
+                xi.y = 0.3 * rng.uniform(); // near the boundary: j's image across it
+            }
+            let mut xj = xi + n * (r1 + r2 + g);
+            let (vi, mut vj) = (v3(rng, 1.0), v3(rng, 1.0));
+            cell.wrap_y(&mut xj, &mut vj);
+            cell.wrap(&mut xj);
+            cell.wrap(&mut xi);
+            let mut wi = v3(rng, 0.5);
+            let mut wj = v3(rng, 0.5);
+            if kind == 4 {
+                // Spin about the normal: a twist per step beyond the Taylor terms.
+                wi = n * 3.0;
+                wj = n * 2.0;
+            }
+            let mut h = PairHistory::new();
+            if round % 5 != 0 {
+                h.initialised = true;
+                h.u = (g + 0.02 * (rng.uniform() - 0.3)).max(1e-4);
+                h.udot = rng.uniform() - 0.5;
+                h.n_prev = (n + v3(rng, 0.05)).normalize();
+                let f = v3(rng, 5.0);
+                h.fs_contact = f - h.n_prev * h.n_prev.dot(&f);
+            }
+            let b = pos.len() as u32;
+            pos.extend([xi, xj]);
+            vel.extend([vi, vj]);
+            spin.extend([wi, wj]);
+            radius.extend([r1, r2]);
+            pairs.push(Pair { i: b, j: b + 1, hist: h, shape: PairShape::UNSET });
+        }
+        (cell, pos, vel, spin, radius, pairs)
+    }
+
+    fn law(theta: f64, normal: NormalScheme) -> LawParams {
+        LawParams { theta, normal, ..crate::laws::tests::params(1e4) }
+    }
+
+    /// Every instruction set of this CPU gives the portable path's bits
+    /// (outputs and new histories), and the portable path gives the bits of
+    /// the scalar API [`interact_with`] on the geometry of [`Cell::delta_shift`].
+    /// A set the CPU lacks is named on stdout.
+    #[test]
+    fn every_instruction_set_gives_the_portable_bits() {
+        for isa in Isa::ALL {
+            if !isa.is_available() {
+                println!("SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked", isa.name());
+            }
+        }
+        let dt = 1e-3;
+        let cutoff = 1.0;
+        let mut rng = Rng::new(11);
+        let mut checked = [0usize; 6];
+        for (p, rounds) in [
+            (law(1.0, NormalScheme::Implicit), 100),
+            (law(0.6, NormalScheme::Implicit), 30),
+            (law(1.0, NormalScheme::Explicit), 10),
+        ] {
+            let sc = StepConsts::new(&p, dt);
+            let laws = StepLaws { law: &p, consts: &sc, cutoff };
+            for round in 0..rounds {
+                let (cell, pos, vel, spin, radius, pairs) = case(&mut rng, round);
+                let bodies = Bodies { pos: &pos, radius: &radius, vel: &vel, spin: &spin, cell: &cell };
+                let fresh = SoaChunk::from_pairs(&pairs, 0.03);
+                let mut reference = SoaChunk::from_pairs(&pairs, 0.03);
+                let mut want = Batch::default();
+                run(Isa::Portable, &mut reference, 0, LANES, &bodies, &laws, &mut want, true);
+                for &isa in Isa::available() {
+                    let mut chunk = SoaChunk::from_pairs(&pairs, 0.03);
+                    let mut got = Batch::default();
+                    run(isa, &mut chunk, 0, LANES, &bodies, &laws, &mut got, true);
+                    let mut a = vec![Pair { i: 0, j: 0, hist: PairHistory::new(), shape: PairShape::UNSET }; LANES];
+                    let mut b = a.clone();
+                    chunk.sync_back(&mut a);
+                    reference.sync_back(&mut b);
+                    assert!(a == b, "{isa:?}: the new histories differ");
+                    for l in 0..LANES {
+                        assert_eq!(got.active[l], want.active[l]);
+                        if !got.active[l] {
+                            continue;
+                        }
+                        let bits = |v: &Lanes3| [v[0][l], v[1][l], v[2][l]].map(f64::to_bits);
+                        for (x, y) in [(&got.tot, &want.tot), (&got.t1, &want.t1), (&got.t2, &want.t2)]
+                            .into_iter()
+                            .chain([(&got.d, &want.d), (&got.n, &want.n), (&got.f_ct, &want.f_ct), (&got.f_ls, &want.f_ls)])
+                        {
+                            assert_eq!(bits(x), bits(y), "{isa:?}, lane {l}");
+                        }
+                        for (x, y) in [(&got.gap, &want.gap), (&got.f_tot, &want.f_tot), (&got.f_c, &want.f_c)] {
+                            assert_eq!(x[l].to_bits(), y[l].to_bits(), "{isa:?}, lane {l}");
+                        }
+                        assert_eq!(got.contact[l], want.contact[l]);
+                    }
+                }
+                // The portable lanes against the scalar API, pair by pair (in list order).
+                for (r, pair) in pairs.iter().enumerate() {
+                    let l = fresh.slot_of[r] as usize;
+                    let (i, j) = (pair.i as usize, pair.j as usize);
+                    let (d, shift) = cell.delta_shift(&pos[i], &pos[j]);
+                    let dist = d.norm_squared().sqrt();
+                    let gap = dist - radius[i] - radius[j];
+                    assert_eq!(want.active[l], gap <= cutoff, "pair {r}");
+                    if !want.active[l] {
+                        continue;
+                    }
+                    let geom = PairGeom { n: crate::laws::unit_normal(d, dist), gap, r1: radius[i], r2: radius[j] };
+                    let mut kin = PairKin { v1: vel[i], v2: vel[j], w1: spin[i], w2: spin[j] };
+                    if shift != 0.0 {
+                        kin.v2.x += shift;
+                    }
+                    let mut h = pair.hist.clone();
+                    let f = interact_with(&geom, &kin, &mut h, &p, &sc, &PairShape::new(radius[i], radius[j]));
+                    let bits = |v: V3| [v.x, v.y, v.z].map(f64::to_bits);
+                    assert_eq!(bits(lane3(&want.tot, l)), bits(f.total()), "total, pair {r}");
+                    assert_eq!(bits(lane3(&want.t1, l)), bits(f.t1), "t1, pair {r}");
+                    assert_eq!(bits(lane3(&want.t2, l)), bits(f.t2), "t2, pair {r}");
+                    assert_eq!(bits(lane3(&want.f_ct, l)), bits(f.f_ct), "f_ct, pair {r}");
+                    assert_eq!(bits(lane3(&want.f_ls, l)), bits(f.f_ls), "f_ls, pair {r}");
+                    assert_eq!(want.contact[l], f.in_contact);
+                    assert!(reference.pair(l).hist == h, "history, pair {r}");
+                    checked[0] += 1;
+                    checked[1] += f.in_contact as usize;
+                    checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * want.f_c[l]) as usize;
+                    checked[3] += !pair.hist.initialised as usize;
+                    checked[4] += (shift != 0.0) as usize;
+                    let twist = 0.5 * dt * geom.n.dot(&(kin.w1 + kin.w2));
+                    checked[5] += (f.in_contact && pair.hist.initialised && twist.abs() >= 1e-3) as usize;
+                }
+            }
+        }
+        // Every branch was exercised.
+        assert!(checked.iter().all(|&c| c > 50), "{checked:?}");
+    }
+}

@@ -116,11 +116,6 @@ impl PairStore {
         self.soa.get_or_insert_with(|| SoaPairs::from_pairs(pairs, split))
     }
 
-    /// Whether the struct-of-arrays form is live.
-    pub(crate) fn arrays_live(&self) -> bool {
-        self.soa.is_some()
-    }
-
     /// The records as they are after a write-back, without changing the store.
     fn synced(&self) -> std::borrow::Cow<'_, [Pair]> {
         match &self.soa {
