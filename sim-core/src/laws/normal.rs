@@ -87,7 +87,15 @@ impl<V: Real> FilmLaw<V> {
         if !V::any(contact) {
             return (self.k, g);
         }
-        let t = *tc.get_or_insert_with(|| self.target_contact(g));
+        // (No closure here: a closure would not inherit the vector entry's target features.)
+        let t = match *tc {
+            Some(t) => t,
+            None => {
+                let t = self.target_contact(g);
+                *tc = Some(t);
+                t
+            }
+        };
         (V::sel(contact, self.k + self.k_eps, self.k), V::sel(contact, t, g))
     }
 

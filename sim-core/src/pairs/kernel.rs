@@ -162,11 +162,47 @@ fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, V) {
         dx = V::sel(up, dx - c(le.offset), V::sel(dn, dx + c(le.offset), dx));
         shift = V::sel(up, c(-le.velocity), V::sel(dn, c(le.velocity), shift));
     }
-    let min_image = |d: V, l: f64| {
-        let h = 0.5 * l;
-        V::sel(d.gt(c(h)), d - c(l), V::sel(d.lt(c(-h)), d + c(l), d))
-    };
     ([min_image(dx, cell.lx), dy, min_image(dz, cell.lz)], shift)
+}
+
+/// [`crate::state::min_image`] with selects: d − L above L/2, d + L below −L/2.
+#[inline(always)]
+fn min_image<V: Real>(d: V, l: f64) -> V {
+    let h = 0.5 * l;
+    V::sel(d.gt(V::splat(h)), d - V::splat(l), V::sel(d.lt(V::splat(-h)), d + V::splat(l), d))
+}
+
+/// Component `comp` of the vectors `v[ix[m]]`, lane m.
+#[inline(always)]
+fn gather<V: Real>(v: &[V3], ix: &[u32], comp: usize) -> V {
+    V::from_fn(
+        #[inline(always)]
+        |m| v[ix[m] as usize][comp],
+    )
+}
+
+/// The vectors `v[ix[m]]`, lane m.
+#[inline(always)]
+fn gather3<V: Real>(v: &[V3], ix: &[u32]) -> R3<V> {
+    [gather(v, ix, 0), gather(v, ix, 1), gather(v, ix, 2)]
+}
+
+/// `v` where `active`, else 0, into `dst[k..]` (the new history of slots k..).
+#[inline(always)]
+fn keep<V: Real>(dst: &mut [f64], k: usize, active: V::M, v: V) {
+    V::sel(active, v, V::splat(0.0)).store(&mut dst[k..]);
+}
+
+#[inline(always)]
+fn load3<V: Real>(v: &[Vec<f64>; 3], k: usize) -> R3<V> {
+    [V::load(&v[0][k..]), V::load(&v[1][k..]), V::load(&v[2][k..])]
+}
+
+#[inline(always)]
+fn put3<V: Real>(dst: &mut Lanes3, lane: usize, v: R3<V>) {
+    for a in 0..3 {
+        v[a].store(&mut dst[a][lane..]);
+    }
 }
 
 /// Slots `k .. k + V::W` into lanes `lane ..` of `o`.
@@ -176,17 +212,22 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
     let zero = c(0.0);
     let w = V::W;
     let (ii, jj) = (&ch.i[k..k + w], &ch.j[k..k + w]);
-    let body = |v: &[V3], ix: &[u32], comp: usize| V::from_fn(|m| v[ix[m] as usize][comp]);
-    let xi = [body(b.pos, ii, 0), body(b.pos, ii, 1), body(b.pos, ii, 2)];
-    let xj = [body(b.pos, jj, 0), body(b.pos, jj, 1), body(b.pos, jj, 2)];
+    let xi = gather3::<V>(b.pos, ii);
+    let xj = gather3::<V>(b.pos, jj);
     let (d, shift) = separation(b.cell, xi, xj);
     let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
 
     // Radii: gathered once per set of arrays (radii are positive), then loaded.
     let (mut r1, mut r2) = (V::load(&ch.r1[k..]), V::load(&ch.r2[k..]));
     if V::any(r1.eq(zero)) {
-        r1 = V::from_fn(|m| b.radius[ii[m] as usize]);
-        r2 = V::from_fn(|m| b.radius[jj[m] as usize]);
+        r1 = V::from_fn(
+            #[inline(always)]
+            |m| b.radius[ii[m] as usize],
+        );
+        r2 = V::from_fn(
+            #[inline(always)]
+            |m| b.radius[jj[m] as usize],
+        );
         r1.store(&mut ch.r1[k..]);
         r2.store(&mut ch.r2[k..]);
     }
@@ -196,13 +237,12 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
 
     // The new histories: those of the laws within the cutoff, reset beyond
     // it (a reset history is `PairHistory::new()`: zeros, fresh).
-    let keep = |dst: &mut Vec<f64>, v: V| V::sel(active, v, zero).store(&mut dst[k..]);
     if !V::any(active) {
-        keep(&mut ch.u, zero);
-        keep(&mut ch.udot, zero);
+        keep::<V>(&mut ch.u, k, active, zero);
+        keep::<V>(&mut ch.udot, k, active, zero);
         for a in 0..3 {
-            keep(&mut ch.fs[a], zero);
-            keep(&mut ch.np[a], zero);
+            keep::<V>(&mut ch.fs[a], k, active, zero);
+            keep::<V>(&mut ch.np[a], k, active, zero);
         }
         V::store_mask(V::not(active), &mut ch.fresh[k..]);
         return;
@@ -220,14 +260,13 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
     }
 
     // Kinematics: v₂ − v₁ with j's image velocity where it is shifted.
-    let mut vj = [body(b.vel, jj, 0), body(b.vel, jj, 1), body(b.vel, jj, 2)];
+    let mut vj = gather3::<V>(b.vel, jj);
     vj[0] = V::sel(shift.ne(zero), vj[0] + shift, vj[0]);
-    let vi = [body(b.vel, ii, 0), body(b.vel, ii, 1), body(b.vel, ii, 2)];
-    let w1 = [body(b.spin, ii, 0), body(b.spin, ii, 1), body(b.spin, ii, 2)];
-    let w2 = [body(b.spin, jj, 0), body(b.spin, jj, 1), body(b.spin, jj, 2)];
+    let vi = gather3::<V>(b.vel, ii);
+    let w1 = gather3::<V>(b.spin, ii);
+    let w2 = gather3::<V>(b.spin, jj);
 
     let n = laws::unit_normal_of(d, dist);
-    let ld3 = |v: &[Vec<f64>; 3]| [V::load(&v[0][k..]), V::load(&v[1][k..]), V::load(&v[2][k..])];
     let x = LawIn {
         n,
         gap,
@@ -242,36 +281,31 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
         two_r_red: V::load(&ch.trr[k..]),
         u: V::load(&ch.u[k..]),
         udot: V::load(&ch.udot[k..]),
-        fs: ld3(&ch.fs),
-        n_prev: ld3(&ch.np),
+        fs: load3(&ch.fs, k),
+        n_prev: load3(&ch.np, k),
         fresh: V::load_mask(&ch.fresh[k..]),
     };
     let r = laws::pair_law(&x, sl.law, sl.consts);
 
-    keep(&mut ch.u, r.u);
-    keep(&mut ch.udot, r.udot);
+    keep::<V>(&mut ch.u, k, active, r.u);
+    keep::<V>(&mut ch.udot, k, active, r.udot);
     for a in 0..3 {
-        keep(&mut ch.fs[a], r.f_ct[a]);
-        keep(&mut ch.np[a], n[a]);
+        keep::<V>(&mut ch.fs[a], k, active, r.f_ct[a]);
+        keep::<V>(&mut ch.np[a], k, active, n[a]);
     }
     V::store_mask(V::not(active), &mut ch.fresh[k..]);
 
-    let put = |dst: &mut Lanes3, v: R3<V>| {
-        for a in 0..3 {
-            v[a].store(&mut dst[a][lane..]);
-        }
-    };
     gap.store(&mut o.gap[lane..]);
-    put(&mut o.d, d);
-    put(&mut o.tot, r.tot);
-    put(&mut o.t1, r.t1);
-    put(&mut o.t2, r.t2);
+    put3(&mut o.d, lane, d);
+    put3(&mut o.tot, lane, r.tot);
+    put3(&mut o.t1, lane, r.t1);
+    put3(&mut o.t2, lane, r.t2);
     if full {
-        put(&mut o.n, n);
+        put3(&mut o.n, lane, n);
         r.f_tot.store(&mut o.f_tot[lane..]);
         r.f_c.store(&mut o.f_c[lane..]);
-        put(&mut o.f_ct, r.f_ct);
-        put(&mut o.f_ls, r.f_ls);
+        put3(&mut o.f_ct, lane, r.f_ct);
+        put3(&mut o.f_ls, lane, r.f_ls);
         V::store_mask(r.contact, &mut o.contact[lane..]);
     }
 }
