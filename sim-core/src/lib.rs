@@ -9,6 +9,7 @@
 //! Units: see [`params`] (a = η = γ̇ = 1).
 
 pub mod boundary;
+pub mod delaunay;
 pub mod fastmath;
 pub mod gather;
 pub mod laws;

@@ -1,0 +1,70 @@
+//! The paper's lubrication graph (§II C): a 3D regular triangulation of the
+//! spheres (weights w = r², the dual of their power diagram), periodic by ghost
+//! copies (Lees–Edwards images shifted by δ in x), and a neighbour finder whose
+//! pairs are its edges.
+//!
+//! **Why our own.** `spade`, the triangulation crate named in the design, is
+//! 2D only and has no weights. The Rust 3D crates are slow (pure-Rust
+//! `delaunay`, ~100–250 points/s) or bindings without weights (`tritet`) or
+//! needing libclang (`qhull`) (physics.md §9, crates.md).
+//!
+//! **Predicates** ([`predicates`]): orientation is Shewchuk's adaptive exact
+//! orient3d from the `robust` crate (already a dependency of `spade`); it has no
+//! power test, so the power test (orient of the lifted points, h = |x|² − w)
+//! is ours: a floating-point filter with a proven error bound and an exact
+//! expansion-arithmetic fallback, with symbolic perturbation of the lifts
+//! ordered by a per-point key, so that no test ever returns zero. Lattices,
+//! cospherical points and duplicated points are handled exactly.
+//!
+//! **Algorithm** ([`tri`]): incremental Bowyer–Watson in Hilbert-curve order
+//! inside a far bounding tetrahedron, visibility walk from the last created
+//! tetrahedron, conflict region grown through faces, hidden (redundant)
+//! points detected and kept out of the vertex set.
+//!
+//! **Periodicity** ([`periodic`]): ghost images in a padded box, keys
+//! invariant under the image lattice, and a verified padding (every
+//! tetrahedron touching an original sphere has its orthogonal sphere inside
+//! the padded box; otherwise the band grows by 1.5× and the triangulation is
+//! rebuilt).
+//!
+//! **Finder** ([`finder`]): edges of the last triangulation ∪ pairs with gap
+//! below `sure_gap` (0.75a: for equal spheres every pair with gap < 2(√2 − 1)a
+//! ≈ 0.83a is an edge, §9); the triangulation is rebuilt when some pair within
+//! the edge length may have moved by `tolerance` relative to the mean shear
+//! (the skin bound of [`crate::neighbours::Skin`]) or every `max_calls` calls.
+
+pub mod finder;
+pub mod periodic;
+pub mod predicates;
+pub mod tri;
+
+pub use finder::{DelaunayConfig, DelaunayFinder, Stale};
+pub use periodic::Periodic;
+pub use tri::Regular;
+
+/// Errors of the triangulation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DelaunayError {
+    /// Input arrays of different lengths.
+    #[error("triangulation input: {points} points but {other} weights/keys/flags")]
+    Length {
+        /// Number of points.
+        points: usize,
+        /// Length of the other array.
+        other: usize,
+    },
+    /// More points than the u32 vertex ids allow.
+    #[error("triangulation input: {0} points, at most 2^31 allowed")]
+    TooMany(usize),
+    /// A coordinate or weight is NaN or infinite.
+    #[error("triangulation input: point {0} has a non-finite coordinate or radius")]
+    NotFinite(usize),
+    /// The ghost band needed exceeds the images the keys can index.
+    #[error("periodic triangulation: ghost band {pad} a exceeds the limit {limit} a (cell too small for its spheres?)")]
+    Padding {
+        /// Band tried.
+        pad: f64,
+        /// Largest band allowed.
+        limit: f64,
+    },
+}

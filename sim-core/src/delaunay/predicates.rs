@@ -1,0 +1,277 @@
+//! Exact predicates: orientation (from the `robust` crate, Shewchuk's adaptive
+//! orient3d) and the power test (ours: a floating-point filter with an exact
+//! expansion-arithmetic fallback and symbolic perturbation of the lifts).
+//!
+//! Conventions. `orient(a, b, c, d)` is Shewchuk's
+//! det[a − d; b − d; c − d] = det[[x, y, z, 1]] of the rows a, b, c, d; a
+//! tetrahedron is *positive* when it is > 0. The power test of q against the
+//! positive tetrahedron (a, b, c, d) is the sign of the 5 × 5 determinant
+//! D = det[[x, y, z, h, 1]] of the rows a, b, c, d, q with the lift
+//! h = |x|² − w (w the weight, r² here). Translating by q gives the 4 × 4 form
+//! D = det[p_i − q, |p_i − q|² − w_i + w_q] (i = a, b, c, d), which for w = 0 is
+//! Shewchuk's insphere. D > 0: the lifted q lies below the hyperplane of the
+//! lifted tetrahedron, i.e. q's power distance to the tetrahedron's orthogonal
+//! sphere is negative: q is *in conflict* and the tetrahedron is not regular.
+//!
+//! Filter: every entry is computed with a relative error ≤ 6u of its column's
+//! bound (u = 2⁻⁵³; the lift column bound is max |p_i − q|² + |w_i| + |w_q|),
+//! the determinant has 24 products, so |D̃ − D| ≤ 24·32u·Π max|column| ≈
+//! 1.7·10⁻¹³ Π; the filter accepts |D̃| > 10⁻¹² Π and otherwise evaluates D
+//! exactly with non-overlapping expansions (Shewchuk 1997: two-sum, two-product
+//! by fused multiply-add, zero-eliminating sum and scale).
+//!
+//! Symbolic perturbation (simulation of simplicity): the lift of point k is
+//! h_k + ε^(f(key_k)) with f decreasing in the key, so the point with the
+//! largest key is perturbed most. When D = 0 exactly, the sign is that of
+//! ∂D/∂h_k = (−1)^(k+4) orient(the other four, in order) for the largest key k
+//! with a non-zero cofactor (1-based rows). The cofactor of q is
+//! −orient(a, b, c, d) ≠ 0, so the cascade always ends. The result is the exact
+//! power test of a perturbed weighted set in general position: never zero.
+
+use robust::Coord3D;
+
+/// Point type of the predicates.
+pub type P3 = [f64; 3];
+
+#[inline]
+fn c3(p: &P3) -> Coord3D<f64> {
+    Coord3D { x: p[0], y: p[1], z: p[2] }
+}
+
+/// Exact sign-correct orientation det[a − d; b − d; c − d] (Shewchuk's orient3d).
+#[inline]
+pub fn orient(a: &P3, b: &P3, c: &P3, d: &P3) -> f64 {
+    robust::orient3d(c3(a), c3(b), c3(c), c3(d))
+}
+
+/// Floating-point value of the power determinant and its error bound.
+#[inline]
+fn power_filter(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> (f64, f64) {
+    let mut m = [[0.0; 4]; 4];
+    let (mut mx, mut my, mut mz, mut mh) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for i in 0..4 {
+        let dx = p[i][0] - q[0];
+        let dy = p[i][1] - q[1];
+        let dz = p[i][2] - q[2];
+        let s = dx * dx + dy * dy + dz * dz;
+        m[i] = [dx, dy, dz, s - (w[i] - wq)];
+        mx = mx.max(dx.abs());
+        my = my.max(dy.abs());
+        mz = mz.max(dz.abs());
+        mh = mh.max(s + w[i].abs() + wq.abs());
+    }
+    (det4(&m), 1e-12 * mx * my * mz * mh)
+}
+
+#[inline]
+fn det3(a: &[f64; 4], b: &[f64; 4], c: &[f64; 4]) -> f64 {
+    a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
+}
+
+/// det of the 4 × 4 matrix, expanded along the last column.
+#[inline]
+fn det4(m: &[[f64; 4]; 4]) -> f64 {
+    -m[0][3] * det3(&m[1], &m[2], &m[3]) + m[1][3] * det3(&m[0], &m[2], &m[3]) - m[2][3] * det3(&m[0], &m[1], &m[3])
+        + m[3][3] * det3(&m[0], &m[1], &m[2])
+}
+
+/// Sign (−1, 0, 1) of the exact power determinant D, without perturbation.
+pub fn power_exact_sign(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> i32 {
+    let mut rows: Vec<[Vec<f64>; 4]> = Vec::with_capacity(4);
+    for i in 0..4 {
+        let d: [Vec<f64>; 3] = std::array::from_fn(|k| {
+            let (x, y) = two_sum(p[i][k], -q[k]);
+            zeroelim(vec![y, x])
+        });
+        let mut h = vec![];
+        for dk in &d {
+            h = sum(&h, &mul(dk, dk));
+        }
+        let (s, e) = two_sum(wq, -w[i]);
+        h = sum(&h, &zeroelim(vec![e, s]));
+        let [dx, dy, dz] = d;
+        rows.push([dx, dy, dz, h]);
+    }
+    let minor = |a: usize, b: usize, c: usize| -> Vec<f64> {
+        let (ra, rb, rc) = (&rows[a], &rows[b], &rows[c]);
+        let t1 = mul(&ra[0], &sum(&mul(&rb[1], &rc[2]), &neg(&mul(&rb[2], &rc[1]))));
+        let t2 = mul(&ra[1], &sum(&mul(&rb[0], &rc[2]), &neg(&mul(&rb[2], &rc[0]))));
+        let t3 = mul(&ra[2], &sum(&mul(&rb[0], &rc[1]), &neg(&mul(&rb[1], &rc[0]))));
+        sum(&sum(&t1, &neg(&t2)), &t3)
+    };
+    let d0 = neg(&mul(&rows[0][3], &minor(1, 2, 3)));
+    let d1 = mul(&rows[1][3], &minor(0, 2, 3));
+    let d2 = neg(&mul(&rows[2][3], &minor(0, 1, 3)));
+    let d3 = mul(&rows[3][3], &minor(0, 1, 2));
+    let total = sum(&sum(&d0, &d1), &sum(&d2, &d3));
+    match total.last() {
+        Some(&x) if x > 0.0 => 1,
+        Some(&x) if x < 0.0 => -1,
+        _ => 0,
+    }
+}
+
+/// Power test with symbolic perturbation: `true` when q is in conflict with the
+/// positive tetrahedron (a, b, c, d) (see the module docs). `keys` order the
+/// perturbations: keys of a, b, c, d and then q; they must be distinct.
+pub fn in_conflict(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64, keys: [u64; 5]) -> bool {
+    let (d, bound) = power_filter(p, w, q, wq);
+    if d > bound {
+        return true;
+    }
+    if d < -bound {
+        return false;
+    }
+    match power_exact_sign(p, w, q, wq) {
+        1 => true,
+        -1 => false,
+        _ => perturbed_sign(p, q, keys) > 0,
+    }
+}
+
+/// Sign of D for the perturbed lifts when D = 0 (module docs).
+fn perturbed_sign(p: [&P3; 4], q: &P3, keys: [u64; 5]) -> i32 {
+    let rows: [&P3; 5] = [p[0], p[1], p[2], p[3], q];
+    let mut order = [0usize, 1, 2, 3, 4];
+    order.sort_unstable_by(|&x, &y| keys[y].cmp(&keys[x]));
+    for &k in &order {
+        let rest: Vec<&P3> = (0..5).filter(|&i| i != k).map(|i| rows[i]).collect();
+        let o = orient(rest[0], rest[1], rest[2], rest[3]);
+        if o != 0.0 {
+            // (−1)^(k+4) with 1-based k = k0 + 1: (−1)^(k0+5) = −(−1)^k0.
+            let s = if k % 2 == 0 { -1.0 } else { 1.0 };
+            return if s * o > 0.0 { 1 } else { -1 };
+        }
+    }
+    unreachable!("the tetrahedron (a, b, c, d) is not flat, so q's cofactor is non-zero")
+}
+
+// ---- expansion arithmetic (Shewchuk 1997), components in increasing magnitude ----
+
+#[inline]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let x = a + b;
+    let bv = x - a;
+    let av = x - bv;
+    (x, (a - av) + (b - bv))
+}
+
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let x = a * b;
+    (x, a.mul_add(b, -x))
+}
+
+fn zeroelim(e: Vec<f64>) -> Vec<f64> {
+    e.into_iter().filter(|&x| x != 0.0).collect()
+}
+
+/// e + b (grow-expansion with zero elimination).
+fn grow(e: &[f64], b: f64) -> Vec<f64> {
+    let mut h = Vec::with_capacity(e.len() + 1);
+    let mut q = b;
+    for &x in e {
+        let (s, err) = two_sum(q, x);
+        if err != 0.0 {
+            h.push(err);
+        }
+        q = s;
+    }
+    if q != 0.0 {
+        h.push(q);
+    }
+    h
+}
+
+/// e + f.
+fn sum(e: &[f64], f: &[f64]) -> Vec<f64> {
+    let mut h = e.to_vec();
+    for &x in f {
+        h = grow(&h, x);
+    }
+    h
+}
+
+/// e · b (scale-expansion with zero elimination).
+fn scale(e: &[f64], b: f64) -> Vec<f64> {
+    let mut h = Vec::with_capacity(2 * e.len());
+    if e.is_empty() || b == 0.0 {
+        return h;
+    }
+    let (mut q, hh) = two_prod(e[0], b);
+    if hh != 0.0 {
+        h.push(hh);
+    }
+    for &x in &e[1..] {
+        let (p1, p0) = two_prod(x, b);
+        let (s, hh) = two_sum(q, p0);
+        if hh != 0.0 {
+            h.push(hh);
+        }
+        // Fast two-sum: |p1| ≥ |s|.
+        let nq = p1 + s;
+        let hh = s - (nq - p1);
+        if hh != 0.0 {
+            h.push(hh);
+        }
+        q = nq;
+    }
+    if q != 0.0 {
+        h.push(q);
+    }
+    h
+}
+
+/// e · f.
+fn mul(e: &[f64], f: &[f64]) -> Vec<f64> {
+    let mut h = vec![];
+    for &x in f {
+        h = sum(&h, &scale(e, x));
+    }
+    h
+}
+
+fn neg(e: &[f64]) -> Vec<f64> {
+    e.iter().map(|x| -x).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_sign_matches_insphere_for_zero_weights() {
+        let mut s = 12345u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let mut p: Vec<P3> = (0..5).map(|_| [r(), r(), r()]).collect();
+            if orient(&p[0], &p[1], &p[2], &p[3]) < 0.0 {
+                p.swap(0, 1);
+            }
+            let want = robust::insphere(c3(&p[0]), c3(&p[1]), c3(&p[2]), c3(&p[3]), c3(&p[4]));
+            let got = power_exact_sign([&p[0], &p[1], &p[2], &p[3]], [0.0; 4], &p[4], 0.0);
+            assert_eq!(got, want.signum() as i32);
+            let (f, b) = power_filter([&p[0], &p[1], &p[2], &p[3]], [0.0; 4], &p[4], 0.0);
+            assert!(f.abs() <= b || f.signum() as i32 == got);
+        }
+    }
+
+    #[test]
+    fn cospherical_point_is_decided_by_its_key() {
+        // Unit cube corners: the fifth corner lies on the sphere of the first four.
+        let p: [P3; 5] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]];
+        let (a, b, c, d) = if orient(&p[0], &p[1], &p[2], &p[3]) > 0.0 { (0, 1, 2, 3) } else { (1, 0, 2, 3) };
+        let t = [&p[a], &p[b], &p[c], &p[d]];
+        assert_eq!(power_exact_sign(t, [0.0; 4], &p[4], 0.0), 0);
+        // q perturbed most (largest key): its lift goes up, so it is not in conflict.
+        assert!(!in_conflict(t, [0.0; 4], &p[4], 0.0, [0, 1, 2, 3, 9]));
+        // A weight tips it either way, exactly.
+        assert!(in_conflict(t, [0.0; 4], &p[4], 1e-300, [0, 1, 2, 3, 9]));
+        assert!(!in_conflict(t, [0.0; 4], &p[4], -1e-300, [0, 1, 2, 3, 9]));
+    }
+}
