@@ -13,12 +13,14 @@
 //! lifted tetrahedron, i.e. q's power distance to the tetrahedron's orthogonal
 //! sphere is negative: q is *in conflict* and the tetrahedron is not regular.
 //!
-//! Filter: every entry is computed with a relative error ≤ 6u of its column's
-//! bound (u = 2⁻⁵³; the lift column bound is max |p_i − q|² + |w_i| + |w_q|),
-//! the determinant has 24 products, so |D̃ − D| ≤ 24·32u·Π max|column| ≈
-//! 1.7·10⁻¹³ Π; the filter accepts |D̃| > 10⁻¹² Π and otherwise evaluates D
-//! exactly with non-overlapping expansions (Shewchuk 1997: two-sum, two-product
-//! by fused multiply-add, zero-eliminating sum and scale).
+//! Filter: each entry is computed with an absolute error ≤ 4u of its
+//! magnitude bound (|p_i − q| per coordinate, |p_i − q|² + |w_i| + |w_q| for the
+//! lift; u = 2⁻⁵³), so the computed determinant is within ~30u of the
+//! permanent P of those bounds (the sum of the 24 products' magnitudes, the
+//! form of Shewchuk's insphere bound, 16u P); the filter accepts |D̃| > 10⁻¹³ P
+//! (≈ 450u P) and otherwise evaluates D exactly with non-overlapping
+//! expansions (Shewchuk 1997: two-sum, two-product by fused multiply-add,
+//! zero-eliminating sum and scale).
 //!
 //! Symbolic perturbation (simulation of simplicity): the lift of point k is
 //! h_k + ε^(f(key_k)) with f decreasing in the key, so the point with the
@@ -48,19 +50,28 @@ pub fn orient(a: &P3, b: &P3, c: &P3, d: &P3) -> f64 {
 #[inline]
 fn power_filter(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> (f64, f64) {
     let mut m = [[0.0; 4]; 4];
-    let (mut mx, mut my, mut mz, mut mh) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut a = [[0.0; 4]; 4];
     for i in 0..4 {
         let dx = p[i][0] - q[0];
         let dy = p[i][1] - q[1];
         let dz = p[i][2] - q[2];
         let s = dx * dx + dy * dy + dz * dz;
         m[i] = [dx, dy, dz, s - (w[i] - wq)];
-        mx = mx.max(dx.abs());
-        my = my.max(dy.abs());
-        mz = mz.max(dz.abs());
-        mh = mh.max(s + w[i].abs() + wq.abs());
+        a[i] = [dx.abs(), dy.abs(), dz.abs(), s + w[i].abs() + wq.abs()];
     }
-    (det4(&m), 1e-12 * mx * my * mz * mh)
+    (det4(&m), 1e-13 * perm4(&a))
+}
+
+#[inline]
+fn perm3(a: &[f64; 4], b: &[f64; 4], c: &[f64; 4]) -> f64 {
+    a[0] * (b[1] * c[2] + b[2] * c[1]) + a[1] * (b[0] * c[2] + b[2] * c[0]) + a[2] * (b[0] * c[1] + b[1] * c[0])
+}
+
+/// Permanent of the absolute values, expanded like [`det4`].
+#[inline]
+fn perm4(m: &[[f64; 4]; 4]) -> f64 {
+    m[0][3] * perm3(&m[1], &m[2], &m[3]) + m[1][3] * perm3(&m[0], &m[2], &m[3]) + m[2][3] * perm3(&m[0], &m[1], &m[3])
+        + m[3][3] * perm3(&m[0], &m[1], &m[2])
 }
 
 #[inline]

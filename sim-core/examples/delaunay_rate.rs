@@ -1,0 +1,249 @@
+//! Speed and facts of the regular triangulation (`sim_core::delaunay`).
+//!
+//! `cargo run --release -p sim-core --example delaunay_rate -- 1000 5000 20000`
+//! prints, per N, the insertion rate (points/s, median of 5) of a plain
+//! triangulation of a random 5 % polydisperse packing at φ = 0.45, and of the
+//! periodic one (per real sphere, ghosts included in the work).
+//! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
+//! gap at φ = 0.30, 0.45, 0.55 (N = 4000), with the pairs a 1.0a cutoff misses.
+//! `-- policy [N]` shears a packing (affine shear plus a random non-affine
+//! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
+//! spent finding pairs per step, cell list against the Delaunay finder, each
+//! called when the cell list's skin criterion asks (lub cutoff 1.0, skin 0.1),
+//! alternating rounds; it also samples the stale edges before each rebuild.
+
+use sim_core::delaunay::finder::triangulation_pairs;
+use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
+use sim_core::neighbours::{CellList, PairFinder, Skin};
+use sim_core::rng::Rng;
+use sim_core::state::{Cell, Kind, Particles, V3};
+use std::time::Instant;
+
+/// N spheres with radii uniform in [0.95, 1.05] at volume fraction φ in a cubic
+/// periodic (Lees–Edwards, unsheared) cell: random positions, then overlaps
+/// pushed apart until the largest is below 10⁻³ a.
+fn packing(n: usize, phi: f64, seed: u64) -> (Particles, Cell) {
+    let mut rng = Rng::new(seed);
+    let radii: Vec<f64> = (0..n).map(|_| 0.95 + 0.1 * rng.uniform()).collect();
+    let vol: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
+    let l = (vol / phi).cbrt();
+    let cell = Cell::lees_edwards(l, l, l);
+    let mut p = Particles::default();
+    for &r in &radii {
+        p.push(V3::new(rng.uniform() * l, rng.uniform() * l, rng.uniform() * l), r, 1.0, Kind::Mobile);
+    }
+    let mut pairs = vec![];
+    let mut finder = CellList::default();
+    for _ in 0..20_000 {
+        finder.find(&p, &cell, 0.0, &mut pairs);
+        let mut worst = 0.0f64;
+        for &(i, j) in &pairs {
+            let (i, j) = (i as usize, j as usize);
+            let d = cell.delta(&p.pos[i], &p.pos[j]);
+            let dist = d.norm();
+            let o = p.radius[i] + p.radius[j] - dist;
+            worst = worst.max(o);
+            let push = d * (0.5 * (o + 1e-4) / dist.max(1e-12));
+            p.pos[i] -= push;
+            p.pos[j] += push;
+        }
+        for x in p.pos.iter_mut() {
+            let mut v = V3::zeros();
+            cell.wrap_y(x, &mut v);
+            cell.wrap(x);
+        }
+        if worst < 1e-3 {
+            break;
+        }
+    }
+    (p, cell)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn rates(ns: &[usize]) {
+    println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)");
+    for &n in ns {
+        let (p, cell) = packing(n, 0.45, n as u64);
+        let pts: Vec<[f64; 3]> = p.pos.iter().map(|x| [x.x, x.y, x.z]).collect();
+        let w: Vec<f64> = p.radius.iter().map(|r| r * r).collect();
+        let checked = vec![true; n];
+        let (mut plain, mut per, mut ghosts) = (vec![], vec![], 0.0);
+        for _ in 0..5 {
+            let t = Instant::now();
+            let tri = Regular::new(&pts, &w, None).unwrap();
+            plain.push(n as f64 / t.elapsed().as_secs_f64());
+            std::hint::black_box(&tri);
+            let t = Instant::now();
+            let pt = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
+            per.push(n as f64 / t.elapsed().as_secs_f64());
+            ghosts = pt.tri.n_points() as f64 / n as f64 - 1.0;
+        }
+        let fmt = |v: &[f64]| v.iter().map(|x| format!("{:.0}", x)).collect::<Vec<_>>().join(" ");
+        println!(
+            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {ghosts:.2})",
+            median(plain.clone()),
+            fmt(&plain),
+            median(per.clone()),
+            fmt(&per)
+        );
+    }
+}
+
+fn gaps(p: &Particles, cell: &Cell, pairs: &[(u32, u32)]) -> Vec<f64> {
+    let mut g: Vec<f64> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            cell.delta(&p.pos[i], &p.pos[j]).norm() - p.radius[i] - p.radius[j]
+        })
+        .collect();
+    g.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    g
+}
+
+fn facts(n: usize) {
+    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band");
+    for phi in [0.30, 0.45, 0.55] {
+        let (p, cell) = packing(n, phi, 7);
+        let (edges, per) = triangulation_pairs(&p, &cell, 5.0).unwrap();
+        let g = gaps(&p, &cell, &edges);
+        let mut near = vec![];
+        CellList::default().find(&p, &cell, 1.0, &mut near);
+        let w = |gap: f64| 1.0 / gap.max(0.1);
+        let (mut miss, mut miss_w, mut all_w) = (0, 0.0, 0.0);
+        for (k, e) in edges.iter().enumerate() {
+            all_w += w(g_of(&p, &cell, *e));
+            if near.binary_search(e).is_err() {
+                miss += 1;
+                miss_w += w(g_of(&p, &cell, *e));
+            }
+            let _ = k;
+        }
+        let mut far = vec![];
+        CellList::default().find(&p, &cell, 2.5, &mut far);
+        let non_edges: Vec<_> = far.iter().filter(|q| edges.binary_search(q).is_err()).cloned().collect();
+        let smallest = gaps(&p, &cell, &non_edges).first().cloned().unwrap_or(f64::NAN);
+        println!(
+            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a",
+            2.0 * edges.len() as f64 / n as f64,
+            g[g.len() - 1],
+            g[(0.99 * g.len() as f64) as usize],
+            2.0 * near.len() as f64 / n as f64,
+            100.0 * miss as f64 / edges.len() as f64,
+            100.0 * miss_w / all_w,
+            smallest,
+            100.0 * non_edges.len() as f64 / far.len() as f64,
+            per.pad
+        );
+    }
+}
+
+fn g_of(p: &Particles, cell: &Cell, (i, j): (u32, u32)) -> f64 {
+    let (i, j) = (i as usize, j as usize);
+    cell.delta(&p.pos[i], &p.pos[j]).norm() - p.radius[i] - p.radius[j]
+}
+
+/// Sheared run of `steps` steps (dt = 10⁻³ strain); returns (seconds in the
+/// finder, finder calls, Delaunay triangulations, stale samples).
+fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool) -> (f64, u64, u64, Vec<(f64, f64)>) {
+    let (mut p, mut cell) = (p0.clone(), cell0.clone());
+    let (cutoff, skin, dt) = (1.0, 0.1, 1e-3);
+    let reach = cutoff + skin;
+    let mut rng = Rng::new(11);
+    let n = p.len();
+    let mut noise = vec![V3::zeros(); n];
+    let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+    let mut skin_state = Skin::default();
+    let mut cells = CellList::default();
+    let mut del = DelaunayFinder::new(DelaunayConfig::default());
+    let mut out = vec![];
+    let (mut secs, mut calls) = (0.0, 0u64);
+    let mut stale = vec![];
+    for step in 0..steps {
+        if step % 50 == 0 {
+            for w in noise.iter_mut() {
+                *w = V3::new(rng.normal(), rng.normal(), rng.normal()) * (0.4 / 3f64.sqrt());
+            }
+        }
+        let h = cell.gap();
+        for k in 0..n {
+            let v = V3::new(p.pos[k].y - 0.5 * h, 0.0, 0.0) + noise[k];
+            p.vel[k] = v;
+            p.pos[k] += v * dt;
+            let (mut x, mut v) = (p.pos[k], p.vel[k]);
+            cell.wrap_y(&mut x, &mut v);
+            cell.wrap(&mut x);
+            p.pos[k] = x;
+        }
+        if let Some(s) = &mut cell.le {
+            s.velocity = h;
+        }
+        cell.advance_shift(dt);
+        if skin_state.needs_rebuild(&p, &cell, skin, 2.0 * r_max + reach) {
+            if delaunay && sample_stale && calls > 0 {
+                let before = del.counters.builds;
+                // Would this call rebuild? Sample the staleness of the pairs listed now.
+                let s = del.stale(&p, &cell, &out).unwrap();
+                stale.push((s.missing as f64 / s.fresh as f64, s.share_of_a_over_h));
+                let _ = before;
+            }
+            let t = Instant::now();
+            if delaunay {
+                del.find(&p, &cell, reach, &mut out);
+            } else {
+                cells.find(&p, &cell, reach, &mut out);
+            }
+            secs += t.elapsed().as_secs_f64();
+            calls += 1;
+            skin_state.record(&p, &cell);
+        }
+    }
+    (secs, calls, del.counters.builds, stale)
+}
+
+fn policy(n: usize) {
+    let (p, cell) = packing(n, 0.45, 3);
+    let steps = 2000;
+    println!("N = {n}, φ = 0.45, {steps} steps of 10⁻³ strain, finder time per step (ms), alternating rounds:");
+    let mut ratios = vec![];
+    for round in 0..3 {
+        let (tc, cc, _, _) = sheared(&p, &cell, false, steps, false);
+        let (td, cd, bd, _) = sheared(&p, &cell, true, steps, false);
+        println!(
+            "round {round}: cell list {:.3} ms/step ({cc} calls), delaunay {:.3} ms/step ({cd} calls, {bd} triangulations), ratio {:.2}",
+            1e3 * tc / steps as f64,
+            1e3 * td / steps as f64,
+            td / tc
+        );
+        ratios.push(td / tc);
+    }
+    println!("median ratio {:.2}", median(ratios));
+    let (_, _, _, stale) = sheared(&p, &cell, true, steps, true);
+    let worst = stale.iter().fold((0.0f64, 0.0f64), |a, s| (a.0.max(s.0), a.1.max(s.1)));
+    let mean = stale.iter().fold((0.0, 0.0), |a, s| (a.0 + s.0, a.1 + s.1));
+    let k = stale.len().max(1) as f64;
+    println!(
+        "stale edges at the finder's calls ({} samples): mean {:.2} % (Σ a/h {:.3} %), worst {:.2} % (Σ a/h {:.3} %)",
+        stale.len(),
+        100.0 * mean.0 / k,
+        100.0 * mean.1 / k,
+        100.0 * worst.0,
+        100.0 * worst.1
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("facts") => facts(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000)),
+        Some("policy") => policy(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000)),
+        _ => {
+            let ns: Vec<usize> = args.iter().filter_map(|s| s.parse().ok()).collect();
+            rates(if ns.is_empty() { &[1000, 5000, 20000] } else { &ns });
+        }
+    }
+}
