@@ -285,4 +285,52 @@ mod tests {
         assert!(in_conflict(t, [0.0; 4], &p[4], 1e-300, [0, 1, 2, 3, 9]));
         assert!(!in_conflict(t, [0.0; 4], &p[4], -1e-300, [0, 1, 2, 3, 9]));
     }
+
+    #[test]
+    fn filter_never_contradicts_the_exact_sign_near_degeneracy() {
+        // Near-cospherical points (on a sphere in floating point, large offset)
+        // and weights that nearly cancel the lift: the filter must either
+        // abstain or agree with the exact sign.
+        let mut s = 99u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut abstained, mut zero) = (0, 0);
+        for k in 0..20000 {
+            let c = [1e3 * r(), -7e2 * r(), 3.0];
+            let mut pt = || {
+                let (t, f) = (std::f64::consts::TAU * r(), (2.0 * r() - 1.0).acos());
+                [c[0] + 2.0 * f.sin() * t.cos(), c[1] + 2.0 * f.sin() * t.sin(), c[2] + 2.0 * f.cos()]
+            };
+            let mut p: Vec<P3> = (0..5).map(|_| pt()).collect();
+            if k % 2 == 0 {
+                p[4] = [c[0] + 0.5 * (r() - 0.5), c[1], c[2]];
+            }
+            if orient(&p[0], &p[1], &p[2], &p[3]) < 0.0 {
+                p.swap(0, 1);
+            }
+            let mut w = [0.0; 4];
+            let mut wq = 0.0;
+            if k % 2 == 0 {
+                // q near the centre: lift |q − c|² − 4 ≈ −4, so weight q by ≈ −4.
+                let dq = [p[4][0] - c[0], p[4][1] - c[1], p[4][2] - c[2]];
+                wq = dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2] - 4.0;
+                w = [1e-3 * r(), 0.0, 0.0, 0.0];
+            }
+            let t = [&p[0], &p[1], &p[2], &p[3]];
+            let exact = power_exact_sign(t, w, &p[4], wq);
+            let (f, b) = power_filter(t, w, &p[4], wq);
+            if f.abs() <= b {
+                abstained += 1;
+            } else {
+                assert_eq!(f.signum() as i32, exact, "case {k}");
+            }
+            zero += (exact == 0) as usize;
+        }
+        assert!(abstained > 0, "the cases never reached the exact path");
+        assert!(zero < 20000);
+    }
 }
