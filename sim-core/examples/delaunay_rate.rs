@@ -5,8 +5,8 @@
 //! triangulation of a random 5 % polydisperse packing at φ = 0.45, and of the
 //! periodic one (per real sphere, ghosts included in the work).
 //! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
-//! gap at φ = 0.30, 0.45, 0.55 (N = 4000), with the pairs a 1.0a cutoff misses.
-//! `-- policy [N]` shears a packing (affine shear plus a random non-affine
+//! gap at φ = 0.30, 0.45, 0.55 (`-- facts [N [band]]`, N = 4000, initial band 5a), with the pairs a 1.0a cutoff misses.
+//! `-- policy [N [tolerance [max_calls]]]` shears a packing (affine shear plus a random non-affine
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
 //! spent finding pairs per step, cell list against the Delaunay finder, each
 //! called when the cell list's skin criterion asks (lub cutoff 1.0, skin 0.1),
@@ -105,11 +105,13 @@ fn gaps(p: &Particles, cell: &Cell, pairs: &[(u32, u32)]) -> Vec<f64> {
     g
 }
 
-fn facts(n: usize) {
-    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band");
+fn facts(n: usize, pad: f64) {
+    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band (builds, s)");
     for phi in [0.30, 0.45, 0.55] {
         let (p, cell) = packing(n, phi, 7);
-        let (edges, per) = triangulation_pairs(&p, &cell, 5.0).unwrap();
+        let t = Instant::now();
+        let (edges, per) = triangulation_pairs(&p, &cell, pad).unwrap();
+        let secs = t.elapsed().as_secs_f64();
         let g = gaps(&p, &cell, &edges);
         let mut near = vec![];
         CellList::default().find(&p, &cell, 1.0, &mut near);
@@ -128,7 +130,7 @@ fn facts(n: usize) {
         let non_edges: Vec<_> = far.iter().filter(|q| edges.binary_search(q).is_err()).cloned().collect();
         let smallest = gaps(&p, &cell, &non_edges).first().cloned().unwrap_or(f64::NAN);
         println!(
-            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a",
+            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a ({}, {:.3} s)",
             2.0 * edges.len() as f64 / n as f64,
             g[g.len() - 1],
             g[(0.99 * g.len() as f64) as usize],
@@ -137,7 +139,9 @@ fn facts(n: usize) {
             100.0 * miss_w / all_w,
             smallest,
             100.0 * non_edges.len() as f64 / far.len() as f64,
-            per.pad
+            per.pad,
+            per.attempts,
+            secs
         );
     }
 }
@@ -149,7 +153,7 @@ fn g_of(p: &Particles, cell: &Cell, (i, j): (u32, u32)) -> f64 {
 
 /// Sheared run of `steps` steps (dt = 10⁻³ strain); returns (seconds in the
 /// finder, finder calls, Delaunay triangulations, stale samples).
-fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool) -> (f64, u64, u64, Vec<(f64, f64)>) {
+fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> (f64, u64, u64, Vec<(f64, f64)>) {
     let (mut p, mut cell) = (p0.clone(), cell0.clone());
     let (cutoff, skin, dt) = (1.0, 0.1, 1e-3);
     let reach = cutoff + skin;
@@ -159,7 +163,7 @@ fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_st
     let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
     let mut skin_state = Skin::default();
     let mut cells = CellList::default();
-    let mut del = DelaunayFinder::new(DelaunayConfig::default());
+    let mut del = DelaunayFinder::new(config);
     let mut out = vec![];
     let (mut secs, mut calls) = (0.0, 0u64);
     let mut stale = vec![];
@@ -205,14 +209,14 @@ fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_st
     (secs, calls, del.counters.builds, stale)
 }
 
-fn policy(n: usize) {
+fn policy(n: usize, config: DelaunayConfig) {
     let (p, cell) = packing(n, 0.45, 3);
     let steps = 2000;
-    println!("N = {n}, φ = 0.45, {steps} steps of 10⁻³ strain, finder time per step (ms), alternating rounds:");
+    println!("N = {n}, φ = 0.45, {steps} steps of 10⁻³ strain, {config:?}; finder time per step (ms), alternating rounds:");
     let mut ratios = vec![];
     for round in 0..3 {
-        let (tc, cc, _, _) = sheared(&p, &cell, false, steps, false);
-        let (td, cd, bd, _) = sheared(&p, &cell, true, steps, false);
+        let (tc, cc, _, _) = sheared(&p, &cell, false, steps, false, config);
+        let (td, cd, bd, _) = sheared(&p, &cell, true, steps, false, config);
         println!(
             "round {round}: cell list {:.3} ms/step ({cc} calls), delaunay {:.3} ms/step ({cd} calls, {bd} triangulations), ratio {:.2}",
             1e3 * tc / steps as f64,
@@ -222,7 +226,7 @@ fn policy(n: usize) {
         ratios.push(td / tc);
     }
     println!("median ratio {:.2}", median(ratios));
-    let (_, _, _, stale) = sheared(&p, &cell, true, steps, true);
+    let (_, _, _, stale) = sheared(&p, &cell, true, steps, true, config);
     let worst = stale.iter().fold((0.0f64, 0.0f64), |a, s| (a.0.max(s.0), a.1.max(s.1)));
     let mean = stale.iter().fold((0.0, 0.0), |a, s| (a.0 + s.0, a.1 + s.1));
     let k = stale.len().max(1) as f64;
@@ -239,8 +243,15 @@ fn policy(n: usize) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
-        Some("facts") => facts(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000)),
-        Some("policy") => policy(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000)),
+        Some("facts") => facts(
+            args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000),
+            args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5.0),
+        ),
+        Some("policy") => {
+            let arg = |k: usize, d: f64| args.get(k).and_then(|s| s.parse().ok()).unwrap_or(d);
+            let config = DelaunayConfig { tolerance: arg(2, 0.1), max_calls: arg(3, 50.0) as u32, ..Default::default() };
+            policy(arg(1, 5000.0) as usize, config)
+        }
         _ => {
             let ns: Vec<usize> = args.iter().filter_map(|s| s.parse().ok()).collect();
             rates(if ns.is_empty() { &[1000, 5000, 20000] } else { &ns });
