@@ -10,7 +10,9 @@
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
 //! spent finding pairs per step, cell list against the Delaunay finder, each
 //! called when the cell list's skin criterion asks (lub cutoff 1.0, skin 0.1),
-//! alternating rounds; it also samples the stale edges before each rebuild.
+//! alternating rounds, per unit strain and per step at the runs' dt = 1.589·10⁻⁵
+//! strain (the calls per strain do not depend on dt); it also samples the
+//! stale edges at each call, before the finder updates its pairs.
 
 use sim_core::delaunay::finder::triangulation_pairs;
 use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
@@ -153,7 +155,7 @@ fn g_of(p: &Particles, cell: &Cell, (i, j): (u32, u32)) -> f64 {
 
 /// Sheared run of `steps` steps (dt = 10⁻³ strain); returns (seconds in the
 /// finder, finder calls, Delaunay triangulations, stale samples).
-fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> (f64, u64, u64, Vec<(f64, f64)>) {
+fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> (f64, u64, (u64, u64), Vec<(f64, f64)>) {
     let (mut p, mut cell) = (p0.clone(), cell0.clone());
     let (cutoff, skin, dt) = (1.0, 0.1, 1e-3);
     let reach = cutoff + skin;
@@ -206,22 +208,28 @@ fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_st
             skin_state.record(&p, &cell);
         }
     }
-    (secs, calls, del.counters.builds, stale)
+    (secs, calls, (del.counters.builds, del.counters.attempts), stale)
 }
 
 fn policy(n: usize, config: DelaunayConfig) {
     let (p, cell) = packing(n, 0.45, 3);
     let steps = 2000;
-    println!("N = {n}, φ = 0.45, {steps} steps of 10⁻³ strain, {config:?}; finder time per step (ms), alternating rounds:");
+    println!("N = {n}, φ = 0.45, {steps} steps of 10⁻³ strain, {config:?}; finder seconds per unit strain, alternating rounds:");
     let mut ratios = vec![];
     for round in 0..3 {
         let (tc, cc, _, _) = sheared(&p, &cell, false, steps, false, config);
         let (td, cd, bd, _) = sheared(&p, &cell, true, steps, false, config);
+        let strain = steps as f64 * 1e-3;
         println!(
-            "round {round}: cell list {:.3} ms/step ({cc} calls), delaunay {:.3} ms/step ({cd} calls, {bd} triangulations), ratio {:.2}",
-            1e3 * tc / steps as f64,
-            1e3 * td / steps as f64,
-            td / tc
+            "round {round}: cell list {:.3} s/strain ({cc} calls), delaunay {:.3} s/strain ({cd} calls, {} triangulations, {} with band growth), \
+             ratio {:.2}; at dt = 1.589e-5 strain/step: {:.4} vs {:.4} ms/step",
+            tc / strain,
+            td / strain,
+            bd.0,
+            bd.1,
+            td / tc,
+            1e3 * tc / strain * 1.589e-5,
+            1e3 * td / strain * 1.589e-5
         );
         ratios.push(td / tc);
     }
@@ -249,7 +257,8 @@ fn main() {
         ),
         Some("policy") => {
             let arg = |k: usize, d: f64| args.get(k).and_then(|s| s.parse().ok()).unwrap_or(d);
-            let config = DelaunayConfig { tolerance: arg(2, 0.1), max_calls: arg(3, 50.0) as u32, ..Default::default() };
+            let d = DelaunayConfig::default();
+            let config = DelaunayConfig { tolerance: arg(2, d.tolerance), max_calls: arg(3, d.max_calls as f64) as u32, ..d };
             policy(arg(1, 5000.0) as usize, config)
         }
         _ => {

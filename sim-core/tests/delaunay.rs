@@ -339,3 +339,23 @@ fn finder_pairs_are_the_edges_after_a_rebuild() {
         assert_eq!(f.edges(), &edges[..]);
     }
 }
+
+#[test]
+fn two_and_three_spheres_through_the_finder() {
+    // Two spheres with a gap of 1.5a (beyond the 1.0a cutoff, still an edge)
+    // and a third far from both in a Lees–Edwards cell: the finder lists
+    // the Delaunay neighbours, whatever their gap, and no self-image pair.
+    let cell = Cell::lees_edwards(12.0, 12.0, 12.0);
+    let mut p = Particles::default();
+    p.push(V3::new(3.0, 6.0, 6.0), 1.0, 1.0, Kind::Mobile);
+    p.push(V3::new(6.5, 6.0, 6.0), 1.0, 1.0, Kind::Mobile);
+    let mut f = DelaunayFinder::new(DelaunayConfig::default());
+    let mut out = vec![];
+    f.find(&p, &cell, 1.1, &mut out);
+    assert_eq!(out, vec![(0, 1)]);
+    p.push(V3::new(4.75, 9.0, 6.0), 1.0, 1.0, Kind::Mobile);
+    let mut f = DelaunayFinder::new(DelaunayConfig::default());
+    f.find(&p, &cell, 1.1, &mut out);
+    assert_eq!(out, vec![(0, 1), (0, 2), (1, 2)]);
+    assert!((f.counters.edges_per_sphere - 2.0).abs() < 1e-12);
+}

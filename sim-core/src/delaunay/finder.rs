@@ -19,6 +19,15 @@
 //! polydispersity is 0.79a, physics.md §9). What is stale between rebuilds is
 //! measured by [`DelaunayFinder::stale`].
 //!
+//! Defaults: `tolerance` = 0.3a, `max_calls` = 50. Sheared at φ = 0.45,
+//! N = 5000 (affine shear plus a non-affine velocity of 0.4 a γ̇, the finder
+//! called on the cell list's skin criterion with skin 0.1a, about every 0.018
+//! strain; `examples/delaunay_rate.rs -- policy`), it triangulates about every
+//! third call; the edges of a fresh triangulation missing from the listed
+//! pairs are 1.2 % on average (0.25 % of Σ a/h, h floored at 0.1a), 2.3 % at
+//! worst (0.52 %). With `tolerance` = 0.1a it triangulates at every call and
+//! the stale share is 0.6 % (0.13 %), at about three times the cost.
+//!
 //! If a triangulation fails (non-finite input, or a cell too small for its ghost
 //! band) the finder lists the cell list's pairs within `reach` for that call,
 //! counts it in [`Counters::failures`] and keeps the error in
@@ -44,7 +53,7 @@ pub struct DelaunayConfig {
 
 impl Default for DelaunayConfig {
     fn default() -> Self {
-        DelaunayConfig { sure_gap: 0.75, tolerance: 0.1, max_calls: 50, pad: DEFAULT_PAD }
+        DelaunayConfig { sure_gap: 0.75, tolerance: 0.3, max_calls: 50, pad: DEFAULT_PAD }
     }
 }
 
@@ -55,6 +64,8 @@ pub struct Counters {
     pub calls: u64,
     /// Triangulations built.
     pub builds: u64,
+    /// Triangulations computed, counting the rebuilds of a growing ghost band.
+    pub attempts: u64,
     /// Triangulations that failed (the call used the cell list).
     pub failures: u64,
     /// Pairs of the last triangulation.
@@ -121,6 +132,7 @@ impl DelaunayFinder {
         let (pairs, per) = triangulation_pairs(p, cell, pad)?;
         let stars = p.kind.iter().filter(|&&k| cell.le.is_some() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;
+        self.counters.attempts += per.attempts as u64;
         self.counters.edges = pairs.len();
         self.counters.edges_per_sphere = 2.0 * pairs.len() as f64 / stars as f64;
         self.counters.largest_gap = pairs.iter().map(|&(i, j)| gap(p, cell, i, j)).fold(0.0, f64::max);

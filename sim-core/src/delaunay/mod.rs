@@ -30,8 +30,14 @@
 //! **Finder** ([`finder`]): edges of the last triangulation ∪ pairs with gap
 //! below `sure_gap` (0.75a: for equal spheres every pair with gap < 2(√2 − 1)a
 //! ≈ 0.83a is an edge, §9); the triangulation is rebuilt when some pair within
-//! the edge length may have moved by `tolerance` relative to the mean shear
-//! (the skin bound of [`crate::neighbours::Skin`]) or every `max_calls` calls.
+//! the edge length may have moved by `tolerance` (0.3a) relative to the mean
+//! shear (the skin bound of [`crate::neighbours::Skin`]) or every `max_calls`
+//! calls; the stale edges this leaves are measured and documented there.
+//!
+//! **Speed** (`cargo run --release -p sim-core --example delaunay_rate`): about
+//! 10⁵ points/s for the plain triangulation at N = 1000–20 000 (CGAL's regular
+//! triangulation: ≈ 8·10⁴); the periodic one also triangulates the ghosts
+//! (0.6–2.2 per sphere with the 5a band, from N = 20 000 down to 1000).
 
 pub mod finder;
 pub mod periodic;
