@@ -153,9 +153,12 @@ fn g_of(p: &Particles, cell: &Cell, (i, j): (u32, u32)) -> f64 {
     cell.delta(&p.pos[i], &p.pos[j]).norm() - p.radius[i] - p.radius[j]
 }
 
+/// Seconds in the finder, finder calls, (triangulations, with band growth), stale samples.
+type Run = (f64, u64, (u64, u64), Vec<(f64, f64)>);
+
 /// Sheared run of `steps` steps (dt = 10⁻³ strain); returns (seconds in the
 /// finder, finder calls, Delaunay triangulations, stale samples).
-fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> (f64, u64, (u64, u64), Vec<(f64, f64)>) {
+fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> Run {
     let (mut p, mut cell) = (p0.clone(), cell0.clone());
     let (cutoff, skin, dt) = (1.0, 0.1, 1e-3);
     let reach = cutoff + skin;
@@ -176,8 +179,8 @@ fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_st
             }
         }
         let h = cell.gap();
-        for k in 0..n {
-            let v = V3::new(p.pos[k].y - 0.5 * h, 0.0, 0.0) + noise[k];
+        for (k, w) in noise.iter().enumerate() {
+            let v = V3::new(p.pos[k].y - 0.5 * h, 0.0, 0.0) + w;
             p.vel[k] = v;
             p.pos[k] += v * dt;
             let (mut x, mut v) = (p.pos[k], p.vel[k]);

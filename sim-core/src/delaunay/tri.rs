@@ -39,6 +39,9 @@ struct Boundary {
     outer_slot: u8,
 }
 
+/// A tetrahedron's vertices and its four neighbours' vertices (`None` on the hull).
+pub type Adjacent = ([u32; 4], [Option<[u32; 4]>; 4]);
+
 /// A regular (weighted Delaunay) triangulation of weighted points in 3D.
 #[derive(Clone, Debug)]
 pub struct Regular {
@@ -402,7 +405,7 @@ impl Regular {
 
     /// Neighbour ids of each live tetrahedron's faces, for structural checks:
     /// (tetrahedron vertices, neighbour vertices or `None` on the outer hull).
-    pub fn adjacency(&self) -> Vec<([u32; 4], [Option<[u32; 4]>; 4])> {
+    pub fn adjacency(&self) -> Vec<Adjacent> {
         self.tets
             .iter()
             .filter(|t| t.v[0] != NONE)
