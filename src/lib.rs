@@ -6,16 +6,20 @@
 //! - [`pool`]: the coordinator, the worker process protocol, retries, checkpoints;
 //! - [`fit`]: φ_m methods and the constitutive laws of Eqs. 13–16;
 //! - [`report`]: figures and the HTML report;
-//! - [`runjob`]: `sweep run` (one simulation) and [`bench`]: `sweep bench`.
+//! - [`runjob`]: the job file of `sweep run` (one simulation) and [`bench`]: `sweep bench`;
+//! - [`cli`]: the command line (clap structs and each subcommand's `*_main`);
+//! - [`text`]: text from files made safe to print.
 
 pub mod bench;
 pub mod campaign;
+pub mod cli;
 pub mod fit;
 pub mod hugealloc;
 pub mod pool;
 pub mod report;
 pub mod runjob;
 pub mod store;
+pub mod text;
 
 /// Git revision this binary was built from (set by `build.rs`), for provenance.
 pub const GIT_REVISION: &str = env!("SWEEP_GIT_REVISION");

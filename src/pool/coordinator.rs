@@ -166,11 +166,15 @@ fn exit_class(status: &std::io::Result<std::process::ExitStatus>) -> (String, St
 /// the store, requeues what dead processes left, then runs points.
 pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchReport> {
     // SQLite: one coordinator per store. PostgreSQL: any number (claims are atomic).
+    Store::check_location(&cfg.db, true)?;
     let _lock = match cfg.db.sqlite_path() {
         Some(p) => Some(CoordinatorLock::acquire(p)?),
         None => None,
     };
     let store = Store::open(&cfg.db).await?;
+    if cfg.workers > 0 {
+        super::prepare_checkpoint_dir(&cfg.checkpoint_dir)?;
+    }
     let spec = campaign_spec(campaign, cfg.workers)?;
     let sync = store.sync_campaign(&spec).await?;
     let stale = match store.backend() {
@@ -542,10 +546,14 @@ async fn handle_event(
                     s.progress = Some((progress, fraction));
                     s.progress_dirty = true;
                 }
-                Msg::Hello { restored, .. } => {
+                Msg::Hello { restored, warning, .. } => {
                     if restored != s.restored {
                         s.restored = restored;
                         store.set_attempt_restored(s.attempt_id, restored).await?;
+                    }
+                    if let Some(w) = warning {
+                        ui.line(&format!("warning {}: {}", short(&s.point.key), crate::text::escape_controls(&w)));
+                        store.set_attempt_warning(s.attempt_id, &w).await?;
                     }
                 }
                 Msg::Checkpoint { .. } => {}

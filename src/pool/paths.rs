@@ -1,12 +1,15 @@
-//! Where a campaign's store, checkpoints and lock live.
+//! Where a campaign's checkpoints and coordinator lock live (the store itself:
+//! [`crate::store::location`]).
 
+pub use crate::store::location::hostname;
 use crate::store::DbLocation;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-/// The store: `--db`, else `$SWEEP_DB`, else `sweep.db` beside the campaign
-/// file (or in the current directory when there is none). A `postgres://`
-/// value selects PostgreSQL.
+/// The store by the rule of [`crate::store::location::resolve`], reading
+/// `SWEEP_DB` itself; with neither flag, variable nor campaign file, `sweep.db`
+/// in the current directory. Kept for callers that predate
+/// `store::location::resolve` (which the command line uses).
 pub fn db_location(flag: Option<&Path>, campaign: Option<&Path>) -> DbLocation {
     DbLocation::from(db_path(flag, campaign))
 }
@@ -19,9 +22,9 @@ pub fn db_path(flag: Option<&Path>, campaign: Option<&Path>) -> PathBuf {
     if let Some(p) = std::env::var_os("SWEEP_DB").filter(|s| !s.is_empty()) {
         return PathBuf::from(p);
     }
-    match campaign.and_then(Path::parent) {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.join("sweep.db"),
-        _ => PathBuf::from("sweep.db"),
+    match campaign {
+        Some(c) => crate::store::location::default_store_path(c),
+        None => PathBuf::from("sweep.db"),
     }
 }
 
@@ -58,7 +61,7 @@ pub fn checkpoint_dir(
     }
     match db {
         DbLocation::Sqlite(path) => data_dir(path).join("checkpoints"),
-        DbLocation::Postgres(_) => {
+        DbLocation::Postgres(_) | DbLocation::Invalid(_) => {
             let dir = campaign_file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
             dir.join(format!("{campaign_name}.checkpoints"))
         }
@@ -80,13 +83,20 @@ pub enum LockError {
     Held { holder: String, path: PathBuf },
     #[error("cannot create the lock file {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Store(#[from] crate::store::SqliteFileError),
 }
 
 impl CoordinatorLock {
-    /// Takes the lock of the store at `db` without waiting.
+    /// Takes the lock of the store at `db` without waiting. The path is first
+    /// checked (nothing is created for a directory, a file that is not a SQLite
+    /// database or a missing directory), then its symbolic links are resolved,
+    /// so every name of one store takes the same lock.
     pub fn acquire(db: &Path) -> Result<CoordinatorLock, LockError> {
         use std::io::{Read, Seek, Write};
         use std::os::unix::io::AsRawFd;
+        crate::store::location::check_sqlite_file(db, true)?;
+        let db = &crate::store::location::canonical_sqlite_path(db);
         let path = data_dir(db).join("lock");
         let io = |source| LockError::Io { path: path.clone(), source };
         std::fs::create_dir_all(data_dir(db)).map_err(io)?;
@@ -108,18 +118,6 @@ impl CoordinatorLock {
     }
 }
 
-/// This machine's host name.
-pub fn hostname() -> String {
-    let mut buf = [0u8; 256];
-    // SAFETY: the buffer is valid for its length; gethostname NUL-terminates on success.
-    let rc = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
-    if rc != 0 {
-        return "unknown".into();
-    }
-    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
-    String::from_utf8_lossy(&buf[..end]).into_owned()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,8 +125,8 @@ mod tests {
     #[test]
     fn db_defaults_beside_the_campaign() {
         if std::env::var_os("SWEEP_DB").is_none() {
-            assert_eq!(db_path(None, Some(Path::new("a/b/c.toml"))), PathBuf::from("a/b/sweep.db"));
-            assert_eq!(db_path(None, Some(Path::new("c.toml"))), PathBuf::from("sweep.db"));
+            assert_eq!(db_path(None, Some(Path::new("a/b/c.toml"))), PathBuf::from("a/b/c.db"));
+            assert_eq!(db_path(None, Some(Path::new("c.toml"))), PathBuf::from("c.db"));
         }
         assert_eq!(db_path(Some(Path::new("x.db")), None), PathBuf::from("x.db"));
         assert_eq!(checkpoint_path(Path::new("d/s.db"), "ab"), PathBuf::from("d/s.db.d/checkpoints/ab.ckpt"));
@@ -143,5 +141,23 @@ mod tests {
         assert!(e.to_string().contains(&format!("pid {}", std::process::id())), "{e}");
         drop(a);
         CoordinatorLock::acquire(&db).unwrap();
+    }
+
+    #[test]
+    fn lock_is_shared_by_a_symlinked_name_and_never_made_for_a_bad_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("s.db");
+        std::fs::write(&db, "").unwrap();
+        let link = dir.path().join("link.db");
+        std::os::unix::fs::symlink(&db, &link).unwrap();
+        let _a = CoordinatorLock::acquire(&db).unwrap();
+        assert!(matches!(CoordinatorLock::acquire(&link), Err(LockError::Held { .. })));
+        let text = dir.path().join("notes.txt");
+        std::fs::write(&text, "not a database").unwrap();
+        assert!(CoordinatorLock::acquire(&text).is_err());
+        assert!(CoordinatorLock::acquire(dir.path()).is_err());
+        assert!(CoordinatorLock::acquire(&dir.path().join("none/x.db")).is_err());
+        assert!(!data_dir(&text).exists() && !dir.path().join("none").exists());
+        assert!(!data_dir(dir.path()).exists());
     }
 }

@@ -16,7 +16,8 @@
 //!
 //! **Worker → coordinator (stdout).** One JSON [`Msg`] per line, tagged by
 //! `"type"`, in this order:
-//! 1. `hello` once: `{"type":"hello","key":…,"pid":…,"restored":bool,"steps":…}`;
+//! 1. `hello` once: `{"type":"hello","key":…,"pid":…,"restored":bool,"steps":…}`, with
+//!    `"warning":"…"` when the point's checkpoint was unusable and the point restarts;
 //! 2. any number of `progress` (at most every `--progress-seconds`) and
 //!    `checkpoint` (after each checkpoint file is renamed into place) lines;
 //! 3. exactly one terminal line: `result` (the full `sim_core::RunResult`),
@@ -32,7 +33,8 @@
 //!
 //! **Checkpoints** are written atomically (temporary file in the same
 //! directory, fsync, rename, fsync of the directory), so the file is always a
-//! complete checkpoint; a worker started for a point whose checkpoint exists
+//! complete checkpoint, and carry a SHA-256 of their content
+//! ([`super::checkpoint`]): a damaged one is not restored; a worker started for a point whose checkpoint exists
 //! restores it and continues, which gives the result of an uninterrupted run
 //! bit for bit (a `sim_core` guarantee).
 //!
@@ -58,8 +60,16 @@ pub struct Job {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Msg {
-    /// The worker is running the point; `restored` if it resumed a checkpoint at `steps`.
-    Hello { key: String, pid: u32, restored: bool, steps: u64 },
+    /// The worker is running the point; `restored` if it resumed a checkpoint at `steps`;
+    /// `warning` when a checkpoint existed but was unusable (the point restarted from scratch).
+    Hello {
+        key: String,
+        pid: u32,
+        restored: bool,
+        steps: u64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        warning: Option<String>,
+    },
     /// Where the run is.
     Progress { progress: sim_core::Progress, fraction: f64 },
     /// A checkpoint at `steps` has been renamed into place.

@@ -33,22 +33,47 @@ pub struct WorkerConfig {
     pub progress_every: Duration,
 }
 
-/// Writes `bytes` to `path` atomically: temporary file beside it, fsync, rename, fsync of the directory.
+/// Writes `bytes` to `path` atomically: temporary file beside it, fsync, rename,
+/// fsync of the directory. On an error (disk full, …) the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    {
+    let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path)?;
     if let Ok(d) = std::fs::File::open(dir) {
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+/// Restores the checkpoint file at `path` for `params`: `Ok(None)` when there
+/// is none, `Err(reason)` when it is unusable (damaged, of other parameters).
+pub fn restore_checkpoint(path: &Path, params: &sim_core::Params) -> Result<Option<Simulation>, String> {
+    let file = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("checkpoint {} cannot be read ({e})", path.display())),
+    };
+    let payload = super::checkpoint::unframe(&file)
+        .map_err(|e| format!("checkpoint {} is unusable: {e}", path.display()))?;
+    match Simulation::restore(payload) {
+        Ok(s) if s.params() == params => Ok(Some(s)),
+        Ok(_) => Err(format!("checkpoint {} is of other parameters", path.display())),
+        Err(e) => Err(format!("checkpoint {} is unusable ({e})", path.display())),
+    }
 }
 
 fn emit(msg: &Msg) {
@@ -99,34 +124,27 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
         Err(_) => Faults::default(),
     };
 
-    let (mut sim, restored) = match std::fs::read(&cfg.checkpoint) {
-        Ok(bytes) => match Simulation::restore(&bytes) {
-            Ok(s) if s.params() == &job.params => (s, true),
-            Ok(_) => {
-                eprintln!("checkpoint {} is of other parameters; starting afresh", cfg.checkpoint.display());
-                match fresh(&job) {
-                    Some(s) => (s, false),
-                    None => return EXIT_INVALID,
-                }
-            }
-            Err(e) => {
-                eprintln!("checkpoint {} is unusable ({e}); starting afresh", cfg.checkpoint.display());
-                match fresh(&job) {
-                    Some(s) => (s, false),
-                    None => return EXIT_INVALID,
-                }
-            }
-        },
-        Err(_) => match fresh(&job) {
-            Some(s) => (s, false),
+    let (restored_sim, warning) = match restore_checkpoint(&cfg.checkpoint, &job.params) {
+        Ok(s) => (s, None),
+        Err(why) => {
+            let w = format!("{why}; the point restarts from scratch");
+            eprintln!("{w}");
+            (None, Some(w))
+        }
+    };
+    let restored = restored_sim.is_some();
+    let mut sim = match restored_sim {
+        Some(s) => s,
+        None => match fresh(&job) {
+            Some(s) => s,
             None => return EXIT_INVALID,
         },
     };
     let start_steps = sim.progress().steps;
-    emit(&Msg::Hello { key: job.key.clone(), pid: std::process::id(), restored, steps: start_steps });
+    emit(&Msg::Hello { key: job.key.clone(), pid: std::process::id(), restored, steps: start_steps, warning });
 
     let checkpoint = |sim: &Simulation| -> Result<(), String> {
-        let bytes = sim.checkpoint();
+        let bytes = super::checkpoint::frame(&sim.checkpoint());
         write_atomic(&cfg.checkpoint, &bytes)
             .map_err(|e| format!("cannot write checkpoint {}: {e}", cfg.checkpoint.display()))?;
         let p = sim.progress();

@@ -21,111 +21,21 @@
 //! Credentials: a PostgreSQL URL comes from `--db` or `SWEEP_DB` only; it is
 //! shown everywhere through [`DbLocation::display`] (password replaced by `***`).
 
+pub mod location;
 pub mod ops;
 pub mod query;
+
+pub use location::{hostname, redact_url, DbLocation, LocationError, SqliteFileError};
 
 use serde::{Deserialize, Serialize};
 use sqlx::any::AnyConnectOptions;
 use sqlx::pool::PoolOptions;
 type AnyPool = sqlx::Pool<sqlx::Any>;
 use sqlx::sqlite::SqliteConnectOptions;
-use sqlx::{AssertSqlSafe, ConnectOptions, Executor, Row};
+use sqlx::{AssertSqlSafe, ConnectOptions, Connection, Executor, Row};
 use std::borrow::Cow;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
-
-/// Where a store lives: a SQLite file or a PostgreSQL database URL.
-#[derive(Clone, PartialEq, Eq)]
-pub enum DbLocation {
-    /// A SQLite file (created on first launch).
-    Sqlite(PathBuf),
-    /// A `postgres://` or `postgresql://` URL (credentials inside: never print it, use `display`).
-    Postgres(String),
-}
-
-impl DbLocation {
-    /// A `postgres://` / `postgresql://` text is a PostgreSQL URL, anything else a SQLite path.
-    pub fn parse(text: &std::ffi::OsStr) -> DbLocation {
-        match text.to_str() {
-            Some(s) if s.starts_with("postgres://") || s.starts_with("postgresql://") => {
-                DbLocation::Postgres(s.to_string())
-            }
-            _ => DbLocation::Sqlite(PathBuf::from(text)),
-        }
-    }
-
-    /// Text safe to print: the path, or the URL with its password replaced by `***`.
-    pub fn display(&self) -> String {
-        match self {
-            DbLocation::Sqlite(p) => p.display().to_string(),
-            DbLocation::Postgres(url) => redact_url(url),
-        }
-    }
-
-    /// The SQLite file, if this is one.
-    pub fn sqlite_path(&self) -> Option<&Path> {
-        match self {
-            DbLocation::Sqlite(p) => Some(p),
-            DbLocation::Postgres(_) => None,
-        }
-    }
-
-    /// Whether this is a PostgreSQL URL.
-    pub fn is_postgres(&self) -> bool {
-        matches!(self, DbLocation::Postgres(_))
-    }
-}
-
-impl std::fmt::Debug for DbLocation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "DbLocation({})", self.display())
-    }
-}
-
-impl From<&Path> for DbLocation {
-    fn from(p: &Path) -> Self {
-        DbLocation::parse(p.as_os_str())
-    }
-}
-impl From<&PathBuf> for DbLocation {
-    fn from(p: &PathBuf) -> Self {
-        DbLocation::parse(p.as_os_str())
-    }
-}
-impl From<PathBuf> for DbLocation {
-    fn from(p: PathBuf) -> Self {
-        DbLocation::parse(p.as_os_str())
-    }
-}
-impl From<&DbLocation> for DbLocation {
-    fn from(d: &DbLocation) -> Self {
-        d.clone()
-    }
-}
-
-/// `postgres://user:secret@host/db` → `postgres://user:***@host/db` (also in the query string's `password=`).
-pub fn redact_url(url: &str) -> String {
-    let mut out = url.to_string();
-    if let Some(scheme_end) = out.find("://") {
-        let rest_start = scheme_end + 3;
-        let auth_end = out[rest_start..].find(['/', '?']).map_or(out.len(), |i| rest_start + i);
-        if let Some(at) = out[rest_start..auth_end].rfind('@') {
-            let userinfo = &out[rest_start..rest_start + at];
-            if let Some(colon) = userinfo.find(':') {
-                out.replace_range(rest_start + colon + 1..rest_start + at, "***");
-            }
-        }
-    }
-    if let Some(q) = out.find('?') {
-        let (head, query) = out.split_at(q + 1);
-        let parts: Vec<String> = query
-            .split('&')
-            .map(|kv| if kv.to_ascii_lowercase().starts_with("password=") { "password=***".into() } else { kv.into() })
-            .collect();
-        out = format!("{head}{}", parts.join("&"));
-    }
-    out
-}
 
 /// The backend behind a [`Store`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -165,6 +75,12 @@ pub enum StoreError {
     /// `open_existing` on a path with no database.
     #[error("no store at {0} (run `sweep launch` first, or give --db)")]
     NotFound(PathBuf),
+    /// The location is not a usable SQLite file (a directory, another kind of file, no such directory).
+    #[error(transparent)]
+    File(SqliteFileError),
+    /// The location is a URL this program cannot use.
+    #[error("{0}")]
+    BadLocation(String),
     /// Applying the embedded migrations failed.
     #[error("cannot apply the store's migrations: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
@@ -210,6 +126,30 @@ fn migrate_err(e: sqlx::migrate::MigrateError, location: &DbLocation) -> StoreEr
     }
 }
 
+/// Seconds a first connection may take (a filtered port never answers).
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Opens one connection and reads the schema table: the real cause of a bad
+/// store, within [`CONNECT_TIMEOUT`].
+async fn probe(opts: &AnyConnectOptions, backend: Backend) -> Result<(), sqlx::Error> {
+    let check = async {
+        let mut conn = opts.connect().await?;
+        let sql = match backend {
+            Backend::Sqlite => "SELECT COUNT(*) FROM sqlite_master",
+            Backend::Postgres => "SELECT 1",
+        };
+        conn.execute(sql).await?;
+        conn.close().await
+    };
+    match tokio::time::timeout(CONNECT_TIMEOUT, check).await {
+        Ok(r) => r,
+        Err(_) => Err(sqlx::Error::Io(std::io::Error::new(
+            std::io::ErrorKind::TimedOut,
+            format!("no answer within {} s", CONNECT_TIMEOUT.as_secs()),
+        ))),
+    }
+}
+
 /// Rewrites `?` / `?N` placeholders as PostgreSQL's `$N` (outside string literals).
 fn to_dollar_placeholders(sql: &str) -> String {
     let mut out = String::with_capacity(sql.len() + 8);
@@ -250,17 +190,27 @@ impl Store {
     /// Like [`Store::open`] but fails with [`StoreError::NotFound`] instead of
     /// creating a new SQLite file (for `status`, `export`, `plan`, `fit`).
     pub async fn open_existing(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
-        let db = db.into();
-        if let Some(p) = db.sqlite_path() {
-            if !p.exists() {
-                return Err(StoreError::NotFound(p.to_path_buf()));
-            }
+        Self::open_with(db.into(), false).await
+    }
+
+    /// Checks the location without creating anything: a URL of a known scheme,
+    /// or a SQLite file that exists and starts with the SQLite header (or, with
+    /// `create`, is missing in an existing directory). `launch` calls it before
+    /// taking the coordinator lock.
+    pub fn check_location(db: &DbLocation, create: bool) -> Result<(), StoreError> {
+        match db {
+            DbLocation::Invalid(why) => Err(StoreError::BadLocation(why.clone())),
+            DbLocation::Postgres(_) => Ok(()),
+            DbLocation::Sqlite(p) => location::check_sqlite_file(p, create).map_err(|e| match e {
+                SqliteFileError::NotFound(p) => StoreError::NotFound(p),
+                e => StoreError::File(e),
+            }),
         }
-        Self::open_with(db, false).await
     }
 
     async fn open_with(location: DbLocation, create: bool) -> Result<Store, StoreError> {
         sqlx::any::install_default_drivers();
+        Self::check_location(&location, create)?;
         let open_err = |source| StoreError::Open { location: location.display(), source };
         let (opts, backend) = match &location {
             DbLocation::Sqlite(path) => {
@@ -268,7 +218,12 @@ impl Store {
                 (AnyConnectOptions::from_url(&url).map_err(open_err)?, Backend::Sqlite)
             }
             DbLocation::Postgres(url) => (url.parse::<AnyConnectOptions>().map_err(open_err)?, Backend::Postgres),
+            DbLocation::Invalid(why) => return Err(StoreError::BadLocation(why.clone())),
         };
+        // One connection first, so that a file that is not a database, a corrupted
+        // one or a server that refuses connections fails at once with its own
+        // message (the pool would retry until its acquire timeout and report only that).
+        probe(&opts, backend).await.map_err(open_err)?;
         let pool = PoolOptions::<sqlx::Any>::new()
             .max_connections(4)
             .acquire_timeout(Duration::from_secs(60))
@@ -304,7 +259,7 @@ impl Store {
             MIGRATOR.run(&pool).await.map_err(|e| migrate_err(e, &location))?;
         }
         let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
-        let owner = format!("{}:{}:{nanos}", crate::pool::paths::hostname(), std::process::id());
+        let owner = format!("{}:{}:{nanos}", hostname(), std::process::id());
         Ok(Store { pool, location, backend, owner })
     }
 

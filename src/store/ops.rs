@@ -598,6 +598,31 @@ impl Store {
         Ok(())
     }
 
+    /// Records why an attempt did not resume its checkpoint (the point restarted from scratch).
+    pub async fn set_attempt_warning(&self, attempt_id: i64, warning: &str) -> Result<(), StoreError> {
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE attempts SET warning = ? WHERE id = ?"))
+            .bind(warning)
+            .bind(attempt_id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The warnings of a campaign's attempts, oldest first: `(point key, warning)`.
+    pub async fn attempt_warnings(&self, campaign: &str) -> Result<Vec<(String, String)>, StoreError> {
+        let id = self.campaign_id(campaign).await?;
+        let rows = sqlx::query(self.sql(
+            "SELECT p.point_key, a.warning FROM attempts a JOIN points p ON p.id = a.point_id \
+             WHERE p.campaign_id = ? AND a.warning IS NOT NULL ORDER BY a.id",
+        ))
+        .bind(id)
+        .fetch_all(self.pool())
+        .await?;
+        rows.iter().map(|r| Ok((r.try_get(0)?, r.try_get(1)?))).collect()
+    }
+
     /// Writes the progress of running points (one transaction for all).
     pub async fn record_progress(&self, updates: &[ProgressUpdate]) -> Result<(), StoreError> {
         if updates.is_empty() {
@@ -751,7 +776,13 @@ pub fn unix_now() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_secs_f64()
 }
 
-/// Lease length in seconds: `SWEEP_LEASE_SECONDS`, else 120. Holders renew at a quarter of it.
+/// Lease length in seconds: `SWEEP_LEASE_SECONDS` when it is a number in
+/// (0, 1e9] (the command line rejects any other value before starting), else 120.
+/// Holders renew at a quarter of it.
 pub fn lease_seconds() -> f64 {
-    std::env::var("SWEEP_LEASE_SECONDS").ok().and_then(|v| v.parse::<f64>().ok()).filter(|x| *x > 0.0).unwrap_or(120.0)
+    std::env::var("SWEEP_LEASE_SECONDS")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|x| x.is_finite() && *x > 0.0 && *x <= 1e9)
+        .unwrap_or(120.0)
 }
