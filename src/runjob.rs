@@ -58,4 +58,3 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     crate::pool::worker::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
-

@@ -419,3 +419,99 @@ fn worker_protocol_reports_results_and_rejects_invalid_params_without_retry() {
     assert_eq!(code, Some(4));
     assert_eq!(lines.last().map(|l| l["type"].clone()), Some("invalid".into()), "{lines:?}");
 }
+
+#[test]
+fn a_damaged_checkpoint_restarts_its_point_with_a_stored_warning() {
+    let reference = Env::new();
+    let c = reference.campaign("one.toml", &[]);
+    ok(&reference.launch(&c, None));
+    let want = results(&reference.export());
+
+    let env = Env::new();
+    let c = env.campaign("one.toml", &[]);
+    let mut child = env.spawn_launch(&c, Some(&format!("pause_after_steps:{FAULT_STEP}")));
+    wait_until("a checkpoint of the paused worker", || !env.checkpoints().is_empty());
+    signal(child.id(), libc::SIGINT);
+    let (st, err) = wait_exit(&mut child);
+    assert_eq!(st.code(), Some(130), "{err}");
+    let ckpt = env.checkpoints().remove(0);
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    let mid = bytes.len() / 2;
+    for b in &mut bytes[mid..mid + 8] {
+        *b ^= 0x55;
+    }
+    std::fs::write(&ckpt, &bytes).unwrap();
+
+    let err = ok(&env.launch(&c, None));
+    assert!(err.contains("warning") && err.contains("checksum does not match"), "launch shows the warning:\n{err}");
+    let status = env.status();
+    assert_eq!(status[0]["restored_attempts"], 0, "the damaged checkpoint was not restored: {status}");
+    assert_eq!(results(&env.export()), want, "the restarted point gives the uninterrupted result exactly");
+    let warnings = tokio::runtime::Runtime::new().unwrap().block_on(async {
+        let store = sweep::store::Store::open_existing(env.db()).await.unwrap();
+        store.attempt_warnings("one").await.unwrap()
+    });
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].1.contains("checksum does not match") && warnings[0].1.contains("restarts"), "{warnings:?}");
+}
+
+#[test]
+fn store_defaults_to_the_campaign_stem_beside_its_file_for_every_subcommand() {
+    let env = Env::new();
+    let c = env.campaign("one.toml", &[]);
+    let out =
+        env.cmd(&["launch", "-j", "1", "--summary-seconds", "0"]).arg(&c).current_dir(env.dir.path()).output().unwrap();
+    ok(&out);
+    let db = env.dir.path().join("one.db");
+    assert!(db.exists(), "launch stores in one.db beside one.toml");
+    assert!(!env.dir.path().join("sweep.db").exists());
+    for sub in ["status", "export"] {
+        let out = env.cmd(&[sub]).arg(&c).output().unwrap();
+        ok(&out);
+        assert!(String::from_utf8_lossy(&out.stdout).contains("one"), "{sub} read the campaign's store");
+        let out = env.cmd(&[sub]).env("SWEEP_DB", &db).output().unwrap();
+        ok(&out);
+    }
+    // `fit` follows the same rule (SWEEP_DB, else the campaign file), --db no longer required.
+    let missing = env.dir.path().join("missing.db");
+    let out = env.cmd(&["fit", "--no-save"]).env("SWEEP_DB", &missing).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.db"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = env.cmd(&["status"]).current_dir(env.dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no store given"));
+}
+
+#[test]
+fn launch_flags_are_checked_before_any_point_runs() {
+    let env = Env::new();
+    let c = env.campaign("one.toml", &[]);
+    let file = env.dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = env.launch_cmd(&c, None).arg("--checkpoint-dir").arg(&file).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a directory"), "{out:?}");
+    assert!(!env.db().exists(), "nothing stored, no attempt burned");
+    for bad in ["-5", "nan", "inf", "1e300", "-1"] {
+        let out = env
+            .cmd(&["launch", "--db"])
+            .arg(env.db())
+            .arg(&c)
+            .arg(format!("--checkpoint-seconds={bad}"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("--checkpoint-seconds") && err.contains("(0, 1e9]"), "{bad}: {err}");
+    }
+    let out = env.cmd(&["launch", "-j", "0", "--db"]).arg(env.db()).arg(&c).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("at least 1"));
+    for (var, value) in [("SWEEP_LEASE_SECONDS", "inf"), ("SWEEP_CHECKPOINT_SECONDS", "nan")] {
+        let out = env.cmd(&["launch", "--db"]).arg(env.db()).arg(&c).env(var, value).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{var}: {err}");
+        assert!(err.contains(var) && err.contains("(0, 1e9]") && !err.contains("panicked"), "{var}: {err}");
+    }
+    assert!(!env.db().exists(), "nothing stored");
+}

@@ -121,9 +121,8 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
     let workers = a.jobs.jobs.unwrap_or_else(cores);
     let checkpoint_seconds = match a.checkpoint_seconds.or(env_ckpt) {
         Some(s) => s,
-        None => super::check_seconds(campaign.settings.checkpoint_minutes * 60.0, false).map_err(|e| {
-            anyhow::anyhow!("{}: checkpoint_minutes: {e}", a.campaign.display())
-        })?,
+        None => super::check_seconds(campaign.settings.checkpoint_minutes * 60.0, false)
+            .map_err(|e| anyhow::anyhow!("{}: checkpoint_minutes: {e}", a.campaign.display()))?,
     };
     if a.executor == Executor::Slurm {
         for (flag, v) in [("--time-minutes", a.time_minutes), ("--pack-minutes", a.pack_minutes)] {

@@ -54,8 +54,9 @@ pub fn main(a: RunArgs) -> Result<u8> {
     let mut sim = match &a.checkpoint {
         Some(c) if c.exists() => {
             let file = std::fs::read(c).with_context(|| format!("cannot read checkpoint {}", c.display()))?;
-            let payload = checkpoint::unframe(&file)
-                .map_err(|e| anyhow::anyhow!("checkpoint {} is unusable: {e} (delete it to start afresh)", c.display()))?;
+            let payload = checkpoint::unframe(&file).map_err(|e| {
+                anyhow::anyhow!("checkpoint {} is unusable: {e} (delete it to start afresh)", c.display())
+            })?;
             let mut s = Simulation::restore(payload).with_context(|| format!("checkpoint {}", c.display()))?;
             if s.params() != &params {
                 // A checkpoint only continues the job it was written for.

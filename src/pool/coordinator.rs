@@ -171,9 +171,15 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         Some(p) => Some(CoordinatorLock::acquire(p)?),
         None => None,
     };
+    // A checkpoint directory that cannot be written fails here, before any point
+    // runs (and, on PostgreSQL, only once the server has answered: a wrong URL creates nothing).
+    let check_dir = || if cfg.workers > 0 { super::prepare_checkpoint_dir(&cfg.checkpoint_dir) } else { Ok(()) };
+    if !cfg.db.is_postgres() {
+        check_dir()?;
+    }
     let store = Store::open(&cfg.db).await?;
-    if cfg.workers > 0 {
-        super::prepare_checkpoint_dir(&cfg.checkpoint_dir)?;
+    if cfg.db.is_postgres() {
+        check_dir()?;
     }
     let spec = campaign_spec(campaign, cfg.workers)?;
     let sync = store.sync_campaign(&spec).await?;

@@ -67,8 +67,8 @@ pub fn restore_checkpoint(path: &Path, params: &sim_core::Params) -> Result<Opti
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(format!("checkpoint {} cannot be read ({e})", path.display())),
     };
-    let payload = super::checkpoint::unframe(&file)
-        .map_err(|e| format!("checkpoint {} is unusable: {e}", path.display()))?;
+    let payload =
+        super::checkpoint::unframe(&file).map_err(|e| format!("checkpoint {} is unusable: {e}", path.display()))?;
     match Simulation::restore(payload) {
         Ok(s) if s.params() == params => Ok(Some(s)),
         Ok(_) => Err(format!("checkpoint {} is of other parameters", path.display())),
@@ -240,5 +240,27 @@ fn fresh(job: &Job) -> Option<Simulation> {
             emit(&Msg::Invalid { error: e.to_string() });
             None
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_atomic_write_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        // The rename onto a non-empty directory fails after the temporary file was written.
+        let target = dir.path().join("k.ckpt");
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("inside"), "x").unwrap();
+        assert!(write_atomic(&target, b"payload").is_err());
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["k.ckpt"], "no .k.ckpt.tmp.PID left behind");
+        write_atomic(&dir.path().join("ok.ckpt"), b"payload").unwrap();
+        assert_eq!(std::fs::read(dir.path().join("ok.ckpt")).unwrap(), b"payload");
     }
 }

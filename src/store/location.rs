@@ -191,7 +191,9 @@ pub fn redact_url(url: &str) -> String {
 pub enum SqliteFileError {
     #[error("the store {0} is a directory: give a file path (e.g. {0}/sweep.db)")]
     Directory(PathBuf),
-    #[error("the store {path} is not a SQLite database (its first bytes are not `SQLite format 3`): nothing was changed")]
+    #[error(
+        "the store {path} is not a SQLite database (its first bytes are not `SQLite format 3`): nothing was changed"
+    )]
     NotSqlite { path: PathBuf },
     #[error("cannot create the store {path}: the directory {dir} does not exist (create it first)")]
     NoDirectory { path: PathBuf, dir: PathBuf },
@@ -279,7 +281,8 @@ mod tests {
         assert_eq!(parse("POSTGRES://u:pw@h/db"), DbLocation::Postgres("postgres://u:pw@h/db".into()));
         assert_eq!(parse("Postgres://u:pw@h/db"), DbLocation::Postgres("postgres://u:pw@h/db".into()));
         assert_eq!(parse(" postgresql://u:pw@h/db "), DbLocation::Postgres("postgresql://u:pw@h/db".into()));
-        for bad in ["postgres:/u:pw@h/db", "Postgres:u:pw@h/db", "mysql://u:pw@h/db", "SQLITE:///tmp/x.db", "postgres://"]
+        for bad in
+            ["postgres:/u:pw@h/db", "Postgres:u:pw@h/db", "mysql://u:pw@h/db", "SQLITE:///tmp/x.db", "postgres://"]
         {
             let d = parse(bad);
             assert!(matches!(d, DbLocation::Invalid(_)), "{bad}: {d:?}");
