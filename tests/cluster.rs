@@ -6,8 +6,11 @@
 //! are installed; the servers started here are stopped when the test binary
 //! exits).
 //!
-//! Without the servers the tests print why and pass, unless
-//! `SWEEP_REQUIRE_SERVICES=1` (set by `.ci/run`), where they fail.
+//! Without the servers a test writes `SKIPPED: <test>: no <service> (…)`
+//! straight to the runner's stderr (not through `eprintln!`, which the test
+//! harness captures and hides for a passing test), so the skip shows in the
+//! `cargo test` output next to its `ok`; under `SWEEP_REQUIRE_SERVICES=1` (set
+//! by `.ci/run`, which starts the servers) a missing service fails the test.
 //!
 //! Each test gets its own database. The campaigns are the tiny ones of
 //! `tests/launch.rs` (n = 50, seconds per point).
@@ -97,7 +100,9 @@ fn service(test: &str, value: &Option<String>, what: &str, how: &str) -> Option<
         Some(v) => Some(v.clone()),
         None if required() => panic!("SWEEP_REQUIRE_SERVICES=1 but no {what}"),
         None => {
-            eprintln!("{test}: skipped: no {what} ({how})");
+            use std::io::Write;
+            // Straight to the process's stderr: the harness captures `eprintln!` of passing tests.
+            let _ = writeln!(std::io::stderr().lock(), "SKIPPED: {test}: no {what} ({how})");
             None
         }
     }
