@@ -28,14 +28,16 @@ pub fn unit(name: &str) -> &'static str {
     }
 }
 
-/// Column name of an observable (the measured I_v is `iv_measured`, apart from the imposed `iv`).
+/// Column name of an observable: its own name. The convention of every export is
+/// *plain name = measured, `<name>_imposed` = imposed*: `iv` and `phi` are the measured
+/// I_v and φ, `iv_imposed` and `phi_imposed` the control values of the point.
 pub fn column(name: &str) -> String {
-    if name == names::IV {
-        "iv_measured".into()
-    } else {
-        name.to_string()
-    }
+    name.to_string()
 }
+
+/// Observable column names of exports written before the convention above
+/// (`iv_measured` was the measured I_v, `iv` the imposed one): read back as the observable.
+const LEGACY_COLUMNS: &[(&str, &str)] = &[("iv_measured", names::IV)];
 
 const KNOWN: &[&str] = &[
     names::IV,
@@ -87,7 +89,7 @@ const HEAD: &[(&str, &str)] = &[
     ("replica", ""),
     ("outcome", ""),
     ("reason", ""),
-    ("iv", "1"),
+    ("iv_imposed", "1"),
     ("phi_imposed", "1"),
     ("mu_m", "1"),
     ("roughness", "a"),
@@ -279,7 +281,7 @@ pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
             continue;
         }
         if let Some(j) = col(&format!("{n}_sem")) {
-            let name = if n == "iv_measured" { names::IV.to_string() } else { n.clone() };
+            let name = LEGACY_COLUMNS.iter().find(|(old, _)| old == n).map_or(n.as_str(), |(_, new)| new).to_string();
             obs.push((name, i, j));
         }
     }
@@ -349,8 +351,40 @@ mod tests {
     }
 
     #[test]
+    fn csv_names_imposed_columns_imposed_and_measured_ones_plain() {
+        let mut rows = crate::fit::synthetic::rows(&crate::fit::synthetic::SynthSpec::paper_default());
+        rows.truncate(2);
+        let with_coords: Vec<(ResultRow, String)> = rows.iter().map(|r| (r.clone(), "{}".into())).collect();
+        let text = csv(&with_coords);
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        for h in ["iv_imposed [1]", "phi_imposed [1]", "iv [1]", "iv_sem [1]", "phi [1]", "phi_sem [1]"] {
+            assert!(header.contains(&h), "no column {h} in {header:?}");
+        }
+        assert!(!header.iter().any(|h| h.contains("measured")), "{header:?}");
+        // The imposed column holds the control value, the plain one the measurement.
+        let line: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        let at = |h: &str| line[header.iter().position(|x| *x == h).unwrap()].parse::<f64>().unwrap();
+        assert_eq!(at("iv_imposed [1]"), rows[0].params.iv.unwrap());
+        assert_eq!(at("iv [1]"), rows[0].result.observables[names::IV].mean);
+    }
+
+    #[test]
+    fn csv_of_the_old_convention_reads_the_measured_iv() {
+        let mut rows = crate::fit::synthetic::rows(&crate::fit::synthetic::SynthSpec::paper_default());
+        rows.truncate(3);
+        let with_coords: Vec<(ResultRow, String)> = rows.iter().map(|r| (r.clone(), "{}".into())).collect();
+        let text = csv(&with_coords);
+        let (head_line, body) = text.split_once('\n').unwrap();
+        let old = head_line
+            .replace("iv_imposed [1]", "iv [1]")
+            .replacen(",iv [1],iv_sem [1],", ",iv_measured [1],iv_measured_sem [1],", 1);
+        assert!(old.contains("iv_measured [1]") && old.starts_with("campaign,"), "{old}");
+        assert_eq!(read_csv(&format!("{old}\n{body}")).unwrap(), rows);
+    }
+
+    #[test]
     fn units_in_header() {
-        assert_eq!(head(&column("iv"), unit("iv")), "iv_measured [1]");
+        assert_eq!(head(&column("iv"), unit("iv")), "iv [1]");
         assert_eq!(head("p_p", unit("p_p")), "p_p [eta*gamma_dot]");
         assert_eq!(head("gap", unit("gap")), "gap [a]");
         assert_eq!(csv_field("a,\"b\""), "\"a,\"\"b\"\"\"");
