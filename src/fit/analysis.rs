@@ -123,6 +123,10 @@ pub struct Provenance {
     pub model_version: String,
     /// Campaign filter, if any.
     pub campaign: Option<String>,
+    /// The campaigns the rows come from, with their number of rows (several when no
+    /// filter was given and the source holds several: they are fitted together).
+    #[serde(default)]
+    pub campaigns: Vec<(String, usize)>,
     /// Rows read.
     pub n_rows: usize,
     /// Rows with outcome `steady`.
@@ -410,6 +414,15 @@ fn compare(name: &str, coefficients: &str, pts: &[(f64, Estimate)], floor: f64) 
     })
 }
 
+/// The campaigns of `rows` (sorted by name) with their number of rows.
+pub fn campaign_counts(rows: &[ResultRow]) -> Vec<(String, usize)> {
+    let mut m = std::collections::BTreeMap::<&str, usize>::new();
+    for r in rows {
+        *m.entry(r.campaign.as_str()).or_default() += 1;
+    }
+    m.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
 /// Runs every fit on `rows`. Never panics on bad data: what cannot be fitted is listed in
 /// [`Analysis::skipped`] with the reason.
 pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> Analysis {
@@ -421,6 +434,15 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     let mut versions: Vec<String> = rows.iter().map(|r| r.result.model_version.clone()).collect();
     versions.sort();
     versions.dedup();
+    let counts = campaign_counts(rows);
+    if counts.len() > 1 {
+        let list: Vec<String> = counts.iter().map(|(c, n)| format!("{c} ({n} rows)")).collect();
+        warnings.push(format!(
+            "rows of {} campaigns are fitted together: {} (give --campaign NAME to fit one)",
+            counts.len(),
+            list.join(", ")
+        ));
+    }
     if versions.len() > 1 {
         warnings.push(format!("rows come from several model versions {versions:?}: they are fitted together"));
     }
@@ -428,6 +450,7 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         git_revision: crate::GIT_REVISION.into(),
         model_version: sim_core::MODEL_VERSION.into(),
         campaign: campaign.map(str::to_owned),
+        campaigns: counts,
         n_rows: rows.len(),
         n_steady,
         n_used: data.len(),
