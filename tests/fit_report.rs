@@ -78,3 +78,94 @@ fn fit_report_renders_every_figure() {
         assert!(html.contains(needle), "HTML lacks {needle}");
     }
 }
+
+fn fixture_figures() -> (sweep::fit::Analysis, Vec<sweep::report::plot::Figure>) {
+    let an = analyse(&read_rows_file(&fixture(), None).unwrap(), &FitOptions::default(), None);
+    let figs = sweep::report::figures::all(&an);
+    (an, figs)
+}
+
+fn fig<'a>(figs: &'a [sweep::report::plot::Figure], name: &str) -> &'a sweep::report::plot::Figure {
+    figs.iter().find(|f| f.name == name).unwrap_or_else(|| panic!("no figure {name}"))
+}
+
+#[test]
+fn fit_report_axes_are_logarithmic_where_the_paper_has_them() {
+    let (_, figs) = fixture_figures();
+    for (name, xlog, ylog) in [
+        ("fig4_eta_r_phi", false, true),
+        ("fig5_mu_iv", true, true),
+        ("fig6a_phi_iv", true, false),
+        ("fig7a_eta_r_distance", true, true),
+        ("fig7b_distance_iv", true, true),
+        ("fig8a_stress_split", true, true),
+        ("fig8b_contact", true, false),
+        ("fig8c_lubrication", true, true),
+    ] {
+        let f = fig(&figs, name);
+        assert_eq!((f.xlog, f.ylog), (xlog, ylog), "{name}");
+    }
+}
+
+#[test]
+fn fit_report_iv_axes_end_where_the_data_end() {
+    let (an, figs) = fixture_figures();
+    let lo = an.data.iter().map(|p| p.iv).fold(f64::INFINITY, f64::min);
+    let hi = an.data.iter().map(|p| p.iv).fold(0.0, f64::max);
+    for f in figs.iter().filter(|f| f.xlabel.contains("Iv")) {
+        let (a, b) = f.xrange.unwrap_or_else(|| panic!("{}: no I_v range", f.name));
+        assert!(a < lo && a > lo / 2.0, "{}: axis starts at {a}, data at {lo}", f.name);
+        assert!(b > hi && b < hi * 2.0, "{}: axis ends at {b}, data at {hi}", f.name);
+        assert!(f.caption.contains("measured"), "{}: caption does not say I_v is measured: {}", f.name, f.caption);
+        assert!(f.xlabel.starts_with("measured"), "{}", f.xlabel);
+    }
+    // A store whose data stop at I_v = 0.01: the axis stops there too (not at 10).
+    let r = rows(&SynthSpec { ivs: vec![1e-4, 1e-3, 3e-3, 1e-2], ..SynthSpec::paper_default() });
+    let an = analyse(&r, &FitOptions::default(), None);
+    let f5 = sweep::report::figures::all(&an).into_iter().find(|f| f.name == "fig5_mu_iv").unwrap();
+    assert!(f5.xrange.unwrap().1 < 0.02, "{:?}", f5.xrange);
+}
+
+#[test]
+fn fit_report_draws_the_papers_eq14_for_every_mu_m_shown() {
+    use sweep::fit::laws::{eq13_phi_m, eq14_mu, PAPER};
+    use sweep::report::plot::Style;
+    let (an, figs) = fixture_figures();
+    let f5 = fig(&figs, "fig5_mu_iv");
+    let groups = sweep::fit::analysis::groups(&an.data);
+    assert!(groups.len() >= 3);
+    let data_colours: Vec<_> =
+        f5.series.iter().filter(|s| matches!(s.style, Style::Points(_))).map(|s| s.colour).collect();
+    for (i, (mu_m, _)) in groups.iter().enumerate() {
+        // The dashed curve in the group's colour is the paper's Eq. 14 with φ_m(μ_m) of Eq. 13.
+        let pm = eq13_phi_m(*mu_m, PAPER.phi0, PAPER.delta, PAPER.mu_star);
+        let c = f5
+            .series
+            .iter()
+            .find(|s| s.style == Style::Dashed && s.colour == data_colours[i])
+            .unwrap_or_else(|| panic!("no paper Eq. 14 curve for μ_m = {mu_m}"));
+        let (iv, mu) = c.pts[c.pts.len() / 2];
+        assert!((mu - eq14_mu(iv, pm, &PAPER)).abs() < 1e-12 * mu, "μ_m = {mu_m}");
+    }
+    assert!(!f5.series.iter().any(|s| s.label.as_deref().is_some_and(|l| l.contains("μm = 1)"))));
+}
+
+#[test]
+fn fit_report_tables_are_rounded_and_cite_the_model_document() {
+    let (an, _) = fixture_figures();
+    let dir = tempfile::tempdir().unwrap();
+    sweep::report::write_report(dir.path(), &an).unwrap();
+    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    // No number with more than 6 decimals anywhere in the text (17-digit floats were printed).
+    let long = html.split(|c: char| !(c.is_ascii_digit() || c == '.')).find(|t| {
+        t.split_once('.').is_some_and(|(_, frac)| frac.len() > 6 && frac.chars().all(|c| c.is_ascii_digit()))
+    });
+    assert!(long.is_none(), "unrounded number {long:?} in the report");
+    assert!(html.contains("docs/model.md") && !html.contains("memo"), "the report cites a missing document");
+    assert!(html.contains("√χ²<sub>red</sub>") && !html.contains("column “scaled”"));
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/model.md");
+    let text = std::fs::read_to_string(&model).expect("docs/model.md exists");
+    for section in ["## 8.", "## 9.", "## 10.", "### 9.4"] {
+        assert!(text.contains(section), "docs/model.md has no section {section}");
+    }
+}

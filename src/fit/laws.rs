@@ -1,5 +1,5 @@
 //! The constitutive laws of Chèvremont, Chareyre & Bodiguel (Phys. Rev. Fluids 2019,
-//! Eqs. 13–16, with the OCR corrections of the physics memo §6) and the literature
+//! Eqs. 13–16, with the corrections stated in docs/model.md §9) and the literature
 //! correlations of its appendix (A1–A6). All quantities are dimensionless:
 //! I_v = η_f γ̇/P_p, μ = τ/P_p, η_r = η/η_f, φ the solid fraction.
 
@@ -48,7 +48,7 @@ pub fn mu_contact(iv: f64, mu1: f64, mu2: f64, i0: f64) -> f64 {
     mu1 + (mu2 - mu1) / (1.0 + i0 / iv)
 }
 
-/// Lubrication part of Eq. 14 (corrected, memo §6.1): μ_L = I_v (1 − φ)^{−[η]}.
+/// Lubrication part of Eq. 14 (corrected, docs/model.md §9.3): μ_L = I_v (1 − φ)^{−[η]}.
 pub fn mu_lub(iv: f64, phi: f64, eta_int: f64) -> f64 {
     iv * (1.0 - phi).powf(-eta_int)
 }
@@ -87,13 +87,13 @@ pub enum Correlation {
     /// Boyer et al. 2011 (A1–A2): μ₁ = 0.32, μ₂ = 0.7, I₀ = 0.005, φ_m = 0.585,
     /// μ_h = I_v + (5/2)φ_m I_v^{1/2}.
     Boyer,
-    /// Gallier et al. 2014 (A3–A4, sign corrected, memo §6.3): μ_h = I_v(1 − φ/φ'_m)^{−[η]φ'_m},
+    /// Gallier et al. 2014 (A3–A4, sign corrected, docs/model.md §9.4): μ_h = I_v(1 − φ/φ'_m)^{−[η]φ'_m},
     /// φ/φ_m = 1/(1 + I_v^n), μ₁ = 0.32, μ₂ = 0.7, I₀ = 0.005, φ_m = 0.64, φ'_m = 0.68,
     /// [η] = 2.4, n = 0.4.
     Gallier,
     /// Lecampion & Garagash 2014 (A5–A6) as printed in the paper: μ_C = μ₁ + (φ_m/β)(1 − φ/φ_m),
     /// μ_h = I_v[1 + ((5/2)φ_m + 2)/I_v^{1/2}](1 − φ/φ_m)², β = 0.158, μ₁ = 0.3, φ_m = 0.585.
-    /// Memo §6.4: the printed contact term tends to ≈ 3.9 at φ → 0 (φ/β would give 0.3);
+    /// docs/model.md §9.4: the printed contact term tends to ≈ 3.9 at φ → 0 (φ/β would give 0.3);
     /// it is implemented as printed, not checked against the 2014 original.
     LecampionGaragash,
 }
@@ -219,7 +219,7 @@ mod tests {
         let ratio = g.mu_h(iv) / iv;
         let phi = g.phi(iv);
         assert!(((ratio - 1.0) / phi - 2.4).abs() < 0.01, "{ratio} {phi}");
-        // LG as printed: contact term ≈ 0.3 + 0.585/0.158 ≈ 4.0 at φ → 0 (memo §6.4).
+        // LG as printed: contact term ≈ 0.3 + 0.585/0.158 ≈ 4.0 at φ → 0 (docs/model.md §9.4).
         assert!((Correlation::LecampionGaragash.mu_c(1e8) - (0.3 + 0.585 / 0.158)).abs() < 0.01);
     }
 }

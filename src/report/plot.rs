@@ -3,6 +3,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::coord::combinators::WithKeyPoints;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -83,6 +84,8 @@ pub struct Figure {
     pub series: Vec<Series>,
     /// Where the legend goes.
     pub legend: SeriesLabelPosition,
+    /// Caption under the figure in the report (what is plotted, which I_v).
+    pub caption: String,
 }
 
 /// The palette (Okabe–Ito, colour-blind safe), one colour per μ_m group.
@@ -166,27 +169,91 @@ fn runs(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64), xlog: bool, ylog: bool
     out.into_iter().filter(|r| r.len() >= 2).collect()
 }
 
-/// Tick label: plain for moderate values, 10^k style otherwise.
+/// Tick label: plain for moderate values (0.001 ≤ |v| < 10⁴, at most 4 significant
+/// digits), 10^k or m×10^k otherwise.
 pub fn tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
-        "0".into()
-    } else if (1e-2..1e4).contains(&a) {
-        let s = format!("{v:.3}");
-        let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
-        if s.is_empty() || s == "-" {
-            "0".into()
-        } else {
-            s
+        return "0".into();
+    }
+    if (1e-3 * (1.0 - 1e-9)..1e4).contains(&a) {
+        let decimals = (3.0 - a.log10().floor()).max(0.0) as usize;
+        let s = format!("{v:.decimals$}");
+        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+        return if s.is_empty() || s == "-" || s == "-0" { "0".into() } else { s };
+    }
+    let e = a.log10().floor();
+    let m = v / 10f64.powf(e);
+    let (m, e) = if (m.abs() - 10.0).abs() < 1e-6 { (m / 10.0, e + 1.0) } else { (m, e) };
+    if (m.abs() - 1.0).abs() < 1e-6 {
+        format!("{}10{}", if v < 0.0 { "-" } else { "" }, superscript(e as i32))
+    } else {
+        format!("{}×10{}", tick(m), superscript(e as i32))
+    }
+}
+
+/// About four to eight evenly spaced ticks over `[lo, hi]`, at multiples of 1, 2 or 5 × 10^k.
+fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let raw = (hi - lo) / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|&s| s >= raw).unwrap_or(10.0 * mag);
+    let (k0, k1) = ((lo / step - 1e-9).ceil() as i64, (hi / step + 1e-9).floor() as i64);
+    (k0..=k1).map(|k| k as f64 * step).collect()
+}
+
+/// Ticks of a logarithmic axis over `[lo, hi]`: the labelled (bold) values and the light
+/// grid lines. Labels at the decades when the axis spans at least two of them (every
+/// second or third decade beyond 8), else at 1, 2, 5 × 10^k; light lines at the
+/// remaining integer multiples 2…9 × 10^k, only when the axis spans at most 4 decades
+/// (beyond that a light line per decade), so that the grid never becomes a grey band.
+pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return (vec![], vec![]);
+    }
+    let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let decades: Vec<f64> = (k0..=k1).map(|k| 10f64.powi(k)).filter(|&v| inside(v)).collect();
+    let span = (hi / lo).log10();
+    let mut bold = Vec::new();
+    let mut light = Vec::new();
+    if decades.len() >= 2 {
+        let step = if decades.len() > 16 { 3 } else if decades.len() > 8 { 2 } else { 1 };
+        for (i, &d) in decades.iter().enumerate() {
+            if i % step == 0 {
+                bold.push(d);
+            } else {
+                light.push(d);
+            }
+        }
+        // Two decades only: label 2 and 5 × 10^k too, so that every part of the axis has a label.
+        if decades.len() == 2 {
+            for k in k0..=k1 {
+                bold.extend([2.0, 5.0].iter().map(|m| m * 10f64.powi(k)).filter(|&v| inside(v)));
+            }
+            bold.sort_by(f64::total_cmp);
         }
     } else {
-        let e = a.log10().round();
-        if (a.log10() - e).abs() < 1e-6 {
-            format!("{}10{}", if v < 0.0 { "-" } else { "" }, superscript(e as i32))
-        } else {
-            format!("{v:.0e}")
+        for k in k0..=k1 {
+            bold.extend([1.0, 2.0, 5.0].iter().map(|m| m * 10f64.powi(k)).filter(|&v| inside(v)));
+        }
+        if bold.len() < 2 {
+            // Less than a factor 2.5: evenly spaced 1, 2, 5 × 10^k steps, as a linear axis.
+            bold = linear_ticks(lo, hi);
         }
     }
+    if span <= 4.0 {
+        for k in k0..=k1 {
+            for m in 1..=9 {
+                let v = f64::from(m) * 10f64.powi(k);
+                let labelled = bold.iter().any(|&b| (b / v - 1.0).abs() < 1e-9);
+                if inside(v) && !labelled && !light.iter().any(|&l: &f64| (l / v - 1.0).abs() < 1e-9) {
+                    light.push(v);
+                }
+            }
+        }
+    }
+    light.sort_by(f64::total_cmp);
+    (bold, light)
 }
 
 fn superscript(e: i32) -> String {
@@ -214,6 +281,12 @@ fn e2s<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
 
+/// A logarithmic axis over `r` with the ticks of [`log_ticks`].
+fn log_axis(r: (f64, f64)) -> WithKeyPoints<LogCoord<f64>> {
+    let (bold, light) = log_ticks(r.0, r.1);
+    (r.0..r.1).log_scale().with_key_points(bold).with_light_points(light)
+}
+
 macro_rules! with_chart {
     ($builder:expr, $fig:expr, $x:expr, $y:expr, |$chart:ident| $body:block) => {{
         match ($fig.xlog, $fig.ylog) {
@@ -222,16 +295,15 @@ macro_rules! with_chart {
                 $body
             }
             (true, false) => {
-                let mut $chart = $builder.build_cartesian_2d(($x.0..$x.1).log_scale(), $y.0..$y.1).map_err(e2s)?;
+                let mut $chart = $builder.build_cartesian_2d(log_axis($x), $y.0..$y.1).map_err(e2s)?;
                 $body
             }
             (false, true) => {
-                let mut $chart = $builder.build_cartesian_2d($x.0..$x.1, ($y.0..$y.1).log_scale()).map_err(e2s)?;
+                let mut $chart = $builder.build_cartesian_2d($x.0..$x.1, log_axis($y)).map_err(e2s)?;
                 $body
             }
             (true, true) => {
-                let mut $chart =
-                    $builder.build_cartesian_2d(($x.0..$x.1).log_scale(), ($y.0..$y.1).log_scale()).map_err(e2s)?;
+                let mut $chart = $builder.build_cartesian_2d(log_axis($x), log_axis($y)).map_err(e2s)?;
                 $body
             }
         }
@@ -256,6 +328,7 @@ where
             .label_style(("sans-serif", 14))
             .x_label_formatter(&|v| tick(*v))
             .y_label_formatter(&|v| tick(*v))
+            .max_light_lines(4)
             .light_line_style(RGBColor(238, 238, 238))
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()
@@ -377,6 +450,41 @@ mod tests {
         assert_eq!(tick(1e-4), "10⁻⁴");
         assert_eq!(tick(1.0), "1");
         assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(0.02), "0.02");
+        assert_eq!(tick(0.005), "0.005");
+        assert_eq!(tick(2e-4), "2×10⁻⁴");
+        assert_eq!(tick(100.0), "100");
+        assert_eq!(tick(100.00000000000001), "100");
+        assert_eq!(tick(0.7), "0.7");
+        assert_eq!(tick(0.585), "0.585");
+        assert_eq!(tick(1e5), "10⁵");
+    }
+
+    #[test]
+    fn report_log_ticks_label_below_a_tenth_without_a_grey_band() {
+        // Fig. 7a: 1 − φ/φ_m from 0.02 to 0.7: one decade inside → 1, 2, 5 × 10^k labels.
+        let (bold, light) = log_ticks(0.015, 0.8);
+        assert_eq!(bold.iter().map(|&v| tick(v)).collect::<Vec<_>>(), ["0.02", "0.05", "0.1", "0.2", "0.5"]);
+        assert!(light.len() <= 16, "{light:?}");
+        // Fig. 4, η_r from 1.5 to 3000: decades labelled once each (no doubled 100).
+        let (bold, light) = log_ticks(1.5, 3000.0);
+        let labels: Vec<String> = bold.iter().map(|&v| tick(v)).collect();
+        assert_eq!(labels, ["10", "100", "1000"]);
+        assert!(light.iter().all(|l| !bold.contains(l)));
+        assert!(light.len() <= 9 * 4, "{light:?}");
+        // μ from 0.15 to 20 (Fig. 5): two decades inside, 2 and 5 labelled too.
+        let (bold, _) = log_ticks(0.15, 20.0);
+        let labels: Vec<String> = bold.iter().map(|&v| tick(v)).collect();
+        assert_eq!(labels, ["0.2", "0.5", "1", "2", "5", "10", "20"]);
+        // I_v over 10 decades: every second decade labelled, no light 2…9 lines.
+        let (bold, light) = log_ticks(1e-9, 10.0);
+        assert_eq!(bold.len(), 6);
+        assert_eq!(light.len(), 5);
+        // Labels stay inside the axis.
+        for (lo, hi) in [(3e-4, 4.0), (0.2, 0.9), (0.55, 0.6), (1e-3, 1e-2)] {
+            let (bold, _) = log_ticks(lo, hi);
+            assert!(bold.len() >= 2 && bold.iter().all(|&b| b >= lo * 0.999 && b <= hi * 1.001), "{lo}..{hi}: {bold:?}");
+        }
     }
 
     #[test]

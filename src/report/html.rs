@@ -1,0 +1,201 @@
+//! The HTML page of the report: provenance, the φ_m table, the coefficients, the
+//! comparisons, the skipped fits and the figures. Numbers are rounded to the precision of
+//! their standard error (two significant digits of it), other values to 4 significant digits.
+
+use super::plot::Figure;
+use crate::fit::laws;
+use crate::fit::Analysis;
+use std::fmt::Write as _;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// `v` to 4 significant digits, in the shortest form (`0.4`, `0.000316`, `2.619`).
+pub fn short(v: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    format!("{v:.3e}").parse::<f64>().map(|x| format!("{x}")).unwrap_or_else(|_| format!("{v}"))
+}
+
+/// Decimals that show two significant digits of the standard error `se`.
+fn decimals(se: f64) -> Option<usize> {
+    (se.is_finite() && se > 0.0).then(|| (1.0 - se.log10().floor()).clamp(0.0, 12.0) as usize)
+}
+
+/// A value and its standard error rounded to the precision of the error (two
+/// significant digits of it); the value to 4 significant digits when the error is unknown.
+pub fn val_se(v: f64, se: f64) -> (String, String) {
+    match (v.is_finite(), decimals(se)) {
+        (true, Some(d)) => (format!("{v:.d$}"), format!("{se:.d$}")),
+        _ => (short(v), if se.is_finite() { short(se) } else { "–".into() }),
+    }
+}
+
+/// `v` at the decimals of another quantity's error `se` (e.g. a spread beside a total error).
+fn at(v: f64, se: f64) -> String {
+    match (v.is_finite(), decimals(se)) {
+        (true, Some(d)) => format!("{v:.d$}"),
+        _ => short(v),
+    }
+}
+
+fn pm(v: f64, se: f64) -> String {
+    let (a, b) = val_se(v, se);
+    format!("{a} ± {b}")
+}
+
+/// The HTML page (figures referenced as the PNG files beside it, SVG linked).
+pub fn html(an: &Analysis, figs: &[Figure]) -> String {
+    let mut h = String::new();
+    let p = &an.provenance;
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>sweep fit report</title>\n<style>\
+body{{font-family:'DejaVu Sans',Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;color:#222;line-height:1.4}}\
+table{{border-collapse:collapse;margin:0.8em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
+th{{background:#f2f2f2}}td.l,th.l{{text-align:left}}.flag{{color:#a33}}figure{{margin:1.5em 0}}img{{max-width:100%;border:1px solid #eee}}\
+code{{background:#f6f6f6;padding:0 3px}}</style></head><body>\n<h1>Constitutive-law fits</h1>\n"
+    );
+    let _ = write!(
+        h,
+        "<h2>Provenance</h2><table><tr><th class=l>git revision</th><td class=l><code>{}</code></td></tr>\
+<tr><th class=l>sim-core model version</th><td class=l><code>{}</code></td></tr>\
+<tr><th class=l>campaign</th><td class=l>{}</td></tr><tr><th class=l>campaigns in the rows</th><td class=l>{}</td></tr><tr><th class=l>rows / steady / used</th><td class=l>{} / {} / {}</td></tr>\
+<tr><th class=l>row model versions</th><td class=l>{}</td></tr>\
+<tr><th class=l>options</th><td class=l>I<sub>v</sub> ≤ {} for φ<sub>m</sub>; frictional μ<sub>m</sub> ≥ {}; sem floor {} (relative)</td></tr></table>\n\
+<p>Weighted least squares (Levenberg–Marquardt), weights 1/σ² with σ = max(sem, floor·|y|); errors in I<sub>v</sub> ignored. \
+Standard errors are the square roots of the diagonal of the covariance (JᵀWJ)⁻¹; when χ²<sub>red</sub> &gt; 1 \
+the covariance is multiplied by χ²<sub>red</sub>, i.e. each standard error by √χ²<sub>red</sub> (the line under each \
+fit's table says whether it was). A fit is flagged when χ²<sub>red</sub> &gt; 1 + 3√(2/dof). The equations, their \
+corrections and the methods are those of the project's model document, <code>docs/model.md</code> \
+(§8 for φ<sub>m</sub>, §9 for the fits, §10 for the statistics).</p>\n",
+        esc(&p.git_revision),
+        esc(&p.model_version),
+        esc(p.campaign.as_deref().unwrap_or("(all)")),
+        esc(&p.campaigns.iter().map(|(c, n)| format!("{c} ({n} rows)")).collect::<Vec<_>>().join(", ")),
+        p.n_rows,
+        p.n_steady,
+        p.n_used,
+        esc(&p.row_model_versions.join(", ")),
+        an.options.iv_max,
+        an.options.frictional_min,
+        an.options.sem_floor
+    );
+    // φ_m table.
+    h.push_str("<h2>φ<sub>m</sub> per μ<sub>m</sub></h2><table><tr><th>μ<sub>m</sub></th><th>n</th><th>power law φ<sub>m</sub></th><th>α</th><th>φ<sub>m</sub>/(1+I<sub>v</sub><sup>½</sup>)</th><th>mean φ at lowest I<sub>v</sub></th><th>retained</th><th>± stat</th><th>spread</th><th>± total</th><th>Eq. 13 paper</th><th class=l>method</th></tr>\n");
+    for g in &an.groups {
+        let pv = |f: &Option<crate::fit::Fit>, n: &str| {
+            f.as_ref().and_then(|f| Some(pm(f.get(n)?, f.se(n)?))).unwrap_or("skipped".into())
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=l>{}</td></tr>",
+            short(g.mu_m),
+            g.n_points,
+            pv(&g.power_law, "phi_m"),
+            g.power_law.as_ref().and_then(|f| Some(pm(f.get("alpha")?, f.se("alpha")?))).unwrap_or("–".into()),
+            pv(&g.boyer, "phi_m"),
+            g.lowest_iv_mean.as_ref().map(|m| format!("{} (I<sub>v</sub> = {})", pm(m.value, m.se), short(g.lowest_iv))).unwrap_or("–".into()),
+            at(g.phi_m, g.se),
+            at(g.se_stat, g.se),
+            at(g.spread, g.se),
+            at(g.se, g.se),
+            short(laws::eq13_phi_m(g.mu_m, an.paper.phi0, an.paper.delta, an.paper.mu_star)),
+            esc(&g.method)
+        );
+    }
+    h.push_str("</table>\n<h2>Coefficients</h2>\n");
+    for f in &an.fits {
+        let _ = write!(
+            h,
+            "<h3><code>{}</code></h3><p>{}</p><table><tr><th class=l>parameter</th><th>ours</th><th>± SE</th><th>paper</th><th>(ours − paper)/SE</th></tr>",
+            esc(&f.name),
+            esc(&f.equation)
+        );
+        for q in &f.params {
+            let _ = write!(
+                h,
+                "<tr><td class=l>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&q.name),
+                val_se(q.value, q.se).0,
+                val_se(q.value, q.se).1,
+                q.paper.map(short).unwrap_or("–".into()),
+                q.paper.filter(|_| q.se > 0.0).map(|v| format!("{:+.1}", (q.value - v) / q.se)).unwrap_or("–".into())
+            );
+        }
+        let _ = writeln!(
+            h,
+            "</table><p>n = {}, dof = {}, χ² = {:.3}, χ²<sub>red</sub> = {}, SE {}{}</p>",
+            f.n_points,
+            f.dof,
+            f.chi2,
+            f.reduced_chi2.map(|x| format!("{x:.3}")).unwrap_or("–".into()),
+            if f.se_scaled_by_chi2 { "scaled by √χ²<sub>red</sub>" } else { "not scaled" },
+            f.flag.as_ref().map(|x| format!(" <span class=flag>({})</span>", esc(x))).unwrap_or_default()
+        );
+    }
+    if !an.comparisons.is_empty() {
+        h.push_str("<h2>Comparisons with the data</h2><table><tr><th class=l>law</th><th class=l>coefficients</th><th>n</th><th>χ²/n</th><th>rms relative deviation</th></tr>");
+        for c in &an.comparisons {
+            let _ = write!(
+                h,
+                "<tr><td class=l>{}</td><td class=l>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+                esc(&c.name),
+                esc(&c.coefficients),
+                c.n_points,
+                c.chi2_per_point,
+                c.rms_rel_dev
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    h.push_str("<h2>Skipped fits</h2>");
+    if an.skipped.is_empty() {
+        h.push_str("<p>None.</p>");
+    } else {
+        h.push_str("<ul>");
+        for s in &an.skipped {
+            let _ = write!(h, "<li><code>{}</code>: skipped: {}</li>", esc(&s.name), esc(&s.why));
+        }
+        h.push_str("</ul>");
+    }
+    if !an.warnings.is_empty() {
+        h.push_str("<h2>Warnings</h2><ul>");
+        for w in &an.warnings {
+            let _ = write!(h, "<li>{}</li>", esc(w));
+        }
+        h.push_str("</ul>");
+    }
+    h.push_str("<h2>Figures</h2><p>Literature curves: Boyer et al. (A1–A2), Gallier et al. (A3–A4, sign of A3 corrected), Lecampion–Garagash (A5–A6, contact term implemented as printed); the forms and the corrections are in <code>docs/model.md</code> §9.4. Error bars: standard errors of the rows. Abscissae I<sub>v</sub> and φ are the measured values of each run.</p>\n");
+    for f in figs {
+        // The caption is trusted HTML written in `figures` (sub/superscripts), the title plain text.
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"{0}.png\" alt=\"{1}\"><figcaption>{1}. {2} — <a href=\"{0}.svg\">SVG</a></figcaption></figure>",
+            esc(&f.name),
+            esc(&f.title),
+            f.caption
+        );
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_numbers_round_to_their_error() {
+        assert_eq!(val_se(0.628737123456789, 0.018251234), ("0.629".into(), "0.018".into()));
+        assert_eq!(val_se(2.6188412345, 0.0442), ("2.619".into(), "0.044".into()));
+        assert_eq!(val_se(0.011332512, 0.001439), ("0.0113".into(), "0.0014".into()));
+        assert_eq!(val_se(0.5, f64::NAN), ("0.5".into(), "–".into()));
+        assert_eq!(short(0.30000000000000004), "0.3");
+        assert_eq!(short(0.00031622776601683794), "0.0003162");
+        assert_eq!(short(f64::INFINITY), "–");
+        assert_eq!(at(0.0123456, 0.0183), "0.012");
+    }
+}
