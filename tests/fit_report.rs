@@ -10,7 +10,7 @@ fn fixture() -> PathBuf {
 
 /// Regenerates the fixture: `cargo test --test fit_report -- --ignored regenerate`.
 #[test]
-#[ignore]
+#[ignore = "rewrites tests/fixtures/fit/rows.json; run on purpose after a generator change"]
 fn regenerate_fixture() {
     let r = rows(&SynthSpec::paper_default());
     std::fs::write(fixture(), serde_json::to_string_pretty(&r).unwrap() + "\n").unwrap();
