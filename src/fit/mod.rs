@@ -11,6 +11,7 @@
 
 pub mod analysis;
 pub mod cmd;
+pub mod fmt;
 pub mod laws;
 pub mod lsq;
 pub mod synthetic;
@@ -19,16 +20,8 @@ pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPh
 pub use cmd::{main, read_rows_file, FitArgs};
 pub use lsq::{Fit, FitParam};
 
+use fmt::{pm, short};
 use std::fmt::Write as _;
-
-fn fmt_v(v: f64, se: f64) -> String {
-    if !se.is_finite() || se <= 0.0 {
-        return format!("{v:.4}");
-    }
-    // Two significant digits of the error.
-    let d = (-(se.log10().floor()) + 1.0).clamp(0.0, 10.0) as usize;
-    format!("{v:.d$} ± {se:.d$}")
-}
 
 /// The human-readable tables: φ_m per group, each fit beside the paper, comparisons,
 /// skipped fits and warnings.
@@ -63,20 +56,20 @@ pub fn render_table(an: &Analysis) -> String {
         );
         for g in &an.groups {
             let pl =
-                g.power_law.as_ref().map(|f| fmt_v(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
+                g.power_law.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let al = g.power_law.as_ref().and_then(|f| f.get("alpha")).map(|a| format!("{a:.3}"));
-            let by = g.boyer.as_ref().map(|f| fmt_v(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
-            let lo = g.lowest_iv_mean.as_ref().map(|m| fmt_v(m.value, m.se));
+            let by = g.boyer.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
+            let lo = g.lowest_iv_mean.as_ref().map(|m| pm(m.value, m.se));
             let _ = writeln!(
                 s,
                 "  {:>6} {:>4} {:>18} {:>7} {:>18} {:>18} {:>18} {:>8.4} {:>8.4}{}",
-                g.mu_m,
+                short(g.mu_m),
                 g.n_points,
                 pl.unwrap_or("skipped".into()),
                 al.unwrap_or("-".into()),
                 by.unwrap_or("skipped".into()),
                 lo.unwrap_or("-".into()),
-                fmt_v(g.phi_m, g.se),
+                pm(g.phi_m, g.se),
                 g.spread,
                 laws::eq13_phi_m(g.mu_m, an.paper.phi0, an.paper.delta, an.paper.mu_star),
                 if g.method == "power law" { String::new() } else { format!("  [{}]", g.method) }
@@ -87,13 +80,13 @@ pub fn render_table(an: &Analysis) -> String {
     for f in &an.fits {
         let _ = writeln!(s, "{} — {}", f.name, f.equation);
         for p in &f.params {
-            let paper = p.paper.map(|v| format!("{v}")).unwrap_or("-".into());
+            let paper = p.paper.map(short).unwrap_or("-".into());
             let dev = if p.se > 0.0 {
                 p.paper.map(|v| format!("{:+.1} SE", (p.value - v) / p.se)).unwrap_or_default()
             } else {
                 String::new()
             };
-            let _ = writeln!(s, "  {:>8} = {:>22}   paper {:>7}   {}", p.name, fmt_v(p.value, p.se), paper, dev);
+            let _ = writeln!(s, "  {:>8} = {:>22}   paper {:>7}   {}", p.name, pm(p.value, p.se), paper, dev);
         }
         let _ = writeln!(
             s,

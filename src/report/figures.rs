@@ -97,7 +97,7 @@ impl<'a> Ctx<'a> {
     fn data(&self, i: usize, marker: Marker, f: impl Fn(&DataPoint) -> Option<(f64, Estimate)>) -> Series {
         let (mu_m, pts) = &self.groups[i];
         let mut s = Series {
-            label: Some(format!("μm = {}", super::html::short(*mu_m))),
+            label: Some(format!("μm = {}", crate::fit::fmt::short(*mu_m))),
             colour: self.colour(i),
             style: Style::Points(marker),
             pts: vec![],
