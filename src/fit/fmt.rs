@@ -32,6 +32,19 @@ pub fn at(v: f64, se: f64) -> String {
     }
 }
 
+/// The quality line of a fit: `n = …, dof = …, χ² = …, <red> = …, SE <how>`, with the
+/// reduced χ² spelt `red` and the SE scaling `scaled` or `unscaled` (plain text or HTML).
+pub fn fit_quality(f: &super::Fit, red: &str, scaled: &str, unscaled: &str) -> String {
+    format!(
+        "n = {}, dof = {}, χ² = {:.3}, {red} = {}, SE {}",
+        f.n_points,
+        f.dof,
+        f.chi2,
+        f.reduced_chi2.map(|x| format!("{x:.3}")).unwrap_or("–".into()),
+        if f.se_scaled_by_chi2 { scaled } else { unscaled }
+    )
+}
+
 /// `value ± error` rounded as [`val_se`]; the value alone when the error is unknown or zero.
 pub fn pm(v: f64, se: f64) -> String {
     match (v.is_finite(), decimals(se)) {

@@ -88,15 +88,8 @@ pub fn render_table(an: &Analysis) -> String {
             };
             let _ = writeln!(s, "  {:>8} = {:>22}   paper {:>7}   {}", p.name, pm(p.value, p.se), paper, dev);
         }
-        let _ = writeln!(
-            s,
-            "  n = {}, dof = {}, χ² = {:.3}, χ²_red = {}, SE {}",
-            f.n_points,
-            f.dof,
-            f.chi2,
-            f.reduced_chi2.map(|x| format!("{x:.3}")).unwrap_or("-".into()),
-            if f.se_scaled_by_chi2 { "scaled by sqrt(χ²_red)" } else { "from the input errors (not scaled)" }
-        );
+        let q = fmt::fit_quality(f, "χ²_red", "scaled by sqrt(χ²_red)", "from the input errors (not scaled)");
+        let _ = writeln!(s, "  {q}");
         if let Some(fl) = &f.flag {
             let _ = writeln!(s, "  note: {fl}");
         }

@@ -350,12 +350,18 @@ mod tests {
         assert!(e.to_string().contains("no column `campaign`"), "{e}");
     }
 
-    #[test]
-    fn csv_names_imposed_columns_imposed_and_measured_ones_plain() {
+    /// The first `n` synthetic rows and their CSV export.
+    fn exported(n: usize) -> (Vec<ResultRow>, String) {
         let mut rows = crate::fit::synthetic::rows(&crate::fit::synthetic::SynthSpec::paper_default());
-        rows.truncate(2);
+        rows.truncate(n);
         let with_coords: Vec<(ResultRow, String)> = rows.iter().map(|r| (r.clone(), "{}".into())).collect();
         let text = csv(&with_coords);
+        (rows, text)
+    }
+
+    #[test]
+    fn csv_names_imposed_columns_imposed_and_measured_ones_plain() {
+        let (rows, text) = exported(2);
         let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
         for h in ["iv_imposed [1]", "phi_imposed [1]", "iv [1]", "iv_sem [1]", "phi [1]", "phi_sem [1]"] {
             assert!(header.contains(&h), "no column {h} in {header:?}");
@@ -370,10 +376,7 @@ mod tests {
 
     #[test]
     fn csv_of_the_old_convention_reads_the_measured_iv() {
-        let mut rows = crate::fit::synthetic::rows(&crate::fit::synthetic::SynthSpec::paper_default());
-        rows.truncate(3);
-        let with_coords: Vec<(ResultRow, String)> = rows.iter().map(|r| (r.clone(), "{}".into())).collect();
-        let text = csv(&with_coords);
+        let (rows, text) = exported(3);
         let (head_line, body) = text.split_once('\n').unwrap();
         let old = head_line
             .replace("iv_imposed [1]", "iv [1]")

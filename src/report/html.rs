@@ -4,7 +4,7 @@
 
 use super::plot::Figure;
 use crate::fit::laws;
-use crate::fit::fmt::{at, pm, short, val_se};
+use crate::fit::fmt::{at, fit_quality, pm, short, val_se};
 use crate::fit::Analysis;
 use std::fmt::Write as _;
 
@@ -94,12 +94,8 @@ corrections and the methods are those of the project's model document, <code>doc
         }
         let _ = writeln!(
             h,
-            "</table><p>n = {}, dof = {}, χ² = {:.3}, χ²<sub>red</sub> = {}, SE {}{}</p>",
-            f.n_points,
-            f.dof,
-            f.chi2,
-            f.reduced_chi2.map(|x| format!("{x:.3}")).unwrap_or("–".into()),
-            if f.se_scaled_by_chi2 { "scaled by √χ²<sub>red</sub>" } else { "not scaled" },
+            "</table><p>{}{}</p>",
+            fit_quality(f, "χ²<sub>red</sub>", "scaled by √χ²<sub>red</sub>", "not scaled"),
             f.flag.as_ref().map(|x| format!(" <span class=flag>({})</span>", esc(x))).unwrap_or_default()
         );
     }
