@@ -15,6 +15,7 @@ pub mod hugealloc;
 pub mod pool;
 pub mod report;
 pub mod runjob;
+pub mod vtk;
 pub mod store;
 
 /// Git revision this binary was built from (set by `build.rs`), for provenance.
