@@ -68,6 +68,8 @@ fn status_of_a_store_with_100k_points_is_fast() {
                     dt: 1e-3,
                     samples: 100,
                     observables: observables.clone(),
+                    series: None,
+                    profiles: None,
                 };
                 let nr = NewResult {
                     point_id: q.id,

@@ -17,6 +17,7 @@ pub mod neighbours;
 pub mod outcome;
 pub mod params;
 pub mod prepare;
+pub mod profiles;
 pub mod rng;
 pub mod scatter;
 pub mod sim;

@@ -115,4 +115,11 @@ pub struct RunResult {
     pub samples: u64,
     /// Steady-state averages with standard errors, keyed by [`names`].
     pub observables: BTreeMap<String, Estimate>,
+    /// The sampled series since the start of shear, compacted (absent in results written
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<crate::profiles::Series>,
+    /// φ(y), v_x(y) and dv_x/dy across the gap over the averaging window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<crate::profiles::Profiles>,
 }

@@ -17,6 +17,7 @@ use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
 use crate::outcome::{names, Estimate, Outcome, RunResult};
 use crate::prepare;
+use crate::profiles::{ProfileAcc, Series};
 use crate::state::{Cell, PairStore, Particles};
 use crate::stats;
 use crate::step::{self, Timers, STAGES};
@@ -96,6 +97,8 @@ pub struct Simulation {
     average_from: Option<usize>,
     transient_strain: Option<f64>,
     rel_err: (Option<f64>, Option<f64>),
+    /// Profiles across the gap over the averaging window.
+    profiles: ProfileAcc,
     result: Option<RunResult>,
     #[serde(skip)]
     scratch: Scratch,
@@ -145,6 +148,7 @@ impl Simulation {
             average_from: None,
             transient_strain: None,
             rel_err: (None, None),
+            profiles: ProfileAcc::default(),
             result: None,
             scratch: Scratch::default(),
         };
@@ -272,6 +276,19 @@ impl Simulation {
                 s.tau_wall = plates.tau_wall;
             }
             self.samples.push(s);
+            if self.phase == Phase::Averaging {
+                let n = self.n_mobile;
+                let p = &self.parts;
+                self.profiles.add(
+                    p.pos[..n].iter().map(|x| x.y),
+                    p.vel[..n].iter().map(|v| v.x),
+                    &p.radius[..n],
+                    self.cell.y_bottom,
+                    self.cell.gap(),
+                    self.cell.area(),
+                    self.cell.le.map(|le| le.velocity),
+                );
+            }
         }
         t = self.scratch.timers.stamp(3, t);
 
@@ -477,6 +494,12 @@ impl Simulation {
         let from = self.average_from.unwrap_or(self.samples.len() / 2);
         let window = &self.samples[from.min(self.samples.len())..];
         let observables = if window.len() >= 8 { observables(window) } else { BTreeMap::new() };
+        let bulk = if self.cell.le.is_some() {
+            Slab { lo: 0.0, hi: self.cell.gap() }
+        } else {
+            let b = Slab::bulk(&self.cell, self.params.bulk_margin);
+            Slab { lo: b.lo - self.cell.y_bottom, hi: b.hi - self.cell.y_bottom }
+        };
         self.result = Some(RunResult {
             model_version: MODEL_VERSION.into(),
             outcome,
@@ -487,6 +510,13 @@ impl Simulation {
             dt: self.dt,
             samples: window.len() as u64,
             observables,
+            series: Some(Series::of(
+                &self.samples,
+                self.sample_every as f64 * self.dt,
+                self.strain,
+                self.average_from.zip(self.transient_strain),
+            )),
+            profiles: self.profiles.profiles(bulk),
         });
         self.phase = Phase::Done;
     }

@@ -39,6 +39,25 @@ pub fn block_sem(x: &[f64]) -> f64 {
     best
 }
 
+/// The blocking curve behind [`block_sem`]: (block length in samples, naive standard error
+/// at that level) for every level with at least eight blocks. A plateau means the blocks are
+/// longer than the correlation time and the error is trustworthy.
+pub fn blocking_curve(x: &[f64]) -> Vec<(u64, f64)> {
+    const MIN_BLOCKS: usize = 8;
+    let mut data: Vec<f64> = x.to_vec();
+    let mut len = 1u64;
+    let mut out = Vec::new();
+    while data.len() >= MIN_BLOCKS {
+        let n = data.len() as f64;
+        let m = mean(&data);
+        let var = data.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+        out.push((len, (var / (n - 1.0)).sqrt()));
+        data = data.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
+        len *= 2;
+    }
+    out
+}
+
 /// Mean and blocked standard error.
 pub fn estimate(x: &[f64]) -> Estimate {
     Estimate { mean: mean(x), sem: block_sem(x) }
@@ -88,6 +107,22 @@ pub fn windows_agree(x: &[f64], w: usize, tol: f64) -> bool {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    #[test]
+    fn blocking_curve_peaks_at_the_blocked_error() {
+        let mut r = Rng::new(5);
+        // AR(1) noise, correlation time ≈ 20 samples: the curve rises, then plateaus.
+        let mut x = vec![0.0; 4096];
+        for k in 1..x.len() {
+            x[k] = 0.95 * x[k - 1] + r.normal();
+        }
+        let c = blocking_curve(&x);
+        assert_eq!(c[0].0, 1);
+        assert_eq!(c.len(), 10, "4096 samples halve to 8 blocks in 9 steps");
+        let top = c.iter().map(|p| p.1).fold(0.0, f64::max);
+        assert_eq!(top, block_sem(&x));
+        assert!(c[6].1 > 3.0 * c[0].1, "correlated: the curve rises {c:?}");
+    }
 
     #[test]
     fn white_noise_error_is_sigma_over_sqrt_n() {

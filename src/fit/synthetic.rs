@@ -124,6 +124,8 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
                 dt: 0.0,
                 samples: 1500,
                 observables: obs,
+                series: None,
+                profiles: None,
             };
             out.push(ResultRow {
                 campaign: s.campaign.clone(),

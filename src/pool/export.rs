@@ -323,6 +323,8 @@ pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
                 dt: num(c[8], "dt")?,
                 samples: int(c[9], "samples")?,
                 observables,
+                series: None,
+                profiles: None,
             },
             git_revision: f[c[11]].clone(),
             wall_seconds: num(c[10], "wall_seconds")?,

@@ -41,6 +41,8 @@ fn result() -> sim_core::RunResult {
         dt: 1e-3,
         samples: 10,
         observables,
+        series: None,
+        profiles: None,
     }
 }
 
