@@ -15,6 +15,7 @@ pub mod hugealloc;
 pub mod pool;
 pub mod report;
 pub mod runjob;
+pub mod show;
 pub mod vtk;
 pub mod store;
 
