@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod laws;
 pub mod lsq;
+pub mod refine;
 pub mod synthetic;
 
 pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPhiM, Skipped};
