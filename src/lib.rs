@@ -17,6 +17,8 @@ pub mod fit;
 pub mod pool;
 pub mod report;
 pub mod runjob;
+pub mod show;
+pub mod vtk;
 pub mod store;
 pub mod text;
 

@@ -18,6 +18,7 @@ pub mod outcome;
 pub mod pairs;
 pub mod params;
 pub mod prepare;
+pub mod profiles;
 pub(crate) mod real;
 pub mod rng;
 pub mod sim;

@@ -14,6 +14,7 @@ pub mod cmd;
 pub mod fmt;
 pub mod laws;
 pub mod lsq;
+pub mod refine;
 pub mod synthetic;
 
 pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPhiM, Skipped};
