@@ -95,6 +95,7 @@ fn figure(name: String, title: String, xlabel: &str, ylabel: &str) -> Figure {
         yrange: None,
         series: Vec::new(),
         legend: SeriesLabelPosition::UpperRight,
+        caption: String::new(),
     }
 }
 
