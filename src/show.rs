@@ -55,7 +55,8 @@ pub fn select<'a>(rows: &'a [ResultRow], query: &str) -> Result<&'a ResultRow, S
             .filter(|r| {
                 let p = serde_json::to_value(&r.params).unwrap_or_default();
                 want.iter().all(|(k, v)| {
-                    let got = if k == "replica" { Some(f64::from(r.replica)) } else { p.get(k).and_then(|x| x.as_f64()) };
+                    let got =
+                        if k == "replica" { Some(f64::from(r.replica)) } else { p.get(k).and_then(|x| x.as_f64()) };
                     got.is_some_and(|g| (g - v).abs() <= 1e-9 * v.abs().max(1e-300))
                 })
             })
@@ -69,7 +70,12 @@ pub fn select<'a>(rows: &'a [ResultRow], query: &str) -> Result<&'a ResultRow, S
         many => Err(ShowError::Ambiguous {
             query: q.into(),
             n: many.len(),
-            examples: many.iter().take(3).map(|r| &r.point_key[..12.min(r.point_key.len())]).collect::<Vec<_>>().join(", "),
+            examples: many
+                .iter()
+                .take(3)
+                .map(|r| &r.point_key[..12.min(r.point_key.len())])
+                .collect::<Vec<_>>()
+                .join(", "),
         }),
     }
 }
@@ -109,7 +115,8 @@ fn vline(label: &str, x: f64, (lo, hi): (f64, f64), style: Style) -> Series {
 }
 
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (lo, hi) =
+        v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     if lo.is_finite() {
         let pad = 0.05 * (hi - lo).max(1e-9);
         (lo - pad, hi + pad)
@@ -250,7 +257,9 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
             ));
             put(f, &mut out)?;
         }
-        None => out.missing.push("profiles (result stored before profiles were recorded, or no averaging window)".into()),
+        None => {
+            out.missing.push("profiles (result stored before profiles were recorded, or no averaging window)".into())
+        }
     }
     Ok(out)
 }
@@ -261,7 +270,12 @@ fn window_marks(f: &mut Figure, from: Option<f64>, end: f64, ys: (f64, f64), mea
         Some(t) => {
             f.series.push(vline("end of transient", t, ys, Style::Dashed));
             if let Some(e) = mean {
-                f.series.push(line(Some("mean ± SE over the window"), GREY, Style::Line, vec![(t, e.mean), (end, e.mean)]));
+                f.series.push(line(
+                    Some("mean ± SE over the window"),
+                    GREY,
+                    Style::Line,
+                    vec![(t, e.mean), (end, e.mean)],
+                ));
                 for y in [e.mean - e.sem, e.mean + e.sem] {
                     f.series.push(line(None, GREY, Style::Dotted, vec![(t, y), (end, y)]));
                 }

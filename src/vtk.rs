@@ -18,58 +18,10 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use sim_core::snapshot::Snapshot;
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version, VertexNumbers, Vtk,
 };
-
-/// The spheres of one snapshot, in the run's units (a = η = γ̇ = 1).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Spheres {
-    /// Centres.
-    pub pos: Vec<[f64; 3]>,
-    /// Radii.
-    pub radius: Vec<f64>,
-    /// Translational velocities.
-    pub vel: Vec<[f64; 3]>,
-    /// Angular velocities.
-    pub spin: Vec<[f64; 3]>,
-    /// 0 for a mobile sphere, 1 for a wall (plate) sphere.
-    pub kind: Vec<u8>,
-    /// Asperity contacts per sphere.
-    pub contacts: Vec<u32>,
-    /// ½ Σ F_C ⊗ l over the sphere's pairs (row-major 3 × 3).
-    pub stress_contact: Vec<[f64; 9]>,
-    /// ½ Σ F_L ⊗ l over the sphere's pairs (row-major 3 × 3).
-    pub stress_lubrication: Vec<[f64; 9]>,
-}
-
-/// The pair network of one snapshot.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Pairs {
-    /// Sphere indices (into [`Spheres`]) of each pair.
-    pub ends: Vec<[u32; 2]>,
-    /// Separation vector from i to the nearest image of j (what the line is drawn along).
-    pub branch: Vec<[f64; 3]>,
-    /// Total normal force, repulsion positive.
-    pub normal_force: Vec<f64>,
-    /// Asperity contact flag.
-    pub contact: Vec<u8>,
-    /// Surface gap.
-    pub gap: Vec<f64>,
-}
-
-/// One snapshot: the spheres, the pairs, and when it was taken.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Snapshot {
-    /// Strain sheared when the snapshot was taken (the `.pvd` time value).
-    pub strain: f64,
-    /// Time steps taken.
-    pub steps: u64,
-    /// The spheres.
-    pub spheres: Spheres,
-    /// The pair network.
-    pub pairs: Pairs,
-}
 
 /// Errors of the VTK output.
 #[derive(Debug, thiserror::Error)]
@@ -85,107 +37,105 @@ pub enum VtkError {
     Shape { field: &'static str, got: usize, want: usize },
 }
 
-impl Snapshot {
-    /// Checks that every per-sphere and per-pair array has one entry per sphere or pair.
-    pub fn check(&self) -> Result<(), VtkError> {
-        let s = &self.spheres;
-        let n = s.pos.len();
-        for (field, got) in [
-            ("radius", s.radius.len()),
-            ("velocity", s.vel.len()),
-            ("angular_velocity", s.spin.len()),
-            ("kind", s.kind.len()),
-            ("contacts", s.contacts.len()),
-            ("stress_contact", s.stress_contact.len()),
-            ("stress_lubrication", s.stress_lubrication.len()),
-        ] {
-            if got != n {
-                return Err(VtkError::Shape { field, got, want: n });
-            }
+/// Checks that every per-sphere and per-pair array has one entry per sphere or pair.
+pub fn check(snap: &Snapshot) -> Result<(), VtkError> {
+    let s = &snap.spheres;
+    let n = s.pos.len();
+    for (field, got) in [
+        ("radius", s.radius.len()),
+        ("velocity", s.vel.len()),
+        ("angular_velocity", s.spin.len()),
+        ("kind", s.kind.len()),
+        ("contacts", s.contacts.len()),
+        ("stress_contact", s.stress_contact.len()),
+        ("stress_lubrication", s.stress_lubrication.len()),
+    ] {
+        if got != n {
+            return Err(VtkError::Shape { field, got, want: n });
         }
-        let p = &self.pairs;
-        let m = p.ends.len();
-        for (field, got) in [
-            ("branch", p.branch.len()),
-            ("normal_force", p.normal_force.len()),
-            ("contact", p.contact.len()),
-            ("gap", p.gap.len()),
-        ] {
-            if got != m {
-                return Err(VtkError::Shape { field, got, want: m });
-            }
-        }
-        if let Some(bad) = p.ends.iter().flatten().find(|&&e| e as usize >= n) {
-            return Err(VtkError::Shape { field: "pair end", got: *bad as usize, want: n });
-        }
-        Ok(())
     }
+    let p = &snap.pairs;
+    let m = p.ends.len();
+    for (field, got) in [
+        ("branch", p.branch.len()),
+        ("normal_force", p.normal_force.len()),
+        ("contact", p.contact.len()),
+        ("gap", p.gap.len()),
+    ] {
+        if got != m {
+            return Err(VtkError::Shape { field, got, want: m });
+        }
+    }
+    if let Some(bad) = p.ends.iter().flatten().find(|&&e| e as usize >= n) {
+        return Err(VtkError::Shape { field: "pair end", got: *bad as usize, want: n });
+    }
+    Ok(())
+}
 
-    /// Writes `<stem>.spheres.vtu` and `<stem>.pairs.vtu` in `dir`; returns both paths.
-    pub fn write(&self, dir: &Path, stem: &str) -> Result<[PathBuf; 2], VtkError> {
-        self.check()?;
-        let spheres = dir.join(format!("{stem}.spheres.vtu"));
-        let pairs = dir.join(format!("{stem}.pairs.vtu"));
-        export(self.spheres_vtk(), &spheres)?;
-        export(self.pairs_vtk(), &pairs)?;
-        Ok([spheres, pairs])
-    }
+/// Writes `<stem>.spheres.vtu` and `<stem>.pairs.vtu` in `dir`; returns both paths.
+pub fn write(snap: &Snapshot, dir: &Path, stem: &str) -> Result<[PathBuf; 2], VtkError> {
+    check(snap)?;
+    let spheres = dir.join(format!("{stem}.spheres.vtu"));
+    let pairs = dir.join(format!("{stem}.pairs.vtu"));
+    export(spheres_vtk(snap), &spheres)?;
+    export(pairs_vtk(snap), &pairs)?;
+    Ok([spheres, pairs])
+}
 
-    fn spheres_vtk(&self) -> Vtk {
-        let s = &self.spheres;
-        let n = s.pos.len();
-        let points: Vec<f64> = s.pos.iter().flatten().copied().collect();
-        let cells = Cells {
-            cell_verts: VertexNumbers::XML { connectivity: (0..n as u64).collect(), offsets: (1..=n as u64).collect() },
-            types: vec![CellType::Vertex; n],
-        };
-        let point = vec![
-            Attribute::scalars("radius", 1).with_data(s.radius.clone()),
-            Attribute::vectors("velocity").with_data(flat(&s.vel)),
-            Attribute::vectors("angular_velocity").with_data(flat(&s.spin)),
-            Attribute::scalars("kind", 1).with_data(s.kind.clone()),
-            Attribute::scalars("contacts", 1).with_data(s.contacts.clone()),
-            Attribute::tensors("stress_contact").with_data(flat(&s.stress_contact)),
-            Attribute::tensors("stress_lubrication").with_data(flat(&s.stress_lubrication)),
-        ];
-        grid(
-            format!("sweep spheres, strain {}, step {}", self.strain, self.steps),
-            points,
-            cells,
-            Attributes { point, cell: Vec::new() },
-        )
-    }
+fn spheres_vtk(snap: &Snapshot) -> Vtk {
+    let s = &snap.spheres;
+    let n = s.pos.len();
+    let points: Vec<f64> = s.pos.iter().flatten().copied().collect();
+    let cells = Cells {
+        cell_verts: VertexNumbers::XML { connectivity: (0..n as u64).collect(), offsets: (1..=n as u64).collect() },
+        types: vec![CellType::Vertex; n],
+    };
+    let point = vec![
+        Attribute::scalars("radius", 1).with_data(s.radius.clone()),
+        Attribute::vectors("velocity").with_data(flat(&s.vel)),
+        Attribute::vectors("angular_velocity").with_data(flat(&s.spin)),
+        Attribute::scalars("kind", 1).with_data(s.kind.clone()),
+        Attribute::scalars("contacts", 1).with_data(s.contacts.clone()),
+        Attribute::tensors("stress_contact").with_data(flat(&s.stress_contact)),
+        Attribute::tensors("stress_lubrication").with_data(flat(&s.stress_lubrication)),
+    ];
+    grid(
+        format!("sweep spheres, strain {}, step {}", snap.strain, snap.steps),
+        points,
+        cells,
+        Attributes { point, cell: Vec::new() },
+    )
+}
 
-    fn pairs_vtk(&self) -> Vtk {
-        let s = &self.spheres;
-        let p = &self.pairs;
-        // Every sphere is a point; each pair adds the image of j seen from i, so a line never
-        // crosses a periodic boundary.
-        let mut points: Vec<f64> = s.pos.iter().flatten().copied().collect();
-        let n = s.pos.len() as u64;
-        let mut connectivity = Vec::with_capacity(2 * p.ends.len());
-        for (k, (&[i, _], d)) in p.ends.iter().zip(&p.branch).enumerate() {
-            let xi = s.pos[i as usize];
-            points.extend([xi[0] + d[0], xi[1] + d[1], xi[2] + d[2]]);
-            connectivity.extend([i as u64, n + k as u64]);
-        }
-        let m = p.ends.len();
-        let cells = Cells {
-            cell_verts: VertexNumbers::XML { connectivity, offsets: (1..=m as u64).map(|k| 2 * k).collect() },
-            types: vec![CellType::Line; m],
-        };
-        let cell = vec![
-            Attribute::scalars("normal_force", 1).with_data(p.normal_force.clone()),
-            Attribute::scalars("contact", 1).with_data(p.contact.clone()),
-            Attribute::scalars("gap", 1).with_data(p.gap.clone()),
-        ];
-        grid(
-            format!("sweep pairs, strain {}, step {}", self.strain, self.steps),
-            points,
-            cells,
-            Attributes { point: Vec::new(), cell },
-        )
+fn pairs_vtk(snap: &Snapshot) -> Vtk {
+    let s = &snap.spheres;
+    let p = &snap.pairs;
+    // Every sphere is a point; each pair adds the image of j seen from i, so a line never
+    // crosses a periodic boundary.
+    let mut points: Vec<f64> = s.pos.iter().flatten().copied().collect();
+    let n = s.pos.len() as u64;
+    let mut connectivity = Vec::with_capacity(2 * p.ends.len());
+    for (k, (&[i, _], d)) in p.ends.iter().zip(&p.branch).enumerate() {
+        let xi = s.pos[i as usize];
+        points.extend([xi[0] + d[0], xi[1] + d[1], xi[2] + d[2]]);
+        connectivity.extend([i as u64, n + k as u64]);
     }
+    let m = p.ends.len();
+    let cells = Cells {
+        cell_verts: VertexNumbers::XML { connectivity, offsets: (1..=m as u64).map(|k| 2 * k).collect() },
+        types: vec![CellType::Line; m],
+    };
+    let cell = vec![
+        Attribute::scalars("normal_force", 1).with_data(p.normal_force.clone()),
+        Attribute::scalars("contact", 1).with_data(p.contact.clone()),
+        Attribute::scalars("gap", 1).with_data(p.gap.clone()),
+    ];
+    grid(
+        format!("sweep pairs, strain {}, step {}", snap.strain, snap.steps),
+        points,
+        cells,
+        Attributes { point: Vec::new(), cell },
+    )
 }
 
 fn flat<const K: usize>(v: &[[f64; K]]) -> Vec<f64> {
@@ -247,6 +197,7 @@ fn xml_escape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sim_core::snapshot::{Pairs, Spheres};
     use vtkio::model::IOBuffer;
 
     fn two_spheres() -> Snapshot {
@@ -299,7 +250,7 @@ mod tests {
     fn snapshot_files_parse_back_with_every_field() {
         let dir = tempfile::tempdir().unwrap();
         let snap = two_spheres();
-        let [sp, pp] = snap.write(dir.path(), "s0001").unwrap();
+        let [sp, pp] = write(&snap, dir.path(), "s0001").unwrap();
 
         let p = piece(&sp);
         assert_eq!(p.points.len(), 9, "three points of three coordinates");
@@ -333,7 +284,7 @@ mod tests {
         let mut snap = two_spheres();
         snap.spheres.radius.pop();
         let dir = tempfile::tempdir().unwrap();
-        let err = snap.write(dir.path(), "bad").unwrap_err().to_string();
+        let err = write(&snap, dir.path(), "bad").unwrap_err().to_string();
         assert!(err.contains("radius") && err.contains("expected 3"), "{err}");
         assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "nothing written");
     }

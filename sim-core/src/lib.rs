@@ -22,6 +22,7 @@ pub mod profiles;
 pub(crate) mod real;
 pub mod rng;
 pub mod sim;
+pub mod snapshot;
 pub mod state;
 pub mod stats;
 pub mod step;

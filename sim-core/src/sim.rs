@@ -559,6 +559,26 @@ impl Simulation {
         self.result.clone().expect("a finished run has a result")
     }
 
+    /// The spheres and the pair network with their forces at this instant (for pictures:
+    /// `sweep snapshot`, `sweep run --vtk`); the simulation is not advanced.
+    pub fn snapshot(&self) -> crate::snapshot::Snapshot {
+        let mut law = LawParams::from_params(&self.params);
+        if self.phase == Phase::Preparing {
+            law.mu_m = 0.0;
+        }
+        let mut pairs = self.pairs.clone();
+        crate::snapshot::take(
+            &self.parts,
+            &self.cell,
+            pairs.records(),
+            &law,
+            self.dt,
+            self.params.lub_cutoff,
+            self.strain,
+            self.steps,
+        )
+    }
+
     /// Full state as bytes (model version, particles, pair histories, servo, statistics).
     pub fn checkpoint(&self) -> Vec<u8> {
         let mut out = MODEL_VERSION.as_bytes().to_vec();

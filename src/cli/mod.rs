@@ -9,6 +9,7 @@
 //! is read here and passed in as values.
 
 pub mod cluster;
+pub mod inspect;
 pub mod launch;
 pub mod run;
 pub mod view;
@@ -51,6 +52,12 @@ pub enum Cmd {
     #[command(mut_arg("db", |a| a.required_unless_present(clap::builder::Resettable::<clap::Id>::Reset).value_name("PATH|URL")
         .help("Store [default: $SWEEP_DB, else <campaign>.db beside CAMPAIGN_FILE]")))]
     Fit(FitCmd),
+    /// Draw the figures behind one stored result: series with the averaging window, blocking curves, profiles.
+    Show(inspect::ShowArgs),
+    /// Write a checkpoint's spheres and pair network as VTK files for ParaView.
+    Snapshot(inspect::SnapshotArgs),
+    /// Propose the next points of a campaign where they shrink the uncertainty of φ_m most, and append them.
+    Refine(inspect::RefineArgs),
     /// Run points of a launched campaign from a shared store (what each Slurm array task runs).
     Agent(cluster::AgentArgs),
     /// Cancel the Slurm job arrays of a campaign (running points checkpoint and return to pending).
@@ -89,6 +96,9 @@ pub fn dispatch(cmd: Cmd) -> Result<u8> {
             }
             crate::fit::main(a.fit)
         }
+        Cmd::Show(a) => inspect::show_main(a),
+        Cmd::Snapshot(a) => inspect::snapshot_main(a),
+        Cmd::Refine(a) => inspect::refine_main(a),
         Cmd::Agent(a) => cluster::agent_main(a),
         Cmd::Cancel(a) => cluster::cancel_main(a),
         Cmd::Worker(a) => worker::worker_main(a),

@@ -114,11 +114,18 @@ pub fn plan(an: &Analysis, ro: &RefineOptions) -> Plan {
         let Some(fit) = gp.power_law.as_ref() else {
             out.skipped.push(NoProposal {
                 mu_m,
-                why: format!("the power-law fit of φ_m failed ({}); add points at I_v ≤ {} first", gp.method, fo.iv_max),
+                why: format!(
+                    "the power-law fit of φ_m failed ({}); add points at I_v ≤ {} first",
+                    gp.method, fo.iv_max
+                ),
             });
             continue;
         };
-        let th = [fit.get("phi_m").unwrap_or(f64::NAN), fit.get("A").unwrap_or(f64::NAN), fit.get("alpha").unwrap_or(f64::NAN)];
+        let th = [
+            fit.get("phi_m").unwrap_or(f64::NAN),
+            fit.get("A").unwrap_or(f64::NAN),
+            fit.get("alpha").unwrap_or(f64::NAN),
+        ];
         let low: Vec<(f64, f64)> = group
             .iter()
             .filter(|p| p.iv <= fo.iv_max)
@@ -225,7 +232,11 @@ mod tests {
         eprintln!("refined {refined:?}: mean SE(φ_m) {:.5}; grid {grid:?}: {:.5}", sr / 12.0, sg / 12.0);
         assert!(sr < sg, "refined design {sr} should beat the grid {sg}");
         let text = block_text(&plan, "refine-1");
-        assert!(text.contains("[[block]]") && text.contains("name = \"refine-1\"") && text.matches("mu_m = 0.4").count() >= 3);
+        assert!(
+            text.contains("[[block]]")
+                && text.contains("name = \"refine-1\"")
+                && text.matches("mu_m = 0.4").count() >= 3
+        );
     }
 
     #[test]
