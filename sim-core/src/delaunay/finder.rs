@@ -128,7 +128,9 @@ impl DelaunayFinder {
 
     /// Triangulates now and records the state for the rebuild policy.
     pub fn rebuild(&mut self, p: &Particles, cell: &Cell) -> Result<(), DelaunayError> {
-        let pad = if self.counters.pad > 0.0 { self.counters.pad } else { self.config.pad };
+        // The band that passed last time is reused; every 10th build starts from the
+        // configured one again, so that the band can shrink as the packing densifies.
+        let pad = if self.counters.pad > 0.0 && self.counters.builds % 10 != 0 { self.counters.pad } else { self.config.pad };
         let (pairs, per) = triangulation_pairs(p, cell, pad)?;
         let stars = p.kind.iter().filter(|&&k| cell.le.is_some() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;
@@ -136,8 +138,7 @@ impl DelaunayFinder {
         self.counters.edges = pairs.len();
         self.counters.edges_per_sphere = 2.0 * pairs.len() as f64 / stars as f64;
         self.counters.largest_gap = pairs.iter().map(|&(i, j)| gap(p, cell, i, j)).fold(0.0, f64::max);
-        // Keep a band that worked, but let it shrink back towards the configured one.
-        self.counters.pad = (per.pad / 1.5).max(self.config.pad);
+        self.counters.pad = per.pad;
         self.edges = pairs;
         self.skin.record(p, cell);
         self.since = 0;
