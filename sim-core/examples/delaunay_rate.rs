@@ -6,6 +6,7 @@
 //! periodic one (per real sphere, ghosts included in the work).
 //! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
 //! gap at φ = 0.30, 0.45, 0.55 (`-- facts [N [band]]`, N = 4000, initial band 5a), with the pairs a 1.0a cutoff misses.
+//! `-- lattice [m]` times the m³ simple cubic lattice (degenerate input).
 //! `-- policy [N [tolerance [max_calls]]]` shears a packing (affine shear plus a random non-affine
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
 //! spent finding pairs per step, cell list against the Delaunay finder, each
@@ -251,9 +252,33 @@ fn policy(n: usize, config: DelaunayConfig) {
     );
 }
 
+/// Rate on a degenerate input: the simple cubic lattice of m³ points, equal
+/// weights (every cube's eight corners cospherical: the exact path and the
+/// symbolic perturbation decide).
+fn lattice(m: usize) {
+    let mut pts = vec![];
+    for i in 0..m {
+        for j in 0..m {
+            for k in 0..m {
+                pts.push([i as f64 * 2.0, j as f64 * 2.0, k as f64 * 2.0]);
+            }
+        }
+    }
+    let w = vec![1.0; pts.len()];
+    let mut r = vec![];
+    for _ in 0..5 {
+        let t = Instant::now();
+        let tri = Regular::new(&pts, &w, None).unwrap();
+        r.push(pts.len() as f64 / t.elapsed().as_secs_f64());
+        std::hint::black_box(&tri);
+    }
+    println!("cubic lattice {} points: {:.0} points/s (median of 5; {:?})", pts.len(), median(r.clone()), r.iter().map(|x| x.round()).collect::<Vec<_>>());
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
+        Some("lattice") => lattice(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(17)),
         Some("facts") => facts(
             args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000),
             args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5.0),

@@ -38,6 +38,9 @@
 //! 10⁵ points/s for the plain triangulation at N = 1000–20 000 (CGAL's regular
 //! triangulation: ≈ 8·10⁴); the periodic one also triangulates the ghosts
 //! (0.6–2.2 per sphere with the 5a band, from N = 20 000 down to 1000).
+//! Exactly degenerate inputs are slow: on a simple cubic lattice most power
+//! tests are exactly zero and go through the expansion arithmetic and the
+//! perturbation, ≈ 6·10³ points/s (`-- lattice 17`).
 
 pub mod finder;
 pub mod periodic;
