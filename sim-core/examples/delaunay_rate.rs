@@ -15,7 +15,7 @@
 //! strain (the calls per strain do not depend on dt); it also samples the
 //! stale edges at each call, before the finder updates its pairs.
 
-use sim_core::delaunay::finder::triangulation_pairs;
+use sim_core::delaunay::finder::{not_minimum_image, triangulation_pairs};
 use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
 use sim_core::neighbours::{CellList, PairFinder, Skin};
 use sim_core::rng::Rng;
@@ -109,7 +109,7 @@ fn gaps(p: &Particles, cell: &Cell, pairs: &[(u32, u32)]) -> Vec<f64> {
 }
 
 fn facts(n: usize, pad: f64) {
-    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band (builds, s)");
+    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band (builds, s)  non-minimum-image edges");
     for phi in [0.30, 0.45, 0.55] {
         let (p, cell) = packing(n, phi, 7);
         let t = Instant::now();
@@ -133,7 +133,7 @@ fn facts(n: usize, pad: f64) {
         let non_edges: Vec<_> = far.iter().filter(|q| edges.binary_search(q).is_err()).cloned().collect();
         let smallest = gaps(&p, &cell, &non_edges).first().cloned().unwrap_or(f64::NAN);
         println!(
-            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a ({}, {:.3} s)",
+            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a ({}, {:.3} s)  {}",
             2.0 * edges.len() as f64 / n as f64,
             g[g.len() - 1],
             g[(0.99 * g.len() as f64) as usize],
@@ -144,7 +144,8 @@ fn facts(n: usize, pad: f64) {
             100.0 * non_edges.len() as f64 / far.len() as f64,
             per.pad,
             per.attempts,
-            secs
+            secs,
+            not_minimum_image(&p, &cell, &per)
         );
     }
 }

@@ -307,6 +307,7 @@ fn finder_pairs_are_the_edges_after_a_rebuild() {
         let mut out = vec![];
         f.find(&p, &cell, 1.0, &mut out);
         assert_eq!(f.counters.builds, 1);
+        assert_eq!(f.counters.not_minimum_image, 0);
         let (edges, _) = triangulation_pairs(&p, &cell, 5.0).unwrap();
         assert_eq!(f.edges(), &edges[..]);
         // The output is the edges ∪ the pairs below the sure gap, and in these
@@ -358,4 +359,8 @@ fn two_and_three_spheres_through_the_finder() {
     f.find(&p, &cell, 1.1, &mut out);
     assert_eq!(out, vec![(0, 1), (0, 2), (1, 2)]);
     assert!((f.counters.edges_per_sphere - 2.0).abs() < 1e-12);
+    // Three spheres in a 12a cell: the periodic triangulation also joins each
+    // sphere to far images of the others (beyond the minimum image the laws
+    // use), and the counter says so; dense packings have none (test above).
+    assert!(f.counters.not_minimum_image > 0);
 }

@@ -76,6 +76,11 @@ pub struct Counters {
     pub largest_gap: f64,
     /// Ghost band of the last triangulation (a).
     pub pad: f64,
+    /// Edges of the last triangulation that join a body to an image of the
+    /// other that is not the minimum image [`Cell::delta`] gives (the laws
+    /// would see the wrong separation; happens only in cells narrower than
+    /// about twice the longest edge).
+    pub not_minimum_image: usize,
 }
 
 /// Edges of a fresh triangulation missing from a pair set.
@@ -120,6 +125,20 @@ pub fn triangulation_pairs(p: &Particles, cell: &Cell, pad: f64) -> Result<(Vec<
     Ok((pairs, per))
 }
 
+/// Number of checked edges whose length differs from the minimum-image
+/// distance of their bodies (see [`Counters::not_minimum_image`]).
+pub fn not_minimum_image(p: &Particles, cell: &Cell, per: &Periodic) -> usize {
+    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.le.is_some() || k == Kind::Mobile).collect();
+    per.checked_edges(&checked)
+        .filter(|&(u, v)| {
+            let (a, b) = (per.tri.point(u), per.tri.point(v));
+            let edge = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+            let (i, j) = (per.body[u as usize] as usize, per.body[v as usize] as usize);
+            i != j && (edge - cell.delta(&p.pos[i], &p.pos[j]).norm()).abs() > 1e-9 * (1.0 + edge)
+        })
+        .count()
+}
+
 impl DelaunayFinder {
     /// A finder with the given tuning.
     pub fn new(config: DelaunayConfig) -> DelaunayFinder {
@@ -130,7 +149,7 @@ impl DelaunayFinder {
     pub fn rebuild(&mut self, p: &Particles, cell: &Cell) -> Result<(), DelaunayError> {
         // The band that passed last time is reused; every 10th build starts from the
         // configured one again, so that the band can shrink as the packing densifies.
-        let pad = if self.counters.pad > 0.0 && self.counters.builds % 10 != 0 { self.counters.pad } else { self.config.pad };
+        let pad = if self.counters.pad > 0.0 && !self.counters.builds.is_multiple_of(10) { self.counters.pad } else { self.config.pad };
         let (pairs, per) = triangulation_pairs(p, cell, pad)?;
         let stars = p.kind.iter().filter(|&&k| cell.le.is_some() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;
@@ -139,6 +158,7 @@ impl DelaunayFinder {
         self.counters.edges_per_sphere = 2.0 * pairs.len() as f64 / stars as f64;
         self.counters.largest_gap = pairs.iter().map(|&(i, j)| gap(p, cell, i, j)).fold(0.0, f64::max);
         self.counters.pad = per.pad;
+        self.counters.not_minimum_image = not_minimum_image(p, cell, &per);
         self.edges = pairs;
         self.skin.record(p, cell);
         self.since = 0;

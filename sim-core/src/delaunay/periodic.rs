@@ -106,14 +106,16 @@ impl Periodic {
         true
     }
 
+    /// Edges (vertex ids) touching the original of a checked body.
+    pub fn checked_edges<'a>(&'a self, checked: &'a [bool]) -> impl Iterator<Item = (u32, u32)> + 'a {
+        self.tri.edges().into_iter().filter(move |&(u, v)| self.is_checked(u, checked) || self.is_checked(v, checked))
+    }
+
     /// Pairs (i, j), i < j, of bodies joined by an edge touching the original
     /// of a checked body (self-image edges dropped), sorted and unique.
     pub fn body_pairs(&self, checked: &[bool]) -> Vec<(u32, u32)> {
         let mut out: Vec<(u32, u32)> = self
-            .tri
-            .edges()
-            .into_iter()
-            .filter(|&(u, v)| self.is_checked(u, checked) || self.is_checked(v, checked))
+            .checked_edges(checked)
             .map(|(u, v)| {
                 let (i, j) = (self.body[u as usize], self.body[v as usize]);
                 (i.min(j), i.max(j))
