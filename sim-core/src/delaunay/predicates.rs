@@ -177,11 +177,29 @@ fn zeroelim(e: Vec<f64>) -> Vec<f64> {
     e.into_iter().filter(|&x| x != 0.0).collect()
 }
 
-/// e + b (grow-expansion with zero elimination).
-fn grow(e: &[f64], b: f64) -> Vec<f64> {
-    let mut h = Vec::with_capacity(e.len() + 1);
-    let mut q = b;
-    for &x in e {
+/// e + f (fast-expansion-sum with zero elimination, Shewchuk's Theorem 13:
+/// merge by magnitude, then one two-sum chain).
+fn sum(e: &[f64], f: &[f64]) -> Vec<f64> {
+    let mut g = Vec::with_capacity(e.len() + f.len());
+    let (mut i, mut j) = (0, 0);
+    while i < e.len() && j < f.len() {
+        if e[i].abs() <= f[j].abs() {
+            g.push(e[i]);
+            i += 1;
+        } else {
+            g.push(f[j]);
+            j += 1;
+        }
+    }
+    g.extend_from_slice(&e[i..]);
+    g.extend_from_slice(&f[j..]);
+    if g.len() < 2 {
+        g.retain(|&x| x != 0.0);
+        return g;
+    }
+    let mut h = Vec::with_capacity(g.len());
+    let mut q = g[0];
+    for &x in &g[1..] {
         let (s, err) = two_sum(q, x);
         if err != 0.0 {
             h.push(err);
@@ -190,15 +208,6 @@ fn grow(e: &[f64], b: f64) -> Vec<f64> {
     }
     if q != 0.0 {
         h.push(q);
-    }
-    h
-}
-
-/// e + f.
-fn sum(e: &[f64], f: &[f64]) -> Vec<f64> {
-    let mut h = e.to_vec();
-    for &x in f {
-        h = grow(&h, x);
     }
     h
 }
