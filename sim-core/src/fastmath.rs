@@ -13,16 +13,6 @@ use crate::real::Real;
 pub(crate) const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
 pub(crate) const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
-/// Added to the bits of x so that the exponent field of the sum is k + 1023
-/// with x = 2ᵏ m, m ∈ [√2/2, √2): 1.0's bits minus √2/2's bits.
-pub(crate) const REDUCE_OFFSET: u64 = 0x3ff0_0000_0000_0000 - 0x3fe6_a09e_667f_3bcd;
-
-/// 2⁵² + 2⁵¹: adding a small integer to the bits of this number and
-/// subtracting it again converts the integer to f64 without an int→float
-/// instruction (which AVX2 lacks for 64-bit lanes).
-pub(crate) const MAGIC_BITS: u64 = 0x4338_0000_0000_0000;
-pub(crate) const MAGIC: f64 = 6_755_399_441_055_744.0;
-
 /// Coefficients, constant term first, of 2P(z) in [`ln`], P(z) ≈ Q(z)/z with
 /// Q(z) = artanh(√z)/√z − 1 = Σ_{j≥1} z^j/(2j+1), for z = s² ∈ [0, (3 − 2√2)²].
 ///
@@ -42,17 +32,6 @@ pub(crate) const LN_POLY2: [f64; 7] = [
     f64::from_bits(0x3fc3_9fe1_424b_8937), // 2 × 0.07665832394153403
     f64::from_bits(0x3fc2_b5ba_aa01_e3aa), // 2 × 0.07308546686716846
 ];
-
-/// `(m, k)` with x = 2ᵏ m, m ∈ [√2/2, √2), k as f64 (integer operations on
-/// the bits only; x positive, finite and normal).
-#[inline(always)]
-pub(crate) fn reduce(x: f64) -> (f64, f64) {
-    let bits = x.to_bits();
-    let k = (bits.wrapping_add(REDUCE_OFFSET) >> 52).wrapping_sub(1023);
-    let m = f64::from_bits(bits.wrapping_sub(k << 52));
-    let kf = f64::from_bits(MAGIC_BITS.wrapping_add(k)) - MAGIC;
-    (m, kf)
-}
 
 /// Natural logarithm of a positive, finite, normal `x`, without the special
 /// values of [`ln`] (the batched kernel's form: its arguments are gaps floored

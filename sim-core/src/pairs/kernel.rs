@@ -13,14 +13,12 @@
 //! the same operations, so every instance gives the same bits
 //! (`tests::every_instruction_set_gives_the_portable_bits`).
 
+pub(crate) use super::store::LANES;
 use super::store::SoaChunk;
 use crate::laws::{self, LawIn, LawParams, PairShape, StepConsts};
 use crate::real::{sub, Isa, Real, R3};
 use crate::state::{Cell, V3};
 
-/// Pairs per batch: 128 lanes of outputs ≈ 30 kB, a multiple of every lane width.
-pub(crate) const LANES: usize = 128;
-const _: () = assert!(LANES % 8 == 0);
 
 type Lanes = [f64; LANES];
 type Lanes3 = [[f64; LANES]; 3];
@@ -122,6 +120,35 @@ pub(crate) fn run(
         // SAFETY: as above.
         Isa::Avx2 => unsafe { run_avx2(chunk, start, len, bodies, laws, out, full) },
         _ => groups::<f64>(chunk, start, len, bodies, laws, out, full),
+    }
+}
+
+/// The pair stage on one chunk of the arrays: batch by batch, then
+/// `emit(rank in the chunk, i, j, batch, lane)` for every pair within the
+/// cutoff, in list order.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_chunk(
+    isa: Isa,
+    chunk: &mut SoaChunk,
+    bodies: &Bodies,
+    laws: &StepLaws,
+    b: &mut Batch,
+    full: bool,
+    mut emit: impl FnMut(usize, u32, u32, &Batch, usize),
+) {
+    let n = chunk.n;
+    let mut start = 0;
+    while start < n {
+        let len = (n - start).min(LANES);
+        run(isa, chunk, start, len, bodies, laws, b, full);
+        for r in start..start + len {
+            let k = chunk.slot_of[r] as usize;
+            let l = k - start;
+            if b.active[l] {
+                emit(r, chunk.i[k], chunk.j[k], b, l);
+            }
+        }
+        start += len;
     }
 }
 

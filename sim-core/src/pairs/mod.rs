@@ -3,7 +3,7 @@
 //!
 //! - [`store`]: the pair store ([`PairStore`]; records for the neighbour
 //!   merge and the checkpoint, the struct of arrays the stage runs on);
-//! - [`kernel`]: one batch of the arrays, `V::W` pairs at a time: gather,
+//! - [`kernel`]: one chunk of the arrays batch by batch, `V::W` pairs at a time: gather,
 //!   laws ([`crate::laws::pair_law`]), history write-back;
 //! - [`threaded`]: the chunks of the arrays in parallel, then each body sums
 //!   its pairs in list order;
@@ -24,8 +24,8 @@ use crate::laws::{LawParams, PairForces, StepConsts};
 use crate::measure::{Slab, VirialAcc};
 use crate::real::Isa;
 use crate::state::{Cell, Particles, V3};
-use kernel::{lane3, Batch, Bodies, StepLaws, LANES};
-use store::{SoaChunk, CONTACT_SPLIT};
+use kernel::{lane3, run_chunk, Batch, Bodies, StepLaws};
+use store::CONTACT_SPLIT;
 
 /// Per-step diagnostics of the pair stage.
 #[derive(Clone, Copy, Debug)]
@@ -121,35 +121,6 @@ fn forces_of(b: &Batch, l: usize) -> PairForces {
     }
 }
 
-/// The pair stage on one chunk of the arrays: batch by batch, then
-/// `emit(rank in the chunk, i, j, batch, lane)` for every pair within the
-/// cutoff, in list order.
-#[allow(clippy::too_many_arguments)]
-fn run_chunk(
-    isa: Isa,
-    chunk: &mut SoaChunk,
-    bodies: &Bodies,
-    laws: &StepLaws,
-    b: &mut Batch,
-    full: bool,
-    mut emit: impl FnMut(usize, u32, u32, &Batch, usize),
-) {
-    let n = chunk.n;
-    let mut start = 0;
-    while start < n {
-        let len = (n - start).min(LANES);
-        kernel::run(isa, chunk, start, len, bodies, laws, b, full);
-        for r in start..start + len {
-            let k = chunk.slot_of[r] as usize;
-            let l = k - start;
-            if b.active[l] {
-                emit(r, chunk.i[k], chunk.j[k], b, l);
-            }
-        }
-        start += len;
-    }
-}
-
 /// Stage 2: all pair forces. `sampling` gets the virial sums of this step;
 /// `want_yy` asks for [`PairStats::virial_yy`].
 ///
@@ -187,7 +158,8 @@ pub fn pair_forces(
     let soa = store.arrays(CONTACT_SPLIT * law.eps);
     match (pool, sampling.as_mut()) {
         (Some(pool), None) => {
-            threaded::pair_forces(pool, isa, &bodies, &laws, soa, &mut stage.threaded, force, torque, &mut stats)
+            let t = threaded::pair_forces(pool, isa, &bodies, &laws, soa, &mut stage.threaded, force, torque);
+            (stats.min_gap, stats.min_pair, stats.virial_yy) = (t.min_gap, t.min_pair, t.virial_yy);
         }
         (_, Some((slab, acc))) => {
             for chunk in soa.chunks.iter_mut() {

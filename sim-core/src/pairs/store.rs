@@ -13,10 +13,14 @@
 //! work), in batches of [`LANES`] pairs, the pairs predicted in asperity
 //! contact first within each batch ([`SoaChunk::from_pairs`]).
 
-use super::kernel::LANES;
 use crate::laws::{PairHistory, PairShape};
 use crate::state::V3;
 use serde::{Deserialize, Serialize};
+
+/// Pairs per batch of the arrays (and lanes of the kernel's outputs, ≈ 30 kB),
+/// a multiple of every lane width.
+pub(crate) const LANES: usize = 128;
+const _: () = assert!(LANES % 8 == 0);
 
 /// A pair whose film gap is below `CONTACT_SPLIT` ε when the arrays are
 /// built is placed among its batch's first lanes. The prediction only

@@ -4,9 +4,8 @@
 //! sums its pairs in list order through the incidence lists, in parallel
 //! over bodies: the serial path's order of additions, hence its bits.
 
-use super::kernel::{lane3, Batch, Bodies, StepLaws};
+use super::kernel::{lane3, run_chunk, Batch, Bodies, StepLaws};
 use super::store::{SoaPairs, CHUNK};
-use super::{run_chunk, PairStats};
 use crate::real::Isa;
 use crate::state::V3;
 use rayon::prelude::*;
@@ -71,6 +70,14 @@ impl Scratch {
     }
 }
 
+/// What the threaded path finds besides the forces: the first pair with the
+/// smallest gap and the virial sum Σ F_y d_y in list order (`super::PairStats`).
+pub(super) struct Totals {
+    pub min_gap: f64,
+    pub min_pair: (u32, u32),
+    pub virial_yy: f64,
+}
+
 /// The threaded pair stage on the arrays `soa`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pair_forces(
@@ -82,8 +89,8 @@ pub(super) fn pair_forces(
     scratch: &mut Scratch,
     force: &mut [V3],
     torque: &mut [V3],
-    stats: &mut PairStats,
-) {
+) -> Totals {
+    let mut stats = Totals { min_gap: f64::INFINITY, min_pair: (0, 0), virial_yy: 0.0 };
     const BODY_CHUNK: usize = 256;
     let n = soa.n;
     if scratch.incid_pairs != Some(n) {
@@ -160,4 +167,5 @@ pub(super) fn pair_forces(
             },
         );
     });
+    stats
 }

@@ -146,7 +146,7 @@ impl Real for F4 {
     }
     #[inline(always)]
     fn reduce(self) -> (Self, Self) {
-        use crate::fastmath::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
+        use super::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
         unsafe {
             let bits = _mm256_castpd_si256(self.0);
             let t = _mm256_add_epi64(bits, _mm256_set1_epi64x(REDUCE_OFFSET as i64));

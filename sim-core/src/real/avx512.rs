@@ -141,7 +141,7 @@ impl Real for F8 {
     }
     #[inline(always)]
     fn reduce(self) -> (Self, Self) {
-        use crate::fastmath::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
+        use super::{MAGIC, MAGIC_BITS, REDUCE_OFFSET};
         unsafe {
             let bits = _mm512_castpd_si512(self.0);
             let t = _mm512_add_epi64(bits, _mm512_set1_epi64(REDUCE_OFFSET as i64));

@@ -194,8 +194,32 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn reduce(self) -> (Self, Self) {
-        crate::fastmath::reduce(self)
+        reduce(self)
     }
+}
+
+// The argument reduction of the logarithm (`crate::fastmath::ln_real`), on
+// the bits of an f64; every instance of `Real::reduce` does these integer steps.
+
+/// Added to the bits of x so that the exponent field of the sum is k + 1023
+/// with x = 2ᵏ m, m ∈ [√2/2, √2): 1.0's bits minus √2/2's bits.
+pub(crate) const REDUCE_OFFSET: u64 = 0x3ff0_0000_0000_0000 - 0x3fe6_a09e_667f_3bcd;
+
+/// 2⁵² + 2⁵¹: adding a small integer to the bits of this number and
+/// subtracting it again converts the integer to f64 without an int→float
+/// instruction (which AVX2 lacks for 64-bit lanes).
+pub(crate) const MAGIC_BITS: u64 = 0x4338_0000_0000_0000;
+pub(crate) const MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// `(m, k)` with x = 2ᵏ m, m ∈ [√2/2, √2), k as f64 (integer operations on
+/// the bits only; x positive, finite and normal).
+#[inline(always)]
+pub(crate) fn reduce(x: f64) -> (f64, f64) {
+    let bits = x.to_bits();
+    let k = (bits.wrapping_add(REDUCE_OFFSET) >> 52).wrapping_sub(1023);
+    let m = f64::from_bits(bits.wrapping_sub(k << 52));
+    let kf = f64::from_bits(MAGIC_BITS.wrapping_add(k)) - MAGIC;
+    (m, kf)
 }
 
 /// A 3-vector of [`Real`] (x, y, z).
