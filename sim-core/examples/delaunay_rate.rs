@@ -6,6 +6,7 @@
 //! periodic one (per real sphere, ghosts included in the work).
 //! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
 //! gap at φ = 0.30, 0.45, 0.55 (`-- facts [N [band]]`, N = 4000, initial band 5a), with the pairs a 1.0a cutoff misses.
+//! `-- lattice [m]` times the m³ simple cubic lattice (degenerate input).
 //! `-- policy [N [tolerance [max_calls]]]` shears a packing (affine shear plus a random non-affine
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
 //! spent finding pairs per step, cell list against the Delaunay finder, each
@@ -14,7 +15,7 @@
 //! strain (the calls per strain do not depend on dt); it also samples the
 //! stale edges at each call, before the finder updates its pairs.
 
-use sim_core::delaunay::finder::triangulation_pairs;
+use sim_core::delaunay::finder::{not_minimum_image, triangulation_pairs};
 use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
 use sim_core::neighbours::{CellList, PairFinder, Skin};
 use sim_core::rng::Rng;
@@ -108,7 +109,7 @@ fn gaps(p: &Particles, cell: &Cell, pairs: &[(u32, u32)]) -> Vec<f64> {
 }
 
 fn facts(n: usize, pad: f64) {
-    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band (builds, s)");
+    println!("phi   edges/sphere  largest gap  99th pct  within 1.0a/sphere  edges 1.0a misses (share of sum a/h)  smallest non-edge gap  non-edges among 2.5a pairs  band (builds, s)  non-minimum-image edges");
     for phi in [0.30, 0.45, 0.55] {
         let (p, cell) = packing(n, phi, 7);
         let t = Instant::now();
@@ -132,7 +133,7 @@ fn facts(n: usize, pad: f64) {
         let non_edges: Vec<_> = far.iter().filter(|q| edges.binary_search(q).is_err()).cloned().collect();
         let smallest = gaps(&p, &cell, &non_edges).first().cloned().unwrap_or(f64::NAN);
         println!(
-            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a ({}, {:.3} s)",
+            "{phi:.2}  {:>12.2}  {:>10.2}a  {:>7.2}a  {:>18.2}  {:>14.1} % ({:.1} %)  {:>20.2}a  {:>24.1} %  {:.1}a ({}, {:.3} s)  {}",
             2.0 * edges.len() as f64 / n as f64,
             g[g.len() - 1],
             g[(0.99 * g.len() as f64) as usize],
@@ -143,7 +144,8 @@ fn facts(n: usize, pad: f64) {
             100.0 * non_edges.len() as f64 / far.len() as f64,
             per.pad,
             per.attempts,
-            secs
+            secs,
+            not_minimum_image(&p, &cell, &per)
         );
     }
 }
@@ -251,9 +253,33 @@ fn policy(n: usize, config: DelaunayConfig) {
     );
 }
 
+/// Rate on a degenerate input: the simple cubic lattice of m³ points, equal
+/// weights (every cube's eight corners cospherical: the exact path and the
+/// symbolic perturbation decide).
+fn lattice(m: usize) {
+    let mut pts = vec![];
+    for i in 0..m {
+        for j in 0..m {
+            for k in 0..m {
+                pts.push([i as f64 * 2.0, j as f64 * 2.0, k as f64 * 2.0]);
+            }
+        }
+    }
+    let w = vec![1.0; pts.len()];
+    let mut r = vec![];
+    for _ in 0..5 {
+        let t = Instant::now();
+        let tri = Regular::new(&pts, &w, None).unwrap();
+        r.push(pts.len() as f64 / t.elapsed().as_secs_f64());
+        std::hint::black_box(&tri);
+    }
+    println!("cubic lattice {} points: {:.0} points/s (median of 5; {:?})", pts.len(), median(r.clone()), r.iter().map(|x| x.round()).collect::<Vec<_>>());
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
+        Some("lattice") => lattice(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(17)),
         Some("facts") => facts(
             args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000),
             args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5.0),
