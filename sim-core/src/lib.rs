@@ -52,7 +52,11 @@ pub use sim::{Simulation, StageTimings};
 /// (1 − θ) u̇₀ term, and the total pair force as (F_C,s + F_L,s) − F n;
 /// rounding only (the golden numbers of version 5 still pass at 10⁻⁹), the
 /// scalar and the batched laws still give the same bits.
-pub const MODEL_VERSION: &str = "6";
+///
+/// 7: the checkpoint carries the profiles accumulated over the averaging window
+/// (`profiles::ProfileAcc`), and results carry the compacted series and the
+/// profiles; the trajectory's bits are those of version 6.
+pub const MODEL_VERSION: &str = "7";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

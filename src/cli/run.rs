@@ -31,9 +31,59 @@ pub struct RunArgs {
     /// Threads of the pair stage (overrides the job's `threads`; results do not depend on it).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Write snapshots for ParaView into this directory while shearing: `snap_NNNN.spheres.vtu`,
+    /// `snap_NNNN.pairs.vtu` and the time index `run.pvd` (time = strain).
+    #[arg(long, value_name = "DIR")]
+    pub vtk: Option<PathBuf>,
+    /// Strain between snapshots (with --vtk).
+    #[arg(long, value_name = "STRAIN", default_value_t = 1.0, value_parser = parse_strain)]
+    pub vtk_every: f64,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+fn parse_strain(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 && x <= 1e6 => Ok(x),
+        _ => Err(format!("`{s}` is not a strain in (0, 1e6]")),
+    }
+}
+
+/// Snapshots of a run every `every` strain into `dir`, indexed by `run.pvd`.
+struct Snapshots {
+    dir: PathBuf,
+    every: f64,
+    next: f64,
+    count: usize,
+    index: crate::vtk::Collection,
+}
+
+impl Snapshots {
+    fn new(dir: &std::path::Path, every: f64) -> Result<Snapshots> {
+        if dir.exists() && !dir.is_dir() {
+            bail!("--vtk {}: not a directory", dir.display());
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("--vtk {}: cannot create the directory", dir.display()))?;
+        Ok(Snapshots { dir: dir.to_path_buf(), every, next: 0.0, count: 0, index: Default::default() })
+    }
+
+    /// Writes a snapshot when shear has reached the next snapshot strain (or `force`).
+    fn maybe(&mut self, sim: &Simulation, force: bool) -> Result<()> {
+        let p = sim.progress();
+        if p.phase == Phase::Preparing || (!force && p.strain < self.next) {
+            return Ok(());
+        }
+        let stem = format!("snap_{:04}", self.count);
+        let files = crate::vtk::write(&sim.snapshot(), &self.dir, &stem)?;
+        for f in files {
+            self.index.push(p.strain, f.file_name().map(PathBuf::from).unwrap_or(f));
+        }
+        self.index.write(&self.dir.join("run.pvd"))?;
+        self.count += 1;
+        self.next = (p.strain / self.every).floor() * self.every + self.every;
+        Ok(())
+    }
 }
 
 /// Entry point of `sweep run`. Exit code 0 when steady, 3 otherwise.
@@ -51,6 +101,7 @@ pub fn main(a: RunArgs) -> Result<u8> {
         }
     }
     let checkpoint_every = Duration::from_secs_f64(a.checkpoint_seconds);
+    let mut snaps = a.vtk.as_deref().map(|d| Snapshots::new(d, a.vtk_every)).transpose()?;
     let mut sim = match &a.checkpoint {
         Some(c) if c.exists() => {
             let file = std::fs::read(c).with_context(|| format!("cannot read checkpoint {}", c.display()))?;
@@ -88,6 +139,9 @@ pub fn main(a: RunArgs) -> Result<u8> {
             _ => String::new(),
         };
         bar.set_message(format!("{:?} strain {:.2}/{:.0}{err}", p.phase, p.strain, p.max_strain));
+        if let Some(s) = snaps.as_mut() {
+            s.maybe(&sim, p.phase == Phase::Done)?;
+        }
         if p.phase == Phase::Done {
             break;
         }
