@@ -259,15 +259,19 @@ fn neg(e: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn exact_sign_matches_insphere_for_zero_weights() {
-        let mut s = 12345u64;
-        let mut r = || {
+    /// Uniform deviates in [0, 1) (xorshift64).
+    fn uniform(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn exact_sign_matches_insphere_for_zero_weights() {
+        let mut r = uniform(12345);
         for _ in 0..2000 {
             let mut p: Vec<P3> = (0..5).map(|_| [r(), r(), r()]).collect();
             if orient(&p[0], &p[1], &p[2], &p[3]) < 0.0 {
@@ -300,13 +304,7 @@ mod tests {
         // Near-cospherical points (on a sphere in floating point, large offset)
         // and weights that nearly cancel the lift: the filter must either
         // abstain or agree with the exact sign.
-        let mut s = 99u64;
-        let mut r = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = uniform(99);
         let (mut abstained, mut zero) = (0, 0);
         for k in 0..20000 {
             let c = [1e3 * r(), -7e2 * r(), 3.0];
