@@ -164,11 +164,18 @@ fn fit_says_which_campaigns_it_mixes() {
     let r = rows(&SynthSpec::paper_default());
     add_campaign(&db, "first", &r[..12], 12);
     add_campaign(&db, "second", &r[12..], 12);
+    // Tables: the header says it, once.
     let out = fit(&["--db", db.to_str().unwrap()], None, dir.path());
     assert!(out.status.success(), "{}", text(&out.stderr));
+    let both = text(&out.stdout) + &text(&out.stderr);
+    assert_eq!(both.matches("together").count(), 1, "{both}");
+    assert!(text(&out.stdout).contains("campaigns fitted together: first (12 rows), second (12 rows)"));
+    // JSON: stdout is the document, stderr says it.
+    let out = fit(&["--db", db.to_str().unwrap(), "--json"], None, dir.path());
     let err = text(&out.stderr);
     assert!(err.contains("fitting 2 campaigns together: first (12 rows), second (12 rows)"), "{err}");
-    assert!(text(&out.stdout).contains("campaigns fitted together: first (12 rows), second (12 rows)"));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["provenance"]["campaigns"], serde_json::json!([["first", 12], ["second", 12]]));
     let out = fit(&["--db", db.to_str().unwrap(), "--campaign", "first", "--json"], None, dir.path());
     assert!(!text(&out.stderr).contains("together"), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -435,14 +435,6 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     versions.sort();
     versions.dedup();
     let counts = campaign_counts(rows);
-    if counts.len() > 1 {
-        let list: Vec<String> = counts.iter().map(|(c, n)| format!("{c} ({n} rows)")).collect();
-        warnings.push(format!(
-            "rows of {} campaigns are fitted together: {} (give --campaign NAME to fit one)",
-            counts.len(),
-            list.join(", ")
-        ));
-    }
     if versions.len() > 1 {
         warnings.push(format!("rows come from several model versions {versions:?}: they are fitted together"));
     }

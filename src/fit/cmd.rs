@@ -95,7 +95,8 @@ pub fn main(a: FitArgs) -> Result<u8> {
             (_, None) => anyhow::bail!("no fit could be made from {source}: {why}"),
         }
     }
-    if an.provenance.campaigns.len() > 1 {
+    // In table mode the header says it; with --json, stderr does.
+    if a.json && an.provenance.campaigns.len() > 1 {
         let list: Vec<String> = an.provenance.campaigns.iter().map(|(c, n)| format!("{c} ({n} rows)")).collect();
         eprintln!(
             "note: fitting {} campaigns together: {} (give --campaign NAME to fit one)",
