@@ -119,7 +119,10 @@ fn snapshot_of_a_checkpoint_and_show_and_refine_of_a_store() {
     let figs = dir.path().join("figs");
     let out = sweep().args(["show", "iv=0.1"]).arg(&c).arg("--out").arg(&figs).output().unwrap();
     let listed = ok(&out);
-    assert!(listed.contains("-series.png") && listed.contains("-profiles.png"), "{listed}");
+    let warned = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(listed.contains("-series.png") && listed.contains("-phi.png"), "{listed}");
+    // A point this short may end before its averaging window: then it says so.
+    assert!(listed.contains("-profiles.png") || warned.contains("no profiles"), "{listed}\n{warned}");
     for line in listed.lines() {
         assert!(std::fs::metadata(line).unwrap().len() > 5000, "{line} is drawn");
     }
