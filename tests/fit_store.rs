@@ -1,5 +1,5 @@
 //! `sweep fit` on real stores built through the library: it only reads unless `--save`,
-//! finds the store by the rule of every subcommand (`--db`, else `$SWEEP_DB`), says which
+//! finds the store by the rule of every subcommand (`--db`, else `$SWEEP_DB`, else the campaign file's), says which
 //! campaigns it mixes, and on a store whose points have not run says so once and writes nothing.
 
 use std::path::{Path, PathBuf};
@@ -121,10 +121,10 @@ fn fit_finds_the_store_through_sweep_db() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["provenance"]["n_rows"], 24);
-    // Without --db or SWEEP_DB: ./sweep.db of the current directory, named in the error.
+    // Without --db, SWEEP_DB or a campaign file: the rule of every subcommand says what to give.
     let out = fit(&["--json"], None, elsewhere.path());
     assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("sweep.db"), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("no store given"), "{}", text(&out.stderr));
     // --db wins over SWEEP_DB.
     let out = fit(&["--db", "nowhere.db"], Some(&db), dir.path());
     assert_eq!(out.status.code(), Some(1));

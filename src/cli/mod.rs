@@ -9,6 +9,7 @@
 //! is read here and passed in as values.
 
 pub mod cluster;
+pub mod fit;
 pub mod inspect;
 pub mod launch;
 pub mod run;
@@ -73,7 +74,7 @@ pub struct FitCmd {
     /// Campaign file whose store (<campaign>.db beside it) is read, when neither --db nor $SWEEP_DB is given.
     pub campaign_file: Option<PathBuf>,
     #[command(flatten)]
-    pub fit: crate::fit::FitArgs,
+    pub fit: fit::FitArgs,
 }
 
 /// Runs one subcommand; `Ok` carries the exit status.
@@ -85,17 +86,7 @@ pub fn dispatch(cmd: Cmd) -> Result<u8> {
         Cmd::Plan(a) => launch::plan_main(a),
         Cmd::Status(a) => view::status_main(a),
         Cmd::Export(a) => view::export_main(a),
-        Cmd::Fit(mut a) => {
-            if a.fit.db.is_none() && a.fit.rows.is_none() {
-                let db = store_location(None, a.campaign_file.as_deref())?;
-                a.fit.db = Some(match db {
-                    DbLocation::Sqlite(p) => p,
-                    DbLocation::Postgres(url) => PathBuf::from(url),
-                    DbLocation::Invalid(why) => anyhow::bail!(why),
-                });
-            }
-            crate::fit::main(a.fit)
-        }
+        Cmd::Fit(a) => fit::main(a.fit, a.campaign_file.as_deref()),
         Cmd::Show(a) => inspect::show_main(a),
         Cmd::Snapshot(a) => inspect::snapshot_main(a),
         Cmd::Refine(a) => inspect::refine_main(a),

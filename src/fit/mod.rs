@@ -10,15 +10,15 @@
 //!   the only part that calls the store and [`crate::report`].
 
 pub mod analysis;
-pub mod cmd;
 pub mod fmt;
 pub mod laws;
 pub mod lsq;
 pub mod refine;
+pub mod rows;
 pub mod synthetic;
 
 pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPhiM, Skipped};
-pub use cmd::{main, read_rows_file, FitArgs};
+pub use rows::read_rows_file;
 pub use lsq::{Fit, FitParam};
 
 use fmt::{pm, short};

@@ -2,17 +2,16 @@
 //! [`analyse`], prints the tables or JSON, stores the fits on `--save` and writes the
 //! report through [`crate::report`].
 //!
-//! This is the only file under `src/fit` that uses the store, the report or `anyhow`: the
-//! analysis modules do not import `crate::report` (the report depends on them, not the
-//! reverse). It belongs with the other subcommands' glue in `src/cli/`.
+//! The analysis modules (`crate::fit`) do not import `crate::report`: the report depends on
+//! them, not the reverse, and this glue calls both.
 //!
 //! Exit status: 0 when at least one fit was made; 1, with a message saying why and nothing
 //! written (no table, no report, no stored fit), when no point has run yet or no usable
 //! steady row exists; 1 after the tables and the report when rows exist but no fit could be
 //! made (the reasons are the `skipped` list, printed once).
 
-use super::{analyse, render_table, Analysis, FitOptions};
-use crate::store::{DbLocation, ResultRow};
+use crate::fit::{analyse, read_rows_file, render_table, Analysis, FitOptions};
+use crate::store::ResultRow;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -22,7 +21,7 @@ use std::path::{Path, PathBuf};
 no fit could be made, or bad input. `fit` only reads the store unless --save is given.")]
 pub struct FitArgs {
     /// The results store: this SQLite file or `postgres://` URL, else `$SWEEP_DB`, else
-    /// `./sweep.db` (the rule of `status` and `export`).
+    /// `<campaign>.db` beside CAMPAIGN_FILE (the rule of every subcommand).
     #[arg(long, value_name = "FILE|URL", conflicts_with = "rows")]
     pub db: Option<PathBuf>,
     /// Read the rows from a file instead of a store: the CSV of `sweep export --format csv`
@@ -54,14 +53,10 @@ pub struct FitArgs {
     pub save: bool,
 }
 
-/// The store `fit` reads: the resolution every subcommand uses (`--db`, else `$SWEEP_DB`,
-/// else `./sweep.db`; `fit` has no campaign file).
-pub fn store_location(flag: Option<&Path>) -> DbLocation {
-    crate::pool::paths::db_location(flag, None)
-}
-
-/// Entry point of `sweep fit` (exit status: see the module documentation).
-pub fn main(a: FitArgs) -> Result<u8> {
+/// Entry point of `sweep fit` (exit status: see the module documentation); the store is found
+/// by the rule of every subcommand ([`super::store_location`]) from `--db`, `$SWEEP_DB` or
+/// `campaign_file`.
+pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
     if !(a.iv_max.is_finite() && a.iv_max > 0.0) {
         anyhow::bail!("--iv-max must be a finite number > 0 (got {})", a.iv_max);
     }
@@ -75,7 +70,7 @@ pub fn main(a: FitArgs) -> Result<u8> {
     let (rows, source, db) = match &a.rows {
         Some(f) => (read_rows_file(f, a.campaign.as_deref())?, f.display().to_string(), None),
         None => {
-            let db = store_location(a.db.as_deref());
+            let db = super::store_location(a.db.as_deref(), campaign_file)?;
             let (rows, states) = store_io::load(&db, a.campaign.as_deref())
                 .with_context(|| format!("reading the results of {}", db.display()))?;
             report_unrun(&states, rows.len(), &db.display());
@@ -128,34 +123,6 @@ pub fn main(a: FitArgs) -> Result<u8> {
         );
     }
     Ok(0)
-}
-
-/// Reads result rows from a file, keeping those of `campaign` if given: the CSV
-/// of `sweep export --format csv` (name ending in `.csv`), or JSON (an array of
-/// [`ResultRow`] or the `sweep export --format json` document).
-pub fn read_rows_file(path: &Path, campaign: Option<&str>) -> Result<Vec<ResultRow>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
-        let rows = crate::pool::export::read_csv(&text).with_context(|| format!("{}", path.display()))?;
-        return Ok(match campaign {
-            Some(c) => rows.into_iter().filter(|r| r.campaign == c).collect(),
-            None => rows,
-        });
-    }
-    // Either a plain array of rows or the document of `sweep export --format json`
-    // (`{"units": …, "rows": [...]}`, rows with an extra `coords` field).
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let v = match v {
-        serde_json::Value::Object(mut m) if m.contains_key("rows") => m.remove("rows").unwrap_or_default(),
-        other => other,
-    };
-    let rows: Vec<ResultRow> = serde_json::from_value(v).with_context(|| {
-        format!("{}: expected a JSON array of result rows or a `sweep export --format json` document", path.display())
-    })?;
-    Ok(match campaign {
-        Some(c) => rows.into_iter().filter(|r| r.campaign == c).collect(),
-        None => rows,
-    })
 }
 
 /// Point states of one campaign: (campaign, state → count).
@@ -233,6 +200,7 @@ mod store_io {
 mod tests {
     use super::*;
     use crate::fit::synthetic;
+    use crate::store::DbLocation;
 
     #[test]
     fn fit_store_roundtrip_saves_every_fit_with_its_rows() {
@@ -250,11 +218,6 @@ mod tests {
         let j: serde_json::Value = serde_json::from_str(&store_io::fit_json(&an, an.all_fits()[0]).unwrap()).unwrap();
         assert_eq!(j["provenance"]["git_revision"], crate::GIT_REVISION);
         assert!(!j["fit"]["row_keys"].as_array().unwrap().is_empty());
-    }
-
-    #[test]
-    fn fit_store_flag_wins_over_the_default() {
-        assert_eq!(store_location(Some(Path::new("x.db"))), DbLocation::Sqlite("x.db".into()));
     }
 
     #[test]
