@@ -92,6 +92,9 @@ pub mod names {
     pub const Z_CONTACT: &str = "z_contact";
     /// Wall gap H (units of a).
     pub const GAP: &str = "gap";
+    /// Bulk shear rate over the nominal one, from the v_x(y) profile (slope in the bulk slab
+    /// per block of samples; 1 in a Lees–Edwards cell, below 1 where plates slip).
+    pub const SHEAR_RATE_RATIO: &str = "shear_rate_ratio";
 }
 
 /// Everything one finished simulation reports.

@@ -141,6 +141,20 @@ impl ProfileAcc {
         }
     }
 
+    /// The bulk shear rate (least-squares slope of v_x over the bins inside `bulk`) per block,
+    /// with its blocked error: [`Profiles::bulk_shear_rate`] with an uncertainty.
+    pub fn bulk_shear_rate(&self, bulk: Slab) -> Option<crate::Estimate> {
+        if self.vx.is_empty() {
+            return None;
+        }
+        let b = self.bins;
+        let dy = self.gap_sum / self.gap_n as f64 / b as f64;
+        let y: Vec<f64> = (0..b).map(|k| (k as f64 + 0.5) * dy).collect();
+        let per: Vec<f64> = self.vx.iter().map(|v| slope(&y, v, bulk)).collect();
+        let e = stats::estimate(&per);
+        Some(crate::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
+    }
+
     /// Blocks completed so far.
     pub fn blocks(&self) -> usize {
         self.phi.len()

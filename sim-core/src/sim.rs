@@ -505,13 +505,16 @@ impl Simulation {
         // when the transient never ended (flagged by the outcome).
         let from = self.average_from.unwrap_or(self.samples.len() / 2);
         let window = &self.samples[from.min(self.samples.len())..];
-        let observables = if window.len() >= 8 { observables(window) } else { BTreeMap::new() };
+        let mut observables = if window.len() >= 8 { observables(window) } else { BTreeMap::new() };
         let bulk = if self.cell.le.is_some() {
             Slab { lo: 0.0, hi: self.cell.gap() }
         } else {
             let b = Slab::bulk(&self.cell, self.params.bulk_margin);
             Slab { lo: b.lo - self.cell.y_bottom, hi: b.hi - self.cell.y_bottom }
         };
+        if let Some(e) = self.profiles.bulk_shear_rate(bulk) {
+            observables.insert(names::SHEAR_RATE_RATIO.to_string(), e);
+        }
         self.result = Some(RunResult {
             model_version: MODEL_VERSION.into(),
             outcome,

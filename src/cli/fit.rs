@@ -114,7 +114,18 @@ pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
     if let Some(dir) = &a.report {
         let files = crate::report::write_report(dir, &an)
             .with_context(|| format!("writing the report into {}", dir.display()))?;
-        eprintln!("report: {} ({} files)", dir.join("report.html").display(), files.len());
+        // Each point's own figures, linked from the report's table of points.
+        let points = dir.join("points");
+        let mut drawn = 0;
+        for r in rows.iter().filter(|r| r.result.series.is_some() && r.result.outcome == sim_core::Outcome::Steady) {
+            drawn += crate::show::figures(r, &points)?.png.len();
+        }
+        eprintln!(
+            "report: {} ({} files, {drawn} point figures in {})",
+            dir.join("report.html").display(),
+            files.len(),
+            points.display()
+        );
     }
     if n_fits == 0 {
         anyhow::bail!(

@@ -49,6 +49,10 @@ pub struct DataPoint {
     pub mu_ls: Option<Estimate>,
     /// Relative viscosity η_r.
     pub eta_r: Option<Estimate>,
+    /// Bulk shear rate over the nominal one (profile slope; absent in older results).
+    pub shear_rate_ratio: Option<Estimate>,
+    /// Whether the row carries its series (so `sweep show` can draw it).
+    pub has_series: bool,
 }
 
 /// A fit or comparison that could not be made, and why.
@@ -253,7 +257,22 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
             _ => None,
         });
         let eta_r = est(r, names::ETA_R, &mut warn, &key);
-        pts.push(DataPoint { key, mu_m: r.params.mu_m, iv, phi, mu, mu_c, mu_l, mu_ln, mu_ls, eta_r });
+        let shear_rate_ratio = r.result.observables.get(names::SHEAR_RATE_RATIO).copied();
+        let has_series = r.result.series.is_some();
+        pts.push(DataPoint {
+            key,
+            mu_m: r.params.mu_m,
+            iv,
+            phi,
+            mu,
+            mu_c,
+            mu_l,
+            mu_ln,
+            mu_ls,
+            eta_r,
+            shear_rate_ratio,
+            has_series,
+        });
     }
     if n_volume > 0 {
         warn.push(format!(

@@ -131,6 +131,7 @@ corrections and the methods are those of the project's model document, <code>doc
         }
         h.push_str("</ul>");
     }
+    points_table(&mut h, an);
     h.push_str("<h2>Figures</h2><p>Literature curves: Boyer et al. (A1–A2), Gallier et al. (A3–A4, sign of A3 corrected), Lecampion–Garagash (A5–A6, contact term implemented as printed); the forms and the corrections are in <code>docs/model.md</code> §9.4. Error bars: standard errors of the rows. Abscissae I<sub>v</sub> and φ are the measured values of each run.</p>\n");
     for f in figs {
         // The caption is trusted HTML written in `figures` (sub/superscripts), the title plain text.
@@ -144,4 +145,48 @@ corrections and the methods are those of the project's model document, <code>doc
     }
     h.push_str("</body></html>\n");
     h
+}
+
+/// Bulk shear rates below this fraction of the nominal one are flagged (wall slip or localised
+/// shear: the point's I_v and η_r are then not those of a homogeneous flow).
+pub const SLIP_FLAG: f64 = 0.9;
+
+/// The table of points: coordinates, the main observables, the bulk shear rate (flagged below
+/// [`SLIP_FLAG`]) and a link to the point's own figures (`points/<key>-*.png`, written by
+/// `sweep fit --report` for rows that carry their series).
+fn points_table(h: &mut String, an: &Analysis) {
+    if an.data.is_empty() {
+        return;
+    }
+    let slipping = an.data.iter().filter(|p| p.shear_rate_ratio.is_some_and(|e| e.mean < SLIP_FLAG)).count();
+    let _ = write!(
+        h,
+        "<h2>Points</h2><p>Every imposed-pressure steady row used by the fits. γ̇<sub>bulk</sub>/γ̇: slope of the \
+         v<sub>x</sub>(y) profile in the bulk slab over the nominal shear rate; {slipping} point(s) below {SLIP_FLAG} \
+         are flagged ⚠ (the plates slip or the shear localises). A key links to the point's series, profiles and \
+         blocking figures (<code>sweep show KEY</code> draws them too).</p>\
+         <table><tr><th class=l>point</th><th>μ<sub>m</sub></th><th>I<sub>v</sub> (measured)</th><th>φ</th><th>μ</th><th>γ̇<sub>bulk</sub>/γ̇</th></tr>"
+    );
+    for p in &an.data {
+        let key = &p.key[..12.min(p.key.len())];
+        let name = if p.has_series {
+            format!("<a href=\"points/{0}-series.png\"><code>{0}</code></a>", esc(key))
+        } else {
+            format!("<code>{}</code>", esc(key))
+        };
+        let rate = match p.shear_rate_ratio {
+            Some(e) if e.mean < SLIP_FLAG => format!("⚠ {}", pm(e.mean, e.sem)),
+            Some(e) => pm(e.mean, e.sem),
+            None => "–".into(),
+        };
+        let _ = write!(
+            h,
+            "<tr><td class=l>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate}</td></tr>",
+            short(p.mu_m),
+            short(p.iv),
+            pm(p.phi.mean, p.phi.sem),
+            p.mu.map(|e| pm(e.mean, e.sem)).unwrap_or_else(|| "–".into()),
+        );
+    }
+    h.push_str("</table>\n");
 }
