@@ -189,7 +189,7 @@ fn launch_runs_a_tiny_campaign_to_completion_and_relaunch_runs_nothing() {
     assert!(env.checkpoints().is_empty(), "checkpoints of finished points are removed");
 
     let err = ok(&env.launch(&c, None));
-    assert!(err.contains("0 to run now"), "{err}");
+    assert!(err.contains("4 already done, 0 to run now"), "{err}");
     let st = env.status();
     assert_eq!(attempts(&st, "ok"), 4, "relaunch started no worker");
     assert_eq!(results(&env.export()), first);
@@ -307,7 +307,8 @@ fn sigint_stops_cleanly_and_relaunch_completes() {
     let plan = env.plan(&c);
     assert!(plan.iter().any(|p| p["status"] == "resumable"), "{plan:?}");
 
-    ok(&env.launch(&c, None));
+    let err = ok(&env.launch(&c, None));
+    assert!(err.contains("resuming from a checkpoint)") && !err.contains("(0 resuming"), "says what resumes: {err}");
     let status = env.status();
     assert_eq!(state(&status, "done"), 4, "{status}");
     assert_eq!(results(&env.export()).len(), 4);

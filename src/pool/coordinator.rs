@@ -123,8 +123,11 @@ struct Slot {
 struct Ui {
     multi: Option<MultiProgress>,
     overall: Option<ProgressBar>,
+    /// Points to run in this launch, and finished (done or failed) so far.
     total: usize,
     done: usize,
+    /// Points already done before this launch.
+    before: usize,
 }
 
 impl Ui {
@@ -204,8 +207,9 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
     store.set_checkpoint_dir(sync.campaign_id, &cfg.checkpoint_dir.display().to_string()).await?;
     remove_finished_checkpoints(&store, &cfg.checkpoint_dir, &campaign.name).await;
     let runnable = store.count_runnable(sync.campaign_id).await? as usize;
+    let (already_done, resuming) = done_and_resumable(&store, campaign, &cfg.checkpoint_dir).await?;
     eprintln!(
-        "campaign `{}`: {} point(s) in the file ({} new{}), {} to run now with {} worker(s); store {}",
+        "campaign `{}`: {} point(s) in the file ({} new{}), {} already done, {} to run now ({} resuming from a checkpoint) with {} worker(s); store {}",
         campaign.name,
         spec.points.len(),
         sync.added,
@@ -214,7 +218,9 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         } else {
             String::new()
         },
+        already_done,
         runnable,
+        resuming,
         cfg.workers,
         cfg.db.display()
     );
@@ -223,9 +229,23 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         store.close().await;
         return Ok(LaunchReport::default());
     }
-    let report = run_points(&store, sync.campaign_id, spec.max_attempts, runnable, cfg).await;
+    let report = run_points(&store, sync.campaign_id, spec.max_attempts, (already_done, runnable), cfg).await;
     store.close().await;
     report
+}
+
+/// Points of the campaign's file already `done`, and runnable ones whose checkpoint exists.
+async fn done_and_resumable(store: &Store, campaign: &Campaign, checkpoint_dir: &Path) -> Result<(usize, usize)> {
+    let states = store.point_states(&campaign.name).await?;
+    let (mut done, mut resumable) = (0, 0);
+    for p in &campaign.points {
+        match states.get(&p.key).map(|(s, _)| s.as_str()) {
+            Some("done") => done += 1,
+            Some("pending" | "stale") if checkpoint_file(checkpoint_dir, &p.key).exists() => resumable += 1,
+            _ => {}
+        }
+    }
+    Ok((done, resumable))
 }
 
 /// An agent: runs the runnable points of a campaign already in the store
@@ -242,7 +262,7 @@ pub async fn agent(campaign: &str, cfg: &LaunchConfig) -> Result<LaunchReport> {
         cfg.time_budget.map(|b| format!(", time budget {b:.0} s")).unwrap_or_default(),
         cfg.db.display()
     );
-    let report = run_points(&store, campaign_id, max_attempts, runnable, cfg).await;
+    let report = run_points(&store, campaign_id, max_attempts, (0, runnable), cfg).await;
     store.close().await;
     report
 }
@@ -257,7 +277,7 @@ async fn run_points(
     store: &Store,
     campaign_id: i64,
     max_attempts: u32,
-    runnable: usize,
+    (before, runnable): (usize, usize),
     cfg: &LaunchConfig,
 ) -> Result<LaunchReport> {
     let mut report = LaunchReport::default();
@@ -268,16 +288,18 @@ async fn run_points(
     let host = hostname();
     let multi = if cfg.bars { Some(MultiProgress::with_draw_target(ProgressDrawTarget::stderr())) } else { None };
     let overall = multi.as_ref().map(|m| {
-        let b = m.add(ProgressBar::new(runnable as u64));
+        let b = m.add(ProgressBar::new((before + runnable) as u64));
+        b.set_position(before as u64);
         b.set_style(
-            ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points  {elapsed} elapsed, ETA {eta}")
+            ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} points  {elapsed} elapsed, {msg}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar())
                 .progress_chars("=> "),
         );
         b.set_prefix("overall");
+        b.set_message(eta_text(0, runnable, Duration::ZERO));
         b
     });
-    let mut ui = Ui { multi, overall, total: runnable, done: 0 };
+    let mut ui = Ui { multi, overall, total: runnable, done: 0, before };
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut slots: HashMap<usize, Slot> = HashMap::new();
@@ -377,6 +399,10 @@ async fn run_points(
             _ = sigint.recv() => on_signal(libc::SIGINT, &mut stopping, &slots, &ui),
             _ = sigterm.recv() => on_signal(libc::SIGTERM, &mut stopping, &slots, &ui),
             _ = tick.tick() => {
+                if let Some(o) = &ui.overall {
+                    // Redraws the elapsed time too, between point completions.
+                    o.set_message(eta_text(ui.done, ui.total, launch_start.elapsed()));
+                }
                 for s in slots.values() {
                     if let (Some(bar), Some((p, f))) = (&s.bar, &s.progress) {
                         bar.set_position((f * 1000.0) as u64);
@@ -430,17 +456,36 @@ fn short(key: &str) -> String {
     key.chars().take(12).collect()
 }
 
+/// `ETA —` until a point of this launch finished, then the mean time per
+/// finished point of this launch times the points left of this launch.
+fn eta_text(done: usize, total: usize, elapsed: Duration) -> String {
+    if done == 0 {
+        return "ETA —".into();
+    }
+    let left = total.saturating_sub(done);
+    let secs = elapsed.as_secs_f64() / done as f64 * left as f64;
+    let s = secs.round() as u64;
+    if s >= 3600 {
+        format!("ETA {}h{:02}m", s / 3600, s % 3600 / 60)
+    } else if s >= 60 {
+        format!("ETA {}m{:02}s", s / 60, s % 60)
+    } else {
+        format!("ETA {s}s")
+    }
+}
+
 fn summary(ui: &Ui, running: usize, start: Instant) {
     let queued = ui.total.saturating_sub(ui.done + running);
-    let el = start.elapsed().as_secs_f64();
-    let eta = if ui.done > 0 {
-        format!("{:.0} s", el / ui.done as f64 * (ui.total - ui.done.min(ui.total)) as f64)
-    } else {
-        "?".into()
-    };
+    let el = start.elapsed();
+    let before = if ui.before > 0 { format!(" ({} done before this launch)", ui.before) } else { String::new() };
     ui.line(&format!(
-        "[{:.0} s] {}/{} finished, {} running, {} queued, ETA {}",
-        el, ui.done, ui.total, running, queued, eta
+        "[{:.0} s] {}/{} finished{before}, {} running, {} queued, {}",
+        el.as_secs_f64(),
+        ui.before + ui.done,
+        ui.before + ui.total,
+        running,
+        queued,
+        eta_text(ui.done, ui.total, el)
     ));
 }
 
@@ -716,4 +761,18 @@ async fn remove_finished_checkpoints(store: &Store, checkpoint_dir: &Path, campa
 /// Whether stderr is a terminal (progress bars) or not (plain lines).
 pub fn stderr_is_tty() -> bool {
     std::io::stderr().is_terminal()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eta_is_a_dash_until_a_point_finished_then_counts_the_points_left() {
+        assert_eq!(eta_text(0, 4, Duration::from_secs(100)), "ETA —");
+        assert_eq!(eta_text(1, 4, Duration::from_secs(10)), "ETA 30s");
+        assert_eq!(eta_text(2, 10, Duration::from_secs(60)), "ETA 4m00s");
+        assert_eq!(eta_text(1, 3, Duration::from_secs(3600)), "ETA 2h00m");
+        assert_eq!(eta_text(4, 4, Duration::from_secs(10)), "ETA 0s");
+    }
 }
