@@ -16,7 +16,8 @@ use std::path::Path;
 pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
     let raw_err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: table `raw`: {}", path.display(), e);
-    let (mut v, raw) = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let (mut v, raw) = if is_json {
         let mut v: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
         let Some(obj) = v.as_object_mut() else {
@@ -28,6 +29,7 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
         };
         (v, raw)
     } else {
+        crate::campaign::check_job(&text, path)?;
         let mut table: toml::Table =
             text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
         let raw = match table.remove("raw") {
@@ -43,13 +45,27 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
             .ok()
             .and_then(|t| t.get("x").cloned())
             .unwrap_or_else(|| toml::Value::String(val.to_string()));
+        if let toml::Value::Float(x) = parsed {
+            if !x.is_finite() {
+                bail!(
+                    "--set {}: {} is not allowed: give a finite number",
+                    crate::text::shorten(s),
+                    if x.is_nan() { "NaN".into() } else { x.to_string() }
+                );
+            }
+        }
         v[k.trim()] = serde_json::to_value(parsed)?;
     }
     let mut p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
     if let Some(raw) = raw {
         raw.apply(&mut p).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
     }
-    p.validate().map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    if let Err(e) = p.validate() {
+        if !is_json {
+            return Err(crate::campaign::job_error(&text, path, e).into());
+        }
+        return Err(anyhow::anyhow!("{}: {}", path.display(), e));
+    }
     Ok(p)
 }
 

@@ -22,6 +22,16 @@ pub fn shorten(s: &str) -> String {
     out
 }
 
+/// [`escape_controls`] of `s`, cut after `max` characters (with the full length noted).
+pub fn cut(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    let mut out = escape_controls(&s.chars().take(max).collect::<String>());
+    if n > max {
+        out.push_str(&format!("… ({n} characters)"));
+    }
+    out
+}
+
 /// Every control character of `s` escaped, except line feeds and tabs (for
 /// whole multi-line messages); long lines are left as they are.
 pub fn escape_controls(s: &str) -> String {

@@ -43,6 +43,39 @@ fn invalid_parameters_exit_non_zero_naming_file_and_key() {
 }
 
 #[test]
+fn job_file_messages_give_line_key_hint_and_nan_as_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = "x".repeat(100_000);
+    let cases = [
+        ("typo.toml", "iv = 0.1\nmu_mm = 0.4\n".to_string(), vec!["typo.toml:2:1", "`mu_mm`", "did you mean `mu_m`"]),
+        ("nan.toml", "iv = 0.1\nmu_m = nan\n".to_string(), vec!["nan.toml:2:1", "`mu_m` = NaN", "finite"]),
+        ("inf.toml", "iv = inf\n".to_string(), vec!["inf.toml:1:1", "`iv` = inf"]),
+        ("range.toml", "iv = 0.1\nn = 50\nmu_m = -3\n".to_string(), vec!["range.toml:3:1", "`mu_m` = -3", "[0, 10]"]),
+        (
+            "ctl.toml",
+            format!("iv = 0.1\nboundary = \"\\u001b[2J{long}\"\n"),
+            vec!["ctl.toml:2:1", "\\u{1b}", "characters)"],
+        ),
+    ];
+    for (name, text, wants) in cases {
+        let p = job(dir.path(), name, &text);
+        let out = sweep().arg("run").arg(&p).arg("--quiet").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        for w in wants {
+            assert!(err.contains(w), "{name}: want `{w}` in: {err}");
+        }
+        assert!(!err.contains('\u{1b}') && err.len() < 2_000, "{name}: control bytes or a huge value printed: {err}");
+        assert!(!err.contains("null") && !err.contains("none"), "{name}: {err}");
+    }
+    let p = job(dir.path(), "ok.toml", "iv = 0.1\nn = 50\n");
+    let out = sweep().arg("run").arg(&p).args(["--quiet", "--set", "mu_m=nan"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("--set mu_m=nan") && err.contains("NaN"), "{err}");
+}
+
+#[test]
 fn a_tiny_job_writes_its_result() {
     let dir = tempfile::tempdir().unwrap();
     let p = job(

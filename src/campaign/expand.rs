@@ -221,9 +221,10 @@ impl<'a> Reader<'a> {
             file: self.file.clone(),
             line,
             column,
-            key: key.to_owned(),
-            value: value.to_string(),
-            allowed: allowed.into(),
+            key: crate::text::shorten(key),
+            value: crate::text::shorten(&value.to_string()),
+            // Long enough for the list of allowed keys; a message echoing a huge value is cut.
+            allowed: crate::text::cut(&allowed.into(), 1_000),
             context,
         }
     }
@@ -669,10 +670,49 @@ impl<'a> Reader<'a> {
         )
     }
 
+    /// Checks a TOML job file of `sweep run` (a table of parameters and an
+    /// optional `[raw]` table) as a campaign's `[base]` is checked: each key a
+    /// parameter (with "did you mean"), of its type, one value.
+    pub(crate) fn check_job(&self) -> R<()> {
+        let top = raw::parse(self.text).map_err(|e| self.syntax(e))?;
+        for (k, v) in &top {
+            if k.name != "raw" {
+                self.setting(k, v, "job parameters (and a `[raw]` table of SI inputs)")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A `Params::validate` error of a job file, located at the key that set the value.
+    pub(crate) fn job_error(&self, e: ParamError) -> CampaignError {
+        let span = raw::parse(self.text)
+            .ok()
+            .and_then(|top| top.iter().find(|(k, _)| k.name == e.key).map(|(k, _)| k.span.clone()));
+        match span {
+            Some(span) => self.invalid(&span, &e.key, &e.value, e.allowed),
+            None => self.invalid(&(0..0), &e.key, format!("{} (default or --set)", e.value), e.allowed),
+        }
+    }
+
     pub(crate) fn read(&self) -> R<Campaign> {
         let top = raw::parse(self.text).map_err(|e| self.syntax(e))?;
         let start = 0..0;
         let find = |name: &str| top.iter().find(|(k, _)| k.name == name);
+        // A required key that is missing but misspelt is reported as the misspelt key.
+        let misspelt = |wanted: &str| {
+            top.iter()
+                .find(|(k, _)| k.name != wanted && !suggestion(&k.name, [wanted]).is_empty() && find(wanted).is_none())
+        };
+        for wanted in ["version", "name"] {
+            if let Some((k, v)) = misspelt(wanted) {
+                return Err(self.invalid(
+                    &k.span,
+                    &k.name,
+                    v,
+                    format!("unknown key (did you mean `{wanted}`?); `{wanted}` is required"),
+                ));
+            }
+        }
 
         let version = match find("version") {
             None => {

@@ -217,5 +217,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Campaign, CampaignError> {
     Ok(c)
 }
 
+/// Checks the text of a TOML job file of `sweep run` like a campaign's
+/// `[base]`: errors name the file, line, column and key, with "did you mean".
+pub fn check_job(text: &str, path: &Path) -> Result<(), CampaignError> {
+    expand::Reader::new(text, path).check_job()
+}
+
+/// A `Params::validate` error of a TOML job file, at the line of its key.
+pub fn job_error(text: &str, path: &Path, e: sim_core::ParamError) -> CampaignError {
+    expand::Reader::new(text, path).job_error(e)
+}
+
 #[cfg(test)]
 mod tests;

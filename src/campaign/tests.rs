@@ -201,6 +201,28 @@ fn unknown_keys_get_suggestions() {
 }
 
 #[test]
+fn a_misspelt_required_key_is_reported_as_unknown_not_missing() {
+    let e = fail("versoin = 1\nname = \"c\"\n[[block]]\nname = \"a\"\niv = 1\n");
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (1, "versoin"));
+    assert!(allowed.contains("unknown key (did you mean `version`?)"), "{e}");
+    let e = fail("version = 1\nnmae = \"c\"\n[[block]]\nname = \"a\"\niv = 1\n");
+    assert_eq!(invalid(&e).1, "nmae", "{e}");
+}
+
+#[test]
+fn huge_values_are_cut_and_control_bytes_escaped_in_messages() {
+    let name = format!("\\u001b[31m{}", "n".repeat(2_000_000));
+    let e = fail(&format!("version = 1\nname = \"{name}\"\n[[block]]\nname = \"a\"\niv = 1\n"));
+    let text = e.to_string();
+    assert!(
+        text.len() < 1_000 && !text.contains('\u{1b}') && text.contains("\\u{1b}"),
+        "{}",
+        &text[..text.len().min(300)]
+    );
+}
+
+#[test]
 fn seed_cannot_be_set() {
     let e = fail(&format!("{HEAD}[base]\nseed = 3\n[[block]]\nname = \"a\"\niv = 1\n"));
     assert_eq!(invalid(&e).1, "seed");
