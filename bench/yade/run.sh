@@ -18,8 +18,8 @@
 #   WARM_STRAIN [0.5]       strain both codes shear (untimed) before the first
 #                           timed round: 0.5 reaches the sheared microstructure
 #                           a campaign spends its time in (both codes at ~3.1
-#                           contacts per particle; docs/benchmarks.md, session
-#                           12); 0 times the start of shear, where the two
+#                           contacts per particle; docs/benchmarks.md);
+#                           0 times the start of shear, where the two
 #                           preparations leave different microstructures
 #                           (contacts per particle of each round are in the
 #                           JSON; Yade takes ~25 min per 0.5 strain at N = 5000)

@@ -83,7 +83,7 @@ pub struct Params {
     /// particle moved more than skin/2. Default 0.1 (the struct-of-arrays pair
     /// stage runs the kernel on every listed pair, so a thin skin pays; 0.07
     /// and 0.1 measured the same, 0.04–0.05 rebuild too often, 0.3 lists 1.5×
-    /// the pairs within the cutoff; docs/benchmarks.md, session 11).
+    /// the pairs within the cutoff, measured with `sweep bench`).
     pub skin: f64,
 
     /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4 suggests 1e-3–1e-2;
