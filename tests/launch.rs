@@ -475,7 +475,7 @@ fn store_defaults_to_the_campaign_stem_beside_its_file_for_every_subcommand() {
     }
     // `fit` follows the same rule (SWEEP_DB, else the campaign file), --db no longer required.
     let missing = env.dir.path().join("missing.db");
-    let out = env.cmd(&["fit", "--no-save"]).env("SWEEP_DB", &missing).output().unwrap();
+    let out = env.cmd(&["fit"]).env("SWEEP_DB", &missing).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.db"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = env.cmd(&["status"]).current_dir(env.dir.path()).output().unwrap();
