@@ -12,13 +12,8 @@ pub struct ShowArgs {
     /// The point: a prefix of its key (as `sweep export` lists them), or coordinates such as
     /// `iv=0.01,mu_m=0.4` (parameters of the point; `replica=1` picks a replica).
     pub point: String,
-    /// Campaign file whose store (<campaign>.db beside it) is read, when neither --db nor $SWEEP_DB is given.
-    pub campaign_file: Option<PathBuf>,
     #[command(flatten)]
-    pub store: StoreOpt,
-    /// Only this campaign.
-    #[arg(long)]
-    pub campaign: Option<String>,
+    pub view: super::ViewOpt,
     /// Directory for the figures (PNG and SVG).
     #[arg(long, default_value = "show")]
     pub out: PathBuf,
@@ -26,10 +21,10 @@ pub struct ShowArgs {
 
 /// Entry point of `sweep show`.
 pub fn show_main(a: ShowArgs) -> Result<u8> {
-    let db = store_location(a.store.db.as_deref(), a.campaign_file.as_deref())?;
+    let db = a.view.location()?;
     let rows = runtime()?.block_on(async {
         let store = crate::store::Store::open_existing(&db).await?;
-        let rows = store.results(a.campaign.as_deref()).await;
+        let rows = store.results(a.view.campaign.as_deref()).await;
         store.close().await;
         rows
     })?;

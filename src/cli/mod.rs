@@ -96,6 +96,27 @@ pub fn dispatch(cmd: Cmd) -> Result<u8> {
     }
 }
 
+/// The store a read-only view looks at: the optional campaign file (its store is
+/// `<campaign>.db` beside it), `--db`, and `--campaign` to keep one campaign of the store.
+/// Shared by `status`, `export` and `show`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct ViewOpt {
+    /// Campaign file whose store (<campaign>.db beside it) is read, when neither --db nor $SWEEP_DB is given.
+    pub campaign_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub store: StoreOpt,
+    /// Only this campaign.
+    #[arg(long)]
+    pub campaign: Option<String>,
+}
+
+impl ViewOpt {
+    /// The store by the one rule.
+    pub fn location(&self) -> Result<DbLocation> {
+        store_location(self.store.db.as_deref(), self.campaign_file.as_deref())
+    }
+}
+
 /// `--db`, shared by every subcommand that reads or writes a store.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct StoreOpt {

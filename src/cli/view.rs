@@ -1,6 +1,6 @@
 //! `sweep status` and `sweep export`: read-only views of a store.
 
-use super::{runtime, store_location, StoreOpt};
+use super::{runtime, ViewOpt};
 use crate::pool::{export, slurm, status};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -9,13 +9,8 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Store: --db, else $SWEEP_DB, else <campaign>.db beside CAMPAIGN_FILE.")]
 pub struct StatusArgs {
-    /// Campaign file whose store (<campaign>.db beside it) is shown, when neither --db nor $SWEEP_DB is given.
-    pub campaign_file: Option<PathBuf>,
     #[command(flatten)]
-    pub store: StoreOpt,
-    /// Only this campaign.
-    #[arg(long)]
-    pub campaign: Option<String>,
+    pub view: ViewOpt,
     /// JSON output, for scripts.
     #[arg(long)]
     pub json: bool,
@@ -32,13 +27,8 @@ pub enum Format {
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Store: --db, else $SWEEP_DB, else <campaign>.db beside CAMPAIGN_FILE.")]
 pub struct ExportArgs {
-    /// Campaign file whose store (<campaign>.db beside it) is read, when neither --db nor $SWEEP_DB is given.
-    pub campaign_file: Option<PathBuf>,
     #[command(flatten)]
-    pub store: StoreOpt,
-    /// Only this campaign.
-    #[arg(long)]
-    pub campaign: Option<String>,
+    pub view: ViewOpt,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
@@ -49,10 +39,10 @@ pub struct ExportArgs {
 
 /// Entry point of `sweep status`.
 pub fn status_main(a: StatusArgs) -> Result<u8> {
-    let db = store_location(a.store.db.as_deref(), a.campaign_file.as_deref())?;
+    let db = a.view.location()?;
     let all = runtime()?.block_on(async {
         let store = crate::store::Store::open_existing(&db).await?;
-        let mut all = status::collect(&store, a.campaign.as_deref()).await?;
+        let mut all = status::collect(&store, a.view.campaign.as_deref()).await?;
         for c in &mut all {
             let jobs: Vec<String> =
                 store.active_slurm_jobs(Some(&c.summary.name)).await?.into_iter().map(|(_, j)| j).collect();
@@ -72,13 +62,13 @@ pub fn status_main(a: StatusArgs) -> Result<u8> {
 
 /// Entry point of `sweep export`.
 pub fn export_main(a: ExportArgs) -> Result<u8> {
-    let db = store_location(a.store.db.as_deref(), a.campaign_file.as_deref())?;
+    let db = a.view.location()?;
     if let Some(p) = &a.out {
         crate::pool::check_output_file(p)?;
     }
     let rows = runtime()?.block_on(async {
         let store = crate::store::Store::open_existing(&db).await?;
-        store.results_with_coords(a.campaign.as_deref()).await
+        store.results_with_coords(a.view.campaign.as_deref()).await
     })?;
     let text = match a.format {
         Format::Csv => export::csv(&rows),
