@@ -109,6 +109,12 @@ fn line(label: Option<&str>, colour: plotters::style::RGBColor, style: Style, pt
     Series { label: label.map(str::to_string), colour, style, pts, err: Vec::new() }
 }
 
+/// A straight line from a to b as 64 points, so that the part inside the frame is drawn even
+/// when an end lies outside it (the renderer cuts lines at the frame).
+fn segment(a: (f64, f64), b: (f64, f64)) -> Vec<(f64, f64)> {
+    (0..64).map(|k| k as f64 / 63.0).map(|t| (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))).collect()
+}
+
 /// A vertical marker at x over [lo, hi].
 fn vline(label: &str, x: f64, (lo, hi): (f64, f64), style: Style) -> Series {
     line(Some(label), GREY, style, vec![(x, lo), (x, hi)])
@@ -214,7 +220,7 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
             let phi_bar = r.observables.get(names::PHI).map(|e| e.mean).unwrap_or(1.0);
             let mut f = figure(
                 format!("{key}-profiles"),
-                format!("{head}: profiles across the gap ({} blocks)", pr.blocks),
+                format!("{key}: φ(y) and v_x(y), {what}, μ_m = {} ({} blocks)", p.mu_m, pr.blocks),
                 "y − y_bottom (a)",
                 "φ(y)/φ̄   and   v_x(y)/(γ̇ H/2)",
             );
@@ -222,7 +228,10 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
             let scale = 0.5 * h;
             let phi: Vec<(f64, f64)> = pr.y.iter().zip(&pr.phi.mean).map(|(y, m)| (*y, m / phi_bar)).collect();
             let phi_err: Vec<f64> = pr.phi.sem.iter().map(|s| s.unwrap_or(0.0) / phi_bar).collect();
-            let vx: Vec<(f64, f64)> = pr.y.iter().zip(&pr.vx.mean).map(|(y, v)| (*y, v / scale)).collect();
+            // Bins without mobile spheres (inside a plate) have no velocity.
+            let filled = |k: usize| pr.phi.mean[k] > 0.02 * phi_bar;
+            let vx: Vec<(f64, f64)> =
+                (0..pr.y.len()).filter(|&k| filled(k)).map(|k| (pr.y[k], pr.vx.mean[k] / scale)).collect();
             f.series.push(Series {
                 label: Some("φ(y)/φ̄".into()),
                 colour: PALETTE[0],
@@ -231,13 +240,13 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
                 err: phi_err,
             });
             f.series.push(line(Some("v_x(y)"), PALETTE[1], Style::Points(Marker::Square), vx));
-            f.series.push(line(Some("affine, nominal γ̇"), GREY, Style::Dashed, vec![(0.0, -1.0), (h, 1.0)]));
-            f.series.push(line(None, GREY, Style::Dotted, vec![(0.0, 1.0), (h, 1.0)]));
+            f.series.push(line(Some("affine, nominal γ̇"), GREY, Style::Dashed, segment((0.0, -1.0), (h, 1.0))));
+            f.series.push(line(None, GREY, Style::Dotted, segment((0.0, 1.0), (h, 1.0))));
             f.legend = SeriesLabelPosition::LowerRight;
             put(f, &mut out)?;
             let mut f = figure(
                 format!("{key}-shear-rate"),
-                format!("{head}: local shear rate, bulk {:.3} of nominal", pr.bulk_shear_rate),
+                format!("{key}: dv_x/dy, {what}, μ_m = {}; bulk {:.3} of nominal", p.mu_m, pr.bulk_shear_rate),
                 "y − y_bottom (a)",
                 "dv_x/dy / γ̇_nominal",
             );
@@ -245,15 +254,15 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
                 label: Some("dv_x/dy".into()),
                 colour: PALETTE[2],
                 style: Style::Points(Marker::Triangle),
-                pts: pr.y.iter().zip(&pr.shear_rate.mean).map(|(y, v)| (*y, *v)).collect(),
-                err: pr.shear_rate.sem.iter().map(|s| s.unwrap_or(0.0)).collect(),
+                pts: (0..pr.y.len()).filter(|&k| filled(k)).map(|k| (pr.y[k], pr.shear_rate.mean[k])).collect(),
+                err: (0..pr.y.len()).filter(|&k| filled(k)).map(|k| pr.shear_rate.sem[k].unwrap_or(0.0)).collect(),
             });
-            f.series.push(line(Some("nominal"), GREY, Style::Dotted, vec![(0.0, 1.0), (h, 1.0)]));
+            f.series.push(line(Some("nominal"), GREY, Style::Dotted, segment((0.0, 1.0), (h, 1.0))));
             f.series.push(line(
                 Some("bulk (fit in the slab)"),
                 GREY,
                 Style::Dashed,
-                vec![(0.0, pr.bulk_shear_rate), (h, pr.bulk_shear_rate)],
+                segment((0.0, pr.bulk_shear_rate), (h, pr.bulk_shear_rate)),
             ));
             put(f, &mut out)?;
         }
