@@ -3,7 +3,7 @@
 //! Plates move at ∓V/2 in x with V = γ̇ (H − 2a) (H − 2a is the height open to
 //! the mobile spheres, so the nominal shear rate stays γ̇ = 1 as H changes,
 //! §II D). In y they are fixed (imposed volume) or driven by the servo
-//! (imposed pressure, memo §4):
+//! (imposed pressure, docs/model.md §7):
 //!
 //!   dH/dt = −γ̇ H (G e + G_I ∫e dγ),  e = max((P* − P̄)/P*, −4),
 //!

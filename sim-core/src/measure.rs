@@ -1,5 +1,5 @@
 //! The observe stage: stress decomposition, solid fraction and shear rate in a
-//! bulk slab away from the plates (physics memo §4).
+//! bulk slab away from the plates (docs/model.md §7).
 //!
 //! Virial stress over pairs (tension positive):
 //!   σ = (1/V) Σ_pairs w · F_on_i ⊗ (x_j − x_i) − (1/V) Σ_i m v'_i ⊗ v'_i,

@@ -43,8 +43,8 @@ pub struct Params {
     /// Imposed solid fraction (imposed-volume run, fixed wall gap or fixed periodic cell).
     pub phi: Option<f64>,
     /// Boundary in the gradient direction y: `"plates"` (rough walls, the paper's
-    /// set-up, §II D) or `"lees_edwards"` (fully periodic sheared cell, physics memo
-    /// §4 "Fully periodic alternative"; cubic cell whose side follows from `n` and
+    /// set-up, §II D) or `"lees_edwards"` (fully periodic sheared cell, docs/model.md
+    /// §7; cubic cell whose side follows from `n` and
     /// `phi` — at imposed pressure from the preparation's φ estimate, then the servo
     /// changes L_y — so `lx`, `lz` and `bulk_margin` are ignored).
     /// Absent = plates. `"plates"` is read as absent, so that the default has
@@ -63,21 +63,21 @@ pub struct Params {
     /// When given, it overrides `e_over_eta_gd` with `E/(ηγ̇) = e_over_pp / I_v`.
     pub e_over_pp: Option<f64>,
     /// Tangential to normal stiffness ratio k_s/k_n. Not given in the paper; Yade's
-    /// Lubrication examples use its "poisson" ratio 0.3 for this (physics memo §1).
+    /// Lubrication examples use its "poisson" ratio 0.3 for this (docs/model.md §2).
     pub ks_over_kn: f64,
-    /// Asperity spring stiffness relative to k_n (physics memo §2, Yade's `keps`, default 1).
+    /// Asperity spring stiffness relative to k_n (docs/model.md §5, Yade's `keps`, default 1).
     pub keps: f64,
     /// Particle Stokes number St = ρ a² γ̇ / η. Default 1e-2: the paper's range is
     /// 1e-5 – 1e-2 with inertial stress below 1 % (§II E).
     pub stokes: f64,
     /// Lubrication neighbour cutoff on the surface gap, in units of a. The paper's
-    /// Delaunay graph reaches "order 1.5a" in centre distance (§II C); the memo
-    /// recommends a gap cutoff ≈ a (§1). Default 1.0.
+    /// Delaunay graph reaches "order 1.5a" in centre distance (§II C); Yade's pairwise law
+    /// uses a gap cutoff of a (docs/model.md §3). Default 1.0.
     pub lub_cutoff: f64,
-    /// θ of the implicit normal lubrication scheme (memo §2), in [0.5, 1].
+    /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
-    /// Safety factor C on the automatic time step (memo §3). Default 0.3.
+    /// Safety factor C on the automatic time step (docs/model.md §6). Default 0.3.
     pub dt_safety: f64,
     /// Skin of the neighbour list, in units of a: the list is rebuilt when some
     /// particle moved more than skin/2. Default 0.1 (the struct-of-arrays pair
@@ -86,7 +86,7 @@ pub struct Params {
     /// the pairs within the cutoff, measured with `sweep bench`).
     pub skin: f64,
 
-    /// Servo gain G of the wall velocity v_y = −G γ̇ H e (memo §4 suggests 1e-3–1e-2;
+    /// Servo gain G of the wall velocity v_y = −G γ̇ H e (docs/model.md §7 suggests 1e-3–1e-2;
     /// 0.1 measured to settle a 300-sphere cell within ~2 strain units without overshoot
     /// from I_v = 1e-3 to 1). Default 0.1.
     pub servo_gain: f64,
@@ -95,14 +95,14 @@ pub struct Params {
     pub servo_integral: f64,
     /// Strain constant of the exponential moving average of the wall pressure. Default 0.05.
     pub servo_filter_strain: f64,
-    /// Thickness of the excluded layer next to each wall for bulk averages, in a. Default 3 (memo §4).
+    /// Thickness of the excluded layer next to each wall for bulk averages, in a. Default 3 (docs/model.md §7).
     pub bulk_margin: f64,
 
     /// Relative standard error of μ and φ at which a run stops as steady. Default 0.02.
     pub target_rel_err: f64,
     /// Strain of each averaging window used to detect the end of the transient. Default 1.
     pub transient_window: f64,
-    /// Relative drift between successive windows below which the transient is over. Default 0.01 (memo §5).
+    /// Relative drift between successive windows below which the transient is over. Default 0.01 (docs/model.md §8.1).
     pub transient_tol: f64,
     /// Minimum averaging strain after the transient. Default 5.
     pub min_average_strain: f64,

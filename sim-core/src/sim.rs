@@ -3,7 +3,7 @@
 //! Phases (see [`Phase`]): `Preparing` compresses the dilute random packing
 //! to the target solid fraction (§II D), without friction so that targets above
 //! frictional random loose packing can be reached; `Transient` shears until the means of
-//! μ and φ over successive windows agree (memo §5); `Averaging` accumulates
+//! μ and φ over successive windows agree (docs/model.md §8.1); `Averaging` accumulates
 //! until the relative standard errors of μ and φ are below the target, or the
 //! strain budget is spent.
 //!
@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// Coordination number assumed for the elastic time-step bound (memo §3:
+/// Coordination number assumed for the elastic time-step bound (docs/model.md §6:
 /// z ≈ 6 contacts; 8 leaves room for denser transients).
 pub const Z_ELASTIC: f64 = 8.0;
 

@@ -1,5 +1,5 @@
 //! Steady-state statistics: block averaging (Flyvbjerg & Petersen 1989),
-//! ratio estimates, and the end-of-transient test (physics memo §5).
+//! ratio estimates, and the end-of-transient test (docs/model.md §8).
 
 use crate::outcome::Estimate;
 
@@ -87,7 +87,7 @@ pub fn ratio_of_sums(a: &[&[f64]], b: &[f64]) -> Estimate {
 /// blocking the whole series and scaling to one window (σ_w = SE_all·√(n/w)):
 /// a single window is too short to estimate its own correlation time. Small
 /// systems fluctuate by more than 1 % per unit strain, so the pure relative
-/// test of the memo would never end; the statistical clause keeps it honest.
+/// test alone would never end; the statistical clause keeps it honest.
 pub fn windows_agree(x: &[f64], w: usize, tol: f64) -> bool {
     let n = x.len();
     if n < 2 * w || w == 0 {

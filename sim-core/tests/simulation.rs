@@ -48,7 +48,7 @@ fn imposed_pressure_reaches_target_and_is_steady() {
     let phi = o[names::PHI];
     assert!(mu.rel_err() < 0.05 && phi.rel_err() < 0.05);
     // The paper's own laws at the measured I_v (μ_m = 0.4): Eq. 14 (corrected,
-    // memo §6) for μ and Eq. 15 with Eq. 13 for φ. Loose tolerances (25 % and
+    // docs/model.md §9.3) for μ and Eq. 15 with Eq. 13 for φ. Loose tolerances (25 % and
     // 8 %): 400 spheres between walls are far from the paper's 5000.
     let iv_m = o[names::IV].mean;
     let phi_m = 0.6301 - 0.0794 * (1.0 - (-0.4f64 / 0.4032).exp());

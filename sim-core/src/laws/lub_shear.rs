@@ -7,7 +7,7 @@
 //! law), `v_s` the tangential relative velocity of 2's surface with respect to
 //! 1's at the contact point. `F_s^L` is the force on particle 1 (η γ̇ a²);
 //! `c_t` is in units of η a. An explicit dashpot in parallel with the contact
-//! (memo §2, plain parallel sum), so its time-step bound is
+//! (docs/model.md §5, plain parallel sum), so its time-step bound is
 //! [`super::DtLimits::shear_damping`].
 
 use crate::real::Real;

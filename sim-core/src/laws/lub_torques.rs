@@ -11,7 +11,7 @@
 //! dissipate `−T·ω ≤ 0` and carry no net moment.
 //!
 //! Eq. 8 uses 3/2 as in the seed paper and Yade's `Lubrication` law; Yade's
-//! older FlowEngine uses 3/20 (memo §1, flagged for a sensitivity check).
+//! older FlowEngine uses 3/20 (docs/model.md §3, flagged for a sensitivity check).
 
 use crate::real::{dot, mul_add3, nmul_add3, scale, Real, R3};
 

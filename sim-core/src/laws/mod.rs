@@ -2,7 +2,7 @@
 //!
 //! One file per law:
 //! - [`normal`]: asperity contact + normal lubrication, coupled in the implicit
-//!   series model of the physics memo §2 (Eqs. 2, 6), plus an explicit oracle;
+//!   series model of docs/model.md §5 (Eqs. 2, 6), plus an explicit oracle;
 //! - [`tangential_contact`]: incremental spring with Coulomb cap (Eqs. 4–5);
 //! - [`lub_shear`]: shear lubrication dashpot (Eq. 7);
 //! - [`lub_torques`]: rolling and twisting lubrication torques (Eqs. 8–9).
@@ -20,7 +20,7 @@
 //! - Every force in [`PairForces`] is the force **on particle 1**; particle 2
 //!   receives minus their sum. Repulsion pushes 1 along `−n`.
 //! - Forces are the plain parallel sum `F = F_C,n + F_C,s + F_L,n + F_L,s`
-//!   (Eq. 10, memo end of §2), so the virial split by part is exact.
+//!   (Eq. 10, docs/model.md §5), so the virial split by part is exact.
 //! - Tangential forces act at the mid-gap point `x₁ + (r₁ + g/2) n`: a
 //!   tangential force `F` on 1 gives the torque `(r₁ + g/2) n × F` on 1 and
 //!   `(r₂ + g/2) n × F` on 2. The paper's Eq. 11 prints `F × n`; the sign here
@@ -92,7 +92,7 @@ pub struct PairKin {
 /// Normal time integration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum NormalScheme {
-    /// θ-method on the film ODE (memo §2, Yade resolution 0): the production scheme.
+    /// θ-method on the film ODE (docs/model.md §5, Yade resolution 0): the production scheme.
     Implicit,
     /// Forward Euler on the same ODE: test oracle only (tiny time steps, see
     /// [`DtLimits::explicit_normal`]).
@@ -104,11 +104,11 @@ pub enum NormalScheme {
 pub struct LawParams {
     /// Fluid viscosity η (1 in internal units).
     pub eta: f64,
-    /// Elastic modulus E (η γ̇); per pair k_n = E · 2r₁r₂/(r₁+r₂) (memo §1).
+    /// Elastic modulus E (η γ̇); per pair k_n = E · 2r₁r₂/(r₁+r₂) (docs/model.md §2).
     pub e_modulus: f64,
-    /// k_s/k_n (Yade's "poisson", memo §1).
+    /// k_s/k_n (Yade's "poisson", docs/model.md §2).
     pub ks_over_kn: f64,
-    /// k_ε/k_n, the asperity spring (Yade's `keps`, memo §2).
+    /// k_ε/k_n, the asperity spring (Yade's `keps`, docs/model.md §5).
     pub keps: f64,
     /// Absolute roughness height ε = ϵ·a (a): asperity contact when the film gap u < ε.
     pub eps: f64,
@@ -153,7 +153,7 @@ pub struct PairHistory {
     /// Normal at the last step, to rotate `fs_contact` with the pair.
     pub n_prev: V3,
     /// False for a fresh pair: the next call sets u = max(g, 1e-9·a), then
-    /// takes one backward-Euler step (memo §2).
+    /// takes one backward-Euler step (docs/model.md §5).
     pub initialised: bool,
 }
 
@@ -220,7 +220,7 @@ pub struct PairShape {
     pub inv_a: f64,
     /// ln a, so that ln(a/h) = ln a − ln h shares ln h with Eq. 7.
     pub ln_a: f64,
-    /// 2r₁r₂/(r₁+r₂) (a): k_n = E times this (memo §1).
+    /// 2r₁r₂/(r₁+r₂) (a): k_n = E times this (docs/model.md §2).
     pub two_r_red: f64,
 }
 
@@ -471,13 +471,13 @@ pub(crate) fn pair_law<V: Real>(x: &LawIn<V>, p: &LawParams, s: &StepConsts) -> 
 
 /// Floor of the gap seen by the shear-lubrication force and the rolling and
 /// twisting torques, relative to ε. The film of the normal law may collapse
-/// towards zero when a pair carries more than k_ε ε (memo §2); Eqs. 7–9 then
+/// towards zero when a pair carries more than k_ε ε (docs/model.md §5); Eqs. 7–9 then
 /// grow like ln(1/h) and would break the explicit stability bound. With the
 /// paper's rigid contacts h stays near ε, so the floor changes nothing there.
 pub const TANGENTIAL_GAP_FLOOR: f64 = 0.1;
 
 /// Stable time-step bounds for one particle, without the safety factor C
-/// (memo §3). Internal units (1/γ̇).
+/// (docs/model.md §6). Internal units (1/γ̇).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DtLimits {
     /// `√(m / (z (k_n + k_s)))`: translational elastic bound, with k_n = E a the
@@ -487,13 +487,13 @@ pub struct DtLimits {
     pub rotational_elastic: f64,
     /// `1 / (z c_t(ε) (1/m + a²/I))`: explicit shear-lubrication dashpot, whose
     /// surface velocity couples translation and rotation (Eq. 7 at h = ε; the
-    /// alternating-neighbour mode, as the memo's m/Σc for the normal dashpot).
+    /// alternating-neighbour mode, as m/Σc for the normal dashpot).
     pub shear_damping: f64,
     /// `I / (z c_r(ε))`: explicit rolling torque (Eq. 8 at h = ε), infinite when
-    /// the torques are off. Alternating-neighbour mode: half the memo's 2I/Σc_r.
+    /// the torques are off. Alternating-neighbour mode: half of 2I/Σc_r.
     pub rolling_damping: f64,
     /// Explicit oracle only: `min(m ε/(z ν), 2ν/(k_n max(a, (1+keps) ε)))`: the
-    /// memo's mass–dashpot bound (ν/ε the stiffest dashpot) and the forward-Euler
+    /// the mass–dashpot bound (ν/ε the stiffest dashpot) and the forward-Euler
     /// bound of the film relaxation for film gaps up to a (the default cutoff).
     pub explicit_normal: Option<f64>,
 }
@@ -507,7 +507,7 @@ impl DtLimits {
 }
 
 /// Stable time-step bounds for a particle of mass `m`, moment of inertia `i`
-/// and radius `a` with `z` neighbours of the same radius (memo §3).
+/// and radius `a` with `z` neighbours of the same radius (docs/model.md §6).
 pub fn dt_limits(p: &LawParams, m: f64, i: f64, a: f64, z: f64) -> DtLimits {
     let kn = p.e_modulus * a;
     let ks = p.ks_over_kn * kn;

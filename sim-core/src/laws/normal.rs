@@ -1,5 +1,5 @@
 //! Normal contact and normal lubrication, coupled in the series model of the
-//! physics memo §2 (Yade's `Law2_ScGeom_ImplicitLubricationPhys`, "resolution 0").
+//! docs/model.md §5 (Yade's `Law2_ScGeom_ImplicitLubricationPhys`, "resolution 0").
 //!
 //! # Model
 //! Each pair carries a film gap `u > 0` between the deformed surfaces; the
@@ -35,7 +35,7 @@
 use crate::real::Real;
 
 /// Smallest film gap given to a new pair, relative to the pair's mean radius:
-/// a pair created overlapping starts from a nearly closed film (memo §2 wants u > 0).
+/// a pair created overlapping starts from a nearly closed film (docs/model.md §5 wants u > 0).
 pub(crate) const FILM_FLOOR_REL: f64 = 1e-9;
 
 /// Coefficients of the series film law for one pair or one lane each (internal units).
@@ -197,7 +197,7 @@ impl<V: Real> FilmLaw<V> {
 ///
 /// Uses the cancellation-free pair `q = −(b + sign(b)√D)/2`, roots `q` and `c/q`;
 /// for `c < 0, b > 0` the positive root is `−2c/(b + √D)`, which tends to the
-/// memo's `−c/b` when `|c| ≪ b²` without its truncation error. For `c < 0`
+/// the usual `−c/b` when `|c| ≪ b²` without its truncation error. For `c < 0`
 /// the roots have opposite signs (exactly one positive); for `c ≥ 0, b < 0`
 /// both are ≥ 0 and the one nearer `x_near` is taken; otherwise there is none.
 #[inline(always)]

@@ -7,7 +7,7 @@
 //! - `Ω^C` the spin of the pair: the rotation of `n` plus the mean spin of the
 //!   two bodies about `n` (Eq. 4),
 //! - `F_C` the asperity-contact normal force only, never the lubrication force
-//!   (memo §1, as in Yade).
+//!   (docs/model.md §2, as in Yade).
 //!
 //! `F_s` is the force on particle 1 (units η γ̇ a²): 2 moving past 1 drags 1 along.
 

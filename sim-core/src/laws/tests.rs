@@ -1,4 +1,4 @@
-//! Two-sphere tests of the pair laws (physics memo §8): analytic solutions,
+//! Two-sphere tests of the pair laws (analytic two-sphere cases): analytic solutions,
 //! conservation laws, dissipation, and the implicit scheme against the oracle.
 
 use super::*;

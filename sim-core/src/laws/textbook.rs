@@ -1,5 +1,5 @@
 //! Textbook copies of the laws, in plain `f64` with libm and without fused
-//! operations, written from the paper's equations and the physics memo only
+//! operations, written from the paper's equations and docs/model.md only
 //! for these tests: each law of this folder must agree with its textbook
 //! copy to a stated tolerance over a grid of arguments (the law files hold
 //! the only production copy of every formula).
@@ -42,7 +42,7 @@ fn rotate(f: V3, n_prev: V3, n: V3, twist: f64) -> V3 {
     r * (f.norm() / r.norm())
 }
 
-/// The film step of memo §2 with θ = 1: u₁ solves u₁ = u₀ + dt (k_eff/ν) u₁ (U − u₁),
+/// The film step of docs/model.md §5 with θ = 1: u₁ solves u₁ = u₀ + dt (k_eff/ν) u₁ (U − u₁),
 /// the positive root of the quadratic by the school formula.
 fn film_step(k: f64, k_eps: f64, eps: f64, nu: f64, u0: f64, g: f64, dt: f64, contact: bool) -> f64 {
     let (ke, target) = if contact { (k + k_eps, (k * g + k_eps * eps) / (k + k_eps)) } else { (k, g) };
