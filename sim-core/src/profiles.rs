@@ -68,8 +68,9 @@ pub struct Profiles {
     pub vx: Profile,
     /// dv_x/dy per bin (γ̇).
     pub shear_rate: Profile,
-    /// Least-squares slope of v_x(y) over the bins inside the bulk slab, relative to the
-    /// nominal shear rate (1): what the export's `shear_rate_ratio` column holds.
+    /// Least-squares slope of the mean v_x(y) over the bins inside the bulk slab, relative to
+    /// the nominal shear rate (1). The observable `shear_rate_ratio` (an export column) is the
+    /// mean of the same slope taken block by block, with its error.
     pub bulk_shear_rate: f64,
     /// Blocks of [`SAMPLES_PER_BLOCK`] samples averaged.
     pub blocks: usize,
@@ -147,12 +148,16 @@ impl ProfileAcc {
         if self.vx.is_empty() {
             return None;
         }
-        let b = self.bins;
-        let dy = self.gap_sum / self.gap_n as f64 / b as f64;
-        let y: Vec<f64> = (0..b).map(|k| (k as f64 + 0.5) * dy).collect();
+        let y = self.centres();
         let per: Vec<f64> = self.vx.iter().map(|v| slope(&y, v, bulk)).collect();
         let e = stats::estimate(&per);
         Some(crate::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
+    }
+
+    /// Bin centres, y − y_bottom in a, on the mean gap of the samples so far.
+    fn centres(&self) -> Vec<f64> {
+        let dy = self.gap_sum / self.gap_n as f64 / self.bins as f64;
+        (0..self.bins).map(|k| (k as f64 + 0.5) * dy).collect()
     }
 
     /// Blocks completed so far.
@@ -167,9 +172,7 @@ impl ProfileAcc {
             return None;
         }
         let b = self.bins;
-        let gap = self.gap_sum / self.gap_n as f64;
-        let dy = gap / b as f64;
-        let y: Vec<f64> = (0..b).map(|k| (k as f64 + 0.5) * dy).collect();
+        let y = self.centres();
         let profile = |blocks: &[Vec<f64>]| {
             let cols: Vec<Vec<f64>> = (0..b).map(|k| blocks.iter().map(|row| row[k]).collect()).collect();
             Profile {
