@@ -18,9 +18,9 @@ pub mod pool;
 pub mod report;
 pub mod runjob;
 pub mod show;
-pub mod vtk;
 pub mod store;
 pub mod text;
+pub mod vtk;
 
 /// Git revision this binary was built from (set by `build.rs`), for provenance.
 pub const GIT_REVISION: &str = env!("SWEEP_GIT_REVISION");

@@ -160,7 +160,14 @@ type Run = (f64, u64, (u64, u64), Vec<(f64, f64)>);
 
 /// Sheared run of `steps` steps (dt = 10⁻³ strain); returns (seconds in the
 /// finder, finder calls, Delaunay triangulations, stale samples).
-fn sheared(p0: &Particles, cell0: &Cell, delaunay: bool, steps: usize, sample_stale: bool, config: DelaunayConfig) -> Run {
+fn sheared(
+    p0: &Particles,
+    cell0: &Cell,
+    delaunay: bool,
+    steps: usize,
+    sample_stale: bool,
+    config: DelaunayConfig,
+) -> Run {
     let (mut p, mut cell) = (p0.clone(), cell0.clone());
     let (cutoff, skin, dt) = (1.0, 0.1, 1e-3);
     let reach = cutoff + skin;
@@ -273,7 +280,12 @@ fn lattice(m: usize) {
         r.push(pts.len() as f64 / t.elapsed().as_secs_f64());
         std::hint::black_box(&tri);
     }
-    println!("cubic lattice {} points: {:.0} points/s (median of 5; {:?})", pts.len(), median(r.clone()), r.iter().map(|x| x.round()).collect::<Vec<_>>());
+    println!(
+        "cubic lattice {} points: {:.0} points/s (median of 5; {:?})",
+        pts.len(),
+        median(r.clone()),
+        r.iter().map(|x| x.round()).collect::<Vec<_>>()
+    );
 }
 
 fn main() {
@@ -287,7 +299,8 @@ fn main() {
         Some("policy") => {
             let arg = |k: usize, d: f64| args.get(k).and_then(|s| s.parse().ok()).unwrap_or(d);
             let d = DelaunayConfig::default();
-            let config = DelaunayConfig { tolerance: arg(2, d.tolerance), max_calls: arg(3, d.max_calls as f64) as u32, ..d };
+            let config =
+                DelaunayConfig { tolerance: arg(2, d.tolerance), max_calls: arg(3, d.max_calls as f64) as u32, ..d };
             policy(arg(1, 5000.0) as usize, config)
         }
         _ => {

@@ -211,7 +211,8 @@ fn gradient(v: &[f64], dy: f64) -> Vec<f64> {
 
 /// Least-squares slope of v(y) over the points with y inside `slab`.
 pub fn slope(y: &[f64], v: &[f64], slab: Slab) -> f64 {
-    let pts: Vec<(f64, f64)> = y.iter().zip(v).filter(|(y, _)| **y >= slab.lo && **y <= slab.hi).map(|(a, b)| (*a, *b)).collect();
+    let pts: Vec<(f64, f64)> =
+        y.iter().zip(v).filter(|(y, _)| **y >= slab.lo && **y <= slab.hi).map(|(a, b)| (*a, *b)).collect();
     let n = pts.len() as f64;
     if n < 2.0 {
         return f64::NAN;
@@ -321,7 +322,13 @@ mod tests {
     #[test]
     fn series_is_compacted_by_averaging() {
         let samples: Vec<Sample> = (0..2500)
-            .map(|k| Sample { tau: [1.0, 0.0, 0.0, 0.0], p: [2.0, 0.0, 0.0, 0.0], phi: k as f64, gamma_dot: 1.0, ..Sample::default() })
+            .map(|k| Sample {
+                tau: [1.0, 0.0, 0.0, 0.0],
+                p: [2.0, 0.0, 0.0, 0.0],
+                phi: k as f64,
+                gamma_dot: 1.0,
+                ..Sample::default()
+            })
             .collect();
         let s = Series::of(&samples, 0.01, 25.0, Some((500, 5.0)));
         assert_eq!(s.samples_per_row, 3);

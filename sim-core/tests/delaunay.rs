@@ -136,7 +136,9 @@ fn simple_cubic_lattice_with_duplicates() {
     for i in 0..6 {
         for j in 0..6 {
             for k in 0..5 {
-                for (a, b) in [(id(i, j, k), id(i, j, k + 1)), (id(i, k, j), id(i, k + 1, j)), (id(k, i, j), id(k + 1, i, j))] {
+                for (a, b) in
+                    [(id(i, j, k), id(i, j, k + 1)), (id(i, k, j), id(i, k + 1, j)), (id(k, i, j), id(k + 1, i, j))]
+                {
                     assert!(e.contains(&(a.min(b), a.max(b))));
                 }
             }
@@ -211,7 +213,11 @@ fn brute_pairs(p: &Particles, cell: &Cell, checked: &[bool]) -> Vec<(u32, u32)> 
             for a in -2i32..=2 {
                 for c in -2i32..=2 {
                     let x = p.pos[i];
-                    pts.push([x.x + a as f64 * cell.lx + b as f64 * delta, x.y + b as f64 * cell.gap(), x.z + c as f64 * cell.lz]);
+                    pts.push([
+                        x.x + a as f64 * cell.lx + b as f64 * delta,
+                        x.y + b as f64 * cell.gap(),
+                        x.z + c as f64 * cell.lz,
+                    ]);
                     w.push(p.radius[i] * p.radius[i]);
                     key.push(i as u64 * 1331 + ((a + 5) * 121 + (b + 5) * 11 + (c + 5)) as u64);
                     body.push(i as u32);
@@ -245,7 +251,9 @@ fn check_periodic(p: &Particles, cell: &Cell) -> Periodic {
     let nv = t.n_points() as u32;
     let mut touching = 0;
     for v in t.all_tets() {
-        let orig = v.iter().any(|&x| !t.is_dummy(x) && per.image[x as usize] == [0; 3] && checked[per.body[x as usize] as usize]);
+        let orig = v
+            .iter()
+            .any(|&x| !t.is_dummy(x) && per.image[x as usize] == [0; 3] && checked[per.body[x as usize] as usize]);
         if !orig {
             continue;
         }
@@ -314,7 +322,9 @@ fn finder_pairs_are_the_edges_after_a_rebuild() {
         // non-overlapping packings every such pair is already an edge.
         assert_eq!(out, edges, "le {le}");
         assert!(out.windows(2).all(|w| w[0] < w[1]));
-        assert!(out.iter().all(|&(i, j)| i < j && (p.kind[i as usize] == Kind::Mobile || p.kind[j as usize] == Kind::Mobile)));
+        assert!(out
+            .iter()
+            .all(|&(i, j)| i < j && (p.kind[i as usize] == Kind::Mobile || p.kind[j as usize] == Kind::Mobile)));
         assert_eq!(f.stale(&p, &cell, &out).unwrap().missing, 0);
         // Moved bodies: the next call within the tolerance keeps the old edges.
         let mut q = p.clone();

@@ -31,7 +31,10 @@ fn production_path_gives_the_reference_checkpoint() {
     let others: Vec<Isa> = Isa::ALL.into_iter().filter(|&i| i != Isa::Portable).collect();
     for isa in &others {
         if !isa.is_available() {
-            println!("SKIPPED: instruction set {} is not available on this CPU; its trajectory was not checked", isa.name());
+            println!(
+                "SKIPPED: instruction set {} is not available on this CPU; its trajectory was not checked",
+                isa.name()
+            );
         }
     }
     for boundary in [BoundaryKind::Plates, BoundaryKind::LeesEdwards] {
@@ -69,7 +72,10 @@ fn production_path_gives_the_reference_checkpoint() {
                     ckpt.len(),
                     reference.len()
                 );
-                println!("{boundary:?}: {} × {threads} thread(s) = reference ({pairs} pairs, {samples} samples)", isa.name());
+                println!(
+                    "{boundary:?}: {} × {threads} thread(s) = reference ({pairs} pairs, {samples} samples)",
+                    isa.name()
+                );
             }
         }
     }

@@ -55,8 +55,10 @@ pub struct SnapshotArgs {
 /// Entry point of `sweep snapshot`.
 pub fn snapshot_main(a: SnapshotArgs) -> Result<u8> {
     let bytes = std::fs::read(&a.checkpoint).with_context(|| format!("cannot read {}", a.checkpoint.display()))?;
-    let payload = crate::pool::checkpoint::unframe(&bytes).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
-    let sim = sim_core::Simulation::restore(payload).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
+    let payload =
+        crate::pool::checkpoint::unframe(&bytes).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
+    let sim =
+        sim_core::Simulation::restore(payload).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
     let (dir, stem) = vtu_target(&a.out)?;
     let files = crate::vtk::write(&sim.snapshot(), &dir, &stem)?;
     for f in files {

@@ -64,7 +64,8 @@ impl Snapshots {
         if dir.exists() && !dir.is_dir() {
             bail!("--vtk {}: not a directory", dir.display());
         }
-        std::fs::create_dir_all(dir).with_context(|| format!("--vtk {}: cannot create the directory", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--vtk {}: cannot create the directory", dir.display()))?;
         Ok(Snapshots { dir: dir.to_path_buf(), every, next: 0.0, count: 0, index: Default::default() })
     }
 

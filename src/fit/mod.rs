@@ -18,8 +18,8 @@ pub mod rows;
 pub mod synthetic;
 
 pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPhiM, Skipped};
-pub use rows::read_rows_file;
 pub use lsq::{Fit, FitParam};
+pub use rows::read_rows_file;
 
 use fmt::{pm, short};
 use std::fmt::Write as _;
@@ -56,8 +56,7 @@ pub fn render_table(an: &Analysis) -> String {
             "μ_m", "n", "power law", "α", "φ_m/(1+I_v^½)", "φ at lowest I_v", "retained ± total", "spread", "Eq.13 p."
         );
         for g in &an.groups {
-            let pl =
-                g.power_law.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
+            let pl = g.power_law.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let al = g.power_law.as_ref().and_then(|f| f.get("alpha")).map(|a| format!("{a:.3}"));
             let by = g.boyer.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let lo = g.lowest_iv_mean.as_ref().map(|m| pm(m.value, m.se));

@@ -31,4 +31,3 @@ pub fn read_rows_file(path: &Path, campaign: Option<&str>) -> Result<Vec<ResultR
         None => rows,
     })
 }
-

@@ -380,9 +380,11 @@ mod tests {
     fn csv_of_the_old_convention_reads_the_measured_iv() {
         let (rows, text) = exported(3);
         let (head_line, body) = text.split_once('\n').unwrap();
-        let old = head_line
-            .replace("iv_imposed [1]", "iv [1]")
-            .replacen(",iv [1],iv_sem [1],", ",iv_measured [1],iv_measured_sem [1],", 1);
+        let old = head_line.replace("iv_imposed [1]", "iv [1]").replacen(
+            ",iv [1],iv_sem [1],",
+            ",iv_measured [1],iv_measured_sem [1],",
+            1,
+        );
         assert!(old.contains("iv_measured [1]") && old.starts_with("campaign,"), "{old}");
         assert_eq!(read_csv(&format!("{old}\n{body}")).unwrap(), rows);
     }

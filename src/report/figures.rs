@@ -162,7 +162,12 @@ fn fig4_eta_r_phi(cx: &Ctx) -> Figure {
                 .into_iter()
                 .map(|f| (f, laws::eq16_eta_r(f, pm, o.mu1, o.mu2, o.i0, o.eta_int)))
                 .collect();
-            s.push(line((i == 0).then(|| "Eq. 16, our μ₁, μ₂, I₀, [η], group φm".into()), cx.colour(i), Style::Line, pts));
+            s.push(line(
+                (i == 0).then(|| "Eq. 16, our μ₁, μ₂, I₀, [η], group φm".into()),
+                cx.colour(i),
+                Style::Line,
+                pts,
+            ));
         }
         let pm = paper_phi_m(*mu_m);
         let pts = linspace(0.01, pm * 0.995, 300)
@@ -266,9 +271,9 @@ fn fig6b_phi_ratio_iv(cx: &Ctx) -> Figure {
         }
     }
     if let Some(n) = cx.an.fit(fit_names::EQ15).and_then(|f| f.get("n")) {
-        s.push(cx.curve(Some(format!("1/(1+Iv^n), fitted n = {n:.3}")), BLACK, Style::Line, |iv| {
-            laws::eq15_ratio(iv, n)
-        }));
+        s.push(
+            cx.curve(Some(format!("1/(1+Iv^n), fitted n = {n:.3}")), BLACK, Style::Line, |iv| laws::eq15_ratio(iv, n)),
+        );
     }
     s.push(cx.curve(Some("Eq. 15, 1/(1+Iv^½)".into()), GREY, Style::Dashed, |iv| laws::eq15_ratio(iv, 0.5)));
     let mut f = cx.iv_figure("fig6b_phi_ratio_iv", "Normalised solid fraction (Fig. 6b)", "φ/φm", false, s);
@@ -280,15 +285,14 @@ fn fig6b_phi_ratio_iv(cx: &Ctx) -> Figure {
 fn fig6c_phi_m_mu_m(cx: &Ctx) -> Figure {
     let an = cx.an;
     let g = &an.groups;
-    let mk = |label: &str, marker: Marker, colour: RGBColor, f: &dyn Fn(&GroupPhiM) -> Option<(f64, f64)>, dx: f64| {
-        Series {
+    let mk =
+        |label: &str, marker: Marker, colour: RGBColor, f: &dyn Fn(&GroupPhiM) -> Option<(f64, f64)>, dx: f64| Series {
             label: Some(label.into()),
             colour,
             style: Style::Points(marker),
             pts: g.iter().filter_map(|x| f(x).map(|v| (x.mu_m + dx, v.0))).collect(),
             err: g.iter().filter_map(|x| f(x).map(|v| v.1)).collect(),
-        }
-    };
+        };
     let mut s = vec![
         mk("retained (power law) ± total", Marker::Circle, PALETTE[0], &|x| Some((x.phi_m, x.se)), 0.0),
         mk(
@@ -433,9 +437,12 @@ fn fig8b_contact(cx: &Ctx) -> Figure {
     }));
     s.push(cx.curve(Some("Boyer = Gallier (A1, A3)".into()), GREY, Style::Dotted, |iv| Correlation::Boyer.mu_c(iv)));
     let lg = Correlation::LecampionGaragash;
-    s.push(cx.curve(Some("Lecampion–Garagash (A5, as printed)".into()), RGBColor(160, 160, 160), Style::Dashed, |iv| {
-        lg.mu_c(iv)
-    }));
+    s.push(cx.curve(
+        Some("Lecampion–Garagash (A5, as printed)".into()),
+        RGBColor(160, 160, 160),
+        Style::Dashed,
+        |iv| lg.mu_c(iv),
+    ));
     cx.iv_figure("fig8b_contact", "Contact contribution μC (Fig. 8, top right)", "μC", false, s)
 }
 

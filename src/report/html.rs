@@ -3,15 +3,14 @@
 //! their standard error (two significant digits of it), other values to 4 significant digits.
 
 use super::plot::Figure;
-use crate::fit::laws;
 use crate::fit::fmt::{at, fit_quality, pm, short, val_se};
+use crate::fit::laws;
 use crate::fit::Analysis;
 use std::fmt::Write as _;
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
-
 
 /// The HTML page (figures referenced as the PNG files beside it, SVG linked).
 pub fn html(an: &Analysis, figs: &[Figure]) -> String {

@@ -1,9 +1,9 @@
 //! A small declarative figure (points with error bars, lines, log or linear axes)
 //! rendered by `plotters` to SVG and PNG with the embedded DejaVu Sans font.
 
+use plotters::coord::combinators::WithKeyPoints;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::coord::combinators::WithKeyPoints;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -217,7 +217,13 @@ pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     let mut bold = Vec::new();
     let mut light = Vec::new();
     if decades.len() >= 2 {
-        let step = if decades.len() > 16 { 3 } else if decades.len() > 8 { 2 } else { 1 };
+        let step = if decades.len() > 16 {
+            3
+        } else if decades.len() > 8 {
+            2
+        } else {
+            1
+        };
         for (i, &d) in decades.iter().enumerate() {
             if i % step == 0 {
                 bold.push(d);
@@ -483,7 +489,10 @@ mod tests {
         // Labels stay inside the axis.
         for (lo, hi) in [(3e-4, 4.0), (0.2, 0.9), (0.55, 0.6), (1e-3, 1e-2)] {
             let (bold, _) = log_ticks(lo, hi);
-            assert!(bold.len() >= 2 && bold.iter().all(|&b| b >= lo * 0.999 && b <= hi * 1.001), "{lo}..{hi}: {bold:?}");
+            assert!(
+                bold.len() >= 2 && bold.iter().all(|&b| b >= lo * 0.999 && b <= hi * 1.001),
+                "{lo}..{hi}: {bold:?}"
+            );
         }
     }
 

@@ -149,7 +149,11 @@ impl DelaunayFinder {
     pub fn rebuild(&mut self, p: &Particles, cell: &Cell) -> Result<(), DelaunayError> {
         // The band that passed last time is reused; every 10th build starts from the
         // configured one again, so that the band can shrink as the packing densifies.
-        let pad = if self.counters.pad > 0.0 && !self.counters.builds.is_multiple_of(10) { self.counters.pad } else { self.config.pad };
+        let pad = if self.counters.pad > 0.0 && !self.counters.builds.is_multiple_of(10) {
+            self.counters.pad
+        } else {
+            self.config.pad
+        };
         let (pairs, per) = triangulation_pairs(p, cell, pad)?;
         let stars = p.kind.iter().filter(|&&k| cell.le.is_some() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;

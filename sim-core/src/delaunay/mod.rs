@@ -69,7 +69,9 @@ pub enum DelaunayError {
     #[error("triangulation input: point {0} has a non-finite coordinate or radius")]
     NotFinite(usize),
     /// The ghost band needed exceeds the images the keys can index.
-    #[error("periodic triangulation: ghost band {pad} a exceeds the limit {limit} a (cell too small for its spheres?)")]
+    #[error(
+        "periodic triangulation: ghost band {pad} a exceeds the limit {limit} a (cell too small for its spheres?)"
+    )]
     Padding {
         /// Band tried.
         pad: f64,

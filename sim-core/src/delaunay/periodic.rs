@@ -48,7 +48,13 @@ pub struct Periodic {
 impl Periodic {
     /// Triangulates bodies at `pos` with weights r² in `cell`; `checked[i]`
     /// says whose star must be complete (see the module docs).
-    pub fn build(pos: &[V3], radius: &[f64], checked: &[bool], cell: &Cell, pad: f64) -> Result<Periodic, DelaunayError> {
+    pub fn build(
+        pos: &[V3],
+        radius: &[f64],
+        checked: &[bool],
+        cell: &Cell,
+        pad: f64,
+    ) -> Result<Periodic, DelaunayError> {
         let n = pos.len();
         if radius.len() != n || checked.len() != n {
             return Err(DelaunayError::Length { points: n, other: radius.len().min(checked.len()) });

@@ -70,7 +70,9 @@ fn perm3(a: &[f64; 4], b: &[f64; 4], c: &[f64; 4]) -> f64 {
 /// Permanent of the absolute values, expanded like [`det4`].
 #[inline]
 fn perm4(m: &[[f64; 4]; 4]) -> f64 {
-    m[0][3] * perm3(&m[1], &m[2], &m[3]) + m[1][3] * perm3(&m[0], &m[2], &m[3]) + m[2][3] * perm3(&m[0], &m[1], &m[3])
+    m[0][3] * perm3(&m[1], &m[2], &m[3])
+        + m[1][3] * perm3(&m[0], &m[2], &m[3])
+        + m[2][3] * perm3(&m[0], &m[1], &m[3])
         + m[3][3] * perm3(&m[0], &m[1], &m[2])
 }
 

@@ -115,7 +115,8 @@ fn implicit_film_step_is_the_memo_quadratic() {
             let got = law.step_implicit(u0, 0.0, g, &th, 1.0 / dt).u;
             // The status the law settles on (force once): that of u₀, or the other one if the root crosses ε.
             let first = film_step(k, k_eps, eps, nu, u0, g, dt, u0 < eps);
-            let want = if (first < eps) != (u0 < eps) { film_step(k, k_eps, eps, nu, u0, g, dt, u0 >= eps) } else { first };
+            let want =
+                if (first < eps) != (u0 < eps) { film_step(k, k_eps, eps, nu, u0, g, dt, u0 >= eps) } else { first };
             // The school formula loses digits to cancellation when 4 qa u₀ ≪ qb²: 1e-7 relative.
             assert!(rel(got, want) < 1e-7, "u0 {u0}, g {g}, dt {dt}: {got} vs {want}");
         }

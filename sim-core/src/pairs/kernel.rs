@@ -13,12 +13,11 @@
 //! the same operations, so every instance gives the same bits
 //! (`tests::every_instruction_set_gives_the_portable_bits`).
 
-pub(crate) use super::store::LANES;
 use super::store::SoaChunk;
+pub(crate) use super::store::LANES;
 use crate::laws::{self, LawIn, LawParams, PairShape, StepConsts};
 use crate::real::{sub, Isa, Real, R3};
 use crate::state::{Cell, V3};
-
 
 type Lanes = [f64; LANES];
 type Lanes3 = [[f64; LANES]; 3];
@@ -417,7 +416,10 @@ mod tests {
     fn every_instruction_set_gives_the_portable_bits() {
         for isa in Isa::ALL {
             if !isa.is_available() {
-                println!("SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked", isa.name());
+                println!(
+                    "SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked",
+                    isa.name()
+                );
             }
         }
         let dt = 1e-3;
@@ -453,9 +455,13 @@ mod tests {
                             continue;
                         }
                         let bits = |v: &Lanes3| [v[0][l], v[1][l], v[2][l]].map(f64::to_bits);
-                        for (x, y) in [(&got.tot, &want.tot), (&got.t1, &want.t1), (&got.t2, &want.t2)]
-                            .into_iter()
-                            .chain([(&got.d, &want.d), (&got.n, &want.n), (&got.f_ct, &want.f_ct), (&got.f_ls, &want.f_ls)])
+                        for (x, y) in
+                            [(&got.tot, &want.tot), (&got.t1, &want.t1), (&got.t2, &want.t2)].into_iter().chain([
+                                (&got.d, &want.d),
+                                (&got.n, &want.n),
+                                (&got.f_ct, &want.f_ct),
+                                (&got.f_ls, &want.f_ls),
+                            ])
                         {
                             assert_eq!(bits(x), bits(y), "{isa:?}, lane {l}");
                         }

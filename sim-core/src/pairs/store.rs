@@ -352,5 +352,4 @@ mod tests {
         assert_eq!(swapped.n_prev, V3::new(0.0, -1.0, 0.0));
         assert_eq!(s.pairs[1].hist.u, 0.9); // old (2, 5) → (0, 5), not swapped
     }
-
 }
