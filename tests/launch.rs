@@ -356,7 +356,7 @@ fn status_and_export_of_a_missing_store_fail_with_exit_1() {
 /// Coordinator overhead: points per second scheduled with a trivial simulation.
 /// `cargo test --release --test launch -- --ignored --nocapture coordinator_throughput`
 #[test]
-#[ignore]
+#[ignore = "timing benchmark, not a check: cargo test --release --test launch -- --ignored --nocapture coordinator_throughput"]
 fn coordinator_throughput() {
     let env = Env::new();
     let c = env.campaign(

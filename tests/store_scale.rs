@@ -12,7 +12,7 @@ const POINTS: usize = 100_000;
 const DONE: usize = 5_000;
 
 #[test]
-#[ignore]
+#[ignore = "builds a 100k-point store (minutes): cargo test --release --test store_scale -- --ignored --nocapture"]
 fn status_of_a_store_with_100k_points_is_fast() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("big.db");
