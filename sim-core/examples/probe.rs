@@ -35,6 +35,7 @@ fn main() {
                 m(&|x| x.phi), m(&|x| x.gamma_dot), m(&|x| x.z), m(&|x| x.gap), sim.pair_count()
             );
             last = s.len();
+            println!("  dt {:.3e}", sim.dt());
         } else if pr.phase == Phase::Preparing && pr.steps % 4000 == 0 {
             println!("preparing steps {} phi_nom {:.3} p_wall {:?}", pr.steps, sim.nominal_phi(), sim.wall_pressure());
         }

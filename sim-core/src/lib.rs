@@ -26,9 +26,10 @@ pub mod snapshot;
 pub mod state;
 pub mod stats;
 pub mod step;
+pub mod timestep;
 
 pub use outcome::{Estimate, Outcome, RunResult};
-pub use params::{BoundaryKind, Control, ParamError, Params, RawInputs};
+pub use params::{BoundaryKind, Control, DtRule, ParamError, Params, RawInputs};
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings};
 
@@ -56,7 +57,13 @@ pub use sim::{Simulation, StageTimings};
 /// 7: the checkpoint carries the profiles accumulated over the averaging window
 /// (`profiles::ProfileAcc`), and results carry the compacted series and the
 /// profiles; the trajectory's bits are those of version 6.
-pub const MODEL_VERSION: &str = "7";
+///
+/// 8: the time step follows the current pairs' stiffness and dashpots per
+/// body (`dt_rule = "stiffness"`, the new default, `dt_safety` 0.8; the fixed
+/// rule stays as `dt_rule = "fixed"`), time is accumulated step by step, and
+/// samples are taken when the strain crosses a multiple of `sample_strain`
+/// (no longer every fixed number of steps).
+pub const MODEL_VERSION: &str = "8";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

@@ -77,7 +77,19 @@ pub struct Params {
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
-    /// Safety factor C on the automatic time step (docs/model.md §6). Default 0.3.
+    /// Time-step rule (docs/model.md §6): `"stiffness"` (the default, read as
+    /// absent so that the keys of runs that do not spell it out stay one form):
+    /// dt = `dt_safety` × the smallest bound over the bodies of their current
+    /// pairs' stiffness and dashpots, updated every
+    /// [`crate::timestep::UPDATE_EVERY`] steps; `"fixed"`: dt = `dt_safety` ×
+    /// the bound of the smallest sphere with [`crate::timestep::Z_FIXED`]
+    /// contacts, fixed at construction (the rule of model versions ≤ 7, whose
+    /// step `dt_rule = "fixed"` with `dt_safety = 0.3` gives).
+    #[serde(deserialize_with = "stiffness_is_absent")]
+    pub dt_rule: Option<DtRule>,
+    /// Safety factor C on the bound of `dt_rule` (docs/model.md §6). Default
+    /// [`DT_SAFETY_DEFAULT`] (set by the convergence study of docs/benchmarks.md
+    /// for the stiffness rule; the fixed rule was run at 0.3).
     pub dt_safety: f64,
     /// Skin of the neighbour list, in units of a: the list is rebuilt when some
     /// particle moved more than skin/2. Default 0.1 (the struct-of-arrays pair
@@ -136,7 +148,8 @@ impl Default for Params {
             stokes: 1e-2,
             lub_cutoff: 1.0,
             theta: 1.0,
-            dt_safety: 0.3,
+            dt_rule: None,
+            dt_safety: DT_SAFETY_DEFAULT,
             skin: 0.1,
             servo_gain: 0.1,
             servo_integral: 0.05,
@@ -187,6 +200,24 @@ pub enum BoundaryKind {
     /// Fully periodic Lees–Edwards cell: the periodic image above is shifted by
     /// δ(t) = γ̇ L_y t (mod L_x) in x and moves at +γ̇ L_y.
     LeesEdwards,
+}
+
+/// The time-step rule (the `dt_rule` key, docs/model.md §6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DtRule {
+    /// dt from the current pairs' stiffness and dashpots, per body (the default).
+    Stiffness,
+    /// dt from the smallest sphere with a fixed number of contacts, set once.
+    Fixed,
+}
+
+/// Default `dt_safety` (the stiffness rule; docs/benchmarks.md, convergence study).
+pub const DT_SAFETY_DEFAULT: f64 = 0.8;
+
+/// `dt_rule = "stiffness"` is the default: stored as `None`.
+fn stiffness_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<DtRule>, D::Error> {
+    Ok(Option::<DtRule>::deserialize(d)?.filter(|r| *r != DtRule::Stiffness))
 }
 
 /// The allowed values of `boundary`, for messages.
@@ -258,7 +289,9 @@ impl Params {
         range("stokes", self.stokes, 1e-7, 1.0, "must be in [1e-7, 1]")?;
         range("lub_cutoff", self.lub_cutoff, 0.05, 3.0, "must be in [0.05, 3] (units of a)")?;
         range("theta", self.theta, 0.5, 1.0, "must be in [0.5, 1]")?;
-        range("dt_safety", self.dt_safety, 0.01, 1.0, "must be in [0.01, 1]")?;
+        // Above ≈ √2 the leapfrog is unstable on the bound itself; up to 4 is
+        // accepted so that an unstable run can be asked for (it ends `unstable`).
+        range("dt_safety", self.dt_safety, 0.01, 4.0, "must be in [0.01, 4]")?;
         range("skin", self.skin, 0.01, 2.0, "must be in [0.01, 2] (units of a)")?;
         range("servo_gain", self.servo_gain, 0.0, 1.0, "must be in [0, 1]")?;
         range("servo_integral", self.servo_integral, 0.0, 1.0, "must be in [0, 1]")?;
@@ -300,6 +333,11 @@ impl Params {
             (None, Some(phi)) => Control::ImposedVolume { phi },
             (None, None) => Control::ImposedVolume { phi: 0.5 },
         }
+    }
+
+    /// The time-step rule (absent = stiffness).
+    pub fn dt_rule(&self) -> DtRule {
+        self.dt_rule.unwrap_or(DtRule::Stiffness)
     }
 
     /// The boundary in y (absent = plates).

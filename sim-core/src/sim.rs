@@ -12,7 +12,7 @@
 //! the stress is measured (bulk slab or whole cell, [`crate::measure`]).
 
 use crate::boundary::{Boundary, LeesEdwards, Plates};
-use crate::laws::{self, LawParams};
+use crate::laws::LawParams;
 use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
 use crate::outcome::{names, Estimate, Outcome, RunResult};
@@ -22,14 +22,11 @@ use crate::profiles::{ProfileAcc, Series};
 use crate::state::{Cell, Particles};
 use crate::stats;
 use crate::step::{self, Timers, STAGES};
-use crate::{Params, Phase, Progress, SimError, MODEL_VERSION};
+use crate::timestep;
+use crate::{DtRule, Params, Phase, Progress, SimError, MODEL_VERSION};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
-
-/// Coordination number assumed for the elastic time-step bound (docs/model.md §6:
-/// z ≈ 6 contacts; 8 leaves room for denser transients).
-pub const Z_ELASTIC: f64 = 8.0;
 
 /// Spatial sorting of the mobile spheres happens at every this many neighbour
 /// rebuilds (in steady shear a rebuild comes every ~0.03 strain, a few
@@ -62,6 +59,8 @@ struct Scratch {
     timers: Timers,
     /// Largest radius (for the Lees–Edwards skin bound), computed on first use.
     r_max: Option<f64>,
+    /// Per-body sums of the stiffness time-step rule.
+    dt_sums: timestep::Sums,
 }
 
 impl Clone for Scratch {
@@ -89,10 +88,17 @@ pub struct Simulation {
     phase: Phase,
     /// Time since the start of shear (= strain, γ̇ = 1).
     strain: f64,
+    /// Time since construction (1/γ̇).
+    time: f64,
     steps: u64,
+    /// The step, constant (`dt_rule = "fixed"`) or updated every
+    /// [`timestep::UPDATE_EVERY`] steps from the pairs (docs/model.md §6).
     dt: f64,
-    /// Steps between samples.
-    sample_every: u64,
+    /// Cap of the stiffness rule (the one-contact bound of the smallest sphere).
+    dt_cap: f64,
+    /// The next sample is taken at the first step that starts at a strain
+    /// ≥ `next_sample` × `sample_strain`.
+    next_sample: u64,
     /// Samples since shear started.
     samples: Vec<Sample>,
     /// Index in `samples` where averaging started.
@@ -114,15 +120,13 @@ impl Simulation {
         let (parts, cell) = prepare::initial_state(&params, density);
         let n_mobile = params.n;
         let law = LawParams::from_params(&params);
-        let (mut m_min, mut i_min, mut r_min) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        for k in 0..n_mobile {
-            m_min = m_min.min(1.0 / parts.inv_mass[k]);
-            i_min = i_min.min(1.0 / parts.inv_inertia[k]);
-            r_min = r_min.min(parts.radius[k]);
-        }
-        let lim = laws::dt_limits(&law, m_min, i_min, r_min, Z_ELASTIC);
-        let dt = params.dt_safety * lim.min();
-        let sample_every = ((params.sample_strain / dt).round() as u64).max(1);
+        let dt_cap = timestep::cap(&law, &parts, n_mobile);
+        // The stiffness rule starts from its cap (no pairs yet) and is updated
+        // after the first pair stage.
+        let dt = match params.dt_rule() {
+            DtRule::Fixed => timestep::fixed(&law, &parts, n_mobile, params.dt_safety),
+            DtRule::Stiffness => params.dt_safety * dt_cap,
+        };
         let solid = prepare::solid_volume(&parts.radius[..n_mobile]);
         let boundary = if cell.le.is_some() {
             // The cube shrinks to V_solid/φ (at imposed pressure φ is the
@@ -143,9 +147,11 @@ impl Simulation {
             boundary,
             phase: Phase::Preparing,
             strain: 0.0,
+            time: 0.0,
             steps: 0,
             dt,
-            sample_every,
+            dt_cap,
+            next_sample: 0,
             samples: Vec::new(),
             average_from: None,
             transient_strain: None,
@@ -223,7 +229,7 @@ impl Simulation {
             // targets that steady shear reaches; friction is switched on with shear.
             law.mu_m = 0.0;
         }
-        let sampling = shear && self.steps % self.sample_every == 0;
+        let sampling = shear && self.strain >= self.next_sample as f64 * self.params.sample_strain;
         let periodic = self.cell.le.is_some();
         // The Lees–Edwards compression reads the cell's virial pressure at every step.
         let virial = sampling || (periodic && !shear);
@@ -319,8 +325,28 @@ impl Simulation {
         self.scratch.timers.stamp(4, t);
 
         self.steps += 1;
+        self.time += self.dt;
         if shear {
             self.strain += self.dt;
+        }
+        if sampling {
+            // One sample per multiple of sample_strain crossed (dt ≪ sample_strain).
+            while self.next_sample as f64 * self.params.sample_strain <= self.strain {
+                self.next_sample += 1;
+            }
+        }
+        if self.params.dt_rule() == DtRule::Stiffness && self.steps % timestep::UPDATE_EVERY == 1 {
+            // Just after a pair stage (the first at step 0), so fresh films are initialised.
+            self.dt = timestep::stiffness(
+                &law,
+                &self.parts,
+                self.n_mobile,
+                &self.pairs,
+                self.dt,
+                self.dt_cap,
+                self.params.dt_safety,
+                &mut self.scratch.dt_sums,
+            );
         }
         if compressed {
             match &mut self.boundary {
@@ -363,7 +389,7 @@ impl Simulation {
     }
 
     fn instability(&self, ps: pairs::PairStats) -> Option<String> {
-        if self.phase == Phase::Preparing && self.steps as f64 * self.dt > PREPARATION_TIME_LIMIT {
+        if self.phase == Phase::Preparing && self.time > PREPARATION_TIME_LIMIT {
             return Some(format!(
                 "jammed during preparation: the packing stalled at nominal φ {:.3} below the target {:.3}",
                 self.nominal_phi(),
@@ -527,7 +553,7 @@ impl Simulation {
             observables,
             series: Some(Series::of(
                 &self.samples,
-                self.sample_every as f64 * self.dt,
+                self.params.sample_strain,
                 self.strain,
                 self.average_from.zip(self.transient_strain),
             )),
@@ -604,9 +630,21 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Time step, in units of 1/γ̇.
+    /// The current time step, in units of 1/γ̇ (it changes with the pairs
+    /// under `dt_rule = "stiffness"`; [`Simulation::steps`] and
+    /// [`Simulation::time`] give its mean).
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// Steps run since construction.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Time since construction (1/γ̇; the strain since shear started is [`Progress::strain`]).
+    pub fn time(&self) -> f64 {
+        self.time
     }
 
     /// Per-stage wall-clock timings since construction (or restore).

@@ -113,6 +113,23 @@ impl PairStore {
         &mut self.pairs
     }
 
+    /// Calls `f(i, j, u, initialised)` for every listed pair, in list order,
+    /// from whichever form is live (read only: the arrays stay live). For the
+    /// time step's per-body sums ([`crate::timestep`]).
+    pub(crate) fn for_each_film(&self, mut f: impl FnMut(u32, u32, f64, bool)) {
+        match &self.soa {
+            Some(s) => {
+                for c in &s.chunks {
+                    for &k in &c.slot_of[..c.n] {
+                        let k = k as usize;
+                        f(c.i[k], c.j[k], c.u[k], !c.fresh[k]);
+                    }
+                }
+            }
+            None => self.pairs.iter().for_each(|p| f(p.i, p.j, p.hist.u, p.hist.initialised)),
+        }
+    }
+
     /// The struct-of-arrays form, built from the records if it is not live
     /// (pairs with a film gap below `split` placed as contacts, [`SoaPairs::from_pairs`]).
     pub(crate) fn arrays(&mut self, split: f64) -> &mut SoaPairs {
