@@ -111,7 +111,8 @@ pub struct BenchRow {
     pub threads: usize,
     /// Instruction set of the pair stage (`portable`, `avx2`, `avx512`).
     pub isa: String,
-    /// Time step (1/γ̇).
+    /// Mean time step over the timed steps (1/γ̇): strain sheared / steps
+    /// (the step follows the contacts under the default `dt_rule`).
     pub dt: f64,
     /// Mobile particle-steps per wall second.
     pub particle_steps_per_s: f64,
@@ -182,6 +183,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
     let (mut sim, prepare_wall_s) = prepared(n, threads, a)?;
     let before = sim.timings();
     let builds0 = sim.neighbour_builds();
+    let strain0 = sim.progress().strain;
     let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
     let mut rounds_z = Vec::with_capacity(a.rounds as usize);
     for r in 0..a.rounds {
@@ -208,6 +210,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
     let after = sim.timings();
     let stages = after.stages.iter().zip(&before.stages).map(|((k, a), (_, b))| (k.clone(), a - b)).collect();
     let ns = rounds_ns.iter().cloned().fold(f64::INFINITY, f64::min);
+    let dt = (sim.progress().strain - strain0) / (a.rounds as f64 * a.steps as f64);
     let ps = 1e9 / ns;
     Ok(BenchRow {
         n,
@@ -215,9 +218,9 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
         pairs: sim.pair_count(),
         threads,
         isa: sim.isa().name().to_string(),
-        dt: sim.dt(),
+        dt,
         particle_steps_per_s: ps,
-        seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
+        seconds_per_strain: ns * 1e-9 * n as f64 / dt,
         ns_per_particle_step: ns,
         rounds_ns,
         prepare_wall_s,

@@ -32,7 +32,8 @@ ap.add_argument("--poly", type=float, default=0.05, help="relative std of the Ga
 ap.add_argument("--cutoff", type=float, default=1.0, help="lubrication gap cutoff, units of a")
 ap.add_argument("--verlet", type=float, default=0.15, help="collider sweep distance, units of a")
 ap.add_argument("--theta", type=float, default=1.0)
-ap.add_argument("--dt", type=float, required=True, help="fixed time step, units of 1/gammadot (take sweep's)")
+ap.add_argument("--dt", type=float, required=True, help="fixed time step, units of 1/gammadot (take sweep's); with --gst the step of the compression only")
+ap.add_argument("--gst", type=float, default=0.0, help="if > 0: shear with Yade's GlobalStiffnessTimeStepper at this timestepSafetyCoefficient (Yade's default 0.8) instead of the fixed --dt")
 ap.add_argument("--compress-rate", type=float, default=5.0, help="compression strain rate to reach phi, units of gammadot")
 ap.add_argument("--phi0", type=float, default=0.25, help="solid fraction of the random initial cloud")
 ap.add_argument("--warm-steps", type=int, default=500, help="shear steps before the timed window")
@@ -158,6 +159,9 @@ O.run(1, True)
 steps_compress += 1
 O.cell.velGrad = Matrix3(0, gd, 0, 0, 0, 0, 0, 0, 0)
 O.cell.trsf = Matrix3.Identity
+if args.gst > 0:
+	# Yade's own automatic step (defaults but the safety): dt from the summed stiffness per body.
+	O.engines = O.engines[:-1] + [GlobalStiffnessTimeStepper(active=True, timestepSafetyCoefficient=args.gst, defaultDt=args.dt), O.engines[-1]]
 phi_now = vs / O.cell.volume
 t_prepared = time.time()
 
@@ -202,9 +206,9 @@ touch("ready")
 rounds = []
 for r in range(max(1, args.rounds)):
 	wait_for("go_%d" % r)
-	c0, w0 = time.process_time(), time.time()
+	c0, w0, t0 = time.process_time(), time.time(), O.time
 	run_chunks(args.timed_steps)
-	rounds.append({"cpu_s": time.process_time() - c0, "wall_s": time.time() - w0})
+	rounds.append({"cpu_s": time.process_time() - c0, "wall_s": time.time() - w0, "strain": (O.time - t0) * gd})
 	# Microstructure at the end of the round (outside the timed window): a
 	# code's cost per step depends on how many pairs are in asperity contact.
 	rounds[-1]["asperity_contacts_per_particle"] = 2.0 * len([i for i in O.interactions if i.isReal and i.phys.contact]) / args.n
@@ -238,8 +242,11 @@ out = {
         "wall_s": wall,
         "particle_steps_per_cpu_s": args.n * args.timed_steps / cpu,
         "particle_steps_per_wall_s": args.n * args.timed_steps / wall,
-        "wall_s_per_strain": wall / (args.timed_steps * O.dt * gd),
-        "cpu_s_per_strain": cpu / (args.timed_steps * O.dt * gd),
+        "gst_safety": args.gst,
+        "mean_dt_timed": best["strain"] / (args.timed_steps * gd),
+        "steps_per_strain": args.timed_steps / best["strain"],
+        "wall_s_per_strain": wall / best["strain"],
+        "cpu_s_per_strain": cpu / best["strain"],
 }
 
 

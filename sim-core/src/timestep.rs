@@ -34,7 +34,7 @@
 //! read the state only, so a checkpoint that stores dt and the step count
 //! restores the same sequence of steps.
 
-use crate::laws::{self, lub_shear, lub_torques, LawParams, TANGENTIAL_GAP_FLOOR};
+use crate::laws::{self, LawParams, TANGENTIAL_GAP_FLOOR};
 use crate::pairs::PairStore;
 use crate::state::Particles;
 
@@ -73,6 +73,43 @@ pub fn cap(law: &LawParams, parts: &Particles, n_mobile: usize) -> f64 {
     laws::dt_limits(law, m, i, r, 1.0).min()
 }
 
+/// ln x for a positive normal x, with plain IEEE multiplications and additions
+/// (no fused multiply–add, which the portable `f64` path of
+/// [`crate::fastmath::ln`] calls through libm, ≈ 10× slower here): x = m 2^e
+/// with m ∈ [√½, √2), ln m = 2 atanh s = 2 (s + s³/3 + … + s¹⁷/17),
+/// s = (m − 1)/(m + 1), |s| ≤ 0.172, truncation 2 s¹⁹/19 < 1e-15. The same
+/// bits on every machine, so the step is too.
+fn ln(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let p = 1.0
+        + s2 * (1.0 / 3.0
+            + s2 * (1.0 / 5.0
+                + s2 * (1.0 / 7.0
+                    + s2 * (1.0 / 9.0 + s2 * (1.0 / 11.0 + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0 + s2 * (1.0 / 17.0))))))));
+    e as f64 * std::f64::consts::LN_2 + 2.0 * s * p
+}
+
+/// c_t(h) of Eq. 7 and c_r(h) of Eq. 8 (0 for h ≥ a) with [`ln`]: the
+/// expressions of `laws::lub_shear::coefficient_ln` and
+/// `laws::lub_torques::coefficients_ln` (tested equal to 1e-12), for a
+/// bound, not a force: c_t = (πη/2)((2a + h) ln((2a + h)/h) − 2a),
+/// c_r = πηa³ (1.5 + 0.126 h/a) ln(a/h). Units η a and η a³.
+fn damping(eta: f64, a: f64, h: f64, torques: bool) -> (f64, f64) {
+    let pi = std::f64::consts::PI;
+    let s = 2.0 * a + h;
+    let ct = 0.5 * pi * eta * (s * ln(s / h) - 2.0 * a);
+    let cr = if torques && h < a { pi * eta * a * a * a * (1.5 + 0.126 * h / a) * ln(a / h).max(0.0) } else { 0.0 };
+    (ct, cr)
+}
+
 /// Scratch of the per-body sums (not part of the state).
 #[derive(Clone, Debug, Default)]
 pub struct Sums {
@@ -101,7 +138,6 @@ pub fn stiffness(
     }
     let h_floor = TANGENTIAL_GAP_FLOOR * law.eps;
     let nu_per_a2 = 1.5 * std::f64::consts::PI * law.eta;
-    let shear_pref = 0.5 * std::f64::consts::PI * law.eta;
     let inv_theta_dt = 1.0 / (law.theta * dt);
     pairs.for_each_film(|i, j, u, initialised| {
         if !initialised {
@@ -116,14 +152,7 @@ pub fn stiffness(
         let (k_eps, ks) = if contact { (law.keps * kn, law.ks_over_kn * kn) } else { (0.0, 0.0) };
         let c = nu_per_a2 * a * a * inv_theta_dt / u;
         let k = kn * (k_eps + c) / (kn + k_eps + c) + ks;
-        let h = u.max(h_floor);
-        let ln_h = crate::fastmath::ln(h);
-        let ct = lub_shear::coefficient_ln(shear_pref, a, h, ln_h);
-        let cr = if law.torques && h < a {
-            lub_torques::coefficients_ln(law.eta, a, 1.0 / a, h, crate::fastmath::ln(a) - ln_h).0
-        } else {
-            0.0
-        };
+        let (ct, cr) = damping(law.eta, a, u.max(h_floor), law.torques);
         for (b, r) in [(i, r1), (j, r2)] {
             if b < n_mobile {
                 sums.k[b] += k;
@@ -149,7 +178,7 @@ pub fn stiffness(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::PairHistory;
+    use crate::laws::{lub_shear, lub_torques, PairHistory};
     use crate::state::V3;
 
     /// Two equal spheres of radius 1 (mass m, inertia 0.4 m).
@@ -213,6 +242,24 @@ mod tests {
         let got = stiffness(&law, &parts, 2, &store(u), dt, f64::INFINITY, 1.0, &mut Sums::default());
         assert!((got / want - 1.0).abs() < 1e-9, "{got} vs {want}");
         assert!(got > 2.0 * laws::dt_limits(&law, m, i, 1.0, 1.0).elastic);
+    }
+
+    #[test]
+    fn ln_and_the_dashpots_match_the_laws() {
+        for k in 0..2000 {
+            let x = 1e-4 * 1.01f64.powi(k);
+            assert!((ln(x) - x.ln()).abs() <= 1e-13 * x.ln().abs().max(1.0), "ln({x}) = {} vs {}", ln(x), x.ln());
+        }
+        for &a in &[0.85, 1.0, 1.15] {
+            for &h in &[0.002, 0.01, 0.1, 0.5, 0.99, 1.2, 3.0] {
+                let (ct, cr) = damping(1.0, a, h, true);
+                let want_t = lub_shear::coefficient(1.0, a, h);
+                let want_r = lub_torques::coefficients(1.0, a, h).0;
+                assert!((ct / want_t - 1.0).abs() < 1e-12, "c_t({a}, {h}) = {ct} vs {want_t}");
+                assert!((cr - want_r).abs() <= 1e-12 * want_r.abs().max(1e-300), "c_r({a}, {h}) = {cr} vs {want_r}");
+            }
+        }
+        assert_eq!(damping(1.0, 1.0, 0.01, false).1, 0.0);
     }
 
     /// No initialised pair: the cap.
