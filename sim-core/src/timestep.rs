@@ -148,10 +148,13 @@ pub fn stiffness(
         let (r1, r2) = (parts.radius[i], parts.radius[j]);
         let a = 0.5 * (r1 + r2);
         let kn = law.e_modulus * 2.0 * r1 * r2 / (r1 + r2);
-        let contact = u < law.eps;
+        let contact = !(u >= law.eps);
         let (k_eps, ks) = if contact { (law.keps * kn, law.ks_over_kn * kn) } else { (0.0, 0.0) };
-        let c = nu_per_a2 * a * a * inv_theta_dt / u;
-        let k = kn * (k_eps + c) / (kn + k_eps + c) + ks;
+        // w = (k_ε + c)/(k_n + k_ε + c) written so that it cannot overflow: under
+        // load the film gap falls to ~1e-300 a, where c = ν/(θ u dt) overflows
+        // (c = ∞ gives w = 1, the whole spring; so does a film gap that is not > 0).
+        let w = if u > 0.0 { 1.0 / (1.0 + kn / (k_eps + nu_per_a2 * a * a * inv_theta_dt / u)) } else { 1.0 };
+        let k = kn * w + ks;
         let (ct, cr) = damping(law.eta, a, u.max(h_floor), law.torques);
         for (b, r) in [(i, r1), (j, r2)] {
             if b < n_mobile {
@@ -260,6 +263,23 @@ mod tests {
             }
         }
         assert_eq!(damping(1.0, 1.0, 0.01, false).1, 0.0);
+    }
+
+    /// A collapsed film (u ≈ 1e-307 a: c = ν/(u dt) overflows) and a film gap
+    /// that is not positive count the whole spring, k_n + k_s: the bound is
+    /// the single-contact one, never 0 or NaN (regression: a 400-sphere run at
+    /// I_v = 1e-3 got dt = 0 and a non-finite force from the overflow).
+    #[test]
+    fn a_collapsed_film_is_the_whole_spring() {
+        let params = crate::Params { iv: Some(1e-3), ..crate::Params::default() };
+        let law = LawParams::from_params(&params);
+        let parts = two(params.stokes);
+        let m = 1.0 / parts.inv_mass[0];
+        let want = (m / (1.3 * law.e_modulus)).sqrt();
+        for u in [3.7e-307, 5e-324, 0.0, -1e-3, f64::NAN] {
+            let dt = stiffness(&law, &parts, 2, &store(u), 4.7e-5, f64::INFINITY, 1.0, &mut Sums::default());
+            assert!((dt / want - 1.0).abs() < 1e-12, "u = {u}: {dt} vs {want}");
+        }
     }
 
     /// No initialised pair: the cap.
