@@ -89,11 +89,11 @@ fn ln(x: f64) -> f64 {
     }
     let s = (m - 1.0) / (m + 1.0);
     let s2 = s * s;
-    let p = 1.0
-        + s2 * (1.0 / 3.0
-            + s2 * (1.0 / 5.0
-                + s2 * (1.0 / 7.0
-                    + s2 * (1.0 / 9.0 + s2 * (1.0 / 11.0 + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0 + s2 * (1.0 / 17.0))))))));
+    // Horner: 1 + s²/3 + s⁴/5 + … + s¹⁶/17.
+    let mut p = 1.0 / 17.0;
+    for k in [15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
+        p = p * s2 + 1.0 / k;
+    }
     e as f64 * std::f64::consts::LN_2 + 2.0 * s * p
 }
 
@@ -193,6 +193,14 @@ mod tests {
         p
     }
 
+    /// The laws at the defaults (E = 1e6, St = 1e-2) and imposed `iv`, two spheres, their mass.
+    fn setup(iv: f64) -> (LawParams, Particles, f64) {
+        let params = crate::Params { iv: Some(iv), ..crate::Params::default() };
+        let parts = two(params.stokes);
+        let m = 1.0 / parts.inv_mass[0];
+        (LawParams::from_params(&params), parts, m)
+    }
+
     fn store(u: f64) -> PairStore {
         let mut s = PairStore::default();
         s.rebuild(&[(0, 1)]);
@@ -207,10 +215,7 @@ mod tests {
     /// same sphere, which binds at the defaults (E = 1e6, St = 1e-2).
     #[test]
     fn one_contact_is_the_single_contact_bound() {
-        let params = crate::Params { iv: Some(1e-2), ..crate::Params::default() };
-        let law = LawParams::from_params(&params);
-        let parts = two(params.stokes);
-        let m = 1.0 / parts.inv_mass[0];
+        let (law, parts, m) = setup(1e-2);
         let one = laws::dt_limits(&law, m, 0.4 * m, 1.0, 1.0);
         let mut sums = Sums::default();
         let u = 1e-6; // c = ν/(u dt) ≈ 1e11 ≫ k_n = 1e6
@@ -231,10 +236,7 @@ mod tests {
     /// above the contact's and the shear dashpot c_t(0.5) may bind instead.
     #[test]
     fn a_thick_film_is_soft_over_a_step() {
-        let params = crate::Params { iv: Some(1e-2), ..crate::Params::default() };
-        let law = LawParams::from_params(&params);
-        let parts = two(params.stokes);
-        let m = 1.0 / parts.inv_mass[0];
+        let (law, parts, m) = setup(1e-2);
         let (u, dt) = (0.5, 5e-5);
         let c = 1.5 * std::f64::consts::PI / (u * dt);
         let k = law.e_modulus * c / (law.e_modulus + c);
@@ -271,10 +273,7 @@ mod tests {
     /// I_v = 1e-3 got dt = 0 and a non-finite force from the overflow).
     #[test]
     fn a_collapsed_film_is_the_whole_spring() {
-        let params = crate::Params { iv: Some(1e-3), ..crate::Params::default() };
-        let law = LawParams::from_params(&params);
-        let parts = two(params.stokes);
-        let m = 1.0 / parts.inv_mass[0];
+        let (law, parts, m) = setup(1e-3);
         let want = (m / (1.3 * law.e_modulus)).sqrt();
         for u in [3.7e-307, 5e-324, 0.0, -1e-3, f64::NAN] {
             let dt = stiffness(&law, &parts, 2, &store(u), 4.7e-5, f64::INFINITY, 1.0, &mut Sums::default());
@@ -285,12 +284,13 @@ mod tests {
     /// No initialised pair: the cap.
     #[test]
     fn no_pairs_gives_the_cap() {
-        let params = crate::Params { iv: Some(1e-2), ..crate::Params::default() };
-        let law = LawParams::from_params(&params);
-        let parts = two(params.stokes);
+        let (law, parts, _) = setup(1e-2);
         let mut s = store(0.01);
         s.records()[0].hist.initialised = false;
         assert_eq!(stiffness(&law, &parts, 2, &s, 1e-4, 3e-4, 0.5, &mut Sums::default()), 1.5e-4);
-        assert_eq!(cap(&law, &parts, 2), laws::dt_limits(&law, 1.0 / parts.inv_mass[0], 0.4 / parts.inv_mass[0], 1.0, 1.0).min());
+        assert_eq!(
+            cap(&law, &parts, 2),
+            laws::dt_limits(&law, 1.0 / parts.inv_mass[0], 0.4 / parts.inv_mass[0], 1.0, 1.0).min()
+        );
     }
 }
