@@ -348,6 +348,7 @@ mod tests {
                 observables,
                 series: with_extras.then_some(series),
                 profiles: with_extras.then_some(profiles),
+                finder: None,
             },
             git_revision: "test".into(),
             wall_seconds: 1.0,

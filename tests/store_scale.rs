@@ -70,6 +70,7 @@ fn status_of_a_store_with_100k_points_is_fast() {
                     observables: observables.clone(),
                     series: None,
                     profiles: None,
+                    finder: None,
                 };
                 let nr = NewResult {
                     point_id: q.id,

@@ -27,8 +27,8 @@ pub mod state;
 pub mod stats;
 pub mod step;
 
-pub use outcome::{Estimate, Outcome, RunResult};
-pub use params::{BoundaryKind, Control, ParamError, Params, RawInputs};
+pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
+pub use params::{BoundaryKind, Control, NeighbourKind, ParamError, Params, RawInputs};
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings};
 
@@ -56,7 +56,13 @@ pub use sim::{Simulation, StageTimings};
 /// 7: the checkpoint carries the profiles accumulated over the averaging window
 /// (`profiles::ProfileAcc`), and results carry the compacted series and the
 /// profiles; the trajectory's bits are those of version 6.
-pub const MODEL_VERSION: &str = "7";
+///
+/// 8: the parameter `neighbours` (`"cutoff"`, the default, or `"delaunay"`):
+/// the checkpoint carries the neighbour finder (the Delaunay finder's edges
+/// and rebuild state) and the samples carry the lubricated pairs per sphere
+/// and the largest lubricated gap; the cutoff trajectory's bits are those of
+/// version 7 (its golden numbers pass unchanged).
+pub const MODEL_VERSION: &str = "8";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

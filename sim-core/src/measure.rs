@@ -79,6 +79,11 @@ pub struct VirialAcc {
     pub yy: [f64; 4],
     /// Number of pairs in asperity contact involving a mobile sphere.
     pub contacts: u64,
+    /// Σ over the lubricated pairs (those the laws act on) of the number of
+    /// mobile spheres in the pair (2, or 1 for a sphere–plate pair).
+    pub lub_ends: u64,
+    /// Largest surface gap of a lubricated pair (a).
+    pub lub_gap_max: f64,
 }
 
 impl VirialAcc {
@@ -116,6 +121,10 @@ pub struct Sample {
     pub z: f64,
     /// Plate gap H.
     pub gap: f64,
+    /// Lubricated pairs per mobile sphere ([`VirialAcc::lub_ends`] / N).
+    pub z_lub: f64,
+    /// Largest surface gap of a lubricated pair (a).
+    pub lub_gap_max: f64,
 }
 
 impl Sample {

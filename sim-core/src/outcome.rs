@@ -92,6 +92,12 @@ pub mod names {
     pub const Z_CONTACT: &str = "z_contact";
     /// Wall gap H (units of a).
     pub const GAP: &str = "gap";
+    /// Lubricated pairs (those the laws act on: within `lub_cutoff`, or every
+    /// listed pair under `neighbours = "delaunay"`) per mobile sphere, counting a
+    /// sphere–plate pair once; mean over the samples.
+    pub const Z_LUB: &str = "z_lub";
+    /// Largest surface gap of a lubricated pair at a sample (a); mean over the samples.
+    pub const LUB_GAP_MAX: &str = "lub_gap_max";
     /// Bulk shear rate over the nominal one, from the v_x(y) profile (slope in the bulk slab
     /// per block of samples; 1 in a Lees–Edwards cell, below 1 where plates slip).
     pub const SHEAR_RATE_RATIO: &str = "shear_rate_ratio";
@@ -125,4 +131,30 @@ pub struct RunResult {
     /// φ(y), v_x(y) and dv_x/dy across the gap over the averaging window.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profiles: Option<crate::profiles::Profiles>,
+    /// The Delaunay finder's counters at the end of the run (`neighbours =
+    /// "delaunay"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finder: Option<FinderCounters>,
+}
+
+/// What the Delaunay neighbour finder did over a run ([`crate::delaunay::finder`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FinderCounters {
+    /// Calls of the finder (neighbour-list rebuilds).
+    pub calls: u64,
+    /// Triangulations built.
+    pub builds: u64,
+    /// Triangulations that failed (those calls listed the pairs within the reach).
+    pub failures: u64,
+    /// Edges of the last triangulation joining a body to an image of the other
+    /// that is not its minimum image (the laws see the minimum image; 0 in
+    /// cells wider than about twice the longest edge).
+    pub not_minimum_image: u64,
+    /// Edges per sphere of the last triangulation.
+    pub edges_per_sphere: f64,
+    /// Largest surface gap of an edge of the last triangulation (a).
+    pub largest_edge_gap: f64,
+    /// The error of the last failed triangulation, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_error: Option<String>,
 }

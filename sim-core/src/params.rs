@@ -51,6 +51,15 @@ pub struct Params {
     /// one form only and campaign keys of plate runs do not depend on spelling it out.
     #[serde(deserialize_with = "plates_is_absent")]
     pub boundary: Option<BoundaryKind>,
+    /// Which pairs are lubricated: `"cutoff"` (every pair with a surface gap
+    /// below `lub_cutoff`, from a cell list; the default) or `"delaunay"` (the
+    /// paper's lubrication graph, §II C: the edges of the regular triangulation of
+    /// the spheres, each lubricated at its own gap, ∪ the pairs with a gap below
+    /// 0.75a; `lub_cutoff` is then not used; [`crate::delaunay::finder`]).
+    /// Absent = cutoff; `"cutoff"` is read as absent, so that campaign keys of
+    /// existing points do not change.
+    #[serde(deserialize_with = "cutoff_is_absent")]
+    pub neighbours: Option<NeighbourKind>,
 
     /// Microscopic (contact) friction coefficient μ_m of Eq. 5. Default 0.4 (Fig. 1).
     pub mu_m: f64,
@@ -127,6 +136,7 @@ impl Default for Params {
             iv: None,
             phi: None,
             boundary: None,
+            neighbours: None,
             mu_m: 0.4,
             roughness: 0.02,
             e_over_eta_gd: 1e6,
@@ -195,6 +205,21 @@ pub const BOUNDARY_VALUES: &str = "\"plates\" (default) or \"lees_edwards\"";
 /// `boundary = "plates"` is the default: stored as `None`.
 fn plates_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<BoundaryKind>, D::Error> {
     Ok(Option::<BoundaryKind>::deserialize(d)?.filter(|b| *b != BoundaryKind::Plates))
+}
+
+/// How the lubricated pairs are chosen (the `neighbours` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighbourKind {
+    /// Every pair with a surface gap below `lub_cutoff` (the default).
+    Cutoff,
+    /// The edges of the regular (Delaunay) triangulation ∪ the pairs closer than 0.75a.
+    Delaunay,
+}
+
+/// `neighbours = "cutoff"` is the default: stored as `None`.
+fn cutoff_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<NeighbourKind>, D::Error> {
+    Ok(Option::<NeighbourKind>::deserialize(d)?.filter(|b| *b != NeighbourKind::Cutoff))
 }
 
 /// Smallest ratio of the Lees–Edwards cell side to the largest centre distance
@@ -305,6 +330,11 @@ impl Params {
     /// The boundary in y (absent = plates).
     pub fn boundary_kind(&self) -> BoundaryKind {
         self.boundary.unwrap_or(BoundaryKind::Plates)
+    }
+
+    /// How the lubricated pairs are chosen (absent = cutoff).
+    pub fn neighbour_kind(&self) -> NeighbourKind {
+        self.neighbours.unwrap_or(NeighbourKind::Cutoff)
     }
 
     /// Estimated side of the cubic Lees–Edwards cell, L = (N ⟨4πr³/3⟩ / φ)^(1/3) with
@@ -473,6 +503,19 @@ mod tests {
         assert_eq!(serde_json::to_value(&p).unwrap()["boundary"], serde_json::Value::Null);
         let e = Params::from_json(&serde_json::json!({"phi": 0.5, "boundary": "periodic"})).unwrap_err().to_string();
         assert!(e.contains("plates") && e.contains("lees_edwards"), "{e}");
+    }
+
+    #[test]
+    fn neighbours_cutoff_is_the_absent_default_and_unknown_values_are_named() {
+        let p = Params::from_json(&serde_json::json!({"phi": 0.5, "neighbours": "cutoff"})).unwrap();
+        assert_eq!(p.neighbours, None);
+        assert_eq!(p.neighbour_kind(), NeighbourKind::Cutoff);
+        assert_eq!(serde_json::to_value(&p).unwrap()["neighbours"], serde_json::Value::Null);
+        let p = Params::from_json(&serde_json::json!({"phi": 0.5, "neighbours": "delaunay"})).unwrap();
+        assert_eq!(p.neighbours, Some(NeighbourKind::Delaunay));
+        assert_eq!(serde_json::to_value(&p).unwrap()["neighbours"], "delaunay");
+        let e = Params::from_json(&serde_json::json!({"phi": 0.5, "neighbours": "voronoi"})).unwrap_err().to_string();
+        assert!(e.contains("cutoff") && e.contains("delaunay"), "{e}");
     }
 
     #[test]

@@ -15,7 +15,7 @@ use crate::boundary::{Boundary, LeesEdwards, Plates};
 use crate::laws::{self, LawParams};
 use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
-use crate::outcome::{names, Estimate, Outcome, RunResult};
+use crate::outcome::{names, Estimate, FinderCounters, Outcome, RunResult};
 use crate::pairs::{self, PairStage, PairStore};
 use crate::prepare;
 use crate::profiles::{ProfileAcc, Series};
@@ -54,7 +54,6 @@ pub struct StageTimings {
 /// Scratch that is not part of the physical state (not checkpointed).
 #[derive(Default)]
 struct Scratch {
-    finder: Neighbours,
     keys: Vec<(u32, u32)>,
     /// The pair stage's scratch and instruction set.
     stage: PairStage,
@@ -85,6 +84,9 @@ pub struct Simulation {
     n_mobile: usize,
     pairs: PairStore,
     skin: Skin,
+    /// The neighbour finder (`neighbours` parameter); the Delaunay finder's
+    /// edges and rebuild policy are state (see [`Simulation::lubrication`]).
+    finder: Neighbours,
     boundary: Boundary,
     phase: Phase,
     /// Time since the start of shear (= strain, γ̇ = 1).
@@ -133,6 +135,7 @@ impl Simulation {
             let p_stop = prepare::compression_pressure_stop(&params);
             Boundary::Plates(Plates::compressing(target, p_stop))
         };
+        let finder = Neighbours::of(params.neighbour_kind());
         let mut sim = Simulation {
             params,
             parts,
@@ -140,6 +143,7 @@ impl Simulation {
             n_mobile,
             pairs: PairStore::default(),
             skin: Skin::default(),
+            finder,
             boundary,
             phase: Phase::Preparing,
             strain: 0.0,
@@ -227,7 +231,7 @@ impl Simulation {
         let periodic = self.cell.le.is_some();
         // The Lees–Edwards compression reads the cell's virial pressure at every step.
         let virial = sampling || (periodic && !shear);
-        let reach = self.params.lub_cutoff + self.params.skin;
+        let (reach, cutoff) = self.lubrication();
         let r_max = *self.scratch.r_max.get_or_insert_with(|| self.parts.radius.iter().cloned().fold(0.0, f64::max));
         let mut t = Instant::now();
 
@@ -237,7 +241,7 @@ impl Simulation {
                 self.sort_spatially();
             }
             let sc = &mut self.scratch;
-            sc.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
+            self.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
             self.pairs.rebuild(&sc.keys);
             sc.stage.pairs_changed();
             self.skin.record(&self.parts, &self.cell);
@@ -252,7 +256,7 @@ impl Simulation {
             &self.cell,
             &mut self.pairs,
             &law,
-            self.params.lub_cutoff,
+            cutoff,
             self.dt,
             if virial { Some((&slab, &mut acc)) } else { None },
             self.scratch.pool.as_ref(),
@@ -283,6 +287,8 @@ impl Simulation {
         // 4. observe
         if sampling {
             let mut s = measure::sample(&acc, &self.parts, &self.cell, &slab, self.n_mobile);
+            s.z_lub = acc.lub_ends as f64 / self.n_mobile as f64;
+            s.lub_gap_max = acc.lub_gap_max;
             if let Boundary::Plates(plates) = &self.boundary {
                 s.p_wall = plates.p_wall;
                 s.tau_wall = plates.tau_wall;
@@ -338,6 +344,35 @@ impl Simulation {
         }
     }
 
+    /// The neighbour reach (surface gap below which the finder lists every
+    /// pair) and the cutoff of the pair stage (gap beyond which a listed pair
+    /// is not lubricated), both in a.
+    ///
+    /// - `cutoff`: reach = `lub_cutoff` + `skin`, cutoff = `lub_cutoff`; on the
+    ///   skin criterion ([`Skin::needs_rebuild`]) every pair within the cutoff
+    ///   is listed at every step.
+    /// - `delaunay`: reach = `sure_gap` + `skin`, cutoff = ∞: every listed pair
+    ///   is lubricated at its own gap, so the lubricated pairs are the edges
+    ///   of the last triangulation ∪ the pairs with a gap below the reach at the
+    ///   last call. The finder is called on the same skin criterion with that
+    ///   reach: a pair not listed at a call had a gap ≥ `sure_gap` + skin and,
+    ///   by the bound of [`Skin::needs_rebuild`], cannot come below `sure_gap`
+    ///   before the next call, so every pair with a gap below `sure_gap` (which
+    ///   for equal spheres is always an edge, [`crate::delaunay::finder`]) is
+    ///   lubricated at every step. Whether the finder re-triangulates at a call
+    ///   is its own policy (its tolerance and `max_calls`).
+    pub fn lubrication(&self) -> (f64, f64) {
+        match &self.finder {
+            Neighbours::CellList(_) => (self.params.lub_cutoff + self.params.skin, self.params.lub_cutoff),
+            Neighbours::Delaunay(d) => (d.config.sure_gap + self.params.skin, f64::INFINITY),
+        }
+    }
+
+    /// The Delaunay finder (its counters), when `neighbours = "delaunay"`.
+    pub fn delaunay(&self) -> Option<&crate::delaunay::DelaunayFinder> {
+        self.finder.delaunay()
+    }
+
     /// Renumbers the mobile spheres in the order of a grid of cubes of side
     /// [`SORT_CELL`] (y, then z, then x), so that neighbours sit close in memory:
     /// without it the cost per particle-step grew 1.5× from N = 1000 to 20 000
@@ -360,6 +395,7 @@ impl Simulation {
         }
         self.parts.permute_prefix(&order);
         self.pairs.renumber(&new_of_old);
+        self.finder.renumber(&new_of_old);
     }
 
     fn instability(&self, ps: pairs::PairStats) -> Option<String> {
@@ -532,6 +568,15 @@ impl Simulation {
                 self.average_from.zip(self.transient_strain),
             )),
             profiles: self.profiles.profiles(bulk),
+            finder: self.finder.delaunay().map(|d| FinderCounters {
+                calls: d.counters.calls,
+                builds: d.counters.builds,
+                failures: d.counters.failures,
+                not_minimum_image: d.counters.not_minimum_image as u64,
+                edges_per_sphere: d.counters.edges_per_sphere,
+                largest_edge_gap: d.counters.largest_gap,
+                last_error: d.last_error.as_ref().map(|e| e.to_string()),
+            }),
         });
         self.phase = Phase::Done;
     }
@@ -576,7 +621,7 @@ impl Simulation {
             pairs.records(),
             &law,
             self.dt,
-            self.params.lub_cutoff,
+            self.lubrication().1,
             self.strain,
             self.steps,
         )
@@ -712,5 +757,7 @@ pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
     put(names::LUB_SHEAR_SHARE, stats::ratio(&ls, &lub));
     put(names::Z_CONTACT, stats::estimate(&series(w, |s| s.z)));
     put(names::GAP, stats::estimate(&series(w, |s| s.gap)));
+    put(names::Z_LUB, stats::estimate(&series(w, |s| s.z_lub)));
+    put(names::LUB_GAP_MAX, stats::estimate(&series(w, |s| s.lub_gap_max)));
     o
 }

@@ -126,6 +126,7 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
                 observables: obs,
                 series: None,
                 profiles: None,
+                finder: None,
             };
             out.push(ResultRow {
                 campaign: s.campaign.clone(),

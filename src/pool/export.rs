@@ -327,6 +327,7 @@ pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
                 observables,
                 series: None,
                 profiles: None,
+                finder: None,
             },
             git_revision: f[c[11]].clone(),
             wall_seconds: num(c[10], "wall_seconds")?,

@@ -43,6 +43,7 @@ fn result() -> sim_core::RunResult {
         observables,
         series: None,
         profiles: None,
+        finder: None,
     }
 }
 

@@ -3,7 +3,10 @@
 //! **Pairs.** The edges between bodies of the periodic regular triangulation
 //! (ghost edges mapped to their bodies, (i, j) with i < j, sorted, unique, no
 //! plate–plate pair and no self-image pair, as the cell list gives them), ∪
-//! the pairs with surface gap below `sure_gap`.
+//! the pairs with surface gap below the `reach` of the call (at least
+//! `sure_gap`). The simulation calls it with `reach` = `sure_gap` + skin on the
+//! skin criterion of [`Skin`], so that every pair with a gap below `sure_gap`
+//! is listed at every step between calls (`crate::sim`).
 //!
 //! **Rebuild policy.** A pair's edge status changes only when the spheres
 //! around it move relative to one another. The triangulation is rebuilt at the
@@ -37,9 +40,10 @@ use super::periodic::{Periodic, DEFAULT_PAD};
 use super::DelaunayError;
 use crate::neighbours::{CellList, PairFinder, Skin};
 use crate::state::{Cell, Kind, Particles};
+use serde::{Deserialize, Serialize};
 
 /// Tuning of the finder (lengths in units of a).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DelaunayConfig {
     /// Pairs with a gap below this are listed whatever the triangulation says.
     pub sure_gap: f64,
@@ -57,8 +61,9 @@ impl Default for DelaunayConfig {
     }
 }
 
-/// Counters of the finder.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Counters of the finder. `pad` steers the next triangulation's ghost band
+/// (checkpointed with the finder, so that a restored run triangulates alike).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
     /// Calls of `find`.
     pub calls: u64,
@@ -95,7 +100,11 @@ pub struct Stale {
 }
 
 /// Neighbour finder listing the regular triangulation's edges (module docs).
-#[derive(Clone, Debug, Default)]
+///
+/// Serialisable: the edges, the rebuild policy's state (`skin`, `since`) and
+/// the counters decide the pairs of later calls, so they are part of a
+/// simulation's checkpoint; the cell list and the near pairs are scratch.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct DelaunayFinder {
     /// Tuning.
     pub config: DelaunayConfig,
@@ -106,7 +115,9 @@ pub struct DelaunayFinder {
     edges: Vec<(u32, u32)>,
     skin: Skin,
     since: u32,
+    #[serde(skip)]
     cells: CellList,
+    #[serde(skip)]
     near: Vec<(u32, u32)>,
 }
 
@@ -174,6 +185,24 @@ impl DelaunayFinder {
         &self.edges
     }
 
+    /// Follows a renumbering of the bodies (`new_of_old[k]` = new index of body
+    /// k; bodies beyond its length keep theirs): the edges are mapped and
+    /// re-sorted, the positions recorded at the last build are permuted alike.
+    pub fn renumber(&mut self, new_of_old: &[u32]) {
+        let map = |k: u32| new_of_old.get(k as usize).copied().unwrap_or(k);
+        for e in &mut self.edges {
+            let (i, j) = (map(e.0), map(e.1));
+            *e = (i.min(j), i.max(j));
+        }
+        self.edges.sort_unstable();
+        if self.skin.reference.len() >= new_of_old.len() {
+            let old = self.skin.reference[..new_of_old.len()].to_vec();
+            for (k, &n) in new_of_old.iter().enumerate() {
+                self.skin.reference[n as usize] = old[k];
+            }
+        }
+    }
+
     fn needs_rebuild(&self, p: &Particles, cell: &Cell) -> bool {
         if self.edges.is_empty() || self.skin.reference.len() != p.len() || self.since >= self.config.max_calls {
             return true;
@@ -212,7 +241,7 @@ impl PairFinder for DelaunayFinder {
                 return;
             }
         }
-        self.cells.find(p, cell, self.config.sure_gap, &mut self.near);
+        self.cells.find(p, cell, reach.max(self.config.sure_gap), &mut self.near);
         out.clear();
         out.reserve(self.edges.len() + self.near.len());
         let (mut a, mut b) = (self.edges.iter().peekable(), self.near.iter().peekable());

@@ -52,7 +52,7 @@ pub use periodic::Periodic;
 pub use tri::Regular;
 
 /// Errors of the triangulation.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error, serde::Serialize, serde::Deserialize)]
 pub enum DelaunayError {
     /// Input arrays of different lengths.
     #[error("triangulation input: {points} points but {other} weights/keys/flags")]

@@ -175,6 +175,8 @@ pub fn pair_forces(
                     if f.in_contact {
                         acc.contacts += 1;
                     }
+                    acc.lub_ends += u64::from((i as usize) < n_mobile) + u64::from((j as usize) < n_mobile);
+                    acc.lub_gap_max = acc.lub_gap_max.max(b.gap[l]);
                 });
             }
         }
