@@ -13,9 +13,16 @@
 //! steps / s), wall seconds per unit strain, per-stage timings, and the cost
 //! per particle-step relative to the smallest N of the same run (the flatness
 //! figure). Ratios, never absolute thresholds: the machine's speed varies.
+//!
+//! `--neighbours cutoff,delaunay` prepares one system per finder (same seed)
+//! and alternates their timed rounds (round r of each finder in turn, so
+//! both see the same machine noise); each row then carries the per-round
+//! ratio of its cost to the first finder's. `--triangulation 1000,5000,20000`
+//! times the regular triangulation alone instead (points/s, plain and
+//! periodic, on the packings of `sim_core::delaunay::rate`).
 
 use anyhow::{Context, Result};
-use sim_core::{BoundaryKind, Params, Phase, Simulation};
+use sim_core::{BoundaryKind, NeighbourKind, Params, Phase, Simulation};
 use std::time::Instant;
 
 /// Arguments of `sweep bench`.
@@ -60,6 +67,14 @@ pub struct BenchArgs {
     /// are always run.
     #[arg(long, default_value_t = 0.0, value_parser = warm_strain)]
     pub warm_strain: f64,
+    /// Neighbour finders to time, comma-separated (`cutoff`, `delaunay`):
+    /// one system each, their rounds alternated.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = vec![BenchNeighbours::Cutoff])]
+    pub neighbours: Vec<BenchNeighbours>,
+    /// Instead of the step: time the triangulation alone at these N
+    /// (comma-separated; `--rounds` rounds each, the median reported).
+    #[arg(long, value_delimiter = ',')]
+    pub triangulation: Vec<usize>,
     /// Shell command run after every round but the last (environment:
     /// `SWEEP_BENCH_N`, `SWEEP_BENCH_ROUND` from 0), not timed; a non-zero
     /// exit stops the bench with an error.
@@ -94,6 +109,24 @@ impl BenchBoundary {
         match self {
             BenchBoundary::Plates => (None, "plates"),
             BenchBoundary::LeesEdwards => (Some(BoundaryKind::LeesEdwards), "lees_edwards"),
+        }
+    }
+}
+
+/// `--neighbours` of `sweep bench` (spelt as the job key `neighbours`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchNeighbours {
+    /// Cell list, pairs within `lub_cutoff`.
+    Cutoff,
+    /// The regular triangulation's edges.
+    Delaunay,
+}
+
+impl BenchNeighbours {
+    fn kind_and_name(self) -> (Option<NeighbourKind>, &'static str) {
+        match self {
+            BenchNeighbours::Cutoff => (None, "cutoff"),
+            BenchNeighbours::Delaunay => (Some(NeighbourKind::Delaunay), "delaunay"),
         }
     }
 }
@@ -137,12 +170,19 @@ pub struct BenchRow {
     pub stages: Vec<(String, f64)>,
     /// Neighbour-list builds during the timed steps of all rounds.
     pub rebuilds: u64,
+    /// `cutoff` or `delaunay`.
+    pub neighbours: String,
+    /// Per round: ns per particle-step over that of the first finder of
+    /// `--neighbours` in the same round (1 for the first finder).
+    pub rounds_ratio: Vec<f64>,
+    /// Triangulations during the timed steps (delaunay only, else 0).
+    pub triangulations: u64,
 }
 
 /// The reference system of `n` spheres, prepared and warmed up (at least 200
 /// steps, and at least `warm_strain` of shear), and the wall seconds of the
 /// preparation alone.
-fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)> {
+fn prepared(n: usize, threads: usize, nb: BenchNeighbours, a: &BenchArgs) -> Result<(Simulation, f64)> {
     let l = 30.0 * (n as f64 / 5000.0).cbrt();
     let boundary = a.boundary.kind_and_name().0;
     // Budgets that never end the run: it only shears.
@@ -157,6 +197,7 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
         max_strain: 1e5,
         min_average_strain: 1e4,
         boundary,
+        neighbours: nb.kind_and_name().0,
         ..Params::default()
     };
     let t0 = Instant::now();
@@ -176,21 +217,41 @@ fn prepared(n: usize, threads: usize, a: &BenchArgs) -> Result<(Simulation, f64)
     Ok((sim, prepare_s))
 }
 
-/// Prepares one system and times `a.rounds` windows of `a.steps` steps,
+/// One system under timing.
+struct Timed {
+    sim: Simulation,
+    nb: BenchNeighbours,
+    prepare_wall_s: f64,
+    before: sim_core::StageTimings,
+    builds0: u64,
+    tri0: u64,
+    rounds_ns: Vec<f64>,
+    rounds_z: Vec<f64>,
+}
+
+fn triangulations(sim: &Simulation) -> u64 {
+    sim.delaunay().map_or(0, |d| d.counters.builds)
+}
+
+/// Prepares one system per finder of `a.neighbours` and times `a.rounds`
+/// windows of `a.steps` steps of each, the finders in turn within a round,
 /// running `a.between` after every round but the last.
-pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
-    let (mut sim, prepare_wall_s) = prepared(n, threads, a)?;
-    let before = sim.timings();
-    let builds0 = sim.neighbour_builds();
-    let mut rounds_ns = Vec::with_capacity(a.rounds as usize);
-    let mut rounds_z = Vec::with_capacity(a.rounds as usize);
+pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>> {
+    let mut systems = Vec::new();
+    for &nb in &a.neighbours {
+        let (sim, prepare_wall_s) = prepared(n, threads, nb, a)?;
+        let (before, builds0, tri0) = (sim.timings(), sim.neighbour_builds(), triangulations(&sim));
+        systems.push(Timed { sim, nb, prepare_wall_s, before, builds0, tri0, rounds_ns: vec![], rounds_z: vec![] });
+    }
     for r in 0..a.rounds {
-        let seen = sim.samples().len();
-        let t0 = Instant::now();
-        sim.advance(a.steps);
-        let el = t0.elapsed().as_secs_f64();
-        rounds_ns.push(el * 1e9 / (n as f64 * a.steps as f64));
-        rounds_z.push(sim.samples()[seen..].last().map_or(f64::NAN, |s| s.z));
+        for t in systems.iter_mut() {
+            let seen = t.sim.samples().len();
+            let t0 = Instant::now();
+            t.sim.advance(a.steps);
+            let el = t0.elapsed().as_secs_f64();
+            t.rounds_ns.push(el * 1e9 / (n as f64 * a.steps as f64));
+            t.rounds_z.push(t.sim.samples()[seen..].last().map_or(f64::NAN, |s| s.z));
+        }
         if let (Some(cmd), true) = (&a.between, r + 1 < a.rounds) {
             let st = std::process::Command::new("sh")
                 .arg("-c")
@@ -202,44 +263,91 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<BenchRow> {
             anyhow::ensure!(st.success(), "--between: `{cmd}` failed after round {r} ({st})");
         }
     }
-    if let Some(r) = sim.result() {
-        anyhow::bail!("N = {n}: the reference system ended during the timed steps: {}", r.reason);
+    let first: Vec<f64> = systems.first().map(|t| t.rounds_ns.clone()).unwrap_or_default();
+    let mut rows = Vec::new();
+    for t in systems {
+        let sim = &t.sim;
+        if let Some(r) = sim.result() {
+            anyhow::bail!("N = {n}: the reference system ended during the timed steps: {}", r.reason);
+        }
+        let after = sim.timings();
+        let stages = after.stages.iter().zip(&t.before.stages).map(|((k, a), (_, b))| (k.clone(), a - b)).collect();
+        let ns = t.rounds_ns.iter().cloned().fold(f64::INFINITY, f64::min);
+        let ps = 1e9 / ns;
+        rows.push(BenchRow {
+            n,
+            bodies: sim.bodies(),
+            pairs: sim.pair_count(),
+            threads,
+            isa: sim.isa().name().to_string(),
+            dt: sim.dt(),
+            particle_steps_per_s: ps,
+            seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
+            ns_per_particle_step: ns,
+            rounds_ratio: t.rounds_ns.iter().zip(&first).map(|(x, f)| x / f).collect(),
+            rounds_ns: t.rounds_ns,
+            prepare_wall_s: t.prepare_wall_s,
+            rounds_z: t.rounds_z,
+            boundary: a.boundary.kind_and_name().1.into(),
+            cost_ratio: 1.0,
+            stages,
+            rebuilds: sim.neighbour_builds() - t.builds0,
+            neighbours: t.nb.kind_and_name().1.into(),
+            triangulations: triangulations(sim) - t.tri0,
+        });
     }
-    let after = sim.timings();
-    let stages = after.stages.iter().zip(&before.stages).map(|((k, a), (_, b))| (k.clone(), a - b)).collect();
-    let ns = rounds_ns.iter().cloned().fold(f64::INFINITY, f64::min);
-    let ps = 1e9 / ns;
-    Ok(BenchRow {
-        n,
-        bodies: sim.bodies(),
-        pairs: sim.pair_count(),
-        threads,
-        isa: sim.isa().name().to_string(),
-        dt: sim.dt(),
-        particle_steps_per_s: ps,
-        seconds_per_strain: ns * 1e-9 * n as f64 / sim.dt(),
-        ns_per_particle_step: ns,
-        rounds_ns,
-        prepare_wall_s,
-        rounds_z,
-        boundary: a.boundary.kind_and_name().1.into(),
-        cost_ratio: 1.0,
-        stages,
-        rebuilds: sim.neighbour_builds() - builds0,
-    })
+    Ok(rows)
+}
+
+/// `--triangulation`: the rates at each N, `a.rounds` rounds (at least 3).
+fn triangulation_main(a: &BenchArgs) -> Result<u8> {
+    use sim_core::delaunay::rate;
+    let mut all = Vec::new();
+    for &n in &a.triangulation {
+        anyhow::ensure!((4..=2_000_000).contains(&n), "--triangulation: N = {n} is outside [4, 2000000]");
+        eprintln!("packing N = {n} …");
+        all.push(rate::rate(n, (a.rounds as usize).max(3)).with_context(|| format!("triangulation of N = {n}"))?);
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&all)?);
+        return Ok(0);
+    }
+    println!("{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)", "N", "plain pts/s", "periodic pts/s", "ghosts");
+    for r in &all {
+        let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(" ");
+        println!(
+            "{:>7} {:>14.0} {:>16.0} {:>8.2}  {} | {}",
+            r.n,
+            rate::median(&r.plain),
+            rate::median(&r.periodic),
+            r.ghosts_per_sphere,
+            fmt(&r.plain),
+            fmt(&r.periodic)
+        );
+    }
+    println!(
+        "median of the rounds; 5 % polydisperse random packing at φ = 0.45; periodic: real spheres/s, ghosts (5a band) \
+         triangulated too; ghosts = ghost points per sphere."
+    );
+    Ok(0)
 }
 
 /// Entry point of `sweep bench`.
 pub fn main(a: BenchArgs) -> Result<u8> {
+    if !a.triangulation.is_empty() {
+        return triangulation_main(&a);
+    }
+    anyhow::ensure!(!a.neighbours.is_empty(), "--neighbours: give at least one of cutoff, delaunay");
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {
-        let mut base: Option<f64> = None;
+        let mut base: Vec<Option<f64>> = vec![None; a.neighbours.len()];
         for &n in &a.n {
             eprintln!("preparing N = {n} ({t} thread{}) …", if t == 1 { "" } else { "s" });
-            let mut r = measure(n, t, &a)?;
-            let b = *base.get_or_insert(r.ns_per_particle_step);
-            r.cost_ratio = r.ns_per_particle_step / b;
-            rows.push(r);
+            for (k, mut r) in measure(n, t, &a)?.into_iter().enumerate() {
+                let b = *base[k].get_or_insert(r.ns_per_particle_step);
+                r.cost_ratio = r.ns_per_particle_step / b;
+                rows.push(r);
+            }
         }
     }
     if a.json {
@@ -247,19 +355,20 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         return Ok(0);
     }
     println!(
-        "{:>7} {:>7} {:>8} {:>3} {:>8} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
-        "N", "bodies", "pairs", "thr", "isa", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
+        "{:>7} {:>7} {:>8} {:>3} {:>8} {:>9} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
+        "N", "bodies", "pairs", "thr", "isa", "finder", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
     );
     for r in &rows {
         let total: f64 = r.stages.iter().map(|s| s.1).sum();
         let st: Vec<String> = r.stages.iter().map(|(k, s)| format!("{k} {:.0}", 100.0 * s / total)).collect();
         println!(
-            "{:>7} {:>7} {:>8} {:>3} {:>8} {:>10.3e} {:>14.3e} {:>10.1} {:>9.1} {:>6.2}  {}",
+            "{:>7} {:>7} {:>8} {:>3} {:>8} {:>9} {:>10.3e} {:>14.3e} {:>10.1} {:>9.1} {:>6.2}  {}",
             r.n,
             r.bodies,
             r.pairs,
             r.threads,
             r.isa,
+            r.neighbours,
             r.dt,
             r.particle_steps_per_s,
             r.seconds_per_strain,
@@ -268,12 +377,31 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             st.join(", ")
         );
     }
-    println!("cost = ns per particle-step relative to the first N of the same thread count (flat = 1.00).");
+    println!(
+        "cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00)."
+    );
     if a.rounds > 1 {
         println!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps);
         for r in &rows {
             let all: Vec<String> = r.rounds_ns.iter().map(|x| format!("{x:.1}")).collect();
-            println!("  N = {} ({} thr): {}", r.n, r.threads, all.join(" "));
+            println!("  N = {} ({} thr, {}): {}", r.n, r.threads, r.neighbours, all.join(" "));
+        }
+    }
+    if a.neighbours.len() > 1 {
+        let first = a.neighbours[0].kind_and_name().1;
+        println!("cost over {first} in the same round (median; rounds), and triangulations per neighbour-list build:");
+        for r in rows.iter().filter(|r| r.neighbours != first) {
+            let all: Vec<String> = r.rounds_ratio.iter().map(|x| format!("{x:.3}")).collect();
+            println!(
+                "  N = {} ({} thr, {}): {:.3} ({}); {} triangulations / {} builds",
+                r.n,
+                r.threads,
+                r.neighbours,
+                sim_core::delaunay::rate::median(&r.rounds_ratio),
+                all.join(" "),
+                r.triangulations,
+                r.rebuilds
+            );
         }
     }
     Ok(0)

@@ -16,82 +16,29 @@
 //! stale edges at each call, before the finder updates its pairs.
 
 use sim_core::delaunay::finder::{not_minimum_image, triangulation_pairs};
-use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
+use sim_core::delaunay::rate::{self, packing};
+use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Regular};
 use sim_core::neighbours::{CellList, PairFinder, Skin};
 use sim_core::rng::Rng;
-use sim_core::state::{Cell, Kind, Particles, V3};
+use sim_core::state::{Cell, Particles, V3};
 use std::time::Instant;
 
-/// N spheres with radii uniform in [0.95, 1.05] at volume fraction φ in a cubic
-/// periodic (Lees–Edwards, unsheared) cell: random positions, then overlaps
-/// pushed apart until the largest is below 10⁻³ a.
-fn packing(n: usize, phi: f64, seed: u64) -> (Particles, Cell) {
-    let mut rng = Rng::new(seed);
-    let radii: Vec<f64> = (0..n).map(|_| 0.95 + 0.1 * rng.uniform()).collect();
-    let vol: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
-    let l = (vol / phi).cbrt();
-    let cell = Cell::lees_edwards(l, l, l);
-    let mut p = Particles::default();
-    for &r in &radii {
-        p.push(V3::new(rng.uniform() * l, rng.uniform() * l, rng.uniform() * l), r, 1.0, Kind::Mobile);
-    }
-    let mut pairs = vec![];
-    let mut finder = CellList::default();
-    for _ in 0..20_000 {
-        finder.find(&p, &cell, 0.0, &mut pairs);
-        let mut worst = 0.0f64;
-        for &(i, j) in &pairs {
-            let (i, j) = (i as usize, j as usize);
-            let d = cell.delta(&p.pos[i], &p.pos[j]);
-            let dist = d.norm();
-            let o = p.radius[i] + p.radius[j] - dist;
-            worst = worst.max(o);
-            let push = d * (0.5 * (o + 1e-4) / dist.max(1e-12));
-            p.pos[i] -= push;
-            p.pos[j] += push;
-        }
-        for x in p.pos.iter_mut() {
-            let mut v = V3::zeros();
-            cell.wrap_y(x, &mut v);
-            cell.wrap(x);
-        }
-        if worst < 1e-3 {
-            break;
-        }
-    }
-    (p, cell)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
+fn median(v: Vec<f64>) -> f64 {
+    rate::median(&v)
 }
 
 fn rates(ns: &[usize]) {
     println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)");
     for &n in ns {
-        let (p, cell) = packing(n, 0.45, n as u64);
-        let pts: Vec<[f64; 3]> = p.pos.iter().map(|x| [x.x, x.y, x.z]).collect();
-        let w: Vec<f64> = p.radius.iter().map(|r| r * r).collect();
-        let checked = vec![true; n];
-        let (mut plain, mut per, mut ghosts) = (vec![], vec![], 0.0);
-        for _ in 0..5 {
-            let t = Instant::now();
-            let tri = Regular::new(&pts, &w, None).unwrap();
-            plain.push(n as f64 / t.elapsed().as_secs_f64());
-            std::hint::black_box(&tri);
-            let t = Instant::now();
-            let pt = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
-            per.push(n as f64 / t.elapsed().as_secs_f64());
-            ghosts = pt.tri.n_points() as f64 / n as f64 - 1.0;
-        }
+        let r = rate::rate(n, 5).unwrap();
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{:.0}", x)).collect::<Vec<_>>().join(" ");
         println!(
-            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {ghosts:.2})",
-            median(plain.clone()),
-            fmt(&plain),
-            median(per.clone()),
-            fmt(&per)
+            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {:.2})",
+            rate::median(&r.plain),
+            fmt(&r.plain),
+            rate::median(&r.periodic),
+            fmt(&r.periodic),
+            r.ghosts_per_sphere
         );
     }
 }

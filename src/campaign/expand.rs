@@ -27,7 +27,7 @@ const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a s
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
 /// A value as written: integers stay integers (for integer parameters such as
-/// `n`); text only for parameters that take text (`boundary`), and only as an
+/// `n`); text only for parameters that take text (`boundary`, `neighbours`), and only as an
 /// override, never as an axis (axes are numeric coordinates).
 #[derive(Clone, Debug, PartialEq)]
 enum Scalar {

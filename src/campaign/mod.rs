@@ -74,9 +74,10 @@
 //! parameters (`n`) they are rounded to integers.
 //!
 //! A parameter that takes text, `boundary` (`"plates"`, the default, or
-//! `"lees_edwards"`, imposed volume or pressure), is an override in `[base]` or a
-//! block, never an axis: one block per boundary. `boundary = "plates"` is the
-//! default spelt out and gives the same point keys as leaving it out.
+//! `"lees_edwards"`, imposed volume or pressure) or `neighbours` (`"cutoff"`, the
+//! default, or `"delaunay"`), is an override in `[base]` or a block, never an
+//! axis: one block per value. `boundary = "plates"` and `neighbours = "cutoff"`
+//! are the defaults spelt out and give the same point keys as leaving them out.
 //!
 //! A block's points are the product of its factors in the order they are
 //! written: every `grid` axis is one factor, the `zip` table is one factor (its

@@ -338,3 +338,30 @@ fn lees_edwards_errors_name_the_key_and_the_allowed_values() {
     let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = 1\nphi = 0.5\n"));
     assert_eq!(invalid(&e).1, "boundary");
 }
+
+#[test]
+fn neighbours_is_a_text_override_and_enters_the_key() {
+    let c = p(&format!(
+        "{HEAD}[base]\nn = 1000\n[[block]]\nname = \"dt\"\nneighbours = \"delaunay\"\ngrid.iv = [0.1, 1]\n\
+         [[block]]\nname = \"cut\"\nneighbours = \"cutoff\"\ngrid.iv = [0.1]\n"
+    ));
+    assert_eq!(c.points.len(), 3);
+    let dt = &c.points[0];
+    assert_eq!(dt.params.neighbours, Some(sim_core::NeighbourKind::Delaunay));
+    assert_eq!(dt.coords.keys().collect::<Vec<_>>(), ["iv"]);
+    assert!(key::canonical_text(&dt.params).contains("neighbours=\"delaunay\"\n"));
+    // `"cutoff"` is the default spelt out: no line in the canonical text, so the
+    // keys of points written before the key existed do not change.
+    let cut = &c.points[2];
+    assert_eq!(cut.params.neighbours, None);
+    assert!(!key::canonical_text(&cut.params).contains("neighbours"));
+    assert_ne!(dt.key, cut.key);
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nneighbours = \"voronoi\"\nphi = 0.5\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (5, "neighbours"));
+    assert!(allowed.contains("`cutoff`") && allowed.contains("`delaunay`"), "{allowed}");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nphi = 0.5\ngrid.neighbours = [\"cutoff\", \"delaunay\"]\n"));
+    let (line, key, allowed) = invalid(&e);
+    assert_eq!((line, key), (6, "neighbours"));
+    assert!(allowed.contains("cannot be an axis"), "{allowed}");
+}

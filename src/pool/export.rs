@@ -10,7 +10,7 @@ pub fn unit(name: &str) -> &'static str {
     match name {
         names::P_P | names::TAU | names::TAU_YX | names::P_WALL | names::TAU_WALL => "eta*gamma_dot",
         names::GAMMA_DOT => "gamma_dot_nominal",
-        names::GAP => "a",
+        names::GAP | names::LUB_GAP_MAX => "a",
         names::MU
         | names::MU_C
         | names::MU_CN
@@ -23,7 +23,8 @@ pub fn unit(name: &str) -> &'static str {
         | names::ETA_R
         | names::INERTIAL_FRAC
         | names::LUB_SHEAR_SHARE
-        | names::Z_CONTACT => "1",
+        | names::Z_CONTACT
+        | names::Z_LUB => "1",
         _ => "?",
     }
 }
@@ -60,6 +61,8 @@ const KNOWN: &[&str] = &[
     names::LUB_SHEAR_SHARE,
     names::Z_CONTACT,
     names::GAP,
+    names::Z_LUB,
+    names::LUB_GAP_MAX,
 ];
 
 fn observable_names(rows: &[(ResultRow, String)]) -> Vec<String> {

@@ -45,6 +45,7 @@
 pub mod finder;
 pub mod periodic;
 pub mod predicates;
+pub mod rate;
 pub mod tri;
 
 pub use finder::{DelaunayConfig, DelaunayFinder, Stale};
