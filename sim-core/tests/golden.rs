@@ -4,11 +4,14 @@
 //! campaign stores are keyed on it) and regenerate with
 //! `UPDATE_GOLDEN=1 cargo test -p sim-core --test golden`.
 
-use sim_core::{Params, Simulation, MODEL_VERSION};
+use sim_core::{NeighbourKind, Params, Simulation, MODEL_VERSION};
 use std::collections::BTreeMap;
 
-fn golden_case() -> BTreeMap<String, f64> {
-    let p = Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, ..Params::default() };
+/// The golden run: 60 spheres between plates, with the cutoff (default) or
+/// the Delaunay lubrication graph.
+fn golden_case(neighbours: Option<NeighbourKind>) -> BTreeMap<String, f64> {
+    let p =
+        Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, neighbours, ..Params::default() };
     let mut sim = Simulation::new(p).unwrap();
     while sim.progress().phase == sim_core::Phase::Preparing {
         sim.advance(500);
@@ -33,8 +36,17 @@ fn golden_case() -> BTreeMap<String, f64> {
 
 #[test]
 fn golden_numbers_match_the_model_version() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden.json");
-    let got = golden_case();
+    compare(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden.json"), golden_case(None));
+}
+
+/// The same run under `neighbours = "delaunay"` (its own file, since model version 8).
+#[test]
+fn delaunay_golden_numbers_match_the_model_version() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden_delaunay.json");
+    compare(path, golden_case(Some(NeighbourKind::Delaunay)));
+}
+
+fn compare(path: &str, got: BTreeMap<String, f64>) {
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         let doc = serde_json::json!({ "model_version": MODEL_VERSION, "values": got });
         std::fs::write(path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
