@@ -374,3 +374,35 @@ fn two_and_three_spheres_through_the_finder() {
     // use), and the counter says so; dense packings have none (test above).
     assert!(f.counters.not_minimum_image > 0);
 }
+
+/// After a renumbering of the bodies (the simulation's spatial sort), the
+/// finder's edges are the triangulation's edges of the renumbered bodies, and
+/// its rebuild policy sees no motion (the recorded positions were permuted
+/// alike), so the next call does not re-triangulate.
+#[test]
+fn finder_follows_a_renumbering() {
+    let cell = Cell::lees_edwards(9.0, 9.0, 9.0);
+    let mut p = packing(&cell, 50, 9, false);
+    let mut f = DelaunayFinder::new(DelaunayConfig::default());
+    let sure = f.config.sure_gap;
+    let mut out = vec![];
+    f.find(&p, &cell, sure, &mut out);
+    assert_eq!(f.counters.builds, 1);
+    let n = p.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = Rng::new(4);
+    for k in (1..n).rev() {
+        order.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
+    }
+    let mut new_of_old = vec![0u32; n];
+    for (k, &o) in order.iter().enumerate() {
+        new_of_old[o] = k as u32;
+    }
+    p.permute_prefix(&order);
+    f.renumber(&new_of_old);
+    let (edges, _) = triangulation_pairs(&p, &cell, 5.0).unwrap();
+    assert_eq!(f.edges(), &edges[..]);
+    f.find(&p, &cell, sure, &mut out);
+    assert_eq!(f.counters.builds, 1, "no motion, no new triangulation");
+    assert_eq!(out, edges);
+}
