@@ -81,7 +81,8 @@ pub struct Params {
     pub stokes: f64,
     /// Lubrication neighbour cutoff on the surface gap, in units of a. The paper's
     /// Delaunay graph reaches "order 1.5a" in centre distance (§II C); Yade's pairwise law
-    /// uses a gap cutoff of a (docs/model.md §3). Default 1.0.
+    /// uses a gap cutoff of a (docs/model.md §3). Default 1.0. Not used with
+    /// `neighbours = "delaunay"` (every edge is lubricated at its own gap).
     pub lub_cutoff: f64,
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).

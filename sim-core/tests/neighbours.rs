@@ -152,8 +152,8 @@ fn three_spheres_beyond_the_cutoff() {
                 NeighbourKind::Delaunay => {
                     assert_eq!(st.keys, vec![(0, 1), (0, 2), (1, 2)]);
                     let scale = want.iter().map(|f| f.norm()).fold(0.0, f64::max);
-                    for k in 0..3 {
-                        assert!((p.force[k] - want[k]).norm() <= 1e-12 * scale, "step {step} body {k}");
+                    for (k, w) in want.iter().enumerate() {
+                        assert!((p.force[k] - w).norm() <= 1e-12 * scale, "step {step} body {k}");
                     }
                     let sum = p.force[0] + p.force[1] + p.force[2];
                     assert!(sum.norm() <= 1e-14 * scale.max(1e-300), "step {step}: Σ F = {sum:?}");
