@@ -28,8 +28,8 @@ pub mod stats;
 pub mod step;
 pub mod timestep;
 
-pub use outcome::{Estimate, Outcome, RunResult};
-pub use params::{BoundaryKind, Control, DtRule, ParamError, Params, RawInputs};
+pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
+pub use params::{BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs};
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings};
 
@@ -63,6 +63,10 @@ pub use sim::{Simulation, StageTimings};
 /// rule stays as `dt_rule = "fixed"`), time is accumulated step by step, and
 /// samples are taken when the strain crosses a multiple of `sample_strain`
 /// (no longer every fixed number of steps).
+/// Also 8: the parameter `neighbours` (`"cutoff"`, the default, or `"delaunay"`):
+/// the checkpoint carries the neighbour finder (the Delaunay finder's edges
+/// and rebuild state) and the samples carry the lubricated pairs per sphere
+/// and the largest lubricated gap.
 pub const MODEL_VERSION: &str = "8";
 
 /// Errors of the simulation library.

@@ -45,6 +45,7 @@
 pub mod finder;
 pub mod periodic;
 pub mod predicates;
+pub mod rate;
 pub mod tri;
 
 pub use finder::{DelaunayConfig, DelaunayFinder, Stale};
@@ -52,7 +53,7 @@ pub use periodic::Periodic;
 pub use tri::Regular;
 
 /// Errors of the triangulation.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error, serde::Serialize, serde::Deserialize)]
 pub enum DelaunayError {
     /// Input arrays of different lengths.
     #[error("triangulation input: {points} points but {other} weights/keys/flags")]
