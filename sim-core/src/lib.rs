@@ -30,7 +30,7 @@ pub mod step;
 pub use outcome::{Estimate, Outcome, RunResult};
 pub use params::{BoundaryKind, Control, ParamError, Params, RawInputs};
 pub use real::Isa;
-pub use sim::{Simulation, StageTimings};
+pub use sim::{Simulation, StageTimings, WarmStartError};
 
 /// Version of the physics. Bump it whenever the output of a simulation changes
 /// for the same parameters (laws, integration, measurement, statistics): the
@@ -67,6 +67,9 @@ pub enum SimError {
     /// A checkpoint could not be decoded.
     #[error("checkpoint is unreadable: {0}")]
     Checkpoint(String),
+    /// [`Simulation::warm_start`] refused the source state.
+    #[error(transparent)]
+    WarmStart(#[from] sim::WarmStartError),
     /// A checkpoint written by another model version.
     #[error("checkpoint is from model version {found}, this is {expected}")]
     CheckpointVersion { found: String, expected: String },
