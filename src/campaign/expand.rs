@@ -9,7 +9,7 @@ use sim_core::{ParamError, Params};
 use super::error::{line_col, CampaignError};
 use super::key::{display_f64, point_key, seed_from_key};
 use super::raw::{self, Key, Raw, Span};
-use super::{Campaign, Point, Settings, FORMAT_VERSION};
+use super::{Campaign, Point, Settings, WarmFrom, FORMAT_VERSION};
 
 /// Most points one campaign may expand to (a typo in a count should not eat memory).
 const MAX_POINTS: usize = 1_000_000;
@@ -21,9 +21,10 @@ const MAX_RANGE_COUNT: i64 = 10_000;
 const RANGE_DIGITS: usize = 12;
 
 const TOP_KEYS: &str =
-    "version, name, description, max_attempts, checkpoint_minutes, replicas, [cluster], [base], [[block]]";
+    "version, name, description, max_attempts, checkpoint_minutes, replicas, warm_start, [cluster], [base], [[block]]";
 const CLUSTER_KEYS: &str = "checkpoint_dir, partition, time_minutes, cpus_per_task, max_concurrent, pack_minutes";
-const BLOCK_KEYS: &str = "name, description, replicas, grid, zip, points, or a simulation parameter";
+const BLOCK_KEYS: &str = "name, description, replicas, warm_start, grid, zip, points, or a simulation parameter";
+const WARM_FORMS: &str = "`false`, `true` (from the next higher I_v), `\"from_higher_iv\"` or `\"from_lower_iv\"`";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
 /// A value as written: integers stay integers (for integer parameters such as
@@ -79,6 +80,10 @@ struct Block {
     /// Where the block is (its `name` key, or its first key).
     loc: Span,
     replicas: u32,
+    /// `warm_start` of the block (or the file's default): chain its points along `iv`.
+    warm: Option<WarmFrom>,
+    /// Where `warm_start` was set (the block's key, else the top-level one).
+    warm_at: Option<Span>,
     overrides: Vec<Setting>,
     factors: Vec<Factor>,
 }
@@ -555,7 +560,19 @@ impl<'a> Reader<'a> {
             .collect()
     }
 
-    fn block(&self, v: &Raw, block_key: &Key, replicas: u32) -> R<Block> {
+    /// `warm_start = false | true | "from_higher_iv" | "from_lower_iv"`.
+    fn warm(&self, key: &Key, v: &Raw) -> R<Option<WarmFrom>> {
+        match v {
+            Raw::Bool(false) => Ok(None),
+            Raw::Bool(true) => Ok(Some(WarmFrom::default())),
+            Raw::Str(s) if s == "from_higher_iv" => Ok(Some(WarmFrom::HigherIv)),
+            Raw::Str(s) if s == "from_lower_iv" => Ok(Some(WarmFrom::LowerIv)),
+            Raw::Str(_) => Err(self.invalid(&key.span, &key.name, v, format!("must be {WARM_FORMS}"))),
+            _ => Err(self.wrong_type(key, v, WARM_FORMS)),
+        }
+    }
+
+    fn block(&self, v: &Raw, block_key: &Key, replicas: u32, warm: (Option<WarmFrom>, Option<Span>)) -> R<Block> {
         let Raw::Table(entries) = v else {
             return Err(self.wrong_type(block_key, v, "a table: write each block as `[[block]]`"));
         };
@@ -564,7 +581,15 @@ impl<'a> Reader<'a> {
             .find(|(k, _)| k.name == "name")
             .or(entries.first())
             .map_or(block_key.span.clone(), |(k, _)| k.span.clone());
-        let mut block = Block { name: String::new(), loc, replicas, overrides: Vec::new(), factors: Vec::new() };
+        let mut block = Block {
+            name: String::new(),
+            loc,
+            replicas,
+            warm: warm.0,
+            warm_at: warm.1,
+            overrides: Vec::new(),
+            factors: Vec::new(),
+        };
         let mut name = None;
         // Which factor set each axis, to refuse an axis given twice.
         let mut axis_at: HashMap<String, Span> = HashMap::new();
@@ -587,6 +612,10 @@ impl<'a> Reader<'a> {
                     self.string(k, x)?;
                 }
                 "replicas" => block.replicas = self.int_in(k, x, 1, 1000)? as u32,
+                "warm_start" => {
+                    block.warm = self.warm(k, x)?;
+                    block.warm_at = Some(k.span.clone());
+                }
                 "grid" => {
                     for (_, values) in self.axes_table(k, x)? {
                         claim(&values[0], self)?;
@@ -658,7 +687,7 @@ impl<'a> Reader<'a> {
         }
         let hint = suggestion(
             &k.name,
-            ["name", "description", "replicas", "grid", "zip", "points"]
+            ["name", "description", "replicas", "warm_start", "grid", "zip", "points"]
                 .into_iter()
                 .chain(self.params.iter().map(String::as_str)),
         );
@@ -750,6 +779,7 @@ impl<'a> Reader<'a> {
 
         let mut settings = Settings::default();
         let mut replicas = 1u32;
+        let mut warm: (Option<WarmFrom>, Option<Span>) = (None, None);
         let mut base = Vec::new();
         let mut block_raws: Vec<(&Key, &Raw)> = Vec::new();
         for (k, v) in &top {
@@ -771,6 +801,7 @@ impl<'a> Reader<'a> {
                     settings.checkpoint_minutes = m;
                 }
                 "replicas" => replicas = self.int_in(k, v, 1, 1000)? as u32,
+                "warm_start" => warm = (self.warm(k, v)?, Some(k.span.clone())),
                 "cluster" => settings.cluster = self.cluster(k, v)?,
                 "base" => {
                     let Raw::Table(entries) = v else {
@@ -817,7 +848,7 @@ impl<'a> Reader<'a> {
         }
         let mut blocks: Vec<Block> = Vec::new();
         for (k, b) in block_raws {
-            let block = self.block(b, k, replicas)?;
+            let block = self.block(b, k, replicas, warm.clone())?;
             if let Some(prev) = blocks.iter().find(|p| p.name == block.name) {
                 return Err(self.invalid(
                     &block.loc,
@@ -860,6 +891,7 @@ impl<'a> Reader<'a> {
         // key → (index in `points`, location)
         let mut seen: HashMap<String, (usize, Span)> = HashMap::new();
         for block in blocks {
+            let first = points.len();
             let combos = product(&block.factors);
             for replica in 0..block.replicas {
                 for combo in &combos {
@@ -918,11 +950,58 @@ impl<'a> Reader<'a> {
                     }
                     seen.insert(key.clone(), (points.len(), loc));
                     let coords = combo.iter().map(|s| (s.key.clone(), s.value.as_f64())).collect::<BTreeMap<_, _>>();
-                    points.push(Point { key, replica, block: block.name.clone(), params, coords });
+                    points.push(Point { key, replica, block: block.name.clone(), params, coords, warm_from: None });
                 }
+            }
+            if let Some(dir) = block.warm {
+                self.chain(&mut points[first..], dir, block)?;
             }
         }
         Ok(points)
+    }
+
+    /// Fixes each point's predecessor of a `warm_start` block (at expansion, so
+    /// that the same file always gives the same chains): the points with the
+    /// same replica and the same parameters apart from `iv` and the stopping
+    /// rules (`max_strain`, `min_average_strain`, `target_rel_err`, `transient_window`,
+    /// `transient_tol`) form a chain ordered by `iv`; each point starts
+    /// from its neighbour on the side `dir` names (the first of a chain runs cold).
+    fn chain(&self, points: &mut [Point], dir: WarmFrom, block: &Block) -> R<()> {
+        let at = block.warm_at.clone().unwrap_or(block.loc.clone());
+        if let Some(p) = points.iter().find(|p| p.params.iv.is_none()) {
+            return Err(self.invalid_in(
+                &at,
+                "warm_start",
+                "true",
+                "warm starts chain imposed-pressure points along `iv`; an imposed-volume point (phi) would need an \
+                 affine rescale of a jammed packing: set `warm_start = false` for this block",
+                format!(" (block `{}`, point {})", block.name, p.label()),
+            ));
+        }
+        let mut chains: BTreeMap<(u32, String), Vec<usize>> = BTreeMap::new();
+        for (i, p) in points.iter().enumerate() {
+            let mut free = p.params.clone();
+            free.iv = None;
+            let d = Params::default();
+            free.max_strain = d.max_strain;
+            free.min_average_strain = d.min_average_strain;
+            free.target_rel_err = d.target_rel_err;
+            free.transient_window = d.transient_window;
+            free.transient_tol = d.transient_tol;
+            chains.entry((p.replica, super::key::canonical_text(&free))).or_default().push(i);
+        }
+        for members in chains.values_mut() {
+            let iv = |i: &usize| points[*i].params.iv.unwrap_or(f64::NAN);
+            // Descending I_v: each point follows the next higher one.
+            members.sort_by(|a, b| iv(b).total_cmp(&iv(a)));
+            if dir == WarmFrom::LowerIv {
+                members.reverse();
+            }
+            for w in members.windows(2) {
+                points[w[1]].warm_from = Some(points[w[0]].key.clone());
+            }
+        }
+        Ok(())
     }
 
     /// Locates a `Params::validate` error at the key that set the value.

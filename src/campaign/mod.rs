@@ -189,6 +189,20 @@ pub struct Point {
     pub params: sim_core::Params,
     /// The axis values that define this point within its block, for display.
     pub coords: BTreeMap<String, f64>,
+    /// With `warm_start`: the key of the point whose final state this one starts
+    /// from (fixed at expansion); `None` for a cold start.
+    pub warm_from: Option<String>,
+}
+
+/// Which neighbour on the `iv` axis a point of a `warm_start` block starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WarmFrom {
+    /// The next higher I_v (`warm_start = true`): chains run from the most
+    /// dilute point down, the servo compressing at each link.
+    #[default]
+    HigherIv,
+    /// The next lower I_v: chains run from the densest point up, the servo dilating.
+    LowerIv,
 }
 
 impl Point {

@@ -338,3 +338,43 @@ fn lees_edwards_errors_name_the_key_and_the_allowed_values() {
     let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nboundary = 1\nphi = 0.5\n"));
     assert_eq!(invalid(&e).1, "boundary");
 }
+
+/// `warm_start`: chains along `iv` per (replica, other parameters), fixed at
+/// expansion; the stopping rules may differ along a chain; the key does not
+/// depend on the option (it identifies the physics, not the initial state).
+#[test]
+fn warm_start_chains_points_along_iv_at_expansion() {
+    let grid = "[block.zip]\niv = [0.1, 1, 0.01]\nmax_strain = [20, 10, 30]\n[block.grid]\nmu_m = [0.2, 0.4]\n";
+    let cold = p(&format!("{HEAD}[[block]]\nname = \"a\"\nreplicas = 2\n{grid}"));
+    let warm = p(&format!("{HEAD}warm_start = true\n[[block]]\nname = \"a\"\nreplicas = 2\n{grid}"));
+    let keys = |c: &Campaign| c.points.iter().map(|p| p.key.clone()).collect::<Vec<_>>();
+    assert_eq!(keys(&cold), keys(&warm));
+    assert!(cold.points.iter().all(|p| p.warm_from.is_none()));
+    let find = |c: &Campaign, iv: f64, mu: f64, r: u32| {
+        c.points.iter().find(|p| p.params.iv == Some(iv) && p.params.mu_m == mu && p.replica == r).unwrap().clone()
+    };
+    for r in 0..2 {
+        for mu in [0.2, 0.4] {
+            assert_eq!(find(&warm, 1.0, mu, r).warm_from, None, "the highest I_v of a chain runs cold");
+            assert_eq!(find(&warm, 0.1, mu, r).warm_from, Some(find(&warm, 1.0, mu, r).key));
+            assert_eq!(find(&warm, 0.01, mu, r).warm_from, Some(find(&warm, 0.1, mu, r).key));
+        }
+    }
+    let up = p(&format!("{HEAD}[[block]]\nname = \"a\"\nwarm_start = \"from_lower_iv\"\n{grid}"));
+    assert_eq!(find(&up, 0.01, 0.2, 0).warm_from, None);
+    assert_eq!(find(&up, 1.0, 0.2, 0).warm_from, Some(find(&up, 0.1, 0.2, 0).key));
+    // A block's `false` overrides the file's `true`.
+    let off = p(&format!("{HEAD}warm_start = true\n[[block]]\nname = \"a\"\nwarm_start = false\n{grid}"));
+    assert!(off.points.iter().all(|p| p.warm_from.is_none()));
+}
+
+#[test]
+fn warm_start_refuses_imposed_volume_and_unknown_values() {
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"v\"\nwarm_start = true\n[block.grid]\nphi = [0.5, 0.55]\n"));
+    let m = e.to_string();
+    assert!(m.contains("t.toml:5:1") && m.contains("warm_start") && m.contains("imposed-volume"), "{m}");
+    let e = fail(&format!("{HEAD}warm_start = \"down\"\n[[block]]\nname = \"a\"\niv = 0.1\n"));
+    assert!(e.to_string().contains("from_higher_iv"), "{e}");
+    let e = fail(&format!("{HEAD}[[block]]\nname = \"a\"\nwarm_start = 1\niv = 0.1\n"));
+    assert!(e.to_string().contains("wrong type"), "{e}");
+}
