@@ -351,6 +351,7 @@ mod tests {
             },
             git_revision: "test".into(),
             wall_seconds: 1.0,
+            warm_from: None,
         }
     }
 

@@ -44,21 +44,77 @@ pub fn show_main(a: ShowArgs) -> Result<u8> {
 
 /// Arguments of `sweep snapshot`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Store (for a point key): --db, else $SWEEP_DB, else <campaign>.db beside CAMPAIGN_FILE.")]
 pub struct SnapshotArgs {
-    /// A checkpoint file (`<store>.d/checkpoints/<key>.ckpt`, or one written by `sweep run --checkpoint`).
-    pub checkpoint: PathBuf,
+    /// A checkpoint file (`<store>.d/checkpoints/<key>.ckpt`, `<key>.final.ckpt`, or one
+    /// written by `sweep run --checkpoint`), or a prefix of a point's key (as `sweep export`
+    /// lists them): the final state of that finished point (its last checkpoint while it runs).
+    pub checkpoint: String,
+    #[command(flatten)]
+    pub view: super::ViewOpt,
     /// Output: `NAME.vtu` writes NAME.spheres.vtu and NAME.pairs.vtu.
     #[arg(long)]
     pub out: PathBuf,
 }
 
+/// The checkpoint file of `sweep snapshot`'s argument: the file itself if it
+/// exists, else the final state (or the running checkpoint) of the one point
+/// whose key starts with it.
+fn snapshot_file(a: &SnapshotArgs) -> Result<PathBuf> {
+    let given = PathBuf::from(&a.checkpoint);
+    if given.exists() {
+        return Ok(given);
+    }
+    let prefix = a.checkpoint.to_ascii_lowercase();
+    if prefix.len() < 4 || !prefix.chars().all(|c| c.is_ascii_hexdigit()) {
+        bail!("{}: no such checkpoint file, and not a point key prefix (4 or more hex digits)", a.checkpoint);
+    }
+    let db = a.view.location()?;
+    let found = runtime()?.block_on(async {
+        let store = crate::store::Store::open_existing(&db).await?;
+        let found = store.points_by_prefix(&prefix, a.view.campaign.as_deref()).await;
+        store.close().await;
+        found
+    })?;
+    let (campaign, key, dir) = match found.as_slice() {
+        [] => bail!("no point of the store {} has a key starting with {prefix}", db.display()),
+        [one] => one.clone(),
+        many => bail!(
+            "{} points have a key starting with {prefix} ({}): give more digits",
+            many.len(),
+            many.iter()
+                .take(5)
+                .map(|(c, k, _)| format!("{c}/{}", &k[..12.min(k.len())]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let Some(dir) = dir else {
+        bail!("campaign `{campaign}` has no checkpoint directory recorded (it was never launched by this sweep)")
+    };
+    let dir = PathBuf::from(dir);
+    let last = crate::pool::paths::final_checkpoint_file(&dir, &key);
+    let running = crate::pool::paths::checkpoint_file(&dir, &key);
+    if last.exists() {
+        Ok(last)
+    } else if running.exists() {
+        eprintln!("point {}: not finished; its last checkpoint {}", &key[..12], running.display());
+        Ok(running)
+    } else {
+        bail!(
+            "point {} of `{campaign}` has no final state in {} (finished before final states were kept, or not run)",
+            &key[..12],
+            dir.display()
+        )
+    }
+}
+
 /// Entry point of `sweep snapshot`.
 pub fn snapshot_main(a: SnapshotArgs) -> Result<u8> {
-    let bytes = std::fs::read(&a.checkpoint).with_context(|| format!("cannot read {}", a.checkpoint.display()))?;
-    let payload =
-        crate::pool::checkpoint::unframe(&bytes).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
-    let sim =
-        sim_core::Simulation::restore(payload).with_context(|| format!("checkpoint {}", a.checkpoint.display()))?;
+    let file = snapshot_file(&a)?;
+    let bytes = std::fs::read(&file).with_context(|| format!("cannot read {}", file.display()))?;
+    let payload = crate::pool::checkpoint::unframe(&bytes).with_context(|| format!("checkpoint {}", file.display()))?;
+    let sim = sim_core::Simulation::restore(payload).with_context(|| format!("checkpoint {}", file.display()))?;
     let (dir, stem) = vtu_target(&a.out)?;
     let files = crate::vtk::write(&sim.snapshot(), &dir, &stem)?;
     for f in files {

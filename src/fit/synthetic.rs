@@ -128,6 +128,7 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
                 profiles: None,
             };
             out.push(ResultRow {
+                warm_from: None,
                 campaign: s.campaign.clone(),
                 point_key: format!("synthetic-mu{mu_m}-iv{iv:e}"),
                 replica: 0,

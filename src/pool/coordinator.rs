@@ -3,8 +3,8 @@
 //! their results and attempts, retries infrastructure failures and stops
 //! cleanly on SIGINT / SIGTERM.
 
-use super::paths::{checkpoint_file, hostname, CoordinatorLock};
-use super::protocol::{Job, Msg};
+use super::paths::{checkpoint_file, final_checkpoint_file, hostname, CoordinatorLock};
+use super::protocol::{Job, Msg, WarmJob};
 use crate::campaign::Campaign;
 use crate::store::ops::{lease_seconds, AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
 use crate::store::{Backend, DbLocation, Store};
@@ -72,6 +72,7 @@ pub fn campaign_spec(c: &Campaign, workers: usize) -> Result<CampaignSpec> {
             coords: serde_json::to_string(&p.coords)?,
             params,
             invalid: p.params.validate().err().map(|e| e.to_string()),
+            warm_from: p.warm_from.clone(),
         });
     }
     // Display order: the paper's grid (I_v or φ down, μ_m across) first.
@@ -108,6 +109,8 @@ enum Event {
 
 struct Slot {
     point: QueuedPoint,
+    /// Why this point's planned warm start runs cold (decided at the claim), if it does.
+    cold_note: Option<String>,
     params: sim_core::Params,
     attempt_id: i64,
     restored: bool,
@@ -331,7 +334,8 @@ async fn run_points(
             exhausted = None;
             let slot = next_slot;
             next_slot += 1;
-            match spawn_worker(&exe, &cfg.checkpoint_dir, cfg, &point, slot, tx.clone()).await {
+            let (warm, cold_note) = warm_plan(store, campaign_id, &point, &cfg.checkpoint_dir).await?;
+            match spawn_worker(&exe, &cfg.checkpoint_dir, cfg, &point, warm, slot, tx.clone()).await {
                 Ok((pid, stdin, params, restored)) => {
                     store.attempt_started(point.id, attempt_id, pid, restored).await?;
                     let bar = ui.multi.as_ref().map(|m| {
@@ -349,6 +353,7 @@ async fn run_points(
                         slot,
                         Slot {
                             point,
+                            cold_note,
                             params,
                             attempt_id,
                             restored,
@@ -384,7 +389,10 @@ async fn run_points(
             }
         }
         let may_claim = stopping.is_none() && within_budget(cfg.time_budget, launch_start, &point_seconds);
-        if slots.is_empty() && (exhausted.is_some() || !may_claim) {
+        // Points waiting for a predecessor that another claimer runs (PostgreSQL) keep us polling.
+        let waiting =
+            may_claim && exhausted.is_some() && slots.is_empty() && store.count_waiting(campaign_id).await? > 0;
+        if slots.is_empty() && (exhausted.is_some() || !may_claim) && !waiting {
             break;
         }
         tokio::select! {
@@ -511,11 +519,38 @@ fn on_signal(sig: i32, stopping: &mut Option<(i32, Instant)>, slots: &HashMap<us
     }
 }
 
+/// Whether a claimed point starts warm: its planned predecessor finished
+/// `steady` and left its final state. Returns the worker's warm job, or the
+/// reason the point runs cold (`None` for a point planned cold).
+async fn warm_plan(
+    store: &Store,
+    campaign_id: i64,
+    point: &QueuedPoint,
+    checkpoint_dir: &Path,
+) -> Result<(Option<WarmJob>, Option<String>)> {
+    let Some(pk) = &point.warm_from else { return Ok((None, None)) };
+    let pred = store.predecessor(campaign_id, pk).await?;
+    let file = final_checkpoint_file(checkpoint_dir, pk);
+    let cold = |why: String| Ok((None, Some(format!("cold start: predecessor {} {why}", short(pk)))));
+    match pred {
+        None => cold("is not in the store".into()),
+        Some(p) if p.state == "failed" => cold("failed".into()),
+        Some(p) if p.state != "done" => cold(format!("is {} (not in the campaign file?)", p.state)),
+        Some(p) if p.outcome.as_deref() != Some("steady") => {
+            cold(format!("ended {}", p.outcome.as_deref().unwrap_or("without a result")))
+        }
+        Some(_) if !file.exists() => cold(format!("left no final state ({} is missing)", file.display())),
+        Some(_) => Ok((Some(WarmJob { key: pk.clone(), checkpoint: file }), None)),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 async fn spawn_worker(
     exe: &Path,
     checkpoint_dir: &Path,
     cfg: &LaunchConfig,
     point: &QueuedPoint,
+    warm: Option<WarmJob>,
     slot: usize,
     tx: mpsc::UnboundedSender<Event>,
 ) -> Result<(Option<u32>, ChildStdin, sim_core::Params, bool)> {
@@ -539,7 +574,7 @@ async fn spawn_worker(
     let mut stdin = child.stdin.take().context("worker stdin")?;
     let stdout = child.stdout.take().context("worker stdout")?;
     let stderr = child.stderr.take().context("worker stderr")?;
-    let mut line = serde_json::to_string(&Job { key: point.key.clone(), params: params.clone() })?;
+    let mut line = serde_json::to_string(&Job { key: point.key.clone(), params: params.clone(), warm })?;
     line.push('\n');
     // A worker that dies at once shows up as its exit below; ignore the write error.
     let _ = stdin.write_all(line.as_bytes()).await;
@@ -597,10 +632,24 @@ async fn handle_event(
                     s.progress = Some((progress, fraction));
                     s.progress_dirty = true;
                 }
-                Msg::Hello { restored, warning, .. } => {
+                Msg::Hello { restored, warning, warm_from, cold_reason, .. } => {
                     if restored != s.restored {
                         s.restored = restored;
                         store.set_attempt_restored(s.attempt_id, restored).await?;
+                    }
+                    // How the run started (a resumed attempt keeps what its first attempt recorded).
+                    if !restored {
+                        let note = s.cold_note.clone().or(cold_reason);
+                        if let Some(n) = &note {
+                            ui.line(&format!("note   {}: {}", short(&s.point.key), crate::text::escape_controls(n)));
+                        } else if let Some(w) = &warm_from {
+                            ui.line(&format!(
+                                "warm   {}: starts from the final state of {}",
+                                short(&s.point.key),
+                                short(w)
+                            ));
+                        }
+                        store.set_warm_provenance(s.point.id, warm_from.as_deref(), note.as_deref()).await?;
                     }
                     if let Some(w) = warning {
                         ui.line(&format!("warning {}: {}", short(&s.point.key), crate::text::escape_controls(&w)));

@@ -103,6 +103,8 @@ const HEAD: &[(&str, &str)] = &[
     ("wall_seconds", "s"),
     ("git_revision", ""),
     ("model_version", ""),
+    // The point whose final state this one started from (`warm_start`); empty for a cold start.
+    ("warm_from", ""),
 ];
 
 fn head(name: &str, unit: &str) -> String {
@@ -148,6 +150,7 @@ pub fn csv(rows: &[(ResultRow, String)]) -> String {
             r.wall_seconds.to_string(),
             r.git_revision.clone(),
             res.model_version.clone(),
+            r.warm_from.clone().unwrap_or_default(),
         ];
         for o in &obs {
             let e = res.observables.get(o);
@@ -330,6 +333,7 @@ pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
             },
             git_revision: f[c[11]].clone(),
             wall_seconds: num(c[10], "wall_seconds")?,
+            warm_from: col("warm_from").map(|i| f[i].clone()).filter(|k| !k.is_empty()),
         });
     }
     Ok(rows)

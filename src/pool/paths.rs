@@ -45,6 +45,20 @@ pub fn checkpoint_file(dir: &Path, key: &str) -> PathBuf {
     dir.join(format!("{key}.ckpt"))
 }
 
+/// The final state of a finished point in a checkpoint directory:
+/// `<dir>/<key>.final.ckpt` (same framing as [`checkpoint_file`]; kept, unlike
+/// the running checkpoint, for warm starts and `sweep snapshot`).
+pub fn final_checkpoint_file(dir: &Path, key: &str) -> PathBuf {
+    dir.join(format!("{key}.final.ckpt"))
+}
+
+/// The final-state file beside a point's running checkpoint `<dir>/<key>.ckpt`.
+pub fn final_beside(checkpoint: &Path) -> PathBuf {
+    let name = checkpoint.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = name.strip_suffix(".ckpt").unwrap_or(&name);
+    checkpoint.with_file_name(format!("{stem}.final.ckpt"))
+}
+
 /// The checkpoint directory of a campaign: the flag, else the campaign's
 /// `[cluster] checkpoint_dir`, else `<db>.d/checkpoints` for a SQLite store or
 /// `<campaign file's directory>/<campaign name>.checkpoints` for PostgreSQL
@@ -130,6 +144,9 @@ mod tests {
         }
         assert_eq!(db_path(Some(Path::new("x.db")), None), PathBuf::from("x.db"));
         assert_eq!(checkpoint_path(Path::new("d/s.db"), "ab"), PathBuf::from("d/s.db.d/checkpoints/ab.ckpt"));
+        let dir = Path::new("d/s.db.d/checkpoints");
+        assert_eq!(final_beside(&checkpoint_file(dir, "ab")), final_checkpoint_file(dir, "ab"));
+        assert_eq!(final_checkpoint_file(dir, "ab"), PathBuf::from("d/s.db.d/checkpoints/ab.final.ckpt"));
     }
 
     #[test]

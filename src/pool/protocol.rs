@@ -5,7 +5,9 @@
 //! `std::env::current_exe()`, one point per process.
 //!
 //! **Coordinator → worker (stdin).** The first line is one JSON [`Job`]:
-//! `{"key": "<point key>", "params": {<sim_core::Params, seed filled>}}`.
+//! `{"key": "<point key>", "params": {<sim_core::Params, seed filled>}}`, with
+//! `"warm": {"key": "<predecessor>", "checkpoint": "<its final checkpoint>"}` for a
+//! warm start (`sim_core::Simulation::warm_start`).
 //! The coordinator then keeps stdin open: end of file on stdin means the
 //! coordinator is gone, and the worker checkpoints and exits (as on SIGTERM).
 //!
@@ -17,10 +19,15 @@
 //! **Worker → coordinator (stdout).** One JSON [`Msg`] per line, tagged by
 //! `"type"`, in this order:
 //! 1. `hello` once: `{"type":"hello","key":…,"pid":…,"restored":bool,"steps":…}`, with
-//!    `"warning":"…"` when the point's checkpoint was unusable and the point restarts;
+//!    `"warning":"…"` when the point's checkpoint was unusable and the point restarts,
+//!    `"warm_from":"<key>"` when it started from that predecessor's final state (the
+//!    job's `warm`), `"cold_reason":"…"` when the job asked for a warm start that
+//!    could not be made (the point then starts cold);
 //! 2. any number of `progress` (at most every `--progress-seconds`) and
 //!    `checkpoint` (after each checkpoint file is renamed into place) lines;
-//! 3. exactly one terminal line: `result` (the full `sim_core::RunResult`),
+//! 3. exactly one terminal line: `result` (the full `sim_core::RunResult`; the final
+//!    state is written first, as `<key>.final.ckpt` beside the checkpoint, for the
+//!    points that warm-start from it and for `sweep snapshot`),
 //!    `interrupted` (checkpoint written), `invalid` (parameters rejected:
 //!    not retried) or `error` (I/O and the like).
 //!
@@ -54,6 +61,17 @@ use serde::{Deserialize, Serialize};
 pub struct Job {
     pub key: String,
     pub params: sim_core::Params,
+    /// Start from this predecessor's final state (`warm_start`) unless the
+    /// point's own checkpoint is restored; absent: a cold start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm: Option<WarmJob>,
+}
+
+/// The predecessor of a warm point: its key and its final checkpoint file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WarmJob {
+    pub key: String,
+    pub checkpoint: std::path::PathBuf,
 }
 
 /// One line of worker output.
@@ -69,6 +87,12 @@ pub enum Msg {
         steps: u64,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         warning: Option<String>,
+        /// The predecessor whose final state this run started from (not restored, warm start done).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        warm_from: Option<String>,
+        /// Why a warm start that was asked for ran cold (unusable or incompatible final state).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cold_reason: Option<String>,
     },
     /// Where the run is.
     Progress { progress: sim_core::Progress, fraction: f64 },

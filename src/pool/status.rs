@@ -136,6 +136,13 @@ pub fn render(all: &[CampaignStatus]) -> String {
             let _ = write!(o, " · {} not in the current file", s.not_in_file);
         }
         o.push('\n');
+        if s.warm.planned > 0 {
+            let _ = writeln!(
+                o,
+                "  warm starts: {} planned, {} started from a neighbour's final state, {} ran cold",
+                s.warm.planned, s.warm.warm, s.warm.ran_cold
+            );
+        }
         match (s.eta_seconds, s.mean_wall_seconds) {
             (Some(eta), Some(mean)) if eta > 0.0 => {
                 let _ = writeln!(o, "  ETA {} ({} worker(s), {} per point)", duration(eta), s.workers, duration(mean));

@@ -1,7 +1,7 @@
 //! The worker process: runs one point with `sim_core`, reports on stdout,
 //! checkpoints atomically. See [`super::protocol`] for the protocol.
 
-use super::protocol::{Faults, Job, Msg, EXIT_INVALID};
+use super::protocol::{Faults, Job, Msg, WarmJob, EXIT_INVALID};
 use sim_core::{Phase, Simulation};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
@@ -133,15 +133,43 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
         }
     };
     let restored = restored_sim.is_some();
+    let (mut warm_from, mut cold_reason) = (None, None);
     let mut sim = match restored_sim {
         Some(s) => s,
-        None => match fresh(&job) {
-            Some(s) => s,
-            None => return EXIT_INVALID,
-        },
+        None => {
+            let warm = match &job.warm {
+                Some(w) => match warm_start(w, &job.params) {
+                    Ok(s) => Some(s),
+                    Err(why) => {
+                        eprintln!("{why}");
+                        cold_reason = Some(why);
+                        None
+                    }
+                },
+                None => None,
+            };
+            match warm {
+                Some(s) => {
+                    warm_from = job.warm.as_ref().map(|w| w.key.clone());
+                    s
+                }
+                None => match fresh(&job) {
+                    Some(s) => s,
+                    None => return EXIT_INVALID,
+                },
+            }
+        }
     };
     let start_steps = sim.progress().steps;
-    emit(&Msg::Hello { key: job.key.clone(), pid: std::process::id(), restored, steps: start_steps, warning });
+    emit(&Msg::Hello {
+        key: job.key.clone(),
+        pid: std::process::id(),
+        restored,
+        steps: start_steps,
+        warning,
+        warm_from,
+        cold_reason,
+    });
 
     let checkpoint = |sim: &Simulation| -> Result<(), String> {
         let bytes = super::checkpoint::frame(&sim.checkpoint());
@@ -194,6 +222,12 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
             std::thread::sleep(Duration::from_millis(ms));
         }
         if p.phase == Phase::Done {
+            // The final state first: a successor may start from it once the result is stored.
+            let last = super::paths::final_beside(&cfg.checkpoint);
+            if let Err(e) = write_atomic(&last, &super::checkpoint::frame(&sim.checkpoint())) {
+                emit(&Msg::Error { error: format!("cannot write the final state {}: {e}", last.display()) });
+                return 1;
+            }
             match sim.result() {
                 Some(r) => emit(&Msg::Result { result: r.clone() }),
                 None => {
@@ -231,6 +265,20 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
             last_ckpt = Instant::now();
         }
     }
+}
+
+/// The run of `params` started from the final state of the predecessor `w`
+/// ([`Simulation::warm_start`]), or why it cannot be (the point then starts cold).
+pub fn warm_start(w: &WarmJob, params: &sim_core::Params) -> Result<Simulation, String> {
+    let short: String = w.key.chars().take(12).collect();
+    let file = std::fs::read(&w.checkpoint).map_err(|e| {
+        format!("cold start: the final state {} of {short} cannot be read ({e})", w.checkpoint.display())
+    })?;
+    let payload = super::checkpoint::unframe(&file)
+        .map_err(|e| format!("cold start: the final state {} of {short} is unusable: {e}", w.checkpoint.display()))?;
+    let from = Simulation::restore(payload)
+        .map_err(|e| format!("cold start: the final state {} of {short} is unusable ({e})", w.checkpoint.display()))?;
+    Simulation::warm_start(&from, params.clone()).map_err(|e| format!("cold start: predecessor {short}: {e}"))
 }
 
 fn fresh(job: &Job) -> Option<Simulation> {

@@ -64,6 +64,10 @@ pub struct ResultRow {
     pub git_revision: String,
     /// Wall-clock seconds the point took (all attempts).
     pub wall_seconds: f64,
+    /// The key of the point whose final state this one started from
+    /// (`warm_start`); `None` for a cold start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_from: Option<String>,
 }
 
 /// Errors of the store.
@@ -316,7 +320,8 @@ impl Store {
             self.campaign_id(name).await?;
         }
         let rows = sqlx::query(self.sql(
-            "SELECT c.name, r.point_key, r.replica, r.params, r.result_json, r.git_revision, r.wall_seconds, p.coords \
+            "SELECT c.name, r.point_key, r.replica, r.params, r.result_json, r.git_revision, r.wall_seconds, p.coords, \
+             r.warm_from \
              FROM results r JOIN campaigns c ON c.id = r.campaign_id JOIN points p ON p.id = r.point_id \
              WHERE p.in_file = 1 AND (CAST(?1 AS TEXT) IS NULL OR c.name = ?1) ORDER BY c.name, r.id",
         ))
@@ -337,6 +342,7 @@ impl Store {
                     result: serde_json::from_str(&result).map_err(json_err("result_json"))?,
                     git_revision: row.try_get(5)?,
                     wall_seconds: row.try_get(6)?,
+                    warm_from: row.try_get(8)?,
                 },
                 row.try_get(7)?,
             ));

@@ -35,6 +35,8 @@ pub struct PointSpec {
     pub params: String,
     /// `Err(message)` if the parameters do not validate.
     pub invalid: Option<String>,
+    /// The predecessor's key with `warm_start` (fixed at expansion), else `None`.
+    pub warm_from: Option<String>,
 }
 
 /// What [`Store::sync_campaign`] changed.
@@ -60,6 +62,17 @@ pub struct QueuedPoint {
     pub params: String,
     pub attempts: u32,
     pub failures: u32,
+    /// The planned predecessor (`warm_start`), if any.
+    pub warm_from: Option<String>,
+}
+
+/// The state of a warm point's predecessor when the point is claimed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Predecessor {
+    /// Point state (`done`, `failed`, …).
+    pub state: String,
+    /// Outcome of its result (`steady`, `not_steady`, `unstable`), when done.
+    pub outcome: Option<String>,
 }
 
 /// A finished simulation to store.
@@ -153,13 +166,15 @@ impl Store {
                 id
             }
         };
-        let rows = sqlx::query(self.sql("SELECT id, point_key, in_file, file_order FROM points WHERE campaign_id = ?"))
-            .bind(campaign_id)
-            .fetch_all(&mut *tx)
-            .await?;
-        let mut stored: HashMap<String, (i64, bool, Option<i64>)> = HashMap::with_capacity(rows.len());
+        let rows = sqlx::query(
+            self.sql("SELECT id, point_key, in_file, file_order, warm_from FROM points WHERE campaign_id = ?"),
+        )
+        .bind(campaign_id)
+        .fetch_all(&mut *tx)
+        .await?;
+        let mut stored: HashMap<String, (i64, bool, Option<i64>, Option<String>)> = HashMap::with_capacity(rows.len());
         for r in rows {
-            stored.insert(r.try_get(1)?, (r.try_get(0)?, r.try_get::<i64, _>(2)? == 1, r.try_get(3)?));
+            stored.insert(r.try_get(1)?, (r.try_get(0)?, r.try_get::<i64, _>(2)? == 1, r.try_get(3)?, r.try_get(4)?));
         }
         let mut report = SyncReport { campaign_id, ..SyncReport::default() };
         let mut id = next_id(&mut tx, "points").await?;
@@ -170,15 +185,17 @@ impl Store {
             }
             let order = order as i64;
             match stored.get(&p.key) {
-                Some(&(pid, in_file, stored_order)) => {
+                Some((pid, in_file, stored_order, warm_from)) => {
                     report.known += 1;
-                    if !in_file || stored_order != Some(order) {
-                        sqlx::query(
-                            self.sql("UPDATE points SET in_file = 1, file_order = ?, updated_at = ? WHERE id = ?"),
-                        )
+                    // The file decides the plan: its order and the predecessor (warm_start may be toggled).
+                    if !in_file || *stored_order != Some(order) || *warm_from != p.warm_from {
+                        sqlx::query(self.sql(
+                            "UPDATE points SET in_file = 1, file_order = ?, warm_from = ?, updated_at = ? WHERE id = ?",
+                        ))
                         .bind(order)
+                        .bind(&p.warm_from)
                         .bind(&now)
-                        .bind(pid)
+                        .bind(*pid)
                         .execute(&mut *tx)
                         .await?;
                     }
@@ -193,7 +210,7 @@ impl Store {
                         None => ("pending", None),
                     };
                     sqlx::query(self.sql("INSERT INTO points (id, campaign_id, point_key, replica, block, coords, params, state, in_file, \
-                         last_error, created_at, updated_at, file_order) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?, ?)"))
+                         last_error, created_at, updated_at, file_order, warm_from) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 1, ?, ?, ?, ?, ?)"))
                     .bind(id)
                     .bind(campaign_id)
                     .bind(&p.key)
@@ -206,13 +223,14 @@ impl Store {
                     .bind(&now)
                     .bind(&now)
                     .bind(order)
+                    .bind(&p.warm_from)
                     .execute(&mut *tx)
                     .await?;
                     id += 1;
                 }
             }
         }
-        for (key, &(pid, in_file, _)) in &stored {
+        for (key, &(pid, in_file, _, _)) in &stored {
             if !seen.contains(key.as_str()) {
                 report.not_in_file += 1;
                 if in_file {
@@ -272,7 +290,7 @@ impl Store {
     /// The points of a campaign to run: `pending` or `stale`, in the file, in id order.
     pub async fn runnable(&self, campaign_id: i64) -> Result<Vec<QueuedPoint>, StoreError> {
         let rows = sqlx::query(self.sql(
-            "SELECT id, point_key, coords, params, attempts, failures FROM points \
+            "SELECT id, point_key, coords, params, attempts, failures, warm_from FROM points \
              WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id",
         ))
         .bind(campaign_id)
@@ -287,6 +305,7 @@ impl Store {
                     params: r.try_get(3)?,
                     attempts: r.try_get::<i64, _>(4)? as u32,
                     failures: r.try_get::<i64, _>(5)? as u32,
+                    warm_from: r.try_get(6)?,
                 })
             })
             .collect()
@@ -377,15 +396,20 @@ impl Store {
         if self.backend() == Backend::Postgres {
             self.requeue_expired_in(&mut tx).await?;
         }
+        // A warm point waits while its predecessor is in the file and unfinished.
         let sql = match self.backend() {
             Backend::Sqlite => {
-                "SELECT id, point_key, coords, params, attempts, failures FROM points \
-                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id LIMIT 1"
+                "SELECT p.id, p.point_key, p.coords, p.params, p.attempts, p.failures, p.warm_from FROM points p \
+                 WHERE p.campaign_id = ? AND p.state IN ('pending', 'stale') AND p.in_file = 1 AND NOT EXISTS \
+                 (SELECT 1 FROM points q WHERE q.campaign_id = p.campaign_id AND q.point_key = p.warm_from \
+                 AND q.in_file = 1 AND q.state NOT IN ('done', 'failed')) ORDER BY p.file_order, p.id LIMIT 1"
             }
             Backend::Postgres => {
-                "SELECT id, point_key, coords, params, attempts, failures FROM points \
-                 WHERE campaign_id = ? AND state IN ('pending', 'stale') AND in_file = 1 ORDER BY file_order, id LIMIT 1 \
-                 FOR UPDATE SKIP LOCKED"
+                "SELECT p.id, p.point_key, p.coords, p.params, p.attempts, p.failures, p.warm_from FROM points p \
+                 WHERE p.campaign_id = ? AND p.state IN ('pending', 'stale') AND p.in_file = 1 AND NOT EXISTS \
+                 (SELECT 1 FROM points q WHERE q.campaign_id = p.campaign_id AND q.point_key = p.warm_from \
+                 AND q.in_file = 1 AND q.state NOT IN ('done', 'failed')) ORDER BY p.file_order, p.id LIMIT 1 \
+                 FOR UPDATE OF p SKIP LOCKED"
             }
         };
         let Some(r) = sqlx::query(self.sql(sql)).bind(campaign_id).fetch_optional(&mut *tx).await? else {
@@ -399,6 +423,7 @@ impl Store {
             params: r.try_get(3)?,
             attempts: r.try_get::<i64, _>(4)? as u32,
             failures: r.try_get::<i64, _>(5)? as u32,
+            warm_from: r.try_get(6)?,
         };
         let attempt = self.insert_attempt(&mut tx, point.id, None, host, false).await?;
         tx.commit().await?;
@@ -488,6 +513,74 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         Ok(keys)
+    }
+
+    /// The state and result outcome of a point of a campaign by key (`None`: not in the store).
+    pub async fn predecessor(&self, campaign_id: i64, key: &str) -> Result<Option<Predecessor>, StoreError> {
+        let row = sqlx::query(self.sql(
+            "SELECT p.state, r.outcome FROM points p LEFT JOIN results r ON r.point_id = p.id \
+             WHERE p.campaign_id = ? AND p.point_key = ?",
+        ))
+        .bind(campaign_id)
+        .bind(key)
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(match row {
+            Some(r) => Some(Predecessor { state: r.try_get(0)?, outcome: r.try_get(1)? }),
+            None => None,
+        })
+    }
+
+    /// Records how a point actually started (its first attempt that did not
+    /// resume a checkpoint): the predecessor whose final state it took
+    /// (`None`: cold) and why a planned warm start ran cold.
+    pub async fn set_warm_provenance(
+        &self,
+        point_id: i64,
+        source: Option<&str>,
+        note: Option<&str>,
+    ) -> Result<(), StoreError> {
+        let mut tx = self.begin_write().await?;
+        sqlx::query(self.sql("UPDATE points SET warm_source = ?, warm_note = ? WHERE id = ?"))
+            .bind(source)
+            .bind(note)
+            .bind(point_id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Pending points of a campaign that wait for a predecessor still running
+    /// (a claimer with nothing to claim keeps polling while there are any).
+    pub async fn count_waiting(&self, campaign_id: i64) -> Result<i64, StoreError> {
+        Ok(sqlx::query_scalar(self.sql(
+            "SELECT COUNT(*) FROM points p WHERE p.campaign_id = ? AND p.state IN ('pending', 'stale') \
+             AND p.in_file = 1 AND EXISTS (SELECT 1 FROM points q WHERE q.campaign_id = p.campaign_id \
+             AND q.point_key = p.warm_from AND q.in_file = 1 AND q.state NOT IN ('done', 'failed'))",
+        ))
+        .bind(campaign_id)
+        .fetch_one(self.pool())
+        .await?)
+    }
+
+    /// The points whose key starts with `prefix` (hex digits), of one campaign or
+    /// of all: (campaign, key, the campaign's checkpoint directory).
+    pub async fn points_by_prefix(
+        &self,
+        prefix: &str,
+        campaign: Option<&str>,
+    ) -> Result<Vec<(String, String, Option<String>)>, StoreError> {
+        let pattern = format!("{}%", prefix.chars().filter(char::is_ascii_hexdigit).collect::<String>());
+        let rows = sqlx::query(self.sql(
+            "SELECT c.name, p.point_key, c.checkpoint_dir FROM points p JOIN campaigns c ON c.id = p.campaign_id \
+             WHERE p.point_key LIKE ?1 AND (CAST(?2 AS TEXT) IS NULL OR c.name = ?2) ORDER BY c.name, p.id",
+        ))
+        .bind(pattern)
+        .bind(campaign)
+        .fetch_all(self.pool())
+        .await?;
+        rows.iter().map(|r| Ok((r.try_get(0)?, r.try_get(1)?, r.try_get(2)?))).collect()
     }
 
     /// Mean wall seconds of the finished points of a campaign (None before the first).
@@ -657,7 +750,7 @@ impl Store {
         let params_json = serde_json::to_string(&serde_json::to_value(r.params).map_err(json_err("params"))?)
             .map_err(json_err("params"))?;
         let obs_json = serde_json::to_string(&r.result.observables).map_err(json_err("observables"))?;
-        let result_json = serde_json::to_string(r.result).map_err(json_err("result"))?;
+        let mut result_value = serde_json::to_value(r.result).map_err(json_err("result"))?;
         let obs = |name: &str| r.result.observables.get(name).map(|e| (e.mean, e.sem));
         let (iv, iv_sem) = obs(sim_core::outcome::names::IV).unzip();
         let (phi, phi_sem) = obs(sim_core::outcome::names::PHI).unzip();
@@ -665,20 +758,29 @@ impl Store {
         let (mu, mu_sem) = obs(sim_core::outcome::names::MU).unzip();
 
         let mut tx = self.begin_write().await?;
-        let row =
-            sqlx::query(self.sql("SELECT campaign_id, point_key, replica, wall_seconds FROM points WHERE id = ?"))
-                .bind(r.point_id)
-                .fetch_one(&mut *tx)
-                .await?;
+        let row = sqlx::query(self.sql(
+            "SELECT campaign_id, point_key, replica, wall_seconds, warm_source, warm_note FROM points WHERE id = ?",
+        ))
+        .bind(r.point_id)
+        .fetch_one(&mut *tx)
+        .await?;
         let campaign_id: i64 = row.try_get(0)?;
         let key: String = row.try_get(1)?;
         let replica: i64 = row.try_get(2)?;
         let wall: f64 = row.try_get::<f64, _>(3)? + r.attempt_seconds;
+        let warm_from: Option<String> = row.try_get(4)?;
+        let warm_note: Option<String> = row.try_get(5)?;
+        // The result JSON carries the provenance too: `"warm_start": {"from": key | null, "note": …}`.
+        if let serde_json::Value::Object(m) = &mut result_value {
+            m.insert("warm_start".into(), serde_json::json!({ "from": warm_from, "note": warm_note }));
+        }
+        let result_json = serde_json::to_string(&result_value).map_err(json_err("result"))?;
         let id = next_id(&mut tx, "results").await?;
         let inserted = sqlx::query(self.sql("INSERT INTO results (id, campaign_id, point_id, point_key, replica, outcome, reason, strain, transient_strain, \
              steps, dt, samples, wall_seconds, git_revision, model_version, seed, params, observables, result_json, \
-             iv_imposed, phi_imposed, mu_m, iv, iv_sem, phi, phi_sem, eta_r, eta_r_sem, mu, mu_sem, created_at) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) \
+             iv_imposed, phi_imposed, mu_m, iv, iv_sem, phi, phi_sem, eta_r, eta_r_sem, mu, mu_sem, created_at, \
+             warm_from, warm_note) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) \
              ON CONFLICT DO NOTHING"))
         .bind(id)
         .bind(campaign_id)
@@ -711,6 +813,8 @@ impl Store {
         .bind(mu)
         .bind(mu_sem)
         .bind(&now)
+        .bind(&warm_from)
+        .bind(&warm_note)
         .execute(&mut *tx)
         .await?
         .rows_affected()

@@ -27,6 +27,19 @@ pub struct CampaignSummary {
     pub mean_wall_seconds: Option<f64>,
     /// Estimated seconds to finish the pending / stale / running points with `workers` workers.
     pub eta_seconds: Option<f64>,
+    /// Warm starts of the points in the current file.
+    pub warm: WarmCounts,
+}
+
+/// Warm starts (`warm_start`) of a campaign's points in the current file.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct WarmCounts {
+    /// Points with a predecessor fixed at expansion.
+    pub planned: i64,
+    /// Points that started from their predecessor's final state.
+    pub warm: i64,
+    /// Planned warm points that ran cold (the reason is in `sweep export`'s result JSON).
+    pub ran_cold: i64,
 }
 
 /// One cell of the status grid: points at (a, b), aggregated over the other axes.
@@ -88,7 +101,17 @@ impl Store {
                 not_in_file: 0,
                 mean_wall_seconds: None,
                 eta_seconds: None,
+                warm: WarmCounts::default(),
             };
+            let w = sqlx::query(self.sql(
+                "SELECT COUNT(warm_from), COUNT(warm_source), \
+                 COALESCE(SUM(CASE WHEN warm_from IS NOT NULL AND warm_note IS NOT NULL THEN 1 ELSE 0 END), 0) \
+                 FROM points WHERE campaign_id = ? AND in_file = 1",
+            ))
+            .bind(id)
+            .fetch_one(self.pool())
+            .await?;
+            s.warm = WarmCounts { planned: w.try_get(0)?, warm: w.try_get(1)?, ran_cold: w.try_get(2)? };
             for r in sqlx::query(
                 self.sql("SELECT state, in_file, COUNT(*) FROM points WHERE campaign_id = ? GROUP BY state, in_file"),
             )
