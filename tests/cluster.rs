@@ -204,7 +204,13 @@ impl Env {
     }
     fn checkpoints(&self) -> usize {
         std::fs::read_dir(self.ckpt_dir())
-            .map(|rd| rd.filter_map(Result::ok).filter(|e| e.path().extension().is_some_and(|x| x == "ckpt")).count())
+            .map(|rd| {
+                rd.filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "ckpt"))
+                    .filter(|p| !p.to_string_lossy().ends_with(".final.ckpt"))
+                    .count()
+            })
             .unwrap_or(0)
     }
 }

@@ -92,12 +92,14 @@ impl Env {
         assert!(out.status.success(), "plan failed: {}", String::from_utf8_lossy(&out.stderr));
         serde_json::from_slice::<Vec<Value>>(&out.stdout).expect("plan JSON")
     }
+    /// The running checkpoints `<key>.ckpt` (not the final states `<key>.final.ckpt`).
     fn checkpoints(&self) -> Vec<PathBuf> {
         let dir = self.dir.path().join("s.db.d/checkpoints");
         match std::fs::read_dir(dir) {
             Ok(rd) => rd
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.extension().is_some_and(|x| x == "ckpt"))
+                .filter(|p| !p.to_string_lossy().ends_with(".final.ckpt"))
                 .collect(),
             Err(_) => Vec::new(),
         }
@@ -187,6 +189,8 @@ fn launch_runs_a_tiny_campaign_to_completion_and_relaunch_runs_nothing() {
     let first = results(&env.export());
     assert_eq!(first.len(), 4);
     assert!(env.checkpoints().is_empty(), "checkpoints of finished points are removed");
+    let finals = std::fs::read_dir(env.dir.path().join("s.db.d/checkpoints")).unwrap().count();
+    assert_eq!(finals, 4, "the final state of every finished point is kept");
 
     let err = ok(&env.launch(&c, None));
     assert!(err.contains("4 already done, 0 to run now"), "{err}");

@@ -22,6 +22,7 @@ fn spec(keys: &[&str]) -> CampaignSpec {
                 coords: format!("{{\"iv\":{}}}", 0.01 * (i + 1) as f64),
                 params: params.clone(),
                 invalid: None,
+                warm_from: None,
             })
             .collect(),
     }
@@ -208,5 +209,67 @@ fn store_runs_points_in_the_order_of_the_current_file() {
         assert_eq!(order, ["c", "b", "a"]);
         let (first, _) = store.claim(r.campaign_id, "h").await.unwrap().unwrap();
         assert_eq!(first.key, "c");
+    });
+}
+
+/// A warm point is not claimed while its predecessor runs; once the
+/// predecessor is done it is, and the provenance recorded at its start goes
+/// into the result row and the result JSON. Toggling `warm_start` in the file
+/// (a new plan at sync) frees a waiting point.
+#[test]
+fn a_warm_point_waits_for_its_predecessor_and_its_result_records_it() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.db")).await.unwrap();
+        let mut sp = spec(&["a", "b", "c"]);
+        sp.points[0].warm_from = Some("b".into());
+        sp.points[2].warm_from = Some("gone".into());
+        let id = store.sync_campaign(&sp).await.unwrap().campaign_id;
+        // `a` waits for `b`; `c`'s predecessor is not in the store: it runs (cold).
+        let (b, att_b) = store.claim(id, "h").await.unwrap().unwrap();
+        assert_eq!(b.key, "b");
+        let (c, _) = store.claim(id, "h").await.unwrap().unwrap();
+        assert_eq!((c.key.as_str(), c.warm_from.as_deref()), ("c", Some("gone")));
+        assert!(store.claim(id, "h").await.unwrap().is_none(), "`a` waits while `b` runs");
+        assert_eq!(store.count_waiting(id).await.unwrap(), 1);
+        let pred = store.predecessor(id, "b").await.unwrap().unwrap();
+        assert_eq!((pred.state.as_str(), pred.outcome), ("running", None));
+        let params: sim_core::Params = serde_json::from_str(&b.params).unwrap();
+        let res = result();
+        let nr = NewResult { point_id: b.id, attempt_id: att_b, attempt_seconds: 1.0, params: &params, result: &res };
+        store.finish_with_result(&nr).await.unwrap();
+        assert_eq!(store.count_waiting(id).await.unwrap(), 0);
+        let pred = store.predecessor(id, "b").await.unwrap().unwrap();
+        assert_eq!((pred.state.as_str(), pred.outcome.as_deref()), ("done", Some("steady")));
+        let (a, att_a) = store.claim(id, "h").await.unwrap().unwrap();
+        assert_eq!((a.key.as_str(), a.warm_from.as_deref()), ("a", Some("b")));
+        store.set_warm_provenance(a.id, Some("b"), None).await.unwrap();
+        let nr = NewResult { point_id: a.id, attempt_id: att_a, attempt_seconds: 1.0, params: &params, result: &res };
+        store.finish_with_result(&nr).await.unwrap();
+        let rows = store.results(Some("c")).await.unwrap();
+        let warm: Vec<(&str, Option<&str>)> =
+            rows.iter().map(|r| (r.point_key.as_str(), r.warm_from.as_deref())).collect();
+        assert_eq!(warm, [("b", None), ("a", Some("b"))]);
+        let json: String = sqlx::query_scalar("SELECT result_json FROM results WHERE point_key = 'a'")
+            .fetch_one(store.pool())
+            .await
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(v["warm_start"], serde_json::json!({ "from": "b", "note": null }));
+        store.set_warm_provenance(c.id, None, Some("cold start: predecessor gone is not in the store")).await.unwrap();
+        let s = &store.summaries(Some("c")).await.unwrap()[0];
+        assert_eq!((s.warm.planned, s.warm.warm, s.warm.ran_cold), (2, 1, 1));
+
+        // A new plan at sync: `x` waited for `y`; without warm_start it is free.
+        let mut sp = spec(&["x", "y"]);
+        sp.name = "d".into();
+        sp.points[0].warm_from = Some("y".into());
+        let id = store.sync_campaign(&sp).await.unwrap().campaign_id;
+        let (y, _) = store.claim(id, "h").await.unwrap().unwrap();
+        assert_eq!(y.key, "y");
+        assert!(store.claim(id, "h").await.unwrap().is_none());
+        sp.points[0].warm_from = None;
+        store.sync_campaign(&sp).await.unwrap();
+        assert_eq!(store.claim(id, "h").await.unwrap().unwrap().0.key, "x");
     });
 }
