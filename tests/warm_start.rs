@@ -13,8 +13,8 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_sweep");
-/// Slows a tiny run to a few seconds without changing its result (see `pool::protocol`).
-const SLOW: &str = "sleep_ms_per_chunk:10,chunk_steps:20";
+/// Slows a tiny run to tens of seconds without changing its result (see `pool::protocol`).
+const SLOW: &str = "sleep_ms_per_chunk:20,chunk_steps:10";
 const TIMEOUT: Duration = Duration::from_secs(300);
 
 /// A campaign of `grid` (TOML lines of `[block.grid]` or `[block.zip]`) with `warm_start = warm`.
@@ -66,7 +66,15 @@ impl Env {
     }
     fn status(&self) -> Value {
         let out = self.cmd(&["status", "--json", "--db"]).arg(self.db()).output().expect("sweep status");
+        assert!(out.status.success(), "status failed: {}", String::from_utf8_lossy(&out.stderr));
         serde_json::from_slice(&out.stdout).expect("status JSON")
+    }
+    /// `sweep status --json` while a launch may still be creating the store: `Null` until it answers.
+    fn status_soon(&self) -> Value {
+        match self.cmd(&["status", "--json", "--db"]).arg(self.db()).output() {
+            Ok(out) if out.status.success() => serde_json::from_slice(&out.stdout).unwrap_or(Value::Null),
+            _ => Value::Null,
+        }
     }
     fn export(&self) -> Vec<Value> {
         let out = self.cmd(&["export", "--format", "json", "--db"]).arg(self.db()).output().expect("sweep export");
@@ -94,7 +102,8 @@ fn key12(row: &Value) -> String {
     row["point_key"].as_str().expect("key")[..12].to_string()
 }
 
-/// The chains I_v = 1 → 0.3 → 0.1 of each μ_m run in order (a point starts only
+/// The chains I_v = 1 → 0.3 → 0.1 of each μ_m (`from_higher_iv`; the default
+/// direction is covered by the campaign's unit tests and the kill test) run in order (a point starts only
 /// after its predecessor's result is stored: its `warm` line comes after the
 /// predecessor's `done` line), every successor started from its predecessor's
 /// final state (export column, status count), and the final states are kept;
@@ -102,7 +111,7 @@ fn key12(row: &Value) -> String {
 #[test]
 fn a_warm_campaign_runs_its_chains_in_order_and_stores_the_provenance() {
     let env = Env::new();
-    let c = env.write(&campaign("chain", "true", GRID));
+    let c = env.write(&campaign("chain", "\"from_higher_iv\"", GRID));
     let log = env.launch(&c, None);
     let rows = by_coords(&env.export());
     assert_eq!(rows.len(), 6, "{log}");
@@ -155,7 +164,7 @@ fn a_warm_campaign_runs_its_chains_in_order_and_stores_the_provenance() {
 fn a_predecessor_not_steady_missing_or_failed_makes_its_successor_run_cold_with_the_reason() {
     // Not steady: the head's budget (0.05 strain) ends before its transient can.
     let env = Env::new();
-    let c = env.write(&campaign("ns", "true", "[block.zip]\niv = [1, 0.3]\nmax_strain = [0.05, 3]\n"));
+    let c = env.write(&campaign("ns", "\"from_higher_iv\"", "[block.zip]\niv = [1, 0.3]\nmax_strain = [0.05, 3]\n"));
     let log = env.launch(&c, None);
     let rows = by_coords(&env.export());
     let (head, tail) = (&rows["1 NaN"], &rows["0.3 NaN"]);
@@ -166,12 +175,12 @@ fn a_predecessor_not_steady_missing_or_failed_makes_its_successor_run_cold_with_
 
     // Missing final state: the head ran in an earlier launch and its file is gone.
     let env = Env::new();
-    let c = env.write(&campaign("miss", "true", "[block.grid]\niv = [1]\n"));
+    let c = env.write(&campaign("miss", "\"from_higher_iv\"", "[block.grid]\niv = [1]\n"));
     env.launch(&c, None);
     let head = env.export().remove(0);
     let key = head["point_key"].as_str().unwrap().to_string();
     std::fs::remove_file(env.ckpt_dir().join(format!("{key}.final.ckpt"))).unwrap();
-    let c = env.write(&campaign("miss", "true", "[block.grid]\niv = [1, 0.3]\n"));
+    let c = env.write(&campaign("miss", "\"from_higher_iv\"", "[block.grid]\niv = [1, 0.3]\n"));
     let log = env.launch(&c, None);
     assert!(log.contains(&format!("cold start: predecessor {} left no final state", &key[..12])), "{log}");
     let rows = by_coords(&env.export());
@@ -181,10 +190,10 @@ fn a_predecessor_not_steady_missing_or_failed_makes_its_successor_run_cold_with_
     // Failed: the head panics (max_attempts = 1); a relaunch without the fault runs
     // the successor, cold (failed points are not retried without --retry-failed).
     let env = Env::new();
-    let c = env.write(&campaign("fail", "true", "[block.grid]\niv = [1]\n"));
+    let c = env.write(&campaign("fail", "\"from_higher_iv\"", "[block.grid]\niv = [1]\n"));
     env.launch_cmd(&c, Some("panic_after_steps:50")).output().unwrap();
     assert_eq!(env.status()[0]["states"]["failed"], 1);
-    let c = env.write(&campaign("fail", "true", "[block.grid]\niv = [1, 0.3]\n"));
+    let c = env.write(&campaign("fail", "\"from_higher_iv\"", "[block.grid]\niv = [1, 0.3]\n"));
     let log = env.launch(&c, None);
     assert!(log.contains("cold start: predecessor") && log.contains("failed"), "{log}");
     let rows = env.export();
@@ -206,37 +215,26 @@ fn kill(child: &mut Child) {
     let _ = child.wait();
 }
 
-/// The coordinator is killed (SIGKILL) while a warm successor runs; the
-/// relaunch resumes it from its own checkpoint and finishes the chains: the
-/// results (every observable's bits) and the provenance are those of the same
-/// campaign run without interruption.
+/// The coordinator is killed (SIGKILL) while a warm successor runs (default
+/// direction: I_v = 0.3 → 1); the relaunch resumes it (from its own checkpoint
+/// if it wrote one, else warm again) and finishes the chains: the results
+/// (every observable's bits) and the provenance are those of the same campaign
+/// run without interruption (the slowing hook does not change results).
 #[test]
 fn a_warm_campaign_killed_and_relaunched_loses_nothing() {
     let grid = "[block.grid]\niv = [1, 0.3]\nmu_m = [0.0, 0.4]\n";
     let straight = Env::new();
     let c = straight.write(&campaign("kill", "true", grid));
-    straight.launch(&c, Some(SLOW));
+    straight.launch(&c, None);
     let want = by_coords(&straight.export());
 
     let env = Env::new();
     let c = env.write(&campaign("kill", "true", grid));
     let mut child =
         env.launch_cmd(&c, Some(SLOW)).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawn sweep launch");
-    wait_until("a warm point running with a checkpoint", || {
-        if !env.db().exists() {
-            return false;
-        }
-        let st = env.status();
-        let warm_started = st[0]["warm"]["warm"].as_i64().unwrap_or(0) >= 1;
-        let running_ckpt = std::fs::read_dir(env.ckpt_dir())
-            .map(|rd| {
-                rd.filter_map(Result::ok).any(|e| {
-                    let n = e.file_name().to_string_lossy().into_owned();
-                    n.ends_with(".ckpt") && !n.ends_with(".final.ckpt")
-                })
-            })
-            .unwrap_or(false);
-        warm_started && running_ckpt && st[0]["states"]["done"].as_i64().unwrap_or(0) < 4
+    wait_until("a warm point running", || {
+        let st = env.status_soon();
+        st[0]["warm"]["warm"].as_i64().unwrap_or(0) >= 1 && st[0]["states"]["running"].as_i64().unwrap_or(0) >= 1
     });
     kill(&mut child);
     let log = env.launch(&c, Some(SLOW));

@@ -24,7 +24,7 @@ const TOP_KEYS: &str =
     "version, name, description, max_attempts, checkpoint_minutes, replicas, warm_start, [cluster], [base], [[block]]";
 const CLUSTER_KEYS: &str = "checkpoint_dir, partition, time_minutes, cpus_per_task, max_concurrent, pack_minutes";
 const BLOCK_KEYS: &str = "name, description, replicas, warm_start, grid, zip, points, or a simulation parameter";
-const WARM_FORMS: &str = "`false`, `true` (from the next higher I_v), `\"from_higher_iv\"` or `\"from_lower_iv\"`";
+const WARM_FORMS: &str = "`false`, `true` (from the next lower I_v), `\"from_higher_iv\"` or `\"from_lower_iv\"`";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
 
 /// A value as written: integers stay integers (for integer parameters such as

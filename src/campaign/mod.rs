@@ -14,6 +14,8 @@
 //! max_attempts = 3            # runs killed by infrastructure are retried up to this many times (default 3)
 //! checkpoint_minutes = 5      # wall-clock minutes between checkpoints (default 5)
 //! replicas = 1                # seeds per point, numbered 0, 1, … (default 1; a block may override)
+//! warm_start = false          # true: start each point from its neighbour's final state on the iv axis
+//!                             # (next lower I_v; "from_higher_iv" the other way); a block may override
 //!
 //! [cluster]                   # optional: Slurm executor and shared checkpoints (flags override)
 //! checkpoint_dir = "/shared/ckpt"   # every host must reach it
@@ -83,6 +85,15 @@
 //! lists taken element by element), the `points` list is one factor. A block
 //! without any is a single point. Replicas are the outermost loop of a block,
 //! so replica 0 of every point comes first. Blocks follow in file order.
+//!
+//! ## Warm starts
+//! With `warm_start` (imposed pressure only; an imposed-volume point in such a
+//! block is an error), the points of a block with the same replica and the same
+//! parameters apart from `iv` and the stopping rules (`max_strain`,
+//! `min_average_strain`, `target_rel_err`, `transient_window`, `transient_tol`)
+//! form a chain ordered by `iv`; each point's [`Point::warm_from`] is its
+//! neighbour on the chosen side, fixed here so that a file always gives the
+//! same chains. The option does not enter the point key.
 //!
 //! ## Precedence
 //! `sim_core::Params::default()` < `[base]` < block overrides < axis values. A
@@ -195,13 +206,20 @@ pub struct Point {
 }
 
 /// Which neighbour on the `iv` axis a point of a `warm_start` block starts from.
+///
+/// The default (`warm_start = true`) is the next lower I_v: the servo dilates a
+/// packing up to 4× faster than it compresses one (its error is clamped to
+/// [−4, 1], docs/model.md §7), and a Lees–Edwards campaign (N = 300, μ_m = 0.4,
+/// I_v = 1 … 0.03) measured 0.84× the cold transient strain going up in I_v
+/// against 1.18× going down (docs/validation/warm_start.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WarmFrom {
-    /// The next higher I_v (`warm_start = true`): chains run from the most
-    /// dilute point down, the servo compressing at each link.
-    #[default]
+    /// The next higher I_v: chains run from the most dilute point down, the
+    /// servo compressing at each link.
     HigherIv,
-    /// The next lower I_v: chains run from the densest point up, the servo dilating.
+    /// The next lower I_v (`warm_start = true`): chains run from the densest
+    /// point up, the servo dilating at each link.
+    #[default]
     LowerIv,
 }
 

@@ -355,14 +355,16 @@ fn warm_start_chains_points_along_iv_at_expansion() {
     };
     for r in 0..2 {
         for mu in [0.2, 0.4] {
-            assert_eq!(find(&warm, 1.0, mu, r).warm_from, None, "the highest I_v of a chain runs cold");
-            assert_eq!(find(&warm, 0.1, mu, r).warm_from, Some(find(&warm, 1.0, mu, r).key));
-            assert_eq!(find(&warm, 0.01, mu, r).warm_from, Some(find(&warm, 0.1, mu, r).key));
+            assert_eq!(find(&warm, 0.01, mu, r).warm_from, None, "the lowest I_v of a chain runs cold");
+            assert_eq!(find(&warm, 0.1, mu, r).warm_from, Some(find(&warm, 0.01, mu, r).key));
+            assert_eq!(find(&warm, 1.0, mu, r).warm_from, Some(find(&warm, 0.1, mu, r).key));
         }
     }
     let up = p(&format!("{HEAD}[[block]]\nname = \"a\"\nwarm_start = \"from_lower_iv\"\n{grid}"));
-    assert_eq!(find(&up, 0.01, 0.2, 0).warm_from, None);
-    assert_eq!(find(&up, 1.0, 0.2, 0).warm_from, Some(find(&up, 0.1, 0.2, 0).key));
+    assert_eq!(up.points, warm.points.iter().filter(|p| p.replica == 0).cloned().collect::<Vec<_>>());
+    let down = p(&format!("{HEAD}[[block]]\nname = \"a\"\nwarm_start = \"from_higher_iv\"\n{grid}"));
+    assert_eq!(find(&down, 1.0, 0.2, 0).warm_from, None);
+    assert_eq!(find(&down, 0.01, 0.2, 0).warm_from, Some(find(&down, 0.1, 0.2, 0).key));
     // A block's `false` overrides the file's `true`.
     let off = p(&format!("{HEAD}warm_start = true\n[[block]]\nname = \"a\"\nwarm_start = false\n{grid}"));
     assert!(off.points.iter().all(|p| p.warm_from.is_none()));
