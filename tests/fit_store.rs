@@ -26,6 +26,7 @@ fn add_campaign(db: &Path, name: &str, rows: &[ResultRow], done: usize) {
                 coords: serde_json::json!({"iv": r.params.iv, "mu_m": r.params.mu_m}).to_string(),
                 params: serde_json::to_value(&r.params).unwrap().to_string(),
                 invalid: None,
+                warm_from: None,
             })
             .collect();
         let spec = CampaignSpec {

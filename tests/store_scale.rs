@@ -32,6 +32,7 @@ fn status_of_a_store_with_100k_points_is_fast() {
                 coords: serde_json::json!({"iv": iv, "mu_m": mu_m}).to_string(),
                 params: serde_json::to_value(&p).unwrap().to_string(),
                 invalid: None,
+                warm_from: None,
             });
         }
         let spec = CampaignSpec {
