@@ -244,7 +244,17 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
         let (sim, prepare_wall_s) = prepared(n, threads, nb, a)?;
         let (before, builds0, tri0) = (sim.timings(), sim.neighbour_builds(), triangulations(&sim));
         let strain0 = sim.progress().strain;
-        systems.push(Timed { sim, nb, prepare_wall_s, before, builds0, tri0, strain0, rounds_ns: vec![], rounds_z: vec![] });
+        systems.push(Timed {
+            sim,
+            nb,
+            prepare_wall_s,
+            before,
+            builds0,
+            tri0,
+            strain0,
+            rounds_ns: vec![],
+            rounds_z: vec![],
+        });
     }
     for r in 0..a.rounds {
         for t in systems.iter_mut() {
@@ -382,9 +392,7 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             st.join(", ")
         );
     }
-    println!(
-        "cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00)."
-    );
+    println!("cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00).");
     if a.rounds > 1 {
         println!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps);
         for r in &rows {

@@ -21,7 +21,7 @@ const TIMEOUT: Duration = Duration::from_secs(300);
 fn campaign(name: &str, warm: &str, factors: &str) -> String {
     format!(
         "version = 1\nname = \"{name}\"\nmax_attempts = 1\nwarm_start = {warm}\n\n[base]\nn = 50\n\
-         boundary = \"lees_edwards\"\nmax_strain = 3\ne_over_eta_gd = 1e4\nstokes = 0.02\n\
+         boundary = \"lees_edwards\"\nmax_strain = 8\ne_over_eta_gd = 1e4\nstokes = 0.02\n\
          min_average_strain = 0.2\ntransient_window = 0.1\ntransient_tol = 0.5\ntarget_rel_err = 0.3\n\
          sample_strain = 0.01\n\n[[block]]\nname = \"main\"\n{factors}"
     )

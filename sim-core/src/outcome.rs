@@ -125,15 +125,17 @@ pub struct RunResult {
     /// Steady-state averages with standard errors, keyed by [`names`].
     pub observables: BTreeMap<String, Estimate>,
     /// The sampled series since the start of shear, compacted (absent in results written
-    /// before it was recorded).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// before it was recorded). The optional fields are written even when `None` (`null` in
+    /// JSON): a finished `Simulation`'s checkpoint holds its result, and the checkpoint's
+    /// codec (postcard) is not self-describing, so a skipped field would corrupt it.
+    #[serde(default)]
     pub series: Option<crate::profiles::Series>,
     /// φ(y), v_x(y) and dv_x/dy across the gap over the averaging window.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub profiles: Option<crate::profiles::Profiles>,
     /// The Delaunay finder's counters at the end of the run (`neighbours =
     /// "delaunay"` only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub finder: Option<FinderCounters>,
 }
 
@@ -155,6 +157,6 @@ pub struct FinderCounters {
     /// Largest surface gap of an edge of the last triangulation (a).
     pub largest_edge_gap: f64,
     /// The error of the last failed triangulation, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub last_error: Option<String>,
 }

@@ -249,7 +249,16 @@ impl Simulation {
             // dilute cloud's cap that `new` starts from.
             let law = LawParams::from_params(&sim.params);
             let sc = &mut sim.scratch.dt_sums;
-            sim.dt = timestep::stiffness(&law, &sim.parts, sim.n_mobile, &sim.pairs, from.dt, sim.dt_cap, sim.params.dt_safety, sc);
+            sim.dt = timestep::stiffness(
+                &law,
+                &sim.parts,
+                sim.n_mobile,
+                &sim.pairs,
+                from.dt,
+                sim.dt_cap,
+                sim.params.dt_safety,
+                sc,
+            );
         }
         Ok(sim)
     }

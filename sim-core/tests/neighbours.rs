@@ -191,10 +191,10 @@ fn small_le(kind: NeighbourKind) -> Params {
 }
 
 /// Whole runs, both finders, same seed: the delaunay run reaches steady state;
-/// its lubrication graph has ≈ 15 pairs per sphere (issue 22's measurement on
-/// such packings; the cutoff at 1.0a lists fewer) and lubricated gaps beyond
-/// the cutoff (the largest edge gaps are 2.7–4.6a); the finder triangulated
-/// without failure and with minimum images only; the cutoff run's largest
+/// its lubrication graph has ≈ 15 pairs per sphere (docs/model.md §3.1, as
+/// measured on such packings; the cutoff at 1.0a lists fewer) and lubricated
+/// gaps beyond the cutoff (the largest edge gaps are 2.7–4.6a); the finder
+/// triangulated without failure and with minimum images only; the cutoff run's largest
 /// lubricated gap is within its cutoff.
 #[test]
 fn delaunay_run_reaches_steady_state_with_its_lubrication_graph() {

@@ -107,6 +107,25 @@ fn checkpoint_restore_continue_is_bit_identical() {
     assert_eq!(straight.checkpoint(), resumed.checkpoint());
 }
 
+/// A finished run's checkpoint holds its result (the final state a warm start
+/// reads): it restores, with its result, whatever optional parts the result lacks
+/// (here a run too short for profiles, with no Delaunay counters).
+#[test]
+fn a_finished_run_checkpoints_and_restores_with_its_result() {
+    let mut p = small(1.0);
+    p.n = 120;
+    p.max_strain = 0.05;
+    let mut sim = Simulation::new(p).unwrap();
+    while sim.result().is_none() {
+        sim.advance(1000);
+    }
+    let r = sim.result().unwrap();
+    assert!(r.finder.is_none() && r.profiles.is_none(), "the case must exercise absent parts");
+    let back = Simulation::restore(&sim.checkpoint()).expect("a finished run restores");
+    assert_eq!(back.result(), sim.result());
+    assert_eq!(back.checkpoint(), sim.checkpoint());
+}
+
 #[test]
 fn checkpoint_of_another_model_version_is_refused() {
     let sim = Simulation::new(Params { n: 30, lx: 6.0, lz: 6.0, iv: Some(1.0), ..Params::default() }).unwrap();
