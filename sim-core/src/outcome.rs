@@ -118,7 +118,8 @@ pub struct RunResult {
     pub transient_strain: Option<f64>,
     /// Time steps taken, preparation included.
     pub steps: u64,
-    /// Time step, in units of 1/γ̇.
+    /// The last time step taken, in units of 1/γ̇ (`dt_rule = "stiffness"` varies it
+    /// along the run).
     pub dt: f64,
     /// Number of samples in the average.
     pub samples: u64,

@@ -130,6 +130,30 @@ fn migrate_err(e: sqlx::migrate::MigrateError, location: &DbLocation) -> StoreEr
     }
 }
 
+/// Attempts of [`migrate_sqlite`] before its error is final.
+const SQLITE_MIGRATE_TRIES: u32 = 10;
+
+/// Applies the migrations to a SQLite store that another process may be
+/// migrating at the same moment (`sweep status` beside the `launch` that
+/// creates the file). Each process reads the applied versions, then applies the
+/// rest one transaction each, so the slower one can fail on a table the other
+/// has just created; its transaction is rolled back, and the next attempt reads
+/// the versions again and skips what the other applied. A store of a newer
+/// schema (`VersionMissing`) fails at once; any other error after
+/// [`SQLITE_MIGRATE_TRIES`] attempts (≈ 2.7 s in all).
+async fn migrate_sqlite(pool: &AnyPool) -> Result<(), sqlx::migrate::MigrateError> {
+    let mut tries = 1;
+    loop {
+        match MIGRATOR.run(pool).await {
+            Err(e) if tries < SQLITE_MIGRATE_TRIES && !matches!(e, sqlx::migrate::MigrateError::VersionMissing(_)) => {
+                tokio::time::sleep(Duration::from_millis(50 * u64::from(tries))).await;
+                tries += 1;
+            }
+            r => return r,
+        }
+    }
+}
+
 /// Seconds a first connection may take (a filtered port never answers).
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -260,7 +284,7 @@ impl Store {
             sqlx::query("SELECT pg_advisory_unlock($1)").bind(PG_WRITE_LOCK).execute(&mut *conn).await?;
             r.map_err(|e| migrate_err(e, &location))?;
         } else {
-            MIGRATOR.run(&pool).await.map_err(|e| migrate_err(e, &location))?;
+            migrate_sqlite(&pool).await.map_err(|e| migrate_err(e, &location))?;
         }
         let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
         let owner = format!("{}:{}:{nanos}", hostname(), std::process::id());

@@ -274,3 +274,29 @@ fn a_warm_point_waits_for_its_predecessor_and_its_result_records_it() {
         assert_eq!(store.claim(id, "h").await.unwrap().unwrap().0.key, "x");
     });
 }
+
+/// Several processes opening one fresh SQLite file at once (`sweep status`
+/// beside the `launch` that creates the store) all get a migrated store: none
+/// fails on a table or column the other created.
+#[test]
+fn concurrent_opens_of_a_fresh_file_all_migrate() {
+    for round in 0..5 {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("s.db");
+        let gate = std::sync::Arc::new(std::sync::Barrier::new(6));
+        let opens: Vec<_> = (0..6)
+            .map(|_| {
+                let (db, gate) = (db.clone(), gate.clone());
+                std::thread::spawn(move || {
+                    gate.wait();
+                    rt().block_on(async { Store::open(&db).await.map(|_| ()).map_err(|e| e.to_string()) })
+                })
+            })
+            .collect();
+        for o in opens {
+            o.join().unwrap().unwrap_or_else(|e| panic!("round {round}: {e}"));
+        }
+        let store = rt().block_on(Store::open(&db)).unwrap();
+        assert!(rt().block_on(store.point_states("none")).unwrap().is_empty());
+    }
+}
