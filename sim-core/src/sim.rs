@@ -15,7 +15,7 @@ use crate::boundary::{Boundary, LeesEdwards, Plates};
 use crate::laws::LawParams;
 use crate::measure::{self, Sample, Slab, VirialAcc};
 use crate::neighbours::{Neighbours, PairFinder, Skin};
-use crate::outcome::{names, Estimate, FinderCounters, Outcome, RunResult};
+use crate::outcome::{names, FinderCounters, Outcome, RunResult};
 use crate::pairs::{self, PairStage, PairStore};
 use crate::prepare;
 use crate::profiles::{ProfileAcc, Series};
@@ -23,10 +23,16 @@ use crate::state::{Cell, Particles};
 use crate::stats;
 use crate::step::{self, Timers, STAGES};
 use crate::timestep;
-use crate::{Control, DtRule, Params, Phase, Progress, SimError, MODEL_VERSION};
+use crate::{DtRule, Params, Phase, Progress, SimError, MODEL_VERSION};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
+
+mod observables;
+mod warm_start;
+use observables::mu_phi;
+pub use observables::observables;
+pub use warm_start::WarmStartError;
 
 /// Spatial sorting of the mobile spheres happens at every this many neighbour
 /// rebuilds (in steady shear a rebuild comes every ~0.03 strain, a few
@@ -165,101 +171,6 @@ impl Simulation {
             scratch: Scratch::default(),
         };
         sim.make_pool();
-        Ok(sim)
-    }
-
-    /// Starts a run of `params` from the sheared state of `from` (a finished or
-    /// running simulation of a neighbouring point) instead of a dilute random
-    /// cloud: the spheres (positions, velocities, spins, radii, masses), the
-    /// cell, the boundary state and the pair histories are taken over; the new
-    /// point's parameters apply from the first step (friction, stiffness
-    /// E/(ηγ̇) — the stored tangential forces are kept and grow with the new
-    /// k_s —, lubrication, servo gains, stopping rules); the servo target
-    /// becomes P* = 1/I_v of `params` (docs/model.md §7) with its integral
-    /// reset; strain, steps, samples, profiles and the result start from zero;
-    /// the phase is `Transient` (no preparation), so the servo brings the
-    /// packing to its own pressure and the usual end-of-transient test
-    /// (docs/model.md §8.1, the servo on target included) decides when averaging
-    /// starts. The time step and the sampling interval are those
-    /// [`Simulation::new`] gives for `params`.
-    ///
-    /// The result depends on the bits of `from` and on `params` only (the seed of
-    /// `params` is not used: the radii are the predecessor's). Refused with
-    /// [`WarmStartError`] when the states are incompatible: a different number
-    /// of spheres, polydispersity, density (St), boundary or cell shape (plates:
-    /// `lx`, `lz`), a source that has not sheared yet, or an imposed-volume
-    /// point on either side (its φ would need an affine rescale of a jammed
-    /// packing, which can create overlaps of order the roughness: such points
-    /// start cold).
-    pub fn warm_start(from: &Simulation, params: Params) -> Result<Simulation, SimError> {
-        let refuse = |what: &'static str, from_v: String, to_v: String| {
-            Err(SimError::WarmStart(WarmStartError::Incompatible { what, from: from_v, to: to_v }))
-        };
-        let f = &from.params;
-        for (p, side) in [(f, "source"), (&params, "target")] {
-            if let Control::ImposedVolume { phi } = p.control() {
-                return Err(SimError::WarmStart(WarmStartError::ImposedVolume { side, phi }));
-            }
-        }
-        if from.phase == Phase::Preparing {
-            return Err(SimError::WarmStart(WarmStartError::NotSheared));
-        }
-        if f.n != params.n {
-            return refuse("n", f.n.to_string(), params.n.to_string());
-        }
-        if f.boundary_kind() != params.boundary_kind() {
-            return refuse("boundary", format!("{:?}", f.boundary_kind()), format!("{:?}", params.boundary_kind()));
-        }
-        if f.polydispersity != params.polydispersity {
-            return refuse("polydispersity", f.polydispersity.to_string(), params.polydispersity.to_string());
-        }
-        if f.stokes != params.stokes {
-            return refuse("stokes", f.stokes.to_string(), params.stokes.to_string());
-        }
-        if from.cell.le.is_none() && (f.lx != params.lx || f.lz != params.lz) {
-            return refuse("lx, lz", format!("{} × {}", f.lx, f.lz), format!("{} × {}", params.lx, params.lz));
-        }
-        // dt, sampling and the scratch exactly as a cold start of these parameters.
-        let mut sim = Simulation::new(params)?;
-        let Control::ImposedPressure { iv } = sim.params.control() else { unreachable!("checked above") };
-        let p_target = 1.0 / iv;
-        let mut boundary = from.boundary.clone();
-        match &mut boundary {
-            Boundary::Plates(pl) => {
-                pl.drive = crate::boundary::Drive::Servo { p_target };
-                pl.integral = 0.0;
-            }
-            Boundary::LeesEdwards(le) => {
-                le.drive = crate::boundary::LeDrive::Servo { p_target };
-                le.integral = 0.0;
-                le.scale = 1.0;
-                le.scale_y = 1.0;
-            }
-        }
-        sim.parts = from.parts.clone();
-        sim.cell = from.cell.clone();
-        sim.n_mobile = from.n_mobile;
-        sim.pairs = from.pairs.clone();
-        // A fresh skin: the list is rebuilt (with this point's reach) at the first step.
-        sim.skin = Skin::default();
-        sim.boundary = boundary;
-        sim.phase = Phase::Transient;
-        if sim.params.dt_rule() == DtRule::Stiffness {
-            // The step of the packing taken over from its first step on, not the
-            // dilute cloud's cap that `new` starts from.
-            let law = LawParams::from_params(&sim.params);
-            let sc = &mut sim.scratch.dt_sums;
-            sim.dt = timestep::stiffness(
-                &law,
-                &sim.parts,
-                sim.n_mobile,
-                &sim.pairs,
-                from.dt,
-                sim.dt_cap,
-                sim.params.dt_safety,
-                sc,
-            );
-        }
         Ok(sim)
     }
 
@@ -844,69 +755,4 @@ impl Simulation {
     pub fn n_mobile(&self) -> usize {
         self.n_mobile
     }
-}
-
-fn series(w: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<f64> {
-    w.iter().map(f).collect()
-}
-
-fn mu_phi(w: &[Sample]) -> (Estimate, Estimate) {
-    let tau = series(w, Sample::tau_total);
-    let p = series(w, Sample::p_total);
-    (stats::ratio(&tau, &p), stats::estimate(&series(w, |s| s.phi)))
-}
-
-/// The steady-state observables of a window of samples (names in [`names`]).
-pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
-    let part = |k: usize| series(w, move |s| s.tau[k]);
-    let (cn, ct, ln, ls) = (part(0), part(1), part(2), part(3));
-    let tau = series(w, Sample::tau_total);
-    let p = series(w, Sample::p_total);
-    let gd = series(w, |s| s.gamma_dot);
-    let mut o = BTreeMap::new();
-    let mut put = |k: &str, e: Estimate| {
-        o.insert(k.to_string(), e);
-    };
-    put(names::MU, stats::ratio(&tau, &p));
-    put(names::MU_C, stats::ratio_of_sums(&[&cn, &ct], &p));
-    put(names::MU_CN, stats::ratio(&cn, &p));
-    put(names::MU_CT, stats::ratio(&ct, &p));
-    put(names::MU_LN, stats::ratio(&ln, &p));
-    put(names::MU_LS, stats::ratio(&ls, &p));
-    put(names::MU_L, stats::ratio_of_sums(&[&ln, &ls], &p));
-    put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
-    put(names::IV, stats::ratio(&gd, &p));
-    put(names::ETA_R, stats::ratio(&tau, &gd));
-    put(names::P_P, stats::estimate(&p));
-    put(names::TAU, stats::estimate(&tau));
-    put(names::TAU_YX, stats::estimate(&series(w, |s| s.tau_yx)));
-    put(names::GAMMA_DOT, stats::estimate(&gd));
-    let kin = series(w, |s| s.tau_kin);
-    let frac = stats::ratio(&kin, &tau);
-    put(names::INERTIAL_FRAC, Estimate { mean: frac.mean.abs(), sem: frac.sem });
-    put(names::P_WALL, stats::estimate(&series(w, |s| s.p_wall)));
-    put(names::TAU_WALL, stats::estimate(&series(w, |s| s.tau_wall)));
-    let lub: Vec<f64> = ln.iter().zip(&ls).map(|(a, b)| a + b).collect();
-    put(names::LUB_SHEAR_SHARE, stats::ratio(&ls, &lub));
-    put(names::Z_CONTACT, stats::estimate(&series(w, |s| s.z)));
-    put(names::GAP, stats::estimate(&series(w, |s| s.gap)));
-    put(names::Z_LUB, stats::estimate(&series(w, |s| s.z_lub)));
-    put(names::LUB_GAP_MAX, stats::estimate(&series(w, |s| s.lub_gap_max)));
-    o
-}
-
-/// Why [`Simulation::warm_start`] refused a source state.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum WarmStartError {
-    /// A quantity that fixes the packing or the cell differs.
-    #[error("warm start needs the same {what}: the source has {from}, this point {to}")]
-    Incompatible { what: &'static str, from: String, to: String },
-    /// One side is an imposed-volume run.
-    #[error(
-        "warm start is for imposed-pressure points: the {side} imposes φ = {phi} (imposed-volume points start cold)"
-    )]
-    ImposedVolume { side: &'static str, phi: f64 },
-    /// The source is still in its preparation (no sheared state to take over).
-    #[error("warm start needs a sheared source state: the source is still preparing")]
-    NotSheared,
 }

@@ -1,0 +1,56 @@
+//! The steady-state estimates of a window of samples: μ and φ for the stopping
+//! rules, every named observable for the result.
+
+use crate::measure::Sample;
+use crate::outcome::{names, Estimate};
+use crate::stats;
+use std::collections::BTreeMap;
+
+fn series(w: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<f64> {
+    w.iter().map(f).collect()
+}
+
+pub(super) fn mu_phi(w: &[Sample]) -> (Estimate, Estimate) {
+    let tau = series(w, Sample::tau_total);
+    let p = series(w, Sample::p_total);
+    (stats::ratio(&tau, &p), stats::estimate(&series(w, |s| s.phi)))
+}
+
+/// The steady-state observables of a window of samples (names in [`names`]).
+pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
+    let part = |k: usize| series(w, move |s| s.tau[k]);
+    let (cn, ct, ln, ls) = (part(0), part(1), part(2), part(3));
+    let tau = series(w, Sample::tau_total);
+    let p = series(w, Sample::p_total);
+    let gd = series(w, |s| s.gamma_dot);
+    let mut o = BTreeMap::new();
+    let mut put = |k: &str, e: Estimate| {
+        o.insert(k.to_string(), e);
+    };
+    put(names::MU, stats::ratio(&tau, &p));
+    put(names::MU_C, stats::ratio_of_sums(&[&cn, &ct], &p));
+    put(names::MU_CN, stats::ratio(&cn, &p));
+    put(names::MU_CT, stats::ratio(&ct, &p));
+    put(names::MU_LN, stats::ratio(&ln, &p));
+    put(names::MU_LS, stats::ratio(&ls, &p));
+    put(names::MU_L, stats::ratio_of_sums(&[&ln, &ls], &p));
+    put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
+    put(names::IV, stats::ratio(&gd, &p));
+    put(names::ETA_R, stats::ratio(&tau, &gd));
+    put(names::P_P, stats::estimate(&p));
+    put(names::TAU, stats::estimate(&tau));
+    put(names::TAU_YX, stats::estimate(&series(w, |s| s.tau_yx)));
+    put(names::GAMMA_DOT, stats::estimate(&gd));
+    let kin = series(w, |s| s.tau_kin);
+    let frac = stats::ratio(&kin, &tau);
+    put(names::INERTIAL_FRAC, Estimate { mean: frac.mean.abs(), sem: frac.sem });
+    put(names::P_WALL, stats::estimate(&series(w, |s| s.p_wall)));
+    put(names::TAU_WALL, stats::estimate(&series(w, |s| s.tau_wall)));
+    let lub: Vec<f64> = ln.iter().zip(&ls).map(|(a, b)| a + b).collect();
+    put(names::LUB_SHEAR_SHARE, stats::ratio(&ls, &lub));
+    put(names::Z_CONTACT, stats::estimate(&series(w, |s| s.z)));
+    put(names::GAP, stats::estimate(&series(w, |s| s.gap)));
+    put(names::Z_LUB, stats::estimate(&series(w, |s| s.z_lub)));
+    put(names::LUB_GAP_MAX, stats::estimate(&series(w, |s| s.lub_gap_max)));
+    o
+}
