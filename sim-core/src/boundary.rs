@@ -22,7 +22,6 @@
 //! direction only (the paper's walls also only move in y).
 
 use crate::params::{Control, Params};
-use crate::prepare::PLATE_EXCLUSION;
 use crate::state::{Cell, Kind, Particles, V3};
 use serde::{Deserialize, Serialize};
 
@@ -293,11 +292,11 @@ impl Plates {
                 self.dh_dt = -(rate * h * factor).min((h - target_gap) / dt);
             }
             Drive::FixedGap => {
-                self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
+                self.vx = 0.5 * (h - 2.0 * p.wall_exclusion());
                 self.dh_dt = 0.0;
             }
             Drive::Servo { p_target } => {
-                self.vx = 0.5 * (h - 2.0 * PLATE_EXCLUSION);
+                self.vx = 0.5 * (h - 2.0 * p.wall_exclusion());
                 filter(p, &mut self.p_filtered, self.p_wall, dt);
                 self.dh_dt = -h * servo_rate(p, p_target, self.p_filtered, &mut self.integral, dt);
             }

@@ -27,9 +27,10 @@ pub mod state;
 pub mod stats;
 pub mod step;
 pub mod timestep;
+pub mod walls;
 
 pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
-pub use params::{BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs};
+pub use params::{BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, WallKind};
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings, WarmStartError};
 
@@ -67,7 +68,12 @@ pub use sim::{Simulation, StageTimings, WarmStartError};
 /// the checkpoint carries the neighbour finder (the Delaunay finder's edges
 /// and rebuild state) and the samples carry the lubricated pairs per sphere
 /// and the largest lubricated gap.
-pub const MODEL_VERSION: &str = "8";
+///
+/// 9: the plates are slabs cut from a random dense packing (`walls = "slab"`,
+/// the new default; the former triangular layer stays as `walls = "lattice"`),
+/// and the open height between the plates, which sets the plate speed and the
+/// nominal φ, is H − 2 × the walls' exclusion (0.35a for slabs, 1a for the lattice).
+pub const MODEL_VERSION: &str = "9";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

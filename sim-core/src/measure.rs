@@ -14,7 +14,6 @@
 //! peculiar velocity is v' = v − γ̇ (y − L_y/2) x̂, the profile the shear starts from
 //! (the cell's centre plane is at rest; see [`crate::boundary::LeesEdwards`]).
 
-use crate::prepare::PLATE_EXCLUSION;
 use crate::state::{Cell, Particles, V3};
 use serde::{Deserialize, Serialize};
 
@@ -31,11 +30,12 @@ pub struct Slab {
 }
 
 impl Slab {
-    /// The slab excluding `margin` (plus the plate spheres' reach) next to each
-    /// plate; at least the central 30 % of the open height in tiny cells.
-    pub fn bulk(cell: &Cell, margin: f64) -> Slab {
-        let lo = cell.y_bottom + PLATE_EXCLUSION;
-        let hi = cell.y_top - PLATE_EXCLUSION;
+    /// The slab excluding `margin` (plus `exclusion`, the plate spheres' reach,
+    /// [`crate::params::Params::wall_exclusion`]) next to each plate; at least
+    /// the central 30 % of the open height in tiny cells.
+    pub fn bulk(cell: &Cell, exclusion: f64, margin: f64) -> Slab {
+        let lo = cell.y_bottom + exclusion;
+        let hi = cell.y_top - exclusion;
         let open = hi - lo;
         let m = margin.min(0.35 * open);
         Slab { lo: lo + m, hi: hi - m }

@@ -60,6 +60,18 @@ pub struct Params {
     /// existing points do not change.
     #[serde(deserialize_with = "cutoff_is_absent")]
     pub neighbours: Option<NeighbourKind>,
+    /// The spheres of the plates: `"slab"` (the default: a frozen slab cut from a
+    /// random dense packing of the same polydisperse spheres, `wall_thickness`
+    /// thick, the paper's "additional layers of spheres"; walls that grip,
+    /// [`crate::walls`]) or `"lattice"` (one triangular layer with small jitter,
+    /// close to a flat crystal face, on which the suspension slips). Absent =
+    /// slab; `"slab"` is read as absent, so that the default has one form only.
+    /// Plates only.
+    #[serde(deserialize_with = "slab_is_absent")]
+    pub walls: Option<WallKind>,
+    /// Thickness of the band that holds the slab walls' sphere centres, units of a.
+    /// Absent = [`crate::walls::SLAB_THICKNESS`] (two diameters). Slab walls only.
+    pub wall_thickness: Option<f64>,
 
     /// Microscopic (contact) friction coefficient μ_m of Eq. 5. Default 0.4 (Fig. 1).
     pub mu_m: f64,
@@ -150,6 +162,8 @@ impl Default for Params {
             phi: None,
             boundary: None,
             neighbours: None,
+            walls: None,
+            wall_thickness: None,
             mu_m: 0.4,
             roughness: 0.02,
             e_over_eta_gd: 1e6,
@@ -254,6 +268,21 @@ fn cutoff_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Nei
     Ok(Option::<NeighbourKind>::deserialize(d)?.filter(|b| *b != NeighbourKind::Cutoff))
 }
 
+/// The spheres of the plates (the `walls` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallKind {
+    /// A slab cut from a random dense packing (the default; [`crate::walls`]).
+    Slab,
+    /// One jittered triangular layer per plate ([`crate::prepare`]).
+    Lattice,
+}
+
+/// `walls = "slab"` is the default: stored as `None`.
+fn slab_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<WallKind>, D::Error> {
+    Ok(Option::<WallKind>::deserialize(d)?.filter(|w| *w != WallKind::Slab))
+}
+
 /// Smallest ratio of the Lees–Edwards cell side to the largest centre distance
 /// of a listed pair (2 r_max + lub_cutoff + skin): the minimum image must be
 /// unique for every pair the laws see, which needs a ratio above 2; 2.2 leaves a margin.
@@ -300,6 +329,15 @@ impl Params {
                 PHI_RCP,
                 "must be in [0.01, 0.64] (above random close packing no steady shear exists)",
             )?,
+        }
+        if self.walls.is_some() && self.boundary_kind() == BoundaryKind::LeesEdwards {
+            return Err(err("walls", "lattice", "only valid with plates (the Lees–Edwards cell has no walls)"));
+        }
+        if let Some(t) = self.wall_thickness {
+            if self.wall_kind() != WallKind::Slab || self.boundary_kind() == BoundaryKind::LeesEdwards {
+                return Err(err("wall_thickness", t, "only valid with slab walls (plates, `walls` absent or \"slab\")"));
+            }
+            range("wall_thickness", t, 1.0, 12.0, "must be in [1, 12] (units of a)")?;
         }
         range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
         range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;
@@ -369,6 +407,22 @@ impl Params {
     /// The boundary in y (absent = plates).
     pub fn boundary_kind(&self) -> BoundaryKind {
         self.boundary.unwrap_or(BoundaryKind::Plates)
+    }
+
+    /// The spheres of the plates (absent = slab).
+    pub fn wall_kind(&self) -> WallKind {
+        self.walls.unwrap_or(WallKind::Slab)
+    }
+
+    /// Distance from each plate's reference plane to where the mobile spheres'
+    /// material starts, on average (units of a): the open height is H − 2·this
+    /// ([`crate::prepare::PLATE_EXCLUSION`] for the lattice,
+    /// [`crate::walls::SLAB_EXCLUSION`] for the slab).
+    pub fn wall_exclusion(&self) -> f64 {
+        match self.wall_kind() {
+            WallKind::Lattice => crate::prepare::PLATE_EXCLUSION,
+            WallKind::Slab => crate::walls::SLAB_EXCLUSION,
+        }
     }
 
     /// How the lubricated pairs are chosen (absent = cutoff).

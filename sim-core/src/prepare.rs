@@ -8,7 +8,8 @@
 //! ([`crate::boundary::LeesEdwards`]). The final cube has side
 //! L = (V_solid/φ)^(1/3) (Yade's reference case: N = 1000, φ = 0.5, L ≈ 20.4a).
 
-use crate::params::{BoundaryKind, Control, Params};
+use crate::params::{BoundaryKind, Control, Params, WallKind};
+use crate::walls;
 use crate::rng::Rng;
 use crate::state::{Cell, Kind, Particles, V3};
 
@@ -44,14 +45,15 @@ pub fn solid_volume(radii: &[f64]) -> f64 {
 }
 
 /// Plate gap H for which the mobile spheres fill the fraction φ of the cell
-/// between the plates (nominal solid fraction).
-pub fn gap_for_phi(solid: f64, area: f64, phi: f64) -> f64 {
-    solid / (area * phi) + 2.0 * PLATE_EXCLUSION
+/// between the plates (nominal solid fraction); `exclusion` is
+/// [`Params::wall_exclusion`].
+pub fn gap_for_phi(solid: f64, area: f64, phi: f64, exclusion: f64) -> f64 {
+    solid / (area * phi) + 2.0 * exclusion
 }
 
 /// Nominal solid fraction for plate gap H.
-pub fn phi_for_gap(solid: f64, area: f64, gap: f64) -> f64 {
-    solid / (area * (gap - 2.0 * PLATE_EXCLUSION))
+pub fn phi_for_gap(solid: f64, area: f64, gap: f64, exclusion: f64) -> f64 {
+    solid / (area * (gap - 2.0 * exclusion))
 }
 
 /// Wall pressure at which the compression stage stops early: the target
@@ -104,11 +106,11 @@ pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
     let solid = solid_volume(&r);
     let r_max = r.iter().cloned().fold(0.0, f64::max);
     // Dilute box, but never thinner than a few diameters (tiny test systems).
-    let gap = gap_for_phi(solid, area, PHI_DILUTE).max(8.0 * r_max + 2.0);
+    let gap = gap_for_phi(solid, area, PHI_DILUTE, p.wall_exclusion()).max(8.0 * r_max + 2.0);
     let cell = Cell::plates(p.lx, p.lz, 0.0, gap);
     let mut parts = Particles::default();
     // Mobile centres stay 2.6a from the plate planes: clear of plate spheres
-    // of radius ≤ 1.15a lifted by ≤ 0.25a.
+    // of radius ≤ 1.15a lifted by ≤ 0.25a (lattice) or centred behind the face (slab).
     let (lo, hi) = (2.6, gap - 2.6);
     let grid = PlacementGrid::new(&cell, lo, hi, 2.0 * r_max, false);
     let mut grid = grid;
@@ -125,8 +127,16 @@ pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
             }
         }
     }
-    add_plate(&mut parts, &cell, 0.0, Kind::Bottom, p.polydispersity, &mut rng);
-    add_plate(&mut parts, &cell, gap, Kind::Top, p.polydispersity, &mut rng);
+    match p.wall_kind() {
+        WallKind::Lattice => {
+            add_plate(&mut parts, &cell, 0.0, Kind::Bottom, p.polydispersity, &mut rng);
+            add_plate(&mut parts, &cell, gap, Kind::Top, p.polydispersity, &mut rng);
+        }
+        WallKind::Slab => {
+            let t = p.wall_thickness.unwrap_or(walls::SLAB_THICKNESS);
+            walls::add_slabs(&mut parts, &cell, t, p.polydispersity, &mut rng);
+        }
+    }
     (parts, cell)
 }
 
@@ -255,7 +265,7 @@ mod tests {
                 }
             }
         }
-        let phi = phi_for_gap(solid_volume(&parts.radius[..500]), cell.area(), cell.gap());
+        let phi = phi_for_gap(solid_volume(&parts.radius[..500]), cell.area(), cell.gap(), PLATE_EXCLUSION);
         assert!((phi - PHI_DILUTE).abs() < 1e-9, "{phi}");
     }
 

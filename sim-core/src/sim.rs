@@ -141,7 +141,7 @@ impl Simulation {
             // preparation's estimate; the servo then adjusts L_y).
             Boundary::LeesEdwards(LeesEdwards::compressing(solid / params.compression_target()))
         } else {
-            let target = prepare::gap_for_phi(solid, cell.area(), params.compression_target());
+            let target = prepare::gap_for_phi(solid, cell.area(), params.compression_target(), params.wall_exclusion());
             let p_stop = prepare::compression_pressure_stop(&params);
             Boundary::Plates(Plates::compressing(target, p_stop))
         };
@@ -261,7 +261,7 @@ impl Simulation {
         t = self.scratch.timers.stamp(0, t);
 
         // 2. pair forces
-        let slab = if periodic { Slab::unbounded() } else { Slab::bulk(&self.cell, self.params.bulk_margin) };
+        let slab = if periodic { Slab::unbounded() } else { Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin) };
         let mut acc = VirialAcc::default();
         let ps = pairs::pair_forces(
             &mut self.parts,
@@ -577,7 +577,7 @@ impl Simulation {
         let bulk = if self.cell.le.is_some() {
             Slab { lo: 0.0, hi: self.cell.gap() }
         } else {
-            let b = Slab::bulk(&self.cell, self.params.bulk_margin);
+            let b = Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin);
             Slab { lo: b.lo - self.cell.y_bottom, hi: b.hi - self.cell.y_bottom }
         };
         if let Some(e) = self.profiles.bulk_shear_rate(bulk) {
@@ -738,6 +738,7 @@ impl Simulation {
             prepare::solid_volume(&self.parts.radius[..self.n_mobile]),
             self.cell.area(),
             self.cell.gap(),
+            self.params.wall_exclusion(),
         )
     }
 

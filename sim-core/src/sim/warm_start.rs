@@ -27,7 +27,7 @@ impl Simulation {
     /// The result depends on the bits of `from` and on `params` only (the seed of
     /// `params` is not used: the radii are the predecessor's). Refused with
     /// [`WarmStartError`] when the states are incompatible: a different number
-    /// of spheres, polydispersity, density (St), boundary or cell shape (plates:
+    /// of spheres, polydispersity, density (St), boundary, walls or cell shape (plates:
     /// `lx`, `lz`), a source that has not sheared yet, or an imposed-volume
     /// point on either side (its φ would need an affine rescale of a jammed
     /// packing, which can create overlaps of order the roughness: such points
@@ -56,6 +56,13 @@ impl Simulation {
         }
         if f.stokes != params.stokes {
             return refuse("stokes", f.stokes.to_string(), params.stokes.to_string());
+        }
+        if (f.wall_kind(), f.wall_thickness) != (params.wall_kind(), params.wall_thickness) {
+            return refuse(
+                "walls, wall_thickness",
+                format!("{:?} {:?}", f.wall_kind(), f.wall_thickness),
+                format!("{:?} {:?}", params.wall_kind(), params.wall_thickness),
+            );
         }
         if from.cell.le.is_none() && (f.lx != params.lx || f.lz != params.lz) {
             return refuse("lx, lz", format!("{} × {}", f.lx, f.lz), format!("{} × {}", params.lx, params.lz));
