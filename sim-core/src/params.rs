@@ -599,6 +599,28 @@ mod tests {
     }
 
     #[test]
+    fn walls_slab_is_the_absent_default_and_misuse_is_named() {
+        let p = Params::from_json(&serde_json::json!({"phi": 0.5, "walls": "slab"})).unwrap();
+        assert_eq!((p.walls, p.wall_kind()), (None, WallKind::Slab));
+        assert_eq!(serde_json::to_value(&p).unwrap()["walls"], serde_json::Value::Null);
+        assert_eq!(p.wall_exclusion(), crate::walls::SLAB_EXCLUSION);
+        let p = Params::from_json(&serde_json::json!({"phi": 0.5, "walls": "lattice"})).unwrap();
+        assert_eq!((p.wall_kind(), p.wall_exclusion()), (WallKind::Lattice, crate::prepare::PLATE_EXCLUSION));
+        let e = Params::from_json(&serde_json::json!({"phi": 0.5, "walls": "smooth"})).unwrap_err().to_string();
+        assert!(e.contains("slab") && e.contains("lattice"), "{e}");
+        let bad = |j: serde_json::Value| Params::from_json(&j).unwrap().validate().unwrap_err();
+        let e = bad(serde_json::json!({"phi": 0.5, "walls": "lattice", "wall_thickness": 3.0}));
+        assert_eq!(e.key, "wall_thickness");
+        let e = bad(serde_json::json!({"phi": 0.5, "wall_thickness": 0.5}));
+        assert!(e.key == "wall_thickness" && e.allowed.contains("[1, 12]"), "{e}");
+        let e = bad(serde_json::json!({"phi": 0.5, "n": 500, "boundary": "lees_edwards", "walls": "lattice"}));
+        assert_eq!(e.key, "walls");
+        let e = bad(serde_json::json!({"phi": 0.5, "n": 500, "boundary": "lees_edwards", "wall_thickness": 3.0}));
+        assert_eq!(e.key, "wall_thickness");
+        assert!(Params::from_json(&serde_json::json!({"phi": 0.5, "wall_thickness": 3.0})).unwrap().validate().is_ok());
+    }
+
+    #[test]
     fn neighbours_cutoff_is_the_absent_default_and_unknown_values_are_named() {
         let p = Params::from_json(&serde_json::json!({"phi": 0.5, "neighbours": "cutoff"})).unwrap();
         assert_eq!(p.neighbours, None);

@@ -265,7 +265,7 @@ mod tests {
                 }
             }
         }
-        let phi = phi_for_gap(solid_volume(&parts.radius[..500]), cell.area(), cell.gap(), PLATE_EXCLUSION);
+        let phi = phi_for_gap(solid_volume(&parts.radius[..500]), cell.area(), cell.gap(), p.wall_exclusion());
         assert!((phi - PHI_DILUTE).abs() < 1e-9, "{phi}");
     }
 
