@@ -76,6 +76,69 @@ pub struct Profiles {
     pub blocks: usize,
 }
 
+/// The layering index of a plate run's φ(y) away from the walls ([`Profiles::layering`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Layering {
+    /// φ̄: the mean φ_k over the bins used.
+    pub mean_phi: f64,
+    /// rms of φ_k/φ̄ − 1 over the bins used (modulation and noise together).
+    pub rms: f64,
+    /// rms of sem_k/φ̄ (the statistical noise of the bins).
+    pub noise: f64,
+    /// √max(rms² − noise², 0): the density modulation beyond the noise, relative to φ̄.
+    pub excess: f64,
+    /// Bins used.
+    pub bins: usize,
+}
+
+/// Fewest bins [`Profiles::layering`] accepts.
+pub const LAYERING_MIN_BINS: usize = 4;
+
+impl Profiles {
+    /// The mean gap H (a): the last bin centre plus half a bin (bins of equal width from the
+    /// bottom reference plane, centres at (k + ½) H/b).
+    pub fn gap(&self) -> f64 {
+        match self.y.as_slice() {
+            [] => 0.0,
+            [c] => 2.0 * c,
+            [a, b, ..] => self.y[self.y.len() - 1] + 0.5 * (b - a),
+        }
+    }
+
+    /// Layering of φ(y) in the bulk, beyond `from_wall` (a) from the walls' exclusion layers
+    /// (`exclusion`, a: `Params::wall_exclusion`): over the K bins whose centres lie in
+    /// [exclusion + from_wall, H − exclusion − from_wall], with φ̄ their mean,
+    ///
+    /// rms = √(Σ_k (φ_k/φ̄ − 1)² / K),   noise = √(Σ_k (sem_k/φ̄)² / K),
+    /// excess = √max(rms² − noise², 0).
+    ///
+    /// `excess` estimates the rms of the density modulation that the statistical noise does
+    /// not explain: a modulation A sin(2πy/λ) gives A/√2, a flat profile ≈ 0. Dimensionless
+    /// (a fraction of φ̄). `None` with fewer than [`LAYERING_MIN_BINS`] bins, when a bin used
+    /// has no standard error (fewer than eight blocks), or when φ̄ is not positive.
+    pub fn layering(&self, exclusion: f64, from_wall: f64) -> Option<Layering> {
+        let (lo, hi) = (exclusion + from_wall, self.gap() - exclusion - from_wall);
+        let mut used = Vec::new();
+        for (k, &y) in self.y.iter().enumerate() {
+            if y >= lo && y <= hi {
+                used.push((*self.phi.mean.get(k)?, (*self.phi.sem.get(k)?)?));
+            }
+        }
+        if used.len() < LAYERING_MIN_BINS {
+            return None;
+        }
+        let n = used.len() as f64;
+        let mean_phi = used.iter().map(|u| u.0).sum::<f64>() / n;
+        if !(mean_phi > 0.0 && mean_phi.is_finite()) {
+            return None;
+        }
+        let rms = (used.iter().map(|u| (u.0 / mean_phi - 1.0).powi(2)).sum::<f64>() / n).sqrt();
+        let noise = (used.iter().map(|u| (u.1 / mean_phi).powi(2)).sum::<f64>() / n).sqrt();
+        let excess = (rms * rms - noise * noise).max(0.0).sqrt();
+        Some(Layering { mean_phi, rms, noise, excess, bins: used.len() })
+    }
+}
+
 impl ProfileAcc {
     /// Adds one sample of the mobile spheres (centre heights `y`, streamwise velocities `vx`,
     /// radii) between `y_bottom` and `y_bottom + gap`, cross-section `area`. With
@@ -339,5 +402,86 @@ mod tests {
         assert_eq!(s.iv[10], 0.5);
         assert_eq!(s.average_from, Some(5.0));
         assert!(!s.phi_blocking.is_empty() && s.phi_blocking[0].0 == 1);
+    }
+
+    /// Profiles on `bins` bins of 0.5a with φ_k = phi(y_k) and every sem `sem`.
+    fn phi_profile(bins: usize, sem: f64, phi: impl Fn(f64) -> f64) -> Profiles {
+        let y: Vec<f64> = (0..bins).map(|k| (k as f64 + 0.5) * 0.5).collect();
+        let flat = |v: f64| Profile { mean: vec![v; bins], sem: vec![Some(0.0); bins] };
+        Profiles {
+            phi: Profile { mean: y.iter().map(|&y| phi(y)).collect(), sem: vec![Some(sem); bins] },
+            y,
+            vx: flat(0.0),
+            shear_rate: flat(1.0),
+            bulk_shear_rate: 1.0,
+            blocks: 16,
+        }
+    }
+
+    #[test]
+    fn layering_of_a_flat_noisy_profile_is_within_the_noise() {
+        // 200 bins (H = 100a), φ = 0.55 + N(0, σ) with σ = 0.01 reported as the sem: the rms
+        // is the noise and the excess stays well below it.
+        let sigma = 0.01;
+        for seed in 1..=10 {
+            let mut rng = crate::rng::Rng::new(seed);
+            let draws: Vec<f64> = (0..200).map(|_| 0.55 + sigma * rng.normal()).collect();
+            let mut p = phi_profile(200, sigma, |_| 0.0);
+            p.phi.mean = draws;
+            let l = p.layering(0.35, 3.0).expect("enough bins");
+            assert_eq!(l.bins, 200 - 2 * 7, "bins with centres in [3.35, 96.65]");
+            assert!((l.noise * l.mean_phi / sigma - 1.0).abs() < 1e-12);
+            assert!((l.rms / l.noise - 1.0).abs() < 0.2, "seed {seed}: rms {} noise {}", l.rms, l.noise);
+            assert!(l.excess < 0.6 * l.noise, "seed {seed}: excess {} noise {}", l.excess, l.noise);
+        }
+    }
+
+    #[test]
+    fn layering_of_a_sinusoidal_modulation_is_its_rms() {
+        // φ = φ̄ (1 + A sin(2π y / 2a)): excess = A/√2, with or without noise below it.
+        let (phi_bar, a) = (0.55, 0.04);
+        let exact = phi_profile(120, 0.0, |y| phi_bar * (1.0 + a * (std::f64::consts::PI * y).sin()));
+        let l = exact.layering(0.35, 3.0).unwrap();
+        assert!((l.excess / (a / 2f64.sqrt()) - 1.0).abs() < 0.02, "excess {} vs {}", l.excess, a / 2f64.sqrt());
+        assert!((l.mean_phi / phi_bar - 1.0).abs() < 0.01);
+        let sigma = 0.004;
+        let mut rng = crate::rng::Rng::new(7);
+        let mut noisy = exact.clone();
+        for (m, s) in noisy.phi.mean.iter_mut().zip(noisy.phi.sem.iter_mut()) {
+            *m += sigma * rng.normal();
+            *s = Some(sigma);
+        }
+        let l = noisy.layering(0.35, 3.0).unwrap();
+        assert!(l.rms > l.excess && l.noise > 0.0);
+        assert!((l.excess / (a / 2f64.sqrt()) - 1.0).abs() < 0.1, "excess {} vs {}", l.excess, a / 2f64.sqrt());
+    }
+
+    #[test]
+    fn layering_leaves_out_the_bins_near_the_walls() {
+        // A flat profile with a large first-layer peak and a hole at each wall: with
+        // from_wall = 3a the peaks are not counted, with from_wall = 0 they are.
+        let wall = |y: f64| {
+            let d = y.min(30.0 - y);
+            if d < 1.0 {
+                0.1
+            } else if d < 2.5 {
+                0.9
+            } else {
+                0.55
+            }
+        };
+        let p = phi_profile(60, 0.002, wall);
+        let l = p.layering(0.35, 3.0).unwrap();
+        assert_eq!(l.excess, 0.0, "{l:?}");
+        assert!((l.mean_phi / 0.55 - 1.0).abs() < 1e-12);
+        assert_eq!(l.bins, 60 - 2 * 7);
+        let near = p.layering(0.35, 0.0).unwrap();
+        assert!(near.excess > 0.2, "{near:?}");
+        // Too few bins, or a bin without a standard error: no index.
+        assert!(p.layering(0.35, 14.0).is_none(), "H = 30a leaves 2 bins in [14.35, 15.65]");
+        let mut q = p.clone();
+        q.phi.sem[30] = None;
+        assert!(q.layering(0.35, 3.0).is_none());
+        assert!((p.gap() - 30.0).abs() < 1e-12);
     }
 }
