@@ -9,9 +9,9 @@
 //! L = (V_solid/φ)^(1/3) (Yade's reference case: N = 1000, φ = 0.5, L ≈ 20.4a).
 
 use crate::params::{BoundaryKind, Control, Params, WallKind};
-use crate::walls;
 use crate::rng::Rng;
 use crate::state::{Cell, Kind, Particles, V3};
+use crate::walls;
 
 /// Solid fraction of the initial dilute random placement. The paper's box of
 /// 30a × 120a × 30a for 5000 spheres is φ ≈ 0.19 (§II D).

@@ -261,7 +261,11 @@ impl Simulation {
         t = self.scratch.timers.stamp(0, t);
 
         // 2. pair forces
-        let slab = if periodic { Slab::unbounded() } else { Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin) };
+        let slab = if periodic {
+            Slab::unbounded()
+        } else {
+            Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin)
+        };
         let mut acc = VirialAcc::default();
         let ps = pairs::pair_forces(
             &mut self.parts,

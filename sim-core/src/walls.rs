@@ -74,8 +74,7 @@ pub fn dense_packing(lx: f64, ly: f64, lz: f64, poly: f64, rng: &mut Rng) -> Vec
     let mean_volume = 4.0 / 3.0 * std::f64::consts::PI * (1.0 + 3.0 * poly * poly);
     let n = ((SLAB_PHI * lx * ly * lz / mean_volume).round() as usize).max(1);
     let r = radii(n, poly, rng);
-    let mut x: Vec<V3> =
-        (0..n).map(|_| V3::new(rng.uniform() * lx, rng.uniform() * ly, rng.uniform() * lz)).collect();
+    let mut x: Vec<V3> = (0..n).map(|_| V3::new(rng.uniform() * lx, rng.uniform() * ly, rng.uniform() * lz)).collect();
     relax(&mut x, &r, [lx, ly, lz]);
     x.into_iter().zip(r).collect()
 }

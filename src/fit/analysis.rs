@@ -7,7 +7,8 @@ use super::lsq::{self, Fit, ParamSpec, Point};
 use crate::store::ResultRow;
 use serde::{Deserialize, Serialize};
 use sim_core::outcome::names;
-use sim_core::{Estimate, Outcome};
+use sim_core::profiles::{Layering, Profiles};
+use sim_core::{BoundaryKind, Estimate, Outcome};
 
 /// Options of the analysis (the `sweep fit` flags).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,6 +54,30 @@ pub struct DataPoint {
     pub shear_rate_ratio: Option<Estimate>,
     /// Whether the row carries its series (so `sweep show` can draw it).
     pub has_series: bool,
+    /// The profiles across the gap (absent in older results).
+    #[serde(default)]
+    pub profiles: Option<Profiles>,
+    /// The walls' exclusion (a, `Params::wall_exclusion`) of a plate row; `None` for
+    /// Lees–Edwards (no walls).
+    #[serde(default)]
+    pub wall_exclusion: Option<f64>,
+}
+
+/// Distance (a) beyond the walls' exclusion where the layering index of the report starts:
+/// the first layers next to a wall (period ≈ 2a) are left out.
+pub const LAYERING_FROM_WALL: f64 = 3.0;
+
+impl DataPoint {
+    /// The profiles of a plate row with its walls' exclusion (a), if the row carries them.
+    pub fn wall_profiles(&self) -> Option<(&Profiles, f64)> {
+        Some((self.profiles.as_ref()?, self.wall_exclusion?))
+    }
+    /// The layering index of φ(y) beyond [`LAYERING_FROM_WALL`] from the exclusion
+    /// ([`Profiles::layering`]); `None` without wall profiles.
+    pub fn layering(&self) -> Option<Layering> {
+        let (p, e) = self.wall_profiles()?;
+        p.layering(e, LAYERING_FROM_WALL)
+    }
 }
 
 /// A fit or comparison that could not be made, and why.
@@ -259,6 +284,7 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
         let eta_r = est(r, names::ETA_R, &mut warn, &key);
         let shear_rate_ratio = r.result.observables.get(names::SHEAR_RATE_RATIO).copied();
         let has_series = r.result.series.is_some();
+        let wall_exclusion = (r.params.boundary_kind() == BoundaryKind::Plates).then(|| r.params.wall_exclusion());
         pts.push(DataPoint {
             key,
             mu_m: r.params.mu_m,
@@ -272,6 +298,8 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
             eta_r,
             shear_rate_ratio,
             has_series,
+            profiles: r.result.profiles.clone(),
+            wall_exclusion,
         });
     }
     if n_volume > 0 {

@@ -5,8 +5,10 @@
 use super::laws::{self, PaperCoefficients};
 use crate::store::ResultRow;
 use sim_core::outcome::names;
-use sim_core::{Estimate, Outcome, Params, RunResult};
+use sim_core::profiles::{Profile, Profiles, BIN_WIDTH};
+use sim_core::{BoundaryKind, Estimate, Outcome, Params, RunResult};
 use std::collections::BTreeMap;
+use std::f64::consts::PI;
 
 /// A tiny deterministic generator (SplitMix64) with uniform and normal deviates.
 #[derive(Clone, Debug)]
@@ -141,4 +143,70 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
         }
     }
     out
+}
+
+/// What [`add_wall_profiles`] draws.
+#[derive(Clone, Debug)]
+pub struct WallSpec {
+    /// Gap H (a) at φ = 0.55; H scales as 0.55/φ (the same spheres, denser or looser).
+    pub gap: f64,
+    /// Amplitude of the first layers' modulation next to each wall, relative to φ̄: a damped
+    /// cosine of period 2a and decay length 1a.
+    pub wall_layering: f64,
+    /// Amplitude A of a modulation A sin(πy/a) across the whole gap (its layering index is A/√2).
+    pub bulk_layering: f64,
+    /// Noise (and reported sem) of φ per bin, relative to φ̄.
+    pub phi_noise: f64,
+    /// Seed (profiles use their own stream, so the rows' observables do not change).
+    pub seed: u64,
+}
+
+impl Default for WallSpec {
+    fn default() -> Self {
+        WallSpec { gap: 30.0, wall_layering: 0.5, bulk_layering: 0.02, phi_noise: 0.008, seed: 23 }
+    }
+}
+
+/// The synthetic bulk shear rate over the nominal one: 0.98 at low I_v, falling towards 0.83
+/// at high I_v (an assumption of this generator, so that some rows fall below the report's flag).
+pub fn synthetic_shear_rate_ratio(iv: f64) -> f64 {
+    0.98 - 0.15 * iv / (iv + 0.3)
+}
+
+/// Gives every plate row (not Lees–Edwards) synthetic profiles across the gap: bins of
+/// [`BIN_WIDTH`], φ(d) = φ̄ (1 − e^{−d/e}) (1 + L e^{−d} cos(π(d − 1))) (1 + A sin(πy) + noise),
+/// d the distance from the nearer face, e the walls' exclusion, L = `wall_layering`,
+/// A = `bulk_layering`; v_x = r (y − H/2) with r = [`synthetic_shear_rate_ratio`] (the walls
+/// slip by (1 − r) V_wall), which is also stored as the `shear_rate_ratio` observable.
+pub fn add_wall_profiles(rows: &mut [ResultRow], w: &WallSpec) {
+    let mut rng = Rng::new(w.seed);
+    for r in rows.iter_mut().filter(|r| r.params.boundary_kind() == BoundaryKind::Plates) {
+        let phi_bar = r.result.observables.get(names::PHI).map(|e| e.mean).unwrap_or(0.55);
+        let h = w.gap * 0.55 / phi_bar;
+        let b = (h / BIN_WIDTH).round() as usize;
+        let dy = h / b as f64;
+        let e = r.params.wall_exclusion();
+        let iv = r.params.iv.unwrap_or(1e-2);
+        let ratio = synthetic_shear_rate_ratio(iv);
+        let y: Vec<f64> = (0..b).map(|k| (k as f64 + 0.5) * dy).collect();
+        let phi: Vec<f64> = y
+            .iter()
+            .map(|&y| {
+                let d = y.min(h - y);
+                let shape = (1.0 - (-d / e).exp()) * (1.0 + w.wall_layering * (-d).exp() * (PI * (d - 1.0)).cos());
+                phi_bar * shape * (1.0 + w.bulk_layering * (PI * y).sin() + w.phi_noise * rng.normal())
+            })
+            .collect();
+        let vx: Vec<f64> = y.iter().map(|&y| ratio * (y - 0.5 * h) + 0.01 * rng.normal()).collect();
+        let profiles = Profiles {
+            phi: Profile { mean: phi, sem: vec![Some(w.phi_noise * phi_bar); b] },
+            vx: Profile { mean: vx, sem: vec![Some(0.01); b] },
+            shear_rate: Profile { mean: vec![ratio; b], sem: vec![Some(0.01 / dy); b] },
+            y,
+            bulk_shear_rate: ratio,
+            blocks: 32,
+        };
+        r.result.observables.insert(names::SHEAR_RATE_RATIO.to_string(), Estimate { mean: ratio, sem: 0.005 });
+        r.result.profiles = Some(profiles);
+    }
 }

@@ -4,7 +4,7 @@
 //! (the measured I_v of each row), and the model curves are drawn over the same span.
 
 use super::plot::{Figure, Marker, Series, Style, GREY, PALETTE};
-use crate::fit::analysis::{fit_names, groups};
+use crate::fit::analysis::{fit_names, groups, LAYERING_FROM_WALL};
 use crate::fit::laws::{self, Correlation, PaperCoefficients, PAPER};
 use crate::fit::{Analysis, DataPoint, GroupPhiM};
 use plotters::prelude::{RGBColor, SeriesLabelPosition, BLACK};
@@ -21,7 +21,7 @@ pub fn all(an: &Analysis) -> Vec<Figure> {
         return vec![];
     }
     let cx = Ctx::new(an);
-    vec![
+    let mut figs = vec![
         fig4_eta_r_phi(&cx),
         fig5_mu_iv(&cx),
         fig6a_phi_iv(&cx),
@@ -32,7 +32,10 @@ pub fn all(an: &Analysis) -> Vec<Figure> {
         fig8a_stress_split(&cx),
         fig8b_contact(&cx),
         fig8c_lubrication(&cx),
-    ]
+    ];
+    figs.extend(walls_phi_profile(&cx));
+    figs.extend(walls_vx_profile(&cx));
+    figs
 }
 
 fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
@@ -475,4 +478,192 @@ fn fig8c_lubrication(cx: &Ctx) -> Figure {
         true,
         s,
     )
+}
+
+/// How far from the nearer wall face `walls_phi_profile` draws (a).
+pub const WALL_PROFILE_REACH: f64 = 15.0;
+
+/// Bins with φ below this fraction of φ̄ hold (almost) no mobile sphere: no velocity drawn.
+const FILLED: f64 = 0.02;
+
+/// The caption sentence that defines the layering index (figure and points table).
+pub const LAYERING_FORMULA: &str = "Layering index: over the K bins with y ∈ [e + 3a, H − e − 3a] \
+(e the walls' exclusion, H the mean gap), with φ̄ their mean φ, rms² = Σ(φ<sub>k</sub>/φ̄ − 1)²/K, \
+noise² = Σ(sem<sub>k</sub>/φ̄)²/K and layering = √max(rms² − noise², 0), the density modulation beyond the \
+statistical noise, as a fraction of φ̄ (a modulation A sin(2πy/λ) gives A/√2).";
+
+/// A colour per curve along a viridis-like ramp (dark purple → green), for curves ordered by I_v.
+fn ramp(i: usize, n: usize) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] =
+        [(68.0, 1.0, 84.0), (59.0, 82.0, 139.0), (33.0, 145.0, 140.0), (53.0, 183.0, 121.0), (170.0, 200.0, 40.0)];
+    let t = if n > 1 { i as f64 / (n - 1) as f64 } else { 0.0 } * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f64;
+    let mix = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+impl<'a> Ctx<'a> {
+    /// The μ_m group of the wall figures: the one with the most plate rows carrying profiles
+    /// (ties: the smaller μ_m), with those rows (by I_v) and the group's row count; `None`
+    /// when no plate row carries profiles.
+    fn wall_group(&self) -> Option<(f64, Vec<&'a DataPoint>, usize)> {
+        let mut best: Option<(f64, Vec<&'a DataPoint>, usize)> = None;
+        for (mu_m, pts) in &self.groups {
+            let with: Vec<&DataPoint> = pts.iter().copied().filter(|p| p.wall_profiles().is_some()).collect();
+            if !with.is_empty() && best.as_ref().is_none_or(|b| with.len() > b.1.len()) {
+                best = Some((*mu_m, with, pts.len()));
+            }
+        }
+        best
+    }
+}
+
+/// φ̄ of a row's profile: the layering index's mean (bins beyond e + 3a), else the bulk φ.
+fn phi_bar(p: &DataPoint) -> f64 {
+    p.layering().map(|l| l.mean_phi).unwrap_or(p.phi.mean)
+}
+
+/// The walls' exclusions of `rows`, each once (1e-9 a apart or more).
+fn exclusions(rows: &[&DataPoint]) -> Vec<f64> {
+    let mut out: Vec<f64> = vec![];
+    for e in rows.iter().filter_map(|p| p.wall_exclusion) {
+        if !out.iter().any(|x| (x - e).abs() < 1e-9) {
+            out.push(e);
+        }
+    }
+    out
+}
+
+/// φ(d) folded about the mid-plane: bin k and bin b − 1 − k (at the same distance d = y_k from
+/// the bottom and the top face) averaged. Returns (d, φ).
+fn folded_phi(pr: &sim_core::profiles::Profiles) -> Vec<(f64, f64)> {
+    let b = pr.y.len().min(pr.phi.mean.len());
+    (0..b.div_ceil(2)).map(|k| (pr.y[k], 0.5 * (pr.phi.mean[k] + pr.phi.mean[b - 1 - k]))).collect()
+}
+
+/// Walls, φ: φ(y)/φ̄ against the distance from the nearer wall face (both halves folded), the
+/// first [`WALL_PROFILE_REACH`]·a, one curve per I_v of one μ_m group, with the bulk level 1
+/// and a marker where the layering index starts (e + 3a). `None` without plate profiles.
+fn walls_phi_profile(cx: &Ctx) -> Option<Figure> {
+    let (mu_m, rows, n_group) = cx.wall_group()?;
+    let mut s = vec![];
+    let mut top = 1.2f64;
+    for (i, p) in rows.iter().enumerate() {
+        let (pr, _) = p.wall_profiles()?;
+        let bar = phi_bar(p);
+        let pts: Vec<(f64, f64)> =
+            folded_phi(pr).into_iter().filter(|(d, _)| *d <= WALL_PROFILE_REACH).map(|(d, f)| (d, f / bar)).collect();
+        top = pts.iter().map(|q| q.1).filter(|v| v.is_finite()).fold(top, f64::max);
+        let layering = p.layering().map(|l| format!(", layering {:.1} %", 100.0 * l.excess)).unwrap_or_default();
+        s.push(line(
+            Some(format!("Iv = {}{layering}", crate::fit::fmt::short(p.iv))),
+            ramp(i, rows.len()),
+            Style::Line,
+            pts,
+        ));
+    }
+    let yr = (0.0, top * 1.05);
+    s.push(line(
+        Some("bulk level, φ = φbulk".into()),
+        GREY,
+        Style::Dotted,
+        vec![(0.0, 1.0), (WALL_PROFILE_REACH, 1.0)],
+    ));
+    for e in exclusions(&rows) {
+        let x = e + LAYERING_FROM_WALL;
+        s.push(line(
+            Some(format!("e + 3a = {}a: the layering index starts", crate::fit::fmt::short(x))),
+            BLACK,
+            Style::Dashed,
+            vec![(x, yr.0), (x, yr.1)],
+        ));
+    }
+    Some(Figure {
+        name: "walls_phi_profile".into(),
+        title: format!("Solid fraction next to the walls, μm = {}", crate::fit::fmt::short(mu_m)),
+        xlabel: "distance from the nearer wall face d (a)".into(),
+        ylabel: "φ(d)/φbulk".into(),
+        xlog: false,
+        ylog: false,
+        xrange: Some((0.0, WALL_PROFILE_REACH)),
+        yrange: Some(yr),
+        series: s,
+        legend: SeriesLabelPosition::LowerRight,
+        caption: format!(
+            "φ(y)/φ<sub>bulk</sub> of each plate run against the distance d from the nearer wall face (the bins at y and \
+H − y averaged), over the first {reach}a, one curve per run of μ<sub>m</sub> = {mu} (the μ<sub>m</sub> group with \
+the most plate rows carrying profiles: {n} of its {n_group} rows), coloured by the measured I<sub>v</sub>. \
+φ<sub>bulk</sub> = φ̄ is the mean φ over the bins of the layering index (the run's bulk φ when the index is not \
+available); the dashed line marks e + 3a, where those bins start. {LAYERING_FORMULA}",
+            reach = WALL_PROFILE_REACH,
+            mu = crate::fit::fmt::short(mu_m),
+            n = rows.len(),
+        ),
+    })
+}
+
+/// Walls, v_x: v_x/V_wall against y/H for the runs of [`walls_phi_profile`], with the affine
+/// profile of the nominal shear rate. V_wall = ½γ̇(H − 2e) is the nominal plate speed (the
+/// plates move at ±V_wall, γ̇ = 1 in the internal units; `Boundary` sets it so), H the run's
+/// mean gap ([`sim_core::profiles::Profiles::gap`]) and e the walls' exclusion. `None` without
+/// plate profiles.
+fn walls_vx_profile(cx: &Ctx) -> Option<Figure> {
+    let (mu_m, rows, _) = cx.wall_group()?;
+    let mut s = vec![];
+    let mut e_over_h = vec![];
+    for (i, p) in rows.iter().enumerate() {
+        let (pr, e) = p.wall_profiles()?;
+        let h = pr.gap();
+        let v_wall = 0.5 * (h - 2.0 * e);
+        if !(h > 0.0 && v_wall > 0.0) {
+            continue;
+        }
+        e_over_h.push(e / h);
+        let bar = phi_bar(p);
+        let pts: Vec<(f64, f64)> = (0..pr.y.len().min(pr.vx.mean.len()).min(pr.phi.mean.len()))
+            .filter(|&k| pr.phi.mean[k] > FILLED * bar)
+            .map(|k| (pr.y[k] / h, pr.vx.mean[k] / v_wall))
+            .collect();
+        let bulk = p.shear_rate_ratio.map(|r| r.mean).unwrap_or(pr.bulk_shear_rate);
+        s.push(line(
+            Some(format!("Iv = {}, bulk shear rate {:.3} × nominal", crate::fit::fmt::short(p.iv), bulk)),
+            ramp(i, rows.len()),
+            Style::Line,
+            pts,
+        ));
+    }
+    let eh = if e_over_h.is_empty() { 0.0 } else { e_over_h.iter().sum::<f64>() / e_over_h.len() as f64 };
+    s.push(line(
+        Some("affine, nominal shear rate (±1 at y = e, H − e)".into()),
+        GREY,
+        Style::Dashed,
+        vec![(eh, -1.0), (1.0 - eh, 1.0)],
+    ));
+    for v in [-1.0, 1.0] {
+        s.push(line(None, GREY, Style::Dotted, vec![(0.0, v), (1.0, v)]));
+    }
+    Some(Figure {
+        name: "walls_vx_profile".into(),
+        title: format!("Velocity across the gap, μm = {}", crate::fit::fmt::short(mu_m)),
+        xlabel: "y/H (from the bottom wall face)".into(),
+        ylabel: "vx/Vwall".into(),
+        xlog: false,
+        ylog: false,
+        xrange: Some((0.0, 1.0)),
+        yrange: Some((-1.15, 1.15)),
+        series: s,
+        legend: SeriesLabelPosition::UpperLeft,
+        caption: format!(
+            "Mean streamwise velocity v<sub>x</sub>(y) of the runs of the previous figure (μ<sub>m</sub> = {mu}) over \
+the nominal plate speed V<sub>wall</sub> = ½γ̇(H − 2e) (the plates move at ±V<sub>wall</sub>; H the run's mean gap, \
+e the walls' exclusion), against y/H; bins holding less than {filled} % of φ̄ (inside a wall) are left out. Dashed: \
+the affine profile of the nominal shear rate, which reaches ±1 at the exclusion planes (mean e/H = {eh:.4}). A curve \
+that stops short of ±1 at a wall slips there; a bulk slope below the affine one is γ̇<sub>bulk</sub>/γ̇ &lt; 1 \
+(the points table).",
+            mu = crate::fit::fmt::short(mu_m),
+            filled = 100.0 * FILLED,
+        ),
+    })
 }

@@ -158,13 +158,25 @@ fn points_table(h: &mut String, an: &Analysis) {
         return;
     }
     let slipping = an.data.iter().filter(|p| p.shear_rate_ratio.is_some_and(|e| e.mean < SLIP_FLAG)).count();
+    // The layering column only when some plate row carries its profiles.
+    let layered = an.data.iter().any(|p| p.layering().is_some());
+    let layering_note = if layered {
+        format!(
+            " Layering beyond 3a: the density modulation of φ(y) in the bulk, in % of φ̄ (hover for rms, noise and \
+             bins; – where it is not available: no wall profiles, or fewer than eight blocks). {}",
+            super::figures::LAYERING_FORMULA
+        )
+    } else {
+        String::new()
+    };
     let _ = write!(
         h,
         "<h2>Points</h2><p>Every imposed-pressure steady row used by the fits. γ̇<sub>bulk</sub>/γ̇: slope of the \
          v<sub>x</sub>(y) profile in the bulk slab over the nominal shear rate; {slipping} point(s) below {SLIP_FLAG} \
          are flagged ⚠ (the plates slip or the shear localises). A key links to the point's series, profiles and \
-         blocking figures (<code>sweep show KEY</code> draws them too).</p>\
-         <table><tr><th class=l>point</th><th>μ<sub>m</sub></th><th>I<sub>v</sub> (measured)</th><th>φ</th><th>μ</th><th>γ̇<sub>bulk</sub>/γ̇</th></tr>"
+         blocking figures (<code>sweep show KEY</code> draws them too).{layering_note}</p>\
+         <table><tr><th class=l>point</th><th>μ<sub>m</sub></th><th>I<sub>v</sub> (measured)</th><th>φ</th><th>μ</th><th>γ̇<sub>bulk</sub>/γ̇</th>{}</tr>",
+        if layered { "<th>layering beyond 3a</th>" } else { "" }
     );
     for p in &an.data {
         let key = &p.key[..12.min(p.key.len())];
@@ -178,9 +190,20 @@ fn points_table(h: &mut String, an: &Analysis) {
             Some(e) => pm(e.mean, e.sem),
             None => "–".into(),
         };
+        let layering = match (layered, p.layering()) {
+            (false, _) => String::new(),
+            (true, Some(l)) => format!(
+                "<td title=\"rms {:.1} %, noise {:.1} %, {} bins\">{}</td>",
+                100.0 * l.rms,
+                100.0 * l.noise,
+                l.bins,
+                layering_cell(l.excess)
+            ),
+            (true, None) => "<td>–</td>".into(),
+        };
         let _ = write!(
             h,
-            "<tr><td class=l>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate}</td></tr>",
+            "<tr><td class=l>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rate}</td>{layering}</tr>",
             short(p.mu_m),
             short(p.iv),
             pm(p.phi.mean, p.phi.sem),
@@ -188,4 +211,9 @@ fn points_table(h: &mut String, an: &Analysis) {
         );
     }
     h.push_str("</table>\n");
+}
+
+/// The layering index (a fraction of φ̄) as the points table prints it, in %.
+pub fn layering_cell(excess: f64) -> String {
+    format!("{:.1} %", 100.0 * excess)
 }

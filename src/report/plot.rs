@@ -281,6 +281,16 @@ fn superscript(e: i32) -> String {
         .collect()
 }
 
+/// A tick value within rounding of zero on the axis `r` (a linear axis' key points are sums
+/// of steps: −2.2×10⁻¹⁶ for 0) is 0.
+fn snap(v: f64, r: (f64, f64)) -> f64 {
+    if v.abs() < 1e-9 * (r.1 - r.0).abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
 type DrawResult<T> = Result<T, String>;
 
 fn e2s<E: std::fmt::Debug>(e: E) -> String {
@@ -332,8 +342,8 @@ where
             .y_desc(fig.ylabel.as_str())
             .axis_desc_style(("sans-serif", 18))
             .label_style(("sans-serif", 14))
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
+            .x_label_formatter(&|v| tick(snap(*v, x)))
+            .y_label_formatter(&|v| tick(snap(*v, y)))
             .max_light_lines(4)
             .light_line_style(RGBColor(238, 238, 238))
             .bold_line_style(RGBColor(215, 215, 215))
@@ -464,6 +474,10 @@ mod tests {
         assert_eq!(tick(0.7), "0.7");
         assert_eq!(tick(0.585), "0.585");
         assert_eq!(tick(1e5), "10⁵");
+        // A linear axis' zero up to rounding is labelled 0.
+        assert_eq!(tick(snap(-2.220446049250313e-16, (-1.15, 1.15))), "0");
+        assert_eq!(tick(snap(0.2, (-1.15, 1.15))), "0.2");
+        assert_eq!(tick(snap(1e-4, (1e-5, 1e-3))), "10⁻⁴");
     }
 
     #[test]
