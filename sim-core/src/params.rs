@@ -76,6 +76,13 @@ pub struct Params {
     /// Microscopic (contact) friction coefficient μ_m of Eq. 5. Default 0.4 (Fig. 1).
     pub mu_m: f64,
     /// Roughness ϵ: asperity contact starts at a lubrication gap h < ε = ϵ a. Default 0.02 (§II E).
+    ///
+    /// Mapping to Yade's `Lubrication` law (the code the paper ran): Yade makes contact below
+    /// a gap of 2·`eps`·a, so Yade's `eps` = ϵ/2 and the paper's ϵ = 0.02 is `roughness = 0.02`
+    /// here. The other reading (contact below 0.04a) was measured and rejected: in the periodic
+    /// cell it moves φ(I_v) further below Eq. 15 (μ_m = 0.4: −4.7 … −6.0 % against −2.1 … −5.3 %
+    /// at ϵ = 0.02, μ within 1 %), and it sits where our η_r(ϵ) has already left the plateau of
+    /// the paper's Fig. 1 (docs/model.md §4, docs/validation/README.md).
     pub roughness: f64,
     /// Contact stiffness as E/(η γ̇) (k_n = a E). Default 1e6: Fig. 1 shows the
     /// rigid plateau above 1e6. Ignored when `e_over_pp` is given.
@@ -335,7 +342,11 @@ impl Params {
         }
         if let Some(t) = self.wall_thickness {
             if self.wall_kind() != WallKind::Slab || self.boundary_kind() == BoundaryKind::LeesEdwards {
-                return Err(err("wall_thickness", t, "only valid with slab walls (plates, `walls` absent or \"slab\")"));
+                return Err(err(
+                    "wall_thickness",
+                    t,
+                    "only valid with slab walls (plates, `walls` absent or \"slab\")",
+                ));
             }
             range("wall_thickness", t, 1.0, 12.0, "must be in [1, 12] (units of a)")?;
         }
