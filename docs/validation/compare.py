@@ -2,8 +2,11 @@
 """One table with two campaigns' points side by side (docs/validation/README.md):
 
     python3 docs/validation/compare.py OLD.json NEW.json [--old-label v3] [--new-label v9]
+        [--old-where KEY=VALUE ...] [--new-where KEY=VALUE ...]
 
-Both files are `sweep export --format json`. Imposed-pressure rows are matched on
+Both files are `sweep export --format json` (they may be the same file, split by
+`--old-where` / `--new-where` on parameters, e.g. `roughness=0.04`, `neighbours=delaunay`;
+an absent parameter takes its default: cutoff, slab, plates). Imposed-pressure rows are matched on
 (μ_m, imposed I_v), imposed-φ rows (Fig. 1) on (φ, ϵ, E/(ηγ̇)). Each side gives the
 measured I_v, φ and its deviation from Eq. 15 (n = ½, Eq. 13's φ_m) at that I_v, μ and
 its deviation from Eq. 14 (corrected) at that I_v, and, where the row has them, the bulk
@@ -25,6 +28,23 @@ from make_table import eq13, eq14  # noqa: E402
 EXCLUSION = {"slab": 0.35, "lattice": 1.0}
 FROM_WALL = 3.0
 MIN_BINS = 8
+
+
+# What an absent (None) parameter means, for --old-where / --new-where.
+DEFAULTS = {"neighbours": "cutoff", "walls": "slab", "boundary": "plates"}
+
+
+def select(rows, conds):
+    """The rows whose parameters match every KEY=VALUE of `conds` (numbers compared as numbers)."""
+    def ok(r, k, v):
+        have = r["params"].get(k)
+        have = DEFAULTS.get(k) if have is None else have
+        try:
+            return have is not None and abs(float(have) - float(v)) <= 1e-12 * max(1.0, abs(float(v)))
+        except (TypeError, ValueError):
+            return str(have) == v
+    pairs = [c.split("=", 1) for c in conds]
+    return [r for r in rows if all(ok(r, k, v) for k, v in pairs)]
 
 
 def obs(r, k):
@@ -98,9 +118,11 @@ def main():
     ap.add_argument("new")
     ap.add_argument("--old-label", default="old")
     ap.add_argument("--new-label", default="new")
+    ap.add_argument("--old-where", nargs="*", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--new-where", nargs="*", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
-    old = {key(r): r for r in json.load(open(a.old))["rows"]}
-    new = {key(r): r for r in json.load(open(a.new))["rows"]}
+    old = {key(r): r for r in select(json.load(open(a.old))["rows"], a.old_where)}
+    new = {key(r): r for r in select(json.load(open(a.new))["rows"], a.new_where)}
     keys = sorted(set(old) | set(new), key=lambda k: (k[0], *k[1:]))
     o, n = a.old_label, a.new_label
     head = ["I_v meas.", "φ (vs Eq. 15)", "μ (vs Eq. 14)", "γ̇_bulk/γ̇", "layering", "strain"]
