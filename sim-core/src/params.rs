@@ -79,10 +79,11 @@ pub struct Params {
     ///
     /// Mapping to Yade's `Lubrication` law (the code the paper ran): Yade makes contact below
     /// a gap of 2·`eps`·a, so Yade's `eps` = ϵ/2 and the paper's ϵ = 0.02 is `roughness = 0.02`
-    /// here. The other reading (contact below 0.04a) was measured and rejected: in the periodic
-    /// cell it moves φ(I_v) further below Eq. 15 (μ_m = 0.4: −4.7 … −6.0 % against −2.1 … −5.3 %
-    /// at ϵ = 0.02, μ within 1 %), and it sits where our η_r(ϵ) has already left the plateau of
-    /// the paper's Fig. 1 (docs/model.md §4, docs/validation/README.md).
+    /// here. The other reading (contact below 0.04a) was measured and not taken: in the
+    /// periodic cell it moves φ(I_v) further below Eq. 15 (frictional rms 6.9 % against 4.9 %)
+    /// while μ comes closer to Eq. 14 without reaching it (14 % against 18 %), and 0.04a lies
+    /// where our η_r(ϵ) has already left the plateau of the paper's Fig. 1 (docs/model.md §4,
+    /// docs/validation/README.md).
     pub roughness: f64,
     /// Contact stiffness as E/(η γ̇) (k_n = a E). Default 1e6: Fig. 1 shows the
     /// rigid plateau above 1e6. Ignored when `e_over_pp` is given.
