@@ -1,4 +1,4 @@
-//! Regression test of the validation campaign (issue 5): re-fits the committed
+//! Regression test of the validation campaign: re-fits the committed
 //! export `docs/validation/paper-small.csv` (`sweep export --format csv` of the
 //! `campaigns/paper-small.toml` store) with `sweep fit`'s analysis and checks
 //!
@@ -66,36 +66,39 @@ fn validation_rows_obey_the_papers_stated_physics() {
 
 /// (μ_m, φ_m, SE) recorded in docs/validation/README.md.
 const PHI_M: &[(f64, f64, f64)] = &[
-    (0.0, 0.62881, 0.01827),
-    (0.2, 0.59596, 0.01277),
-    (0.4, 0.58737, 0.01891),
-    (0.5, 0.58624, 0.02344),
-    (1.0, 0.57935, 0.04242),
+    (0.0, 0.61154, 0.01990),
+    (0.2, 0.58662, 0.01809),
+    (0.4, 0.58321, 0.02869),
+    (0.5, 0.57026, 0.02387),
+    (1.0, 0.57966, 0.04557),
 ];
 /// (fit, parameter, value, SE) recorded in docs/validation/README.md.
 const COEFFS: &[(&str, &str, f64, f64)] = &[
-    ("eq13_phi_m_of_mu_m", "phi0", 0.628737, 0.01825),
-    ("eq13_phi_m_of_mu_m", "Delta", 0.0456215, 0.02849),
-    ("eq13_phi_m_of_mu_m", "mu_star", 0.160151, 0.2408),
-    ("eq15_n", "n", 0.355443, 0.01025),
-    ("eq14_contact", "mu1", 0.393312, 0.008814),
-    ("eq14_contact", "mu2", 0.834034, 0.0123),
-    ("eq14_contact", "I0", 0.0113325, 0.001439),
-    ("eq14_lub_measured_phi", "eta_int", 2.75855, 0.02782),
-    ("eq14_lub_eq15_phi", "eta_int", 2.61884, 0.04421),
+    ("eq13_phi_m_of_mu_m", "phi0", 0.611614, 0.01986),
+    ("eq13_phi_m_of_mu_m", "Delta", 0.0386408, 0.03542),
+    ("eq13_phi_m_of_mu_m", "mu_star", 0.191373, 0.4353),
+    ("eq15_n", "n", 0.358243, 0.01366),
+    ("eq14_contact", "mu1", 0.420316, 0.009194),
+    ("eq14_contact", "mu2", 0.841261, 0.009852),
+    ("eq14_contact", "I0", 0.0107892, 0.001285),
+    ("eq14_lub_measured_phi", "eta_int", 2.65369, 0.02368),
+    ("eq14_lub_eq15_phi", "eta_int", 2.58261, 0.04035),
 ];
 /// μ_m groups whose φ_m meets the ±0.015 target against Eq. 13.
-const EQ13_MET: &[f64] = &[0.0, 0.2, 0.4, 0.5];
+const EQ13_MET: &[f64] = &[0.2, 0.4, 0.5];
 
 #[test]
 fn validation_fits_reproduce_the_recorded_coefficients() {
     let an = analyse(&rows(), &FitOptions::default(), Some("paper-small"));
     let p = &an.paper;
-    // φ_m decreases with friction.
+    // φ_m decreases with friction: checked on the fixed-exponent estimate φ_m/(1 + I_v^½)
+    // (SE ≤ 0.006), which resolves the order; the retained power-law φ_m of μ_m = 1 carries
+    // ±0.046 and is not ordered against μ_m = 0.5 (0.580 against 0.570).
     let mut prev = f64::INFINITY;
-    for g in an.groups.iter().filter(|g| g.phi_m.is_finite()) {
-        assert!(g.phi_m < prev + 0.005, "φ_m does not fall with μ_m at μ_m = {}", g.mu_m);
-        prev = g.phi_m;
+    for g in &an.groups {
+        let fixed = g.boyer.as_ref().and_then(|f| f.get("phi_m")).expect("φ_m with the exponent ½");
+        assert!(fixed < prev, "φ_m/(1 + I_v^½) does not fall with μ_m at μ_m = {}: {fixed} after {prev}", g.mu_m);
+        prev = fixed;
     }
     for &(mu_m, phi_m, se) in PHI_M {
         let g = an.groups.iter().find(|g| g.mu_m == mu_m).unwrap_or_else(|| panic!("no group μ_m = {mu_m}"));

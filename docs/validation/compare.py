@@ -11,7 +11,8 @@ an absent parameter takes its default: cutoff, slab, plates). Imposed-pressure r
 measured I_v, φ and its deviation from Eq. 15 (n = ½, Eq. 13's φ_m) at that I_v, μ and
 its deviation from Eq. 14 (corrected) at that I_v, and, where the row has them, the bulk
 shear rate over the nominal one and the layering index of φ(y) beyond 3a from the walls'
-exclusion (the report's points table computes the same index, `Profiles::layering`).
+exclusion (the report's points table computes the same index, `Profiles::layering`;
+for Lees–Edwards rows, over every bin).
 A last table gives the rms of the deviations over the points both campaigns have.
 """
 import argparse
@@ -55,9 +56,12 @@ def obs(r, k):
 def layering(r):
     """√max(rms² − noise², 0) of φ(y)/φ̄ over the bins beyond e + 3a from both faces."""
     p = r["result"].get("profiles")
-    if not p or r["params"].get("boundary") == "lees_edwards":
+    if not p:
         return None
-    e = EXCLUSION[r["params"].get("walls") or "slab"]
+    # Lees–Edwards has no walls: every bin is used, which gives the index's floor in a
+    # homogeneous cell (finite sampling of one packing, beyond the blocked noise).
+    le = r["params"].get("boundary") == "lees_edwards"
+    e = -FROM_WALL if le else EXCLUSION[r["params"].get("walls") or "slab"]
     y = p["y"]
     if len(y) < 2:
         return None
@@ -136,16 +140,20 @@ def main():
         print(f"| {k[1]:g} | {where} | " + " | ".join(co) + " | " + " | ".join(cn) + " |")
         if k[0] == "iv" and None not in (po, pn):
             for lab, dp, dm in ((o, po, mo), (n, pn, mn)):
-                dev[lab][0].append((k[1], dp))
-                dev[lab][1].append((k[1], dm))
+                dev[lab][0].append((k[1], 10 ** k[2], dp))
+                dev[lab][1].append((k[1], 10 ** k[2], dm))
     print()
     print("| rms over the points both have | " + " | ".join(f"{lab}: φ vs Eq. 15 | {lab}: μ vs Eq. 14" for lab in (o, n)) + " |")
     print("|---|---|---|---|---|")
-    for name, sel in (("all μ_m", lambda m: True), ("frictional, μ_m ≥ 0.4", lambda m: m >= 0.4)):
+    for name, sel in (
+        ("all μ_m", lambda m, iv: True),
+        ("frictional, μ_m ≥ 0.4", lambda m, iv: m >= 0.4),
+        ("frictional, I_v ≤ 1", lambda m, iv: m >= 0.4 and iv <= 1.0 + 1e-9),
+    ):
         cells = []
         for lab in (o, n):
             for d in dev[lab]:
-                v, c = rms([x for m, x in d if sel(m)])
+                v, c = rms([x for m, iv, x in d if sel(m, iv)])
                 cells.append("–" if v is None else f"{v:.1%} ({c})")
         print(f"| {name} | " + " | ".join(cells) + " |")
 
