@@ -16,12 +16,31 @@
 #   - stresses from Law2_ScGeom_ImplicitLubricationPhys.getTotalStresses() (tension
 #     positive, so P = -sigma_yy); utils.getStress() has the opposite sign for this law
 #     (checked once at the end and reported as sign_check).
-# Boundary: fully periodic Lees-Edwards cell (O.cell.velGrad), imposed volume.
+# Boundary: fully periodic Lees-Edwards cell (O.cell.velGrad), imposed volume,
+# or with --iv imposed pressure P* = eta gammadot / I_v: after the compression (to
+# --phi, default the Eq. 15 guess phi_m/(1 + sqrt(I_v))) and --warm-steps of
+# shear, a PyRunner every --servo-every steps sets O.cell.velGrad[1,1] = -gammadot k
+# with sweep's servo law (sim-core/src/boundary.rs; gains as sim-core/src/params.rs):
+#   dL_y/dt = -gammadot L_y k,  k = G e + G_I int e dgamma,  e = max((P* - Pbar)/P*, -4),
+# Pbar the exponential moving average of P = -sigma_yy over a strain --servo-filter,
+# the integral accumulated only while |e| < 0.2 and capped at 0.02/G_I. Then a
+# transient and an averaging window, sampled every --sample-strain (phi, P, mu, the
+# series in the JSON); imposed-pressure comparison (docs/benchmarks.md):
+#
+#   OMP_NUM_THREADS=1 nice -n 5 yade -j1 -n -x bench/yade/shear.py --n 500 --mu-m 0.5 \
+#       --iv 1e-2 --cutoff 1.0 --dt 1.6e-5 --gst 0.8 --warm-steps 2000 --timed-steps 500 \
+#       --transient 3 --average 7 --out y_iv1e-2.json
 import sys, os, json, math, time, random, argparse
 
 ap = argparse.ArgumentParser(prog="shear.py")
 ap.add_argument("--n", type=int, default=1000, help="number of spheres")
-ap.add_argument("--phi", type=float, default=0.5, help="imposed solid fraction")
+ap.add_argument("--phi", type=float, default=None, help="imposed solid fraction [0.5]; with --iv the compression target [Eq. 15 guess]")
+ap.add_argument("--iv", type=float, default=0.0, help="> 0: imposed pressure P = eta gammadot / iv (servo on the cell height)")
+ap.add_argument("--servo-gain", type=float, default=0.1, help="G, per unit strain (sweep's servo_gain)")
+ap.add_argument("--servo-integral", type=float, default=0.05, help="G_I, per unit strain squared (sweep's servo_integral)")
+ap.add_argument("--servo-filter", type=float, default=0.05, help="strain of the moving average of P (sweep's servo_filter_strain)")
+ap.add_argument("--servo-every", type=int, default=10, help="steps between servo updates")
+ap.add_argument("--print-strain", type=float, default=0.25, help="strain between printed lines of the series (--iv)")
 ap.add_argument("--mu-m", type=float, default=0.4, help="contact friction coefficient")
 ap.add_argument("--roughness", type=float, default=0.02, help="sweep's roughness: contact below film gap roughness*a")
 ap.add_argument("--e-over-eta-gd", type=float, default=1e6, help="E/(eta gammadot); kn = E a")
@@ -47,6 +66,17 @@ ap.add_argument("--blocks", type=int, default=10, help="blocks for the standard 
 ap.add_argument("--seed", type=int, default=1)
 ap.add_argument("--out", default="", help="JSON output path (also printed)")
 args = ap.parse_args(sys.argv[1:])
+if args.iv < 0 or args.iv > 100:
+	raise SystemExit("shear.py: --iv = %g out of range: 0 (imposed volume) or in (0, 100]" % args.iv)
+if args.phi is None:
+	if args.iv > 0:
+		# sim-core's Params::compression_target without its 0.9: Eqs. 13 and 15.
+		phi_m = 0.6301 - 0.0794 * (1.0 - math.exp(-args.mu_m / 0.4032))
+		args.phi = min(0.58, max(0.05, phi_m / (1.0 + math.sqrt(args.iv))))
+	else:
+		args.phi = 0.5
+if not 0.05 <= args.phi <= 0.64:
+	raise SystemExit("shear.py: --phi = %g out of range [0.05, 0.64]" % args.phi)
 
 t_start = time.time()
 
@@ -159,6 +189,7 @@ O.run(1, True)
 steps_compress += 1
 O.cell.velGrad = Matrix3(0, gd, 0, 0, 0, 0, 0, 0, 0)
 O.cell.trsf = Matrix3.Identity
+t_shear0 = O.time
 if args.gst > 0:
 	# Yade's own automatic step (defaults but the safety): dt from the summed stiffness per body.
 	O.engines = O.engines[:-1] + [GlobalStiffnessTimeStepper(active=True, timestepSafetyCoefficient=args.gst, defaultDt=args.dt), O.engines[-1]]
@@ -187,6 +218,38 @@ def run_chunks(nsteps, chunk=1000):
 
 
 run_chunks(args.warm_steps)
+
+# --- imposed pressure: the servo on L_y (header), from here on
+p_target = eta * gd / args.iv if args.iv > 0 else 0.0
+servo_st = {"p_filtered": None, "integral": 0.0, "t": O.time, "k": 0.0, "updates": 0}
+
+
+def servo():
+	nc, sc, nl, sl = stresses()
+	p_now = -(nc + sc + nl + sl)[1, 1]
+	dg = (O.time - servo_st["t"]) * gd
+	servo_st["t"] = O.time
+	if servo_st["p_filtered"] is None:
+		servo_st["p_filtered"] = p_now
+	pf = servo_st["p_filtered"] + min(dg / args.servo_filter, 1.0) * (p_now - servo_st["p_filtered"])
+	servo_st["p_filtered"] = pf
+	e = max((p_target - pf) / p_target, -4.0)
+	if abs(e) < 0.2 and args.servo_integral > 0:
+		cap = 0.02 / args.servo_integral
+		servo_st["integral"] = max(-cap, min(cap, servo_st["integral"] + e * dg))
+	k = args.servo_gain * e + args.servo_integral * servo_st["integral"]
+	# as sweep: L_y never changes by more than 1 % per step
+	k = max(-0.01 / O.dt, min(0.01 / O.dt, k))
+	vg = O.cell.velGrad
+	vg[1, 1] = -k * gd
+	O.cell.velGrad = vg
+	servo_st["k"] = k
+	servo_st["updates"] += 1
+
+
+servo_t0 = O.time  # shear strain before the servo starts
+if args.iv > 0:
+	O.engines = O.engines + [PyRunner(command="servo()", iterPeriod=args.servo_every, label="servo_runner")]
 n_inter = len([i for i in O.interactions if i.isReal])
 
 
@@ -260,8 +323,79 @@ def dump():
 
 dump()
 
-# --- steady-state averages (optional)
-if args.average > 0:
+# --- imposed pressure: transient then averaging window, one sampled series
+if args.iv > 0 and args.average > 0:
+	t0, it0 = O.time, O.iter
+	series = []  # [strain since the servo started, phi, P, P filtered, mu, mu_c, mu_l, tau]
+	w1 = time.time()
+	next_print = 0.0
+	total = args.transient + args.average
+	while (O.time - t0) * gd < total:
+		O.run(max(1, int(round(args.sample_strain / (O.dt * gd)))), True)
+		flip_if_needed()
+		nc, sc, nl, sl = stresses()
+		tot = nc + sc + nl + sl
+		P = -tot[1, 1]
+		g = (O.time - t0) * gd
+		series.append([g, vs / O.cell.volume, P, servo_st["p_filtered"], tot[0, 1] / P, (nc + sc)[0, 1] / P, (nl + sl)[0, 1] / P, tot[0, 1], (nc + sc)[0, 1], (nl + sl)[0, 1]])
+		if g >= next_print:
+			print("SERIES strain %.3f phi %.4f P %.2f Pbar %.2f (P* %.2f) mu %.4f mu_c %.4f mu_l %.4f k %.4f dt %.3e z %.2f" % (
+			        g, series[-1][1], P, servo_st["p_filtered"], p_target, series[-1][4], series[-1][5], series[-1][6], servo_st["k"], O.dt,
+			        2.0 * len([i for i in O.interactions if i.isReal and i.phys.contact]) / args.n))
+			sys.stdout.flush()
+			next_print += args.print_strain
+	w_avg = time.time() - w1
+	win = [x for x in series if x[0] > args.transient]
+
+	def blocks(xs, nb):
+		k = len(xs) // nb
+		return [sum(xs[i * k:(i + 1) * k]) / k for i in range(nb)]
+
+	def est(xs):
+		nb = args.blocks
+		b = blocks(xs, nb)
+		mean = sum(b) / nb
+		var = sum((x - mean)**2 for x in b) / (nb - 1)
+		return {"mean": mean, "sem": math.sqrt(var / nb)}
+
+	def ratio(xs, ys):
+		# ratio of the means, blocked standard error by the delta method
+		nb = args.blocks
+		bx, by = blocks(xs, nb), blocks(ys, nb)
+		R = sum(bx) / sum(by)
+		d = [x - R * y for x, y in zip(bx, by)]
+		my = sum(by) / nb
+		var = sum(v * v for v in d) / (nb - 1)
+		return {"mean": R, "sem": math.sqrt(var / nb) / abs(my)}
+
+	col = lambda j: [x[j] for x in win]
+	out["servo"] = {"p_target": p_target, "gain": args.servo_gain, "integral_gain": args.servo_integral, "filter_strain": args.servo_filter,
+	                "every_steps": args.servo_every, "updates": servo_st["updates"], "integral_end": servo_st["integral"],
+	                "phi_compressed": phi_now, "shear_before_servo_strain": (servo_t0 - t_shear0) * gd}
+	out["average"] = {
+	        "transient_strain": args.transient,
+	        "averaged_strain": win[-1][0] - win[0][0] + (win[1][0] - win[0][0]),
+	        "samples": len(win),
+	        "blocks": args.blocks,
+	        "wall_s": w_avg,
+	        "cpu_s_total": time.process_time(),
+	        "phi": est(col(1)),
+	        "p_p": est(col(2)),
+	        "mu": ratio(col(7), col(2)),
+	        "mu_c": ratio(col(8), col(2)),
+	        "mu_l": ratio(col(9), col(2)),
+	        "iv": ratio([eta * gd] * len(win), col(2)),
+	        "eta_r": est(col(7)),
+	        "mean_dt": (O.time - t0) / max(1, O.iter - it0),
+	        "steps": O.iter - it0,
+	}
+	out["series_columns"] = ["strain", "phi", "P", "P_filtered", "mu", "mu_c", "mu_l", "tau", "tau_c", "tau_l"]
+	out["series"] = series
+	nc, sc, nl, sl = stresses()
+	g = getStress()
+	out["sign_check"] = {"law_total_xy": (nc + sc + nl + sl)[0, 1], "getStress_xy": g[0, 1], "law_total_yy": (nc + sc + nl + sl)[1, 1], "getStress_yy": g[1, 1]}
+# --- steady-state averages at imposed volume (optional)
+elif args.average > 0:
 	every = max(1, int(round(args.sample_strain / (O.dt * gd))))
 	run_chunks(int(round(args.transient / (O.dt * gd))), chunk=every)
 	n_samples = int(round(args.average / args.sample_strain))
