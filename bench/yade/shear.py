@@ -18,7 +18,7 @@
 #     (checked once at the end and reported as sign_check).
 # Boundary: fully periodic Lees-Edwards cell (O.cell.velGrad), imposed volume,
 # or with --iv imposed pressure P* = eta gammadot / I_v: after the compression (to
-# --phi, default the Eq. 15 guess phi_m/(1 + sqrt(I_v))) and --warm-steps of
+# --phi, default sweep's 0.9 phi_m/(1 + sqrt(I_v)), Eqs. 13 and 15) and --warm-steps of
 # shear, a PyRunner every --servo-every steps sets O.cell.velGrad[1,1] = -gammadot k
 # with sweep's servo law (sim-core/src/boundary.rs; gains as sim-core/src/params.rs):
 #   dL_y/dt = -gammadot L_y k,  k = G e + G_I int e dgamma,  e = max((P* - Pbar)/P*, -4),
@@ -70,9 +70,12 @@ if args.iv < 0 or args.iv > 100:
 	raise SystemExit("shear.py: --iv = %g out of range: 0 (imposed volume) or in (0, 100]" % args.iv)
 if args.phi is None:
 	if args.iv > 0:
-		# sim-core's Params::compression_target without its 0.9: Eqs. 13 and 15.
+		# sim-core's Params::compression_target: 90 % of the Eqs. 13 and 15 guess (the
+		# servo then compresses at up to G = 0.1 per unit strain). Shearing Yade's packing
+		# straight from the full guess (phi 0.52 at I_v = 1e-2, mu_m = 0.5) fails: the law
+		# prints "minimal sub-step reached" without end.
 		phi_m = 0.6301 - 0.0794 * (1.0 - math.exp(-args.mu_m / 0.4032))
-		args.phi = min(0.58, max(0.05, phi_m / (1.0 + math.sqrt(args.iv))))
+		args.phi = min(0.58, max(0.05, 0.9 * phi_m / (1.0 + math.sqrt(args.iv))))
 	else:
 		args.phi = 0.5
 if not 0.05 <= args.phi <= 0.64:
@@ -195,6 +198,8 @@ if args.gst > 0:
 	O.engines = O.engines[:-1] + [GlobalStiffnessTimeStepper(active=True, timestepSafetyCoefficient=args.gst, defaultDt=args.dt), O.engines[-1]]
 phi_now = vs / O.cell.volume
 t_prepared = time.time()
+print("PREPARED phi %.4f after %d compression steps, %.0f s" % (phi_now, steps_compress, t_prepared - t_start))
+sys.stdout.flush()
 
 
 def flip_if_needed():
@@ -218,6 +223,8 @@ def run_chunks(nsteps, chunk=1000):
 
 
 run_chunks(args.warm_steps)
+print("WARM %d steps, strain %.3f, dt %.3e, %.0f s" % (args.warm_steps, (O.time - t_shear0) * gd, O.dt, time.time() - t_start))
+sys.stdout.flush()
 
 # --- imposed pressure: the servo on L_y (header), from here on
 p_target = eta * gd / args.iv if args.iv > 0 else 0.0
