@@ -5,8 +5,10 @@
 
 SWEEP_EXPORT.json: `sweep export --db DB --format json` of bench/yade/servo.toml;
 YADE_*.json: `shear.py --iv ... --out` (imposed pressure, with an averaging window).
-Prints one Markdown row per code and I_v, then the differences in combined standard
-errors, (sweep - Yade) / sqrt(sem_sweep^2 + sem_yade^2).
+Prints one Markdown row per run (sweep's replicas, Yade's seeds), then per code and
+I_v the mean over the runs (standard error sqrt(sum sem_i^2)/n, the runs being
+independent), then the differences of those means in combined standard errors,
+(sweep - Yade) / sqrt(sem_sweep^2 + sem_yade^2).
 """
 import json
 import math
@@ -24,39 +26,45 @@ def fmt(e):
 def main(argv):
     if len(argv) < 3:
         raise SystemExit(__doc__)
-    sweep = {}
+    runs = {}  # (iv, code) -> list of runs
     for row in json.load(open(argv[1]))["rows"]:
         res = row["result"]
         obs = res["observables"]
-        sweep[row["params"]["iv"]] = {
+        runs.setdefault((round(row["params"]["iv"], 12), "sweep"), []).append({
+            "run": "replica %d" % row.get("replica", 0),
             "est": {c: obs[c] for c in COLS},
             "window": (res["transient_strain"], res["strain"]),
-        }
-    yade = {}
+        })
     for path in argv[2:]:
         y = json.load(open(path))
         if "servo" not in y or "average" not in y:
             raise SystemExit("%s: not an imposed-pressure run of shear.py with --average" % path)
         a = y["average"]
-        iv = y["servo"]["p_target"] ** -1
-        yade[round(iv, 12)] = {
+        runs.setdefault((round(1.0 / y["servo"]["p_target"], 12), "Yade"), []).append({
+            "run": "seed %d" % y.get("seed", 1),
             "est": {c: a[c] for c in COLS},
             "window": (a["transient_strain"], a["transient_strain"] + a["averaged_strain"]),
-        }
-    print("| I_v imposed | code | strain averaged (window) | φ | μ | μ_C | μ_L | I_v measured |")
+        })
+    print("| I_v imposed | code, run | strain averaged (window) | φ | μ | μ_C | μ_L | I_v measured |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     diffs = []
-    for iv in sorted(sweep):
-        y = yade.get(round(iv, 12))
-        for name, r in (("sweep", sweep[iv]), ("Yade", y)):
-            if r is None:
-                continue
-            w0, w1 = r["window"]
-            print("| %g | %s | %.1f (%.1f–%.1f) | %s |" % (iv, name, w1 - w0, w0, w1, " | ".join(fmt(r["est"][c]) for c in COLS)))
-        if y is not None:
+    for iv in sorted({k[0] for k in runs}):
+        means = {}
+        for code in ("sweep", "Yade"):
+            rs = sorted(runs.get((iv, code), []), key=lambda r: r["run"])
+            for r in rs:
+                w0, w1 = r["window"]
+                print("| %g | %s, %s | %.1f (%.1f–%.1f) | %s |" % (iv, code, r["run"], w1 - w0, w0, w1, " | ".join(fmt(r["est"][c]) for c in COLS)))
+            if rs:
+                n = len(rs)
+                means[code] = {c: {"mean": sum(r["est"][c]["mean"] for r in rs) / n,
+                                   "sem": math.sqrt(sum(r["est"][c]["sem"] ** 2 for r in rs)) / n} for c in COLS}
+                print("| %g | **%s, mean of %d** | %.1f | %s |" % (iv, code, n, sum(r["window"][1] - r["window"][0] for r in rs),
+                                                              " | ".join("**%s**" % fmt(means[code][c]) for c in COLS)))
+        if len(means) == 2:
             d = []
             for c in COLS:
-                a, b = sweep[iv]["est"][c], y["est"][c]
+                a, b = means["sweep"][c], means["Yade"][c]
                 d.append("%s %+.1f" % (c, (a["mean"] - b["mean"]) / math.hypot(a["sem"], b["sem"])))
             diffs.append("I_v %g: %s" % (iv, ", ".join(d)))
     print()

@@ -293,6 +293,7 @@ contacts = len([i for i in O.interactions if i.isReal and i.phys.contact])
 out = {
         "code": "yade " + yade_version(),
         "n": args.n,
+        "seed": args.seed,
         "phi_imposed": phi_now,
         "cell": [O.cell.hSize[0, 0], O.cell.hSize[1, 1], O.cell.hSize[2, 2]],
         "dt": O.dt,
