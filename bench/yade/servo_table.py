@@ -6,8 +6,7 @@
 SWEEP_EXPORT.json: `sweep export --db DB --format json` of bench/yade/servo.toml;
 YADE_*.json: `shear.py --iv ... --out` (imposed pressure, with an averaging window).
 Prints one Markdown row per run (sweep's replicas, Yade's seeds), then per code and
-I_v the mean over the runs (standard error sqrt(sum sem_i^2)/n, the runs being
-independent), then the differences of those means in combined standard errors,
+I_v the mean over the runs (standard error: `mean_of`), then the differences of those means in combined standard errors,
 (sweep - Yade) / sqrt(sem_sweep^2 + sem_yade^2).
 """
 import json
@@ -21,6 +20,19 @@ def fmt(e):
     m, s = e["mean"], e["sem"]
     digits = max(0, 1 - int(math.floor(math.log10(s)))) if s > 0 else 4
     return "%.*f ± %.*f" % (digits, m, digits, s)
+
+
+def mean_of(es):
+    """Mean over independent runs; its standard error is the larger of the blocked
+    errors propagated, sqrt(sum sem_i^2)/n, and the scatter between the runs,
+    sd/sqrt(n) (n >= 2; with 2 or 3 runs a rough estimate)."""
+    n = len(es)
+    m = sum(e["mean"] for e in es) / n
+    sem = math.sqrt(sum(e["sem"] ** 2 for e in es)) / n
+    if n >= 2:
+        sd = math.sqrt(sum((e["mean"] - m) ** 2 for e in es) / (n - 1))
+        sem = max(sem, sd / math.sqrt(n))
+    return {"mean": m, "sem": sem}
 
 
 def main(argv):
@@ -57,8 +69,7 @@ def main(argv):
                 print("| %g | %s, %s | %.1f (%.1f–%.1f) | %s |" % (iv, code, r["run"], w1 - w0, w0, w1, " | ".join(fmt(r["est"][c]) for c in COLS)))
             if rs:
                 n = len(rs)
-                means[code] = {c: {"mean": sum(r["est"][c]["mean"] for r in rs) / n,
-                                   "sem": math.sqrt(sum(r["est"][c]["sem"] ** 2 for r in rs)) / n} for c in COLS}
+                means[code] = {c: mean_of([r["est"][c] for r in rs]) for c in COLS}
                 print("| %g | **%s, mean of %d** | %.1f | %s |" % (iv, code, n, sum(r["window"][1] - r["window"][0] for r in rs),
                                                               " | ".join("**%s**" % fmt(means[code][c]) for c in COLS)))
         if len(means) == 2:
