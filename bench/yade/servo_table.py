@@ -7,7 +7,9 @@ SWEEP_EXPORT.json: `sweep export --db DB --format json` of bench/yade/servo.toml
 YADE_*.json: `shear.py --iv ... --out` (imposed pressure, with an averaging window).
 Prints one Markdown row per run (sweep's replicas, Yade's seeds), then per code and
 I_v the mean over the runs (standard error: `mean_of`), then the differences of those means in combined standard errors,
-(sweep - Yade) / sqrt(sem_sweep^2 + sem_yade^2).
+(sweep - Yade) / sqrt(sem_sweep^2 + sem_yade^2), and for each Yade run the drift
+of its averaging window: phi and mu over its first and second halves (sweep's
+runs end `steady` by its own test, docs/model.md).
 """
 import json
 import math
@@ -47,6 +49,7 @@ def main(argv):
             "est": {c: obs[c] for c in COLS},
             "window": (res["transient_strain"], res["strain"]),
         })
+    halves = []
     for path in argv[2:]:
         y = json.load(open(path))
         if "servo" not in y or "average" not in y:
@@ -57,6 +60,9 @@ def main(argv):
             "est": {c: a[c] for c in COLS},
             "window": (a["transient_strain"], a["transient_strain"] + a["averaged_strain"]),
         })
+        (f1, m1), (f2, m2) = window_halves(y)
+        halves.append((1.0 / y["servo"]["p_target"], y.get("seed", 1),
+                       "| I_v %g, seed %d | %.4f / %.4f | %.3f / %.3f |" % (1.0 / y["servo"]["p_target"], y.get("seed", 1), f1, f2, m1, m2)))
     print("| I_v imposed | code, run | strain averaged (window) | φ | μ | μ_C | μ_L | I_v measured |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     diffs = []
@@ -81,6 +87,24 @@ def main(argv):
     print()
     for line in diffs:
         print("- (sweep − Yade)/combined SE, " + line)
+    if halves:
+        print()
+        print("| Yade run | φ, 1st / 2nd half of the window | μ, 1st / 2nd half |")
+        print("| --- | --- | --- |")
+        for _, _, line in sorted(halves):
+            print(line)
+
+
+def window_halves(y):
+    """phi and mu (sum tau / sum P) over the two halves of a Yade run's window."""
+    cols = y["series_columns"]
+    g, phi, tau, p = (cols.index(c) for c in ("strain", "phi", "tau", "P"))
+    win = [x for x in y["series"] if x[g] > y["average"]["transient_strain"]]
+    h = len(win) // 2
+    out = []
+    for part in (win[:h], win[h:]):
+        out.append((sum(x[phi] for x in part) / len(part), sum(x[tau] for x in part) / sum(x[p] for x in part)))
+    return out
 
 
 if __name__ == "__main__":
