@@ -25,11 +25,15 @@
 # Pbar the exponential moving average of P = -sigma_yy over a strain --servo-filter,
 # the integral accumulated only while |e| < 0.2 and capped at 0.02/G_I. Then a
 # transient and an averaging window, sampled every --sample-strain (phi, P, mu, the
-# series in the JSON); imposed-pressure comparison (docs/benchmarks.md):
+# series in the JSON); imposed-pressure comparison (docs/benchmarks.md, "Imposed
+# pressure against Yade"), seeds 1, 2, 3, --cutoff 1.2 at --iv 0.1:
 #
-#   OMP_NUM_THREADS=1 nice -n 5 yade -j1 -n -x bench/yade/shear.py --n 500 --mu-m 0.5 \
-#       --iv 1e-2 --cutoff 1.0 --dt 1.6e-5 --gst 0.8 --warm-steps 2000 --timed-steps 500 \
-#       --transient 3 --average 7 --out y_iv1e-2.json
+#   OMP_NUM_THREADS=1 nice -n 10 yade -j1 -n -x bench/yade/shear.py --n 500 --mu-m 0.5 \
+#       --iv 0.01 --cutoff 1.0 --dt 1.6e-5 --gst 0.8 --warm-steps 2000 --timed-steps 500 \
+#       --transient 3 --average 7 --seed 1 --out yade_iv1e-2_s1.json 2>&1 | head -c 5000000 > log
+#
+# (about 9 minutes each at N = 500 on one core; the log is a few kB, flipCell's
+# deprecation warning once per flip, a line of the series every --print-strain).
 import sys, os, json, math, time, random, argparse
 
 ap = argparse.ArgumentParser(prog="shear.py")
