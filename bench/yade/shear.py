@@ -335,6 +335,31 @@ def dump():
 
 dump()
 
+# --- blocked averages of a sampled series (args.blocks equal blocks, the tail dropped)
+def blocks(xs, nb):
+	k = len(xs) // nb
+	return [sum(xs[i * k:(i + 1) * k]) / k for i in range(nb)]
+
+
+def est(xs):
+	nb = args.blocks
+	b = blocks(xs, nb)
+	mean = sum(xs[:nb * (len(xs) // nb)]) / (nb * (len(xs) // nb))
+	var = sum((x - mean)**2 for x in b) / (nb - 1)
+	return {"mean": mean, "sem": math.sqrt(var / nb)}
+
+
+def ratio(xs, ys):
+	# ratio of the means, blocked standard error by the delta method
+	nb = args.blocks
+	bx, by = blocks(xs, nb), blocks(ys, nb)
+	R = sum(bx) / sum(by)
+	d = [x - R * y for x, y in zip(bx, by)]
+	my = sum(by) / nb
+	var = sum(v * v for v in d) / (nb - 1)
+	return {"mean": R, "sem": math.sqrt(var / nb) / abs(my)}
+
+
 # --- imposed pressure: transient then averaging window, one sampled series
 if args.iv > 0 and args.average > 0:
 	t0, it0 = O.time, O.iter
@@ -358,27 +383,6 @@ if args.iv > 0 and args.average > 0:
 			next_print += args.print_strain
 	w_avg = time.time() - w1
 	win = [x for x in series if x[0] > args.transient]
-
-	def blocks(xs, nb):
-		k = len(xs) // nb
-		return [sum(xs[i * k:(i + 1) * k]) / k for i in range(nb)]
-
-	def est(xs):
-		nb = args.blocks
-		b = blocks(xs, nb)
-		mean = sum(b) / nb
-		var = sum((x - mean)**2 for x in b) / (nb - 1)
-		return {"mean": mean, "sem": math.sqrt(var / nb)}
-
-	def ratio(xs, ys):
-		# ratio of the means, blocked standard error by the delta method
-		nb = args.blocks
-		bx, by = blocks(xs, nb), blocks(ys, nb)
-		R = sum(bx) / sum(by)
-		d = [x - R * y for x, y in zip(bx, by)]
-		my = sum(by) / nb
-		var = sum(v * v for v in d) / (nb - 1)
-		return {"mean": R, "sem": math.sqrt(var / nb) / abs(my)}
 
 	col = lambda j: [x[j] for x in win]
 	out["servo"] = {"p_target": p_target, "gain": args.servo_gain, "integral_gain": args.servo_integral, "filter_strain": args.servo_filter,
@@ -427,27 +431,6 @@ elif args.average > 0:
 		S["p_c"].append(-(nc + sc)[1, 1])
 		S["tau_kin"].append(kin[0, 1])
 	w_avg = time.time() - w1
-
-	def blocks(xs, nb):
-		k = len(xs) // nb
-		return [sum(xs[i * k:(i + 1) * k]) / k for i in range(nb)]
-
-	def est(xs):
-		nb = args.blocks
-		b = blocks(xs, nb)
-		mean = sum(xs[:nb * (len(xs) // nb)]) / (nb * (len(xs) // nb))
-		var = sum((x - mean)**2 for x in b) / (nb - 1)
-		return {"mean": mean, "sem": math.sqrt(var / nb)}
-
-	def ratio(xs, ys):
-		nb = args.blocks
-		bx, by = blocks(xs, nb), blocks(ys, nb)
-		R = sum(bx) / sum(by)
-		# delta method on block means
-		d = [x - R * y for x, y in zip(bx, by)]
-		my = sum(by) / nb
-		var = sum(v * v for v in d) / (nb - 1)
-		return {"mean": R, "sem": math.sqrt(var / nb) / abs(my)}
 
 	out["average"] = {
 	        "transient_strain": args.transient,
