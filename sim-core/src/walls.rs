@@ -20,7 +20,7 @@
 
 use crate::prepare::radii;
 use crate::rng::Rng;
-use crate::state::{Cell, Kind, Particles, V3};
+use crate::state::{self, Cell, Kind, Particles, V3};
 
 /// Solid fraction of the parent packing: dense, random, below random close
 /// packing (0.64) so that the overlap relaxation converges.
@@ -132,11 +132,9 @@ fn wrap(mut x: V3, side: [f64; 3]) -> V3 {
     x
 }
 
-fn min_image(mut d: V3, side: [f64; 3]) -> V3 {
-    for k in 0..3 {
-        d[k] -= side[k] * (d[k] / side[k]).round();
-    }
-    d
+/// Minimum image of a separation of two wrapped centres ([`crate::state::min_image`] per axis).
+fn min_image(d: V3, side: [f64; 3]) -> V3 {
+    V3::new(state::min_image(d.x, side[0]), state::min_image(d.y, side[1]), state::min_image(d.z, side[2]))
 }
 
 /// Uniform periodic cell list of the relaxation (cells at least `min_side` wide).
