@@ -159,7 +159,7 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
         progress_seconds: a.timing.progress_seconds,
         summary_seconds: a.timing.summary_seconds,
         retry_failed: a.retry_failed,
-        bars: coordinator::stderr_is_tty(),
+        bars: crate::pool::console::stderr_is_tty(),
         time_budget: None,
     };
     let report = runtime()?.block_on(coordinator::launch(&campaign, &cfg))?;

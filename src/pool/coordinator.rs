@@ -3,6 +3,7 @@
 //! their results and attempts, retries infrastructure failures and stops
 //! cleanly on SIGINT / SIGTERM.
 
+use super::console::{coords_label, error_lines, eta_text, short, summary, Ui};
 use super::paths::{checkpoint_file, final_checkpoint_file, hostname, CoordinatorLock};
 use super::protocol::{Job, Msg, WarmJob};
 use crate::campaign::Campaign;
@@ -11,7 +12,6 @@ use crate::store::{Backend, DbLocation, Store};
 use anyhow::{Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::collections::{HashMap, VecDeque};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -93,14 +93,6 @@ pub fn campaign_spec(c: &Campaign, workers: usize) -> Result<CampaignSpec> {
     })
 }
 
-/// `iv=0.01 mu_m=0.4` from a coords JSON object.
-pub fn coords_label(coords: &str) -> String {
-    match serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(coords) {
-        Ok(m) if !m.is_empty() => m.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "),
-        _ => "(single point)".into(),
-    }
-}
-
 enum Event {
     Line(usize, Msg),
     BadLine(usize, String),
@@ -121,27 +113,6 @@ struct Slot {
     progress: Option<(sim_core::Progress, f64)>,
     progress_dirty: bool,
     bar: Option<ProgressBar>,
-}
-
-struct Ui {
-    multi: Option<MultiProgress>,
-    overall: Option<ProgressBar>,
-    /// Points to run in this launch, and finished (done or failed) so far.
-    total: usize,
-    done: usize,
-    /// Points already done before this launch.
-    before: usize,
-}
-
-impl Ui {
-    fn line(&self, text: &str) {
-        match &self.multi {
-            Some(m) => {
-                let _ = m.println(text);
-            }
-            None => eprintln!("{text}"),
-        }
-    }
 }
 
 fn kill(pid: Option<u32>, sig: i32) {
@@ -460,43 +431,6 @@ fn within_budget(budget: Option<f64>, start: Instant, point_seconds: &[f64]) -> 
     start.elapsed().as_secs_f64() + mean <= budget
 }
 
-fn short(key: &str) -> String {
-    key.chars().take(12).collect()
-}
-
-/// `ETA —` until a point of this launch finished, then the mean time per
-/// finished point of this launch times the points left of this launch.
-fn eta_text(done: usize, total: usize, elapsed: Duration) -> String {
-    if done == 0 {
-        return "ETA —".into();
-    }
-    let left = total.saturating_sub(done);
-    let secs = elapsed.as_secs_f64() / done as f64 * left as f64;
-    let s = secs.round() as u64;
-    if s >= 3600 {
-        format!("ETA {}h{:02}m", s / 3600, s % 3600 / 60)
-    } else if s >= 60 {
-        format!("ETA {}m{:02}s", s / 60, s % 60)
-    } else {
-        format!("ETA {s}s")
-    }
-}
-
-fn summary(ui: &Ui, running: usize, start: Instant) {
-    let queued = ui.total.saturating_sub(ui.done + running);
-    let el = start.elapsed();
-    let before = if ui.before > 0 { format!(" ({} done before this launch)", ui.before) } else { String::new() };
-    ui.line(&format!(
-        "[{:.0} s] {}/{} finished{before}, {} running, {} queued, {}",
-        el.as_secs_f64(),
-        ui.before + ui.done,
-        ui.before + ui.total,
-        running,
-        queued,
-        eta_text(ui.done, ui.total, el)
-    ));
-}
-
 fn on_signal(sig: i32, stopping: &mut Option<(i32, Instant)>, slots: &HashMap<usize, Slot>, ui: &Ui) {
     match stopping {
         None => {
@@ -766,16 +700,6 @@ async fn handle_event(
     Ok(None)
 }
 
-/// The lines of a worker's stderr worth showing: a panic's message if there is
-/// one (backtraces bury it), else the last five lines.
-fn error_lines(tail: &str) -> String {
-    let lines: Vec<&str> = tail.lines().collect();
-    if let Some(i) = lines.iter().position(|l| l.contains("panicked at")) {
-        return lines[i..(i + 2).min(lines.len())].join("\n");
-    }
-    lines[lines.len().saturating_sub(5)..].join("\n")
-}
-
 async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Result<()> {
     let mut ups = Vec::new();
     for s in slots.values_mut() {
@@ -804,24 +728,5 @@ async fn remove_finished_checkpoints(store: &Store, checkpoint_dir: &Path, campa
                 let _ = std::fs::remove_file(p);
             }
         }
-    }
-}
-
-/// Whether stderr is a terminal (progress bars) or not (plain lines).
-pub fn stderr_is_tty() -> bool {
-    std::io::stderr().is_terminal()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn eta_is_a_dash_until_a_point_finished_then_counts_the_points_left() {
-        assert_eq!(eta_text(0, 4, Duration::from_secs(100)), "ETA —");
-        assert_eq!(eta_text(1, 4, Duration::from_secs(10)), "ETA 30s");
-        assert_eq!(eta_text(2, 10, Duration::from_secs(60)), "ETA 4m00s");
-        assert_eq!(eta_text(1, 3, Duration::from_secs(3600)), "ETA 2h00m");
-        assert_eq!(eta_text(4, 4, Duration::from_secs(10)), "ETA 0s");
     }
 }

@@ -4,6 +4,7 @@
 //!
 //! - [`coordinator`]: the only writer of the store; runs points in worker
 //!   processes (one per core by default), retries, stops cleanly on signals;
+//!   [`console`] draws its progress bars, summary lines and ETA;
 //! - [`worker`]: one point per process, progress and result as JSON lines on
 //!   stdout, atomic checkpoints ([`protocol`] documents the protocol and the
 //!   `SWEEP_TEST_FAULT` test hook);
@@ -14,6 +15,7 @@
 //!   against a PostgreSQL store), its `squeue` view and `sweep cancel`.
 
 pub mod checkpoint;
+pub mod console;
 pub mod coordinator;
 pub mod export;
 pub mod paths;

@@ -1,6 +1,6 @@
 //! `sweep status` and `sweep plan` rendering.
 
-use super::coordinator::coords_label;
+use super::console::coords_label;
 use super::paths::checkpoint_file;
 use crate::campaign::Campaign;
 use crate::store::query::{CampaignSummary, FailedPoint, GridCell, RunningPoint};
