@@ -67,6 +67,22 @@ fn shipped_campaigns_load() {
 }
 
 #[test]
+fn study_campaigns_load() {
+    let expected = [("periodic.toml", 35), ("size.toml", 24), ("walls.toml", 3)];
+    let dir = root().join("campaigns/studies");
+    let files = toml_files(&dir);
+    for f in &files {
+        let name = f.file_name().unwrap().to_str().unwrap();
+        assert!(expected.iter().any(|(n, _)| *n == name), "studies/{name}: add it to this test with its point count");
+    }
+    for (name, count) in expected {
+        let c = load_ok(&dir.join(name));
+        assert_eq!(c.points.len(), count, "studies/{name}");
+        check_invariants(&c);
+    }
+}
+
+#[test]
 fn smoke_campaign_is_small() {
     let c = load_ok(&root().join("campaigns/smoke.toml"));
     for p in &c.points {
