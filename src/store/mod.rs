@@ -16,7 +16,8 @@
 //! `MAX(id) + 1`, so writers must be serialised), and points are claimed with
 //! `FOR UPDATE SKIP LOCKED` under a lease that the claimer renews
 //! ([`ops`]: `claim`, `renew_leases`). The write operations are in [`ops`],
-//! the aggregate queries of `sweep status` in [`query`].
+//! the aggregate queries of `sweep status` in [`query`]; [`warm`] and
+//! [`slurm_jobs`] hold the writes and reads of warm starts and Slurm arrays.
 //!
 //! Credentials: a PostgreSQL URL comes from `--db` or `SWEEP_DB` only; it is
 //! shown everywhere through [`DbLocation::display`] (password replaced by `***`).
@@ -24,6 +25,8 @@
 pub mod location;
 pub mod ops;
 pub mod query;
+pub mod slurm_jobs;
+pub mod warm;
 
 pub use location::{hostname, redact_url, DbLocation, LocationError, SqliteFileError};
 

@@ -66,15 +66,6 @@ pub struct QueuedPoint {
     pub warm_from: Option<String>,
 }
 
-/// The state of a warm point's predecessor when the point is claimed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Predecessor {
-    /// Point state (`done`, `failed`, …).
-    pub state: String,
-    /// Outcome of its result (`steady`, `not_steady`, `unstable`), when done.
-    pub outcome: Option<String>,
-}
-
 /// A finished simulation to store.
 #[derive(Clone, Debug)]
 pub struct NewResult<'a> {
@@ -111,7 +102,7 @@ pub struct ProgressUpdate {
     pub max_strain: f64,
 }
 
-async fn next_id(tx: &mut sqlx::AnyConnection, table: &'static str) -> Result<i64, StoreError> {
+pub(super) async fn next_id(tx: &mut sqlx::AnyConnection, table: &'static str) -> Result<i64, StoreError> {
     let sql = match table {
         "campaigns" => "SELECT COALESCE(MAX(id), 0) + 1 FROM campaigns",
         "points" => "SELECT COALESCE(MAX(id), 0) + 1 FROM points",
@@ -515,55 +506,6 @@ impl Store {
         Ok(keys)
     }
 
-    /// The state and result outcome of a point of a campaign by key (`None`: not in the store).
-    pub async fn predecessor(&self, campaign_id: i64, key: &str) -> Result<Option<Predecessor>, StoreError> {
-        let row = sqlx::query(self.sql(
-            "SELECT p.state, r.outcome FROM points p LEFT JOIN results r ON r.point_id = p.id \
-             WHERE p.campaign_id = ? AND p.point_key = ?",
-        ))
-        .bind(campaign_id)
-        .bind(key)
-        .fetch_optional(self.pool())
-        .await?;
-        Ok(match row {
-            Some(r) => Some(Predecessor { state: r.try_get(0)?, outcome: r.try_get(1)? }),
-            None => None,
-        })
-    }
-
-    /// Records how a point actually started (its first attempt that did not
-    /// resume a checkpoint): the predecessor whose final state it took
-    /// (`None`: cold) and why a planned warm start ran cold.
-    pub async fn set_warm_provenance(
-        &self,
-        point_id: i64,
-        source: Option<&str>,
-        note: Option<&str>,
-    ) -> Result<(), StoreError> {
-        let mut tx = self.begin_write().await?;
-        sqlx::query(self.sql("UPDATE points SET warm_source = ?, warm_note = ? WHERE id = ?"))
-            .bind(source)
-            .bind(note)
-            .bind(point_id)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(())
-    }
-
-    /// Pending points of a campaign that wait for a predecessor still running
-    /// (a claimer with nothing to claim keeps polling while there are any).
-    pub async fn count_waiting(&self, campaign_id: i64) -> Result<i64, StoreError> {
-        Ok(sqlx::query_scalar(self.sql(
-            "SELECT COUNT(*) FROM points p WHERE p.campaign_id = ? AND p.state IN ('pending', 'stale') \
-             AND p.in_file = 1 AND EXISTS (SELECT 1 FROM points q WHERE q.campaign_id = p.campaign_id \
-             AND q.point_key = p.warm_from AND q.in_file = 1 AND q.state NOT IN ('done', 'failed'))",
-        ))
-        .bind(campaign_id)
-        .fetch_one(self.pool())
-        .await?)
-    }
-
     /// The points whose key starts with `prefix` (hex digits), of one campaign or
     /// of all: (campaign, key, the campaign's checkpoint directory).
     pub async fn points_by_prefix(
@@ -589,63 +531,6 @@ impl Store {
             .bind(campaign_id)
             .fetch_one(self.pool())
             .await?)
-    }
-
-    /// Records a submitted Slurm job array.
-    #[allow(clippy::too_many_arguments)]
-    pub async fn record_slurm_job(
-        &self,
-        campaign_id: i64,
-        job_id: &str,
-        tasks: u32,
-        throttle: u32,
-        partition: Option<&str>,
-        time_minutes: Option<f64>,
-        script: &str,
-    ) -> Result<i64, StoreError> {
-        let mut tx = self.begin_write().await?;
-        let id = next_id(&mut tx, "slurm_jobs").await?;
-        sqlx::query(self.sql(
-            "INSERT INTO slurm_jobs (id, campaign_id, job_id, tasks, throttle, partition, time_minutes, script, submitted_at) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-        ))
-        .bind(id)
-        .bind(campaign_id)
-        .bind(job_id)
-        .bind(i64::from(tasks))
-        .bind(i64::from(throttle))
-        .bind(partition)
-        .bind(time_minutes)
-        .bind(script)
-        .bind(now_rfc3339())
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(id)
-    }
-
-    /// The recorded, not cancelled Slurm arrays (row id, job id) of a campaign or of all.
-    pub async fn active_slurm_jobs(&self, campaign: Option<&str>) -> Result<Vec<(i64, String)>, StoreError> {
-        let rows = sqlx::query(self.sql(
-            "SELECT s.id, s.job_id FROM slurm_jobs s JOIN campaigns c ON c.id = s.campaign_id \
-             WHERE s.cancelled_at IS NULL AND (CAST(?1 AS TEXT) IS NULL OR c.name = ?1) ORDER BY s.id",
-        ))
-        .bind(campaign)
-        .fetch_all(self.pool())
-        .await?;
-        rows.into_iter().map(|r| Ok((r.try_get(0)?, r.try_get(1)?))).collect()
-    }
-
-    /// Marks a recorded Slurm array cancelled.
-    pub async fn mark_slurm_cancelled(&self, id: i64) -> Result<(), StoreError> {
-        let mut tx = self.begin_write().await?;
-        sqlx::query(self.sql("UPDATE slurm_jobs SET cancelled_at = ? WHERE id = ?"))
-            .bind(now_rfc3339())
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(())
     }
 
     /// Counts the runnable points of a campaign (`pending` or `stale`, in the file).
