@@ -49,37 +49,35 @@ fn check_invariants(c: &Campaign) {
     assert_eq!(&campaign::load(&c.path).unwrap(), c);
 }
 
+/// Every `.toml` of `dir` is listed in `expected` (file name, point count), and
+/// each listed file loads with that many points and the invariants.
+fn check_dir(dir: &Path, expected: &[(&str, usize)]) -> Vec<Campaign> {
+    for f in &toml_files(dir) {
+        let name = f.file_name().unwrap().to_str().unwrap();
+        assert!(expected.iter().any(|(n, _)| *n == name), "{}: add it to this test with its point count", f.display());
+    }
+    expected
+        .iter()
+        .map(|&(name, count)| {
+            let c = load_ok(&dir.join(name));
+            assert_eq!(c.points.len(), count, "{}", dir.join(name).display());
+            check_invariants(&c);
+            c
+        })
+        .collect()
+}
+
 #[test]
 fn shipped_campaigns_load() {
     let expected = [("smoke.toml", 10), ("paper.toml", 158), ("paper-small.toml", 53), ("le-servo.toml", 15)];
-    let dir = root().join("campaigns");
-    let files = toml_files(&dir);
-    for f in &files {
-        let name = f.file_name().unwrap().to_str().unwrap();
-        assert!(expected.iter().any(|(n, _)| *n == name), "{name}: add it to this test with its point count");
-    }
-    for (name, count) in expected {
-        let c = load_ok(&dir.join(name));
-        assert_eq!(c.points.len(), count, "{name}");
+    for (c, (name, _)) in check_dir(&root().join("campaigns"), &expected).iter().zip(expected) {
         assert_eq!(c.name, name.trim_end_matches(".toml"));
-        check_invariants(&c);
     }
 }
 
 #[test]
 fn study_campaigns_load() {
-    let expected = [("periodic.toml", 35), ("size.toml", 24), ("walls.toml", 3)];
-    let dir = root().join("campaigns/studies");
-    let files = toml_files(&dir);
-    for f in &files {
-        let name = f.file_name().unwrap().to_str().unwrap();
-        assert!(expected.iter().any(|(n, _)| *n == name), "studies/{name}: add it to this test with its point count");
-    }
-    for (name, count) in expected {
-        let c = load_ok(&dir.join(name));
-        assert_eq!(c.points.len(), count, "studies/{name}");
-        check_invariants(&c);
-    }
+    check_dir(&root().join("campaigns/studies"), &[("periodic.toml", 35), ("size.toml", 24), ("walls.toml", 3)]);
 }
 
 #[test]
