@@ -41,6 +41,16 @@ def boyer_eta(phi):
     return (mu_c(iv, 0.32, 0.7, 0.005) + iv + 2.5 * 0.585 * math.sqrt(iv)) / iv
 
 
+def boyer_mu(iv):
+    """Boyer et al.'s μ(I_v) (A1–A2): contact part and total."""
+    c = mu_c(iv, 0.32, 0.7, 0.005)
+    return c, c + iv + 2.5 * 0.585 * math.sqrt(iv)
+
+
+def rms(xs):
+    return math.sqrt(sum(x * x for x in xs) / len(xs)) if xs else float("nan")
+
+
 def g(x, fmt="{:.3g}"):
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else fmt.format(x)
 
@@ -72,6 +82,31 @@ def main(export_path, fit_path):
                 f"| {f['name']} | {p['name']} | {p['value']:.4g} ± {p['se']:.2g} | {g(p.get('paper'), '{:g}')} | "
                 f"{g(z, '{:+.1f}')} | {g(f.get('reduced_chi2'), '{:.2f}')} | {'model rejected' if f.get('flag') else ''} |"
             )
+    out.append("\n### μ(I_v) against Eq. 14 and Boyer et al.'s correlation (measured I_v ≤ 0.1)\n")
+    out.append(
+        "Relative deviations at the measured I_v, rms over the steady imposed-pressure rows of each μ_m; "
+        "the last column is the paper's Eq. 14 against Boyer's correlation at the same I_v.\n"
+    )
+    out.append("| μ_m | points | μ vs Eq. 14 | μ vs Boyer | μ_C vs Eq. 14's μ_C | μ_C vs Boyer's μ_C | Eq. 14 vs Boyer |")
+    out.append("|---|---|---|---|---|---|---|")
+    dense = [
+        r for r in rows
+        if r["result"]["outcome"] == "steady" and r["params"].get("iv") is not None
+        and r["result"]["observables"]["iv"]["mean"] <= 0.1
+    ]
+    for mu_m in sorted({r["params"]["mu_m"] for r in dense}):
+        d = {k: [] for k in ("e14", "b", "c14", "cb", "pb")}
+        for r in (r for r in dense if r["params"]["mu_m"] == mu_m):
+            o = r["result"]["observables"]
+            iv, mu, mc = o["iv"]["mean"], o["mu"]["mean"], o["mu_c"]["mean"]
+            bc, b = boyer_mu(iv)
+            e14 = eq14(iv, eq13(mu_m))
+            d["e14"].append(mu / e14 - 1)
+            d["b"].append(mu / b - 1)
+            d["c14"].append(mc / mu_c(iv) - 1)
+            d["cb"].append(mc / bc - 1)
+            d["pb"].append(e14 / b - 1)
+        out.append(f"| {mu_m:g} | {len(d['b'])} | " + " | ".join(f"{rms(d[k]):.1%}" for k in d) + " |")
     out.append("\n### Per point (steady rows): measured against the paper's laws at the measured I_v / φ\n")
     out.append(
         "Eq. 14's contact coefficients (μ₁, μ₂, I₀) and Eq. 16 are the paper's fit to its *frictional* data "
