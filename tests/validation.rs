@@ -12,7 +12,9 @@
 //!    `docs/validation/README.md` (golden numbers, tolerance 3 of their
 //!    standard errors), so that a re-run of the campaign with broken physics,
 //!    or a change in the fits, fails here. Where we disagree with the paper the
-//!    README says by how much; the golden values are ours, not the paper's.
+//!    README says by how much; the golden values are ours, not the paper's;
+//! 4. μ(I_v) of the frictional groups against Boyer et al.'s experimental
+//!    correlation, which the paper reports its data to match.
 //!
 //! When the campaign is re-run and the CSV replaced, update the golden values
 //! from `sweep fit --rows docs/validation/paper-small.csv`.
@@ -119,4 +121,33 @@ fn validation_fits_reproduce_the_recorded_coefficients() {
         assert!((v - value).abs() <= 3.0 * se, "{fit}: {param} = {v} vs recorded {value} ± {se}");
     }
     let _ = fit_names::EQ15;
+}
+
+/// μ(I_v) against Boyer et al.'s correlation of their imposed-pressure experiments
+/// (appendix A1–A2), which the paper reports its data to match (Fig. 5): the
+/// frictional groups at measured I_v ≤ 0.1, rms of μ/μ_Boyer − 1 recorded in
+/// docs/validation/README.md as 4.6, 5.6 and 6.5 % for μ_m = 0.4, 0.5, 1 (bound 8 %).
+/// The paper's own Eq. 14 is 17–18 % rms off the same correlation at the same
+/// points, which the second assertion checks from the formulas alone.
+#[test]
+fn frictional_mu_follows_boyers_experimental_correlation() {
+    use sweep::fit::laws::{eq13_phi_m, eq14_mu, Correlation, PAPER};
+    let rows = rows();
+    for mu_m in [0.4, 0.5, 1.0] {
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.result.outcome == sim_core::Outcome::Steady && r.params.iv.is_some() && r.params.mu_m == mu_m)
+            .map(|r| (obs(r, names::IV).unwrap(), obs(r, names::MU).unwrap()))
+            .filter(|&(iv, _)| iv <= 0.1)
+            .collect();
+        assert!(pts.len() >= 4, "μ_m = {mu_m}: {} points at I_v ≤ 0.1", pts.len());
+        let rms = |f: &dyn Fn(f64, f64) -> f64| {
+            (pts.iter().map(|&(iv, mu)| f(iv, mu).powi(2)).sum::<f64>() / pts.len() as f64).sqrt()
+        };
+        let ours = rms(&|iv, mu| mu / Correlation::Boyer.mu(iv) - 1.0);
+        assert!(ours < 0.08, "μ_m = {mu_m}: μ is {:.1} % rms off Boyer's correlation", 100.0 * ours);
+        let phi_m = eq13_phi_m(mu_m, PAPER.phi0, PAPER.delta, PAPER.mu_star);
+        let paper = rms(&|iv, _| eq14_mu(iv, phi_m, &PAPER) / Correlation::Boyer.mu(iv) - 1.0);
+        assert!((0.15..0.20).contains(&paper), "μ_m = {mu_m}: Eq. 14 is {:.1} % rms off Boyer's", 100.0 * paper);
+    }
 }
