@@ -150,4 +150,13 @@ fn frictional_mu_follows_boyers_experimental_correlation() {
         let paper = rms(&|iv, _| eq14_mu(iv, phi_m, &PAPER) / Correlation::Boyer.mu(iv) - 1.0);
         assert!((0.15..0.20).contains(&paper), "μ_m = {mu_m}: Eq. 14 is {:.1} % rms off Boyer's", 100.0 * paper);
     }
+    // `sweep fit` reports the same comparison over the pooled frictional rows.
+    let an = analyse(&rows, &FitOptions::default(), Some("paper-small"));
+    let c = an
+        .comparisons
+        .iter()
+        .find(|c| c.name == sweep::fit::analysis::BOYER_COMPARISON)
+        .expect("the Boyer comparison in the analysis");
+    assert_eq!(c.n_points, 15);
+    assert!(c.rms_rel_dev < 0.08, "pooled: {:.1} % rms off Boyer's", 100.0 * c.rms_rel_dev);
 }

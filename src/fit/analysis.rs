@@ -1,6 +1,7 @@
 //! The fits of one set of results: φ_m per μ_m group (three methods), Eqs. 13, 14
-//! (contact and lubrication parts), 15, and the comparisons of Eqs. 14 and 16 with the
-//! data. Pure functions over `&[ResultRow]`; no I/O.
+//! (contact and lubrication parts), 15, and the comparisons of Eqs. 14 and 16 and of
+//! Boyer et al.'s experimental μ(I_v) with the data. Pure functions over `&[ResultRow]`;
+//! no I/O.
 
 use super::laws::{self, PAPER};
 use super::lsq::{self, Fit, ParamSpec, Point};
@@ -439,6 +440,12 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
     })
 }
 
+/// Upper end of the I_v range of Boyer et al.'s experiments, over which their
+/// correlation is compared with the data.
+pub const BOYER_IV_MAX: f64 = 0.1;
+/// Name of the comparison of Boyer et al.'s μ(I_v) with the frictional rows.
+pub const BOYER_COMPARISON: &str = "Boyer total mu(I_v) (A1-A2), frictional rows, I_v <= 0.1";
+
 fn compare(name: &str, coefficients: &str, pts: &[(f64, Estimate)], floor: f64) -> Option<Comparison> {
     let pts: Vec<&(f64, Estimate)> = pts.iter().filter(|(m, _)| m.is_finite()).collect();
     if pts.is_empty() {
@@ -504,6 +511,7 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         EQ14_LUB_EQ15,
         "comparison eq14 total mu",
         "comparison eq16 eta_r",
+        "comparison Boyer total mu",
     ];
     if data.is_empty() {
         let why = if rows.is_empty() {
@@ -696,6 +704,21 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
                 why: "no frictional rows with eta_r and a phi_m".into(),
             }),
         }
+    }
+
+    // Boyer et al.'s correlation of their imposed-pressure experiments (A1–A2), which the
+    // paper reports its μ(I_v) to match (Fig. 5), over the experiments' range I_v ≤ 0.1.
+    let boyer_pts: Vec<(f64, Estimate)> = fric
+        .iter()
+        .filter(|p| p.iv <= BOYER_IV_MAX)
+        .filter_map(|p| Some((laws::Correlation::Boyer.mu(p.iv), p.mu?)))
+        .collect();
+    match compare(BOYER_COMPARISON, "Boyer", &boyer_pts, o.sem_floor) {
+        Some(cmp) => comparisons.push(cmp),
+        None => skipped.push(Skipped {
+            name: "comparison Boyer total mu".into(),
+            why: format!("no frictional rows with mu at I_v <= {BOYER_IV_MAX}"),
+        }),
     }
 
     Analysis { options: o.clone(), provenance, paper: PAPER, groups: gs, fits, comparisons, skipped, warnings, data }
