@@ -77,7 +77,7 @@ fn shipped_campaigns_load() {
 
 #[test]
 fn study_campaigns_load() {
-    check_dir(&root().join("campaigns/studies"), &[("periodic.toml", 35), ("size.toml", 28), ("walls.toml", 3)]);
+    check_dir(&root().join("campaigns/studies"), &[("periodic.toml", 35), ("size.toml", 30), ("walls.toml", 3)]);
 }
 
 #[test]
