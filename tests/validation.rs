@@ -131,6 +131,7 @@ fn validation_fits_reproduce_the_recorded_coefficients() {
 /// points, which the second assertion checks from the formulas alone.
 #[test]
 fn frictional_mu_follows_boyers_experimental_correlation() {
+    use sweep::fit::analysis::{BOYER_COMPARISON, BOYER_IV_MAX};
     use sweep::fit::laws::{eq13_phi_m, eq14_mu, Correlation, PAPER};
     let rows = rows();
     for mu_m in [0.4, 0.5, 1.0] {
@@ -138,7 +139,7 @@ fn frictional_mu_follows_boyers_experimental_correlation() {
             .iter()
             .filter(|r| r.result.outcome == sim_core::Outcome::Steady && r.params.iv.is_some() && r.params.mu_m == mu_m)
             .map(|r| (obs(r, names::IV).unwrap(), obs(r, names::MU).unwrap()))
-            .filter(|&(iv, _)| iv <= 0.1)
+            .filter(|&(iv, _)| iv <= BOYER_IV_MAX)
             .collect();
         assert!(pts.len() >= 4, "μ_m = {mu_m}: {} points at I_v ≤ 0.1", pts.len());
         let rms = |f: &dyn Fn(f64, f64) -> f64| {
@@ -152,11 +153,7 @@ fn frictional_mu_follows_boyers_experimental_correlation() {
     }
     // `sweep fit` reports the same comparison over the pooled frictional rows.
     let an = analyse(&rows, &FitOptions::default(), Some("paper-small"));
-    let c = an
-        .comparisons
-        .iter()
-        .find(|c| c.name == sweep::fit::analysis::BOYER_COMPARISON)
-        .expect("the Boyer comparison in the analysis");
+    let c = an.comparisons.iter().find(|c| c.name == BOYER_COMPARISON).expect("the Boyer comparison in the analysis");
     assert_eq!(c.n_points, 15);
     assert!(c.rms_rel_dev < 0.08, "pooled: {:.1} % rms off Boyer's", 100.0 * c.rms_rel_dev);
 }

@@ -33,18 +33,18 @@ def eq16(phi, phi_m):
     return PAPER["mu1"] / x + (PAPER["mu2"] - PAPER["mu1"]) / (x + PAPER["i0"]) + (1 - phi) ** (-PAPER["eta"])
 
 
-def boyer_eta(phi):
-    # Boyer: φ(I_v) = 0.585/(1 + √I_v), μ = μ_C(0.32, 0.7, 0.005) + I_v + 5/2·0.585·√I_v; η_r = μ/I_v.
-    if phi >= 0.585:
-        return float("nan")
-    iv = (0.585 / phi - 1) ** 2
-    return (mu_c(iv, 0.32, 0.7, 0.005) + iv + 2.5 * 0.585 * math.sqrt(iv)) / iv
-
-
 def boyer_mu(iv):
     """Boyer et al.'s μ(I_v) (A1–A2): contact part and total."""
     c = mu_c(iv, 0.32, 0.7, 0.005)
     return c, c + iv + 2.5 * 0.585 * math.sqrt(iv)
+
+
+def boyer_eta(phi):
+    # Boyer: φ(I_v) = 0.585/(1 + √I_v) inverted for I_v; η_r = μ/I_v.
+    if phi >= 0.585:
+        return float("nan")
+    iv = (0.585 / phi - 1) ** 2
+    return boyer_mu(iv)[1] / iv
 
 
 def rms(xs):

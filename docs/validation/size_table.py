@@ -17,32 +17,24 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compare import obs, select  # noqa: E402
 from make_table import eq13, eq14  # noqa: E402
 
-
-def obs(r, k):
-    o = r["result"]["observables"][k]
-    return o["mean"], o["sem"]
+MATERIALS = ["roughness=0.02", "ks_over_kn=0.3", "polydispersity=0.05", "neighbours=cutoff", "walls=slab"]
 
 
 def wanted(r):
-    p = r["params"]
     return (
         r["result"]["outcome"] == "steady"
-        and p.get("iv") is not None
-        and p["roughness"] == 0.02
-        and p["ks_over_kn"] == 0.3
-        and p["polydispersity"] == 0.05
-        and (p.get("neighbours") or "cutoff") == "cutoff"
-        and (p.get("walls") or "slab") == "slab"
-        and p.get("wall_thickness") in (None, 4.0)
+        and r["params"].get("iv") is not None
+        and r["params"].get("wall_thickness") in (None, 4.0)
     )
 
 
 def main(paths):
     rows, seen = [], set()
     for path in paths:
-        for r in json.load(open(path))["rows"]:
+        for r in select(json.load(open(path))["rows"], MATERIALS):
             if wanted(r) and (r["point_key"], r["replica"]) not in seen:
                 seen.add((r["point_key"], r["replica"]))
                 rows.append(r)
