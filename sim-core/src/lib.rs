@@ -30,7 +30,9 @@ pub mod timestep;
 pub mod walls;
 
 pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
-pub use params::{BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, WallKind};
+pub use params::{
+    BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, RollingKind, TwistingKind, WallKind,
+};
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings, WarmStartError};
 
@@ -73,7 +75,12 @@ pub use sim::{Simulation, StageTimings, WarmStartError};
 /// the new default; the former triangular layer stays as `walls = "lattice"`),
 /// and the open height between the plates, which sets the plate speed and the
 /// nominal φ, is H − 2 × the walls' exclusion (0.35a for slabs, 1a for the lattice).
-pub const MODEL_VERSION: &str = "9";
+///
+/// 10: the rolling couple of Eq. 8 takes Jeffrey & Onishi's two-sphere value by
+/// default, c_r = πηa³ (3/5 + (63/125) h/a) ln(a/h) (`rolling = "exact"`; Eq. 8 as
+/// printed, 3/2, is `rolling = "eq8"`, the default of versions ≤ 9), and the
+/// parameters `rolling` and `twisting` select the other readings (docs/model.md §3).
+pub const MODEL_VERSION: &str = "10";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

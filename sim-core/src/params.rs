@@ -104,6 +104,18 @@ pub struct Params {
     /// uses a gap cutoff of a (docs/model.md §3). Default 1.0. Not used with
     /// `neighbours = "delaunay"` (every edge is lubricated at its own gap).
     pub lub_cutoff: f64,
+    /// The rolling lubrication couple (Eq. 8, [`crate::laws::lub_torques`],
+    /// docs/model.md §3): `"exact"` (the default, read as absent: Jeffrey &
+    /// Onishi's two-sphere value, c_r = πηa³ (3/5 + (63/125) h/a) ln(a/h) for the
+    /// relative rotation), `"eq8"` (Eq. 8 as printed, 3/2 + (63/500) h/a),
+    /// `"flow_engine"` (Yade's FlowEngine `pumpTorque`, 3/20 + (63/500) h/a) or
+    /// `"off"`. Part of the point key when it is not the default.
+    #[serde(deserialize_with = "exact_is_absent")]
+    pub rolling: Option<RollingKind>,
+    /// The twisting lubrication couple (Eq. 9): `"eq9"` (the default, read as
+    /// absent) or `"off"`.
+    #[serde(deserialize_with = "eq9_is_absent")]
+    pub twisting: Option<TwistingKind>,
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
@@ -180,6 +192,8 @@ impl Default for Params {
             keps: 1.0,
             stokes: 1e-2,
             lub_cutoff: 1.0,
+            rolling: None,
+            twisting: None,
             theta: 1.0,
             dt_rule: None,
             dt_safety: DT_SAFETY_DEFAULT,
@@ -274,6 +288,40 @@ pub enum NeighbourKind {
 /// `neighbours = "cutoff"` is the default: stored as `None`.
 fn cutoff_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<NeighbourKind>, D::Error> {
     Ok(Option::<NeighbourKind>::deserialize(d)?.filter(|b| *b != NeighbourKind::Cutoff))
+}
+
+/// The rolling lubrication couple (the `rolling` key, Eq. 8; docs/model.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RollingKind {
+    /// Jeffrey & Onishi's two-sphere value, c_r = πηa³ (3/5 + (63/125) h/a) ln(a/h) (the default).
+    Exact,
+    /// Eq. 8 as printed, c_r = πηa³ (3/2 + (63/500) h/a) ln(a/h): 2.5× the exact value.
+    Eq8,
+    /// Yade's FlowEngine `pumpTorque`, c_r = πηa³ (3/20 + (63/500) h/a) ln(a/h): ¼ of the exact value.
+    FlowEngine,
+    /// No rolling couple.
+    Off,
+}
+
+/// `rolling = "exact"` is the default: stored as `None`.
+fn exact_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<RollingKind>, D::Error> {
+    Ok(Option::<RollingKind>::deserialize(d)?.filter(|r| *r != RollingKind::Exact))
+}
+
+/// The twisting lubrication couple (the `twisting` key, Eq. 9).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TwistingKind {
+    /// Eq. 9, c_t = πηa² h ln(a/h) (the default).
+    Eq9,
+    /// No twisting couple.
+    Off,
+}
+
+/// `twisting = "eq9"` is the default: stored as `None`.
+fn eq9_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<TwistingKind>, D::Error> {
+    Ok(Option::<TwistingKind>::deserialize(d)?.filter(|t| *t != TwistingKind::Eq9))
 }
 
 /// The spheres of the plates (the `walls` key).

@@ -73,41 +73,11 @@ pub fn cap(law: &LawParams, parts: &Particles, n_mobile: usize) -> f64 {
     laws::dt_limits(law, m, i, r, 1.0).min()
 }
 
-/// ln x for a positive normal x, with plain IEEE multiplications and additions
-/// (no fused multiply–add, which the portable `f64` path of
-/// [`crate::fastmath::ln`] calls through libm, ≈ 10× slower here): x = m 2^e
-/// with m ∈ [√½, √2), ln m = 2 atanh s = 2 (s + s³/3 + … + s¹⁷/17),
-/// s = (m − 1)/(m + 1), |s| ≤ 0.172, truncation 2 s¹⁹/19 < 1e-15. The same
-/// bits on every machine, so the step is too.
-fn ln(x: f64) -> f64 {
-    let bits = x.to_bits();
-    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
-    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    if m > std::f64::consts::SQRT_2 {
-        m *= 0.5;
-        e += 1;
-    }
-    let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    // Horner: 1 + s²/3 + s⁴/5 + … + s¹⁶/17.
-    let mut p = 1.0 / 17.0;
-    for k in [15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
-        p = p * s2 + 1.0 / k;
-    }
-    e as f64 * std::f64::consts::LN_2 + 2.0 * s * p
-}
-
-/// c_t(h) of Eq. 7 and c_r(h) of Eq. 8 (0 for h ≥ a) with [`ln`]: the
-/// expressions of `laws::lub_shear::coefficient_ln` and
-/// `laws::lub_torques::coefficients_ln` (tested equal to 1e-12), for a
-/// bound, not a force: c_t = (πη/2)((2a + h) ln((2a + h)/h) − 2a),
-/// c_r = πηa³ (1.5 + 0.126 h/a) ln(a/h). Units η a and η a³.
-fn damping(eta: f64, a: f64, h: f64, torques: bool) -> (f64, f64) {
-    let pi = std::f64::consts::PI;
-    let s = 2.0 * a + h;
-    let ct = 0.5 * pi * eta * (s * ln(s / h) - 2.0 * a);
-    let cr = if torques && h < a { pi * eta * a * a * a * (1.5 + 0.126 * h / a) * ln(a / h).max(0.0) } else { 0.0 };
-    (ct, cr)
+/// c_t(h) of Eq. 7 and c_r(h) of Eq. 8 (0 for h ≥ a or without the rolling
+/// couple), from the laws' own coefficient functions, for a bound, not a
+/// force. Units η a and η a³.
+fn damping(eta: f64, a: f64, h: f64, couples: &laws::Couples) -> (f64, f64) {
+    (laws::lub_shear::coefficient(eta, a, h), laws::lub_torques::coefficients(eta, a, h, couples).0)
 }
 
 /// Scratch of the per-body sums (not part of the state).
@@ -155,7 +125,7 @@ pub fn stiffness(
         // (c = ∞ gives w = 1, the whole spring; so does a film gap that is not > 0).
         let w = if u > 0.0 { 1.0 / (1.0 + kn / (k_eps + nu_per_a2 * a * a * inv_theta_dt / u)) } else { 1.0 };
         let k = kn * w + ks;
-        let (ct, cr) = damping(law.eta, a, u.max(h_floor), law.torques);
+        let (ct, cr) = damping(law.eta, a, u.max(h_floor), &law.couples);
         for (b, r) in [(i, r1), (j, r2)] {
             if b < n_mobile {
                 sums.k[b] += k;
@@ -241,7 +211,7 @@ mod tests {
         let c = 1.5 * std::f64::consts::PI / (u * dt);
         let k = law.e_modulus * c / (law.e_modulus + c);
         let ct = lub_shear::coefficient(1.0, 1.0, u);
-        let (cr, _) = lub_torques::coefficients(1.0, 1.0, u);
+        let (cr, _) = lub_torques::coefficients(1.0, 1.0, u, &law.couples);
         let i = 0.4 * m;
         let want = (m / k).sqrt().min(1.0 / (ct * (1.0 / m + 1.0 / i))).min(i / cr);
         let got = stiffness(&law, &parts, 2, &store(u), dt, f64::INFINITY, 1.0, &mut Sums::default());
@@ -249,22 +219,32 @@ mod tests {
         assert!(got > 2.0 * laws::dt_limits(&law, m, i, 1.0, 1.0).elastic);
     }
 
+    /// The rolling dashpot of the bound is the reading's own c_r. A film of
+    /// 0.03a (no contact) over a long step is soft, so a dashpot binds: with
+    /// Eq. 8 as printed (≈ 2.5× the exact couple) the rolling one, I/c_r; with the
+    /// exact, the FlowEngine or no couple, the shear one, 1/(c_t (1/m + a²/I)).
     #[test]
-    fn ln_and_the_dashpots_match_the_laws() {
-        for k in 0..2000 {
-            let x = 1e-4 * 1.01f64.powi(k);
-            assert!((ln(x) - x.ln()).abs() <= 1e-13 * x.ln().abs().max(1.0), "ln({x}) = {} vs {}", ln(x), x.ln());
+    fn the_bound_follows_the_rolling_reading() {
+        use crate::{RollingKind, TwistingKind};
+        let (mut law, parts, m) = setup(1e-2);
+        let (u, dt, i) = (0.03, 1.0, 0.4 * m);
+        let mut got = Vec::new();
+        for r in [RollingKind::Eq8, RollingKind::Exact, RollingKind::FlowEngine, RollingKind::Off] {
+            law.couples = laws::Couples::of(r, TwistingKind::Eq9);
+            let (ct, cr) = damping(1.0, 1.0, u, &law.couples);
+            assert_eq!(ct, lub_shear::coefficient(1.0, 1.0, u));
+            assert_eq!(cr, lub_torques::coefficients(1.0, 1.0, u, &law.couples).0);
+            got.push((stiffness(&law, &parts, 2, &store(u), dt, f64::INFINITY, 1.0, &mut Sums::default()), cr));
         }
-        for &a in &[0.85, 1.0, 1.15] {
-            for &h in &[0.002, 0.01, 0.1, 0.5, 0.99, 1.2, 3.0] {
-                let (ct, cr) = damping(1.0, a, h, true);
-                let want_t = lub_shear::coefficient(1.0, a, h);
-                let want_r = lub_torques::coefficients(1.0, a, h).0;
-                assert!((ct / want_t - 1.0).abs() < 1e-12, "c_t({a}, {h}) = {ct} vs {want_t}");
-                assert!((cr - want_r).abs() <= 1e-12 * want_r.abs().max(1e-300), "c_r({a}, {h}) = {cr} vs {want_r}");
-            }
+        let (eq8, exact, off) = (got[0], got[1], got[3]);
+        let ratio = (1.5 + 0.126 * u) / (0.6 + 0.504 * u);
+        assert!((eq8.1 / exact.1 / ratio - 1.0).abs() < 1e-12 && off.1 == 0.0, "{got:?}");
+        assert!((eq8.0 * eq8.1 / i - 1.0).abs() < 1e-12, "Eq. 8's rolling dashpot binds: {got:?}");
+        let shear = 1.0 / (lub_shear::coefficient(1.0, 1.0, u) * (1.0 / m + 1.0 / i));
+        for (b, _) in &got[1..] {
+            assert!((b / shear - 1.0).abs() < 1e-12, "the shear dashpot binds: {got:?}");
         }
-        assert_eq!(damping(1.0, 1.0, 0.01, false).1, 0.0);
+        assert!(exact.0 > 1.1 * eq8.0, "{got:?}");
     }
 
     /// A collapsed film (u ≈ 1e-307 a: c = ν/(u dt) overflows) and a film gap

@@ -38,7 +38,8 @@
 //! `n_prev` must be negated; `u` and `udot` are symmetric.
 
 pub(crate) mod lub_shear;
-pub(crate) mod lub_torques;
+pub mod lub_torques;
+pub use lub_torques::Couples;
 pub(crate) mod normal;
 pub(crate) mod tangential_contact;
 
@@ -118,14 +119,15 @@ pub struct LawParams {
     pub theta: f64,
     /// Normal integration scheme.
     pub normal: NormalScheme,
-    /// Whether the rolling and twisting lubrication torques (Eqs. 8–9) are
-    /// applied. The torques of the tangential forces (lever arms) always are.
-    pub torques: bool,
+    /// The rolling and twisting lubrication couples (Eqs. 8–9, the `rolling`
+    /// and `twisting` parameters). The torques of the tangential forces (lever
+    /// arms) always apply.
+    pub couples: Couples,
 }
 
 impl LawParams {
     /// Law parameters of a simulation: η = 1, E = k_n/a = [`crate::Params::stiffness`],
-    /// ε = ϵ·a with a = 1, the implicit scheme and all torques.
+    /// ε = ϵ·a with a = 1, the implicit scheme and the couples of `rolling` and `twisting`.
     pub fn from_params(p: &crate::Params) -> Self {
         LawParams {
             eta: 1.0,
@@ -136,7 +138,10 @@ impl LawParams {
             mu_m: p.mu_m,
             theta: p.theta,
             normal: NormalScheme::Implicit,
-            torques: true,
+            couples: Couples::of(
+                p.rolling.unwrap_or(crate::RollingKind::Exact),
+                p.twisting.unwrap_or(crate::TwistingKind::Eq9),
+            ),
         }
     }
 }
@@ -456,10 +461,10 @@ pub(crate) fn pair_law<V: Real>(x: &LawIn<V>, p: &LawParams, s: &StepConsts) -> 
     let f_s = add(f_ct, f_ls);
     let nxf = cross(n, f_s);
     let (mut t1, mut t2) = (scale(nxf, l1), scale(nxf, l2));
-    if p.torques {
+    if p.couples.any() {
         let couples = h_t.lt(a);
         if V::any(couples) {
-            let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, x.inv_a, h_t, x.ln_a - ln_h);
+            let (cr, ct) = lub_torques::coefficients_ln(p.eta, a, x.inv_a, h_t, x.ln_a - ln_h, &p.couples);
             let tr = lub_torques::torque_from(cr, ct, n, sub(x.w2, x.w1));
             t1 = sel3(couples, mul_add3(nxf, l1, tr), t1);
             t2 = sel3(couples, mul_sub3(nxf, l2, tr), t2);
@@ -489,8 +494,8 @@ pub struct DtLimits {
     /// surface velocity couples translation and rotation (Eq. 7 at h = ε; the
     /// alternating-neighbour mode, as m/Σc for the normal dashpot).
     pub shear_damping: f64,
-    /// `I / (z c_r(ε))`: explicit rolling torque (Eq. 8 at h = ε), infinite when
-    /// the torques are off. Alternating-neighbour mode: half of 2I/Σc_r.
+    /// `I / (z c_r(ε))`: explicit rolling torque (Eq. 8 at h = ε, the
+    /// coefficient of the `rolling` reading), infinite when the rolling couple is off. Alternating-neighbour mode: half of 2I/Σc_r.
     pub rolling_damping: f64,
     /// Explicit oracle only: `min(m ε/(z ν), 2ν/(k_n max(a, (1+keps) ε)))`: the
     /// the mass–dashpot bound (ν/ε the stiffest dashpot) and the forward-Euler
@@ -514,8 +519,8 @@ pub fn dt_limits(p: &LawParams, m: f64, i: f64, a: f64, z: f64) -> DtLimits {
     let nu = 1.5 * std::f64::consts::PI * p.eta * a * a;
     let h_min = TANGENTIAL_GAP_FLOOR * p.eps;
     let ct = lub_shear::coefficient(p.eta, a, h_min);
-    let (cr, _) = lub_torques::coefficients(p.eta, a, h_min);
-    let rolling_damping = if p.torques && cr > 0.0 { i / (z * cr) } else { f64::INFINITY };
+    let (cr, _) = lub_torques::coefficients(p.eta, a, h_min, &p.couples);
+    let rolling_damping = if cr > 0.0 { i / (z * cr) } else { f64::INFINITY };
     let explicit_normal = match p.normal {
         NormalScheme::Implicit => None,
         NormalScheme::Explicit => {

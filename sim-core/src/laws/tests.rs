@@ -15,7 +15,7 @@ pub(crate) fn params(e: f64) -> LawParams {
         mu_m: 0.4,
         theta: 1.0,
         normal: NormalScheme::Implicit,
-        torques: true,
+        couples: Couples::of(crate::RollingKind::Eq8, crate::TwistingKind::Eq9),
     }
 }
 
@@ -310,7 +310,7 @@ fn angular_momentum_balances() {
         let mut pair = random_pair(&mut rng, &p, dt);
         let mut hist_off = pair.hist.clone();
         let f = interact(&pair.gm, &pair.kin, &mut pair.hist, &p, dt);
-        let off = LawParams { torques: false, ..p };
+        let off = LawParams { couples: Couples::OFF, ..p };
         let g = interact(&pair.gm, &pair.kin, &mut hist_off, &off, dt);
         contacts += f.in_contact as usize;
         for r in [&f, &g] {
@@ -368,7 +368,7 @@ fn lubrication_dissipates() {
 /// top moves towards +x; 2 spins about −z too (its bottom is dragged back).
 #[test]
 fn shear_drag_spins_the_right_way() {
-    let p = LawParams { torques: false, ..params(1e6) };
+    let p = LawParams { couples: Couples::OFF, ..params(1e6) };
     let gm = PairGeom { n: V3::y(), gap: 0.1, r1: 1.0, r2: 1.0 };
     let mut hist = PairHistory::new();
     let kin = PairKin { v2: V3::x(), ..at_rest() };
@@ -427,7 +427,8 @@ fn implicit_matches_explicit_oracle() {
 
 /// Memo §3 bounds for the defaults (St = 1e-2, E = 1e6, ϵ = 0.02, z = 6), by hand:
 /// m = (4π/3)·0.01, I = 0.4 m; √(m/(6·1.3e6)); √(I/(6·3e5)); c_t at the floor h = 0.1ε = 0.002:
-/// 18.585, 1/(6 c_t (1/m + 1/I)); c_r(0.002) = 29.291, I/(6 c_r); explicit min(m ε/(6ν), 2ν/k_n).
+/// 18.585, 1/(6 c_t (1/m + 1/I)); the exact rolling couple c_r(0.002) = π (3/5 + (63/125)·0.002) ln 500
+/// = 11.734, I/(6 c_r); explicit min(m ε/(6ν), 2ν/k_n).
 #[test]
 fn dt_limits_for_the_defaults() {
     let mut p = LawParams::from_params(&crate::Params::default());
@@ -438,12 +439,115 @@ fn dt_limits_for_the_defaults() {
     assert!(close(d.elastic, 7.328194765622871e-05), "{d:?}");
     assert!(close(d.rotational_elastic, 9.648016727443567e-05), "{d:?}");
     assert!(close(d.shear_damping, 0.00010732872673729866), "{d:?}");
-    assert!(close(d.rolling_damping, 9.533876382486409e-05), "{d:?}");
+    assert!(close(d.rolling_damping, 2.3798713345875592e-04), "{d:?}");
     assert_eq!(d.explicit_normal, None);
     assert_eq!(d.min(), d.elastic);
     p.normal = NormalScheme::Explicit;
     let d = dt_limits(&p, m, i, 1.0, 6.0);
     assert!(close(d.explicit_normal.unwrap(), 9.424777960769379e-06), "{d:?}");
-    p.torques = false;
+    p.couples = Couples::OFF;
     assert_eq!(dt_limits(&p, m, i, 1.0, 6.0).rolling_damping, f64::INFINITY);
+}
+
+/// Jeffrey & Onishi (1984)'s near-contact resistance of two spheres of radius
+/// ratio λ = a₂/a₁ (Townsend 2018 lists the same forms): the coefficients of
+/// ln(1/ξ), ξ = gap/a, in the functions the pairwise law can be held to.
+/// Forces in units of 6πηa, torques from translation in 4πηa², torques from
+/// rotation in 8πηa³ (a₁ = a, Jeffrey & Onishi's scalings).
+struct JeffreyOnishi {
+    /// Y^A₁₁: tangential translation of 1 (2 at rest), force on 1.
+    ya11: f64,
+    /// Y^B₁₁: the same translation, torque on 1.
+    yb11: f64,
+    /// Y^C₁₁: rotation of 1 ⊥ n (2 at rest), torque on 1.
+    yc11: f64,
+    /// Y^C₁₂: rotation of 2 ⊥ n, torque on 1 (at λ = 1, scaled by (a₁ + a₂)³/8 = a³).
+    yc12: f64,
+}
+
+impl JeffreyOnishi {
+    fn log_coefficients(l: f64) -> Self {
+        let l1 = 1.0 + l;
+        JeffreyOnishi {
+            ya11: 4.0 / 15.0 * l * (2.0 + l + 2.0 * l * l) / l1.powi(3),
+            yb11: -1.0 / 5.0 * l * (4.0 + l) / (l1 * l1),
+            yc11: 2.0 / 5.0 * l / l1,
+            yc12: 4.0 / 5.0 * l * l / l1.powi(4),
+        }
+    }
+}
+
+/// Two equal spheres at rest but for the motion `kin`, film gap h (no
+/// contact, no normal motion): the torque on 1 about z (η γ̇ a³) and the
+/// force on 1 along z (η γ̇ a²), n = x.
+fn two_sphere(p: &LawParams, kin: &PairKin, h: f64) -> (f64, f64) {
+    let gm = PairGeom { n: V3::x(), gap: h, r1: 1.0, r2: 1.0 };
+    let mut hist = PairHistory { u: h, initialised: true, ..PairHistory::new() };
+    let f = interact(&gm, kin, &mut hist, p, 1e-6);
+    assert!((hist.u / h - 1.0).abs() < 1e-9, "the film moved: {} vs {h}", hist.u);
+    (f.t1.z, (f.f_ls + f.f_ct).z)
+}
+
+/// The slope d(·)/d ln(1/ξ) of the torque and the force between ξ = 1e-3 and 1e-4:
+/// the singular part alone (the O(1) terms cancel, the ξ ln ξ ones are < 0.5 %).
+fn log_slope(p: &LawParams, kin: &PairKin) -> (f64, f64) {
+    let (t1, f1) = two_sphere(p, kin, 1e-3);
+    let (t2, f2) = two_sphere(p, kin, 1e-4);
+    let d = 10f64.ln();
+    ((t2 - t1) / d, (f2 - f1) / d)
+}
+
+/// Eqs. 7–9 against the exact two-sphere hydrodynamics. Singular parts of the
+/// torque on 1 (units πηa³ per unit of ω), Jeffrey & Onishi against the law:
+///
+/// | mode | Jeffrey & Onishi | exact | Eq. 8 as printed | FlowEngine | off |
+/// |---|---|---|---|---|---|
+/// | 1 turns, 2 at rest: 8 Y^C₁₁ | 8/5 | 1 + 3/5 | 1 + 3/2 | 1 + 3/20 | 1 |
+/// | both turn alike: 8 (Y^C₁₁ + Y^C₁₂) | 2 | 2 | 2 | 2 | 2 |
+/// | rolling, ω₁ = −ω₂: 8 (Y^C₁₁ − Y^C₁₂) | 6/5 | 2 · 3/5 | 2 · 3/2 | 2 · 3/20 | 0 |
+///
+/// (the "1" is the shear force of Eq. 7 with its lever arm, the rest the
+/// rolling couple of the reading). Eq. 7 matches Y^A₁₁ and Y^B₁₁ (tangential
+/// translation: force π, torque π); only the exact rolling coefficient,
+/// 3/5 = 4 · (3/20), matches the three rotation modes at once.
+#[test]
+fn two_sphere_rotation_against_jeffrey_onishi() {
+    use crate::{RollingKind as R, TwistingKind as T};
+    let jo = JeffreyOnishi::log_coefficients(1.0);
+    let z = V3::z();
+    let turn1 = PairKin { w1: z, ..at_rest() };
+    let alike = PairKin { w1: z, w2: z, ..at_rest() };
+    let rolling = PairKin { w1: z, w2: -z, ..at_rest() };
+    let slide = PairKin { v1: z, ..at_rest() };
+    // Torques on 1 resist: −8πηa³ (Y^C₁₁ ω₁ + Y^C₁₂ ω₂).
+    let want = [-8.0 * PI * jo.yc11, -8.0 * PI * (jo.yc11 + jo.yc12), -8.0 * PI * (jo.yc11 - jo.yc12)];
+    assert!((want[0] / PI + 1.6).abs() < 1e-12 && (want[2] / PI + 1.2).abs() < 1e-12);
+    let mut p = params(1e6);
+    p.eps = 1e-7; // no asperity contact, and the tangential gap floor (0.1 ε) far below the gaps
+    for (reading, wrong_by) in [(R::Exact, 0.0), (R::Eq8, 0.56), (R::FlowEngine, 0.28), (R::Off, 0.37)] {
+        p.couples = Couples::of(reading, T::Eq9);
+        let got = [log_slope(&p, &turn1).0, log_slope(&p, &alike).0, log_slope(&p, &rolling).0];
+        let worst = (0..3).map(|k| (got[k] / want[k] - 1.0).abs()).fold(0.0, f64::max);
+        if reading == R::Exact {
+            assert!(worst < 5e-3, "{reading:?}: {got:?} vs Jeffrey & Onishi {want:?}");
+        } else {
+            assert!(worst > wrong_by, "{reading:?} should miss by > {wrong_by}: {got:?} vs {want:?}");
+        }
+        // Co-rotation has no relative rotation: the couple is absent in every reading.
+        assert!((got[1] / want[1] - 1.0).abs() < 5e-3, "{reading:?}: {got:?} vs {want:?}");
+    }
+    // Tangential translation of 1 (U = z, n = x): force −6πηa Y^A₁₁ U along z, and a
+    // torque of magnitude 4πηa² |Y^B₁₁| along n × U = −y.
+    p.couples = Couples::of(R::Exact, T::Eq9);
+    let (_, fz) = log_slope(&p, &slide);
+    assert!((fz / (-6.0 * PI * jo.ya11) - 1.0).abs() < 5e-3, "force {fz} vs {}", -6.0 * PI * jo.ya11);
+    let ty = |h: f64| {
+        let gm = PairGeom { n: V3::x(), gap: h, r1: 1.0, r2: 1.0 };
+        let mut hist = PairHistory { u: h, initialised: true, ..PairHistory::new() };
+        interact(&gm, &slide, &mut hist, &p, 1e-6).t1.y
+    };
+    let slope = (ty(1e-4) - ty(1e-3)) / 10f64.ln();
+    assert!((slope.abs() / (4.0 * PI * jo.yb11.abs()) - 1.0).abs() < 5e-3, "torque {slope} vs {}", 4.0 * PI * jo.yb11);
+    // The Goldman–Cox–Brenner wall limit (λ → ∞) of the same functions: 8πηa³ (2/5) ln(1/ξ).
+    assert!((JeffreyOnishi::log_coefficients(1e9).yc11 - 0.4).abs() < 1e-8);
 }

@@ -18,13 +18,22 @@ fn eq7(eta: f64, a: f64, h: f64) -> f64 {
     PI * eta / 2.0 * ((2.0 * a + h) * ((2.0 * a + h) / h).ln() - 2.0 * a)
 }
 
-/// Eqs. 8–9: c_r = π η a³ (3/2 + (63/500) h/a) ln(a/h), c_t = π η a² h ln(a/h), zero for h ≥ a.
-fn eq8_9(eta: f64, a: f64, h: f64) -> (f64, f64) {
+/// Eqs. 8–9: c_r = π η a³ (c₀ + c₁ h/a) ln(a/h), c_t = π η a² h ln(a/h), zero for h ≥ a,
+/// with (c₀, c₁) = (3/2, 63/500) as printed, (3/5, 63/125) exact (Jeffrey & Onishi),
+/// (3/20, 63/500) Yade's FlowEngine, (0, 0) off.
+fn eq8_9(eta: f64, a: f64, h: f64, rolling: crate::RollingKind, twist: bool) -> (f64, f64) {
     if h >= a {
         return (0.0, 0.0);
     }
+    let (c0, c1) = match rolling {
+        crate::RollingKind::Eq8 => (3.0 / 2.0, 63.0 / 500.0),
+        crate::RollingKind::Exact => (3.0 / 5.0, 63.0 / 125.0),
+        crate::RollingKind::FlowEngine => (3.0 / 20.0, 63.0 / 500.0),
+        crate::RollingKind::Off => (0.0, 0.0),
+    };
     let l = (a / h).ln();
-    (PI * eta * a.powi(3) * (1.5 + 63.0 / 500.0 * h / a) * l, PI * eta * a * a * h * l)
+    let t = if twist { PI * eta * a * a * h * l } else { 0.0 };
+    (PI * eta * a.powi(3) * (c0 + c1 * h / a) * l, t)
 }
 
 /// Rotation of `v` by `angle` about the unit `axis` (Rodrigues, with sine and cosine).
@@ -65,12 +74,15 @@ fn shear_lubrication_is_eq_7() {
 
 #[test]
 fn rolling_and_twisting_are_eqs_8_9() {
-    for &a in &[0.8, 1.0, 1.3] {
+    use crate::{RollingKind as R, TwistingKind as T};
+    let readings = [R::Exact, R::Eq8, R::FlowEngine, R::Off].into_iter().flat_map(|r| [(r, T::Eq9), (r, T::Off)]);
+    for ((rolling, twisting), a) in readings.flat_map(|r| [(r, 0.8), (r, 1.0), (r, 1.3)]) {
+        let k = lub_torques::Couples::of(rolling, twisting);
         for e in 0..60 {
             let h = 10f64.powf(-4.0 + 4.2 * e as f64 / 59.0);
-            let (cr, ct) = lub_torques::coefficients(1.0, a, h);
-            let (wr, wt) = eq8_9(1.0, a, h);
-            if wr == 0.0 {
+            let (cr, ct) = lub_torques::coefficients(1.0, a, h, &k);
+            let (wr, wt) = eq8_9(1.0, a, h, rolling, twisting == T::Eq9);
+            if wr == 0.0 && wt == 0.0 {
                 assert_eq!((cr, ct), (0.0, 0.0), "a = {a}, h = {h}");
                 continue;
             }
