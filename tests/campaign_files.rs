@@ -69,9 +69,32 @@ fn check_dir(dir: &Path, expected: &[(&str, usize)]) -> Vec<Campaign> {
 
 #[test]
 fn shipped_campaigns_load() {
-    let expected = [("smoke.toml", 10), ("paper.toml", 158), ("paper-small.toml", 53), ("le-servo.toml", 15)];
+    let expected = [
+        ("smoke.toml", 10),
+        ("paper.toml", 158),
+        ("paper-small.toml", 53),
+        ("paper-as-run.toml", 53),
+        ("le-servo.toml", 15),
+    ];
     for (c, (name, _)) in check_dir(&root().join("campaigns"), &expected).iter().zip(expected) {
         assert_eq!(c.name, name.trim_end_matches(".toml"));
+    }
+}
+
+/// paper-as-run.toml is paper-small.toml, point for point, with both couples off.
+#[test]
+fn paper_as_run_is_paper_small_without_the_couples() {
+    use sim_core::{RollingKind, TwistingKind};
+    let full = load_ok(&root().join("campaigns/paper-small.toml"));
+    let as_run = load_ok(&root().join("campaigns/paper-as-run.toml"));
+    assert_eq!(full.points.len(), as_run.points.len());
+    for (f, r) in full.points.iter().zip(&as_run.points) {
+        assert_eq!((f.params.rolling, f.params.twisting), (None, None), "{}", f.label());
+        assert_eq!((r.params.rolling, r.params.twisting), (Some(RollingKind::Off), Some(TwistingKind::Off)));
+        // The seed derives from the key, so each campaign has its own packings.
+        let same = sim_core::Params { rolling: None, twisting: None, seed: f.params.seed, ..r.params.clone() };
+        assert_eq!(same, f.params, "{}", r.label());
+        assert_ne!(f.key, r.key);
     }
 }
 

@@ -41,6 +41,10 @@ pub struct FitArgs {
     /// Largest I_v used to determine φ_m (paper: the power law holds up to 0.1).
     #[arg(long, default_value_t = 0.1, value_name = "IV")]
     pub iv_max: f64,
+    /// Largest I_v of Eq. 15's exponent fit (paper: Fig. 7b, I_v ≤ 0.1; beyond it φ leaves
+    /// the power law). The fitted curve is drawn solid over this range, dashed beyond.
+    #[arg(long, default_value_t = 0.1, value_name = "IV")]
+    pub eq15_iv_max: f64,
     /// Smallest μ_m counted as frictional for the contact part of Eq. 14 (paper §III E).
     #[arg(long, default_value_t = 0.36, value_name = "MU_M")]
     pub frictional_min: f64,
@@ -60,13 +64,21 @@ pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
     if !(a.iv_max.is_finite() && a.iv_max > 0.0) {
         anyhow::bail!("--iv-max must be a finite number > 0 (got {})", a.iv_max);
     }
+    if !(a.eq15_iv_max.is_finite() && a.eq15_iv_max > 0.0) {
+        anyhow::bail!("--eq15-iv-max must be a finite number > 0 (got {})", a.eq15_iv_max);
+    }
     if !(a.frictional_min.is_finite() && a.frictional_min >= 0.0) {
         anyhow::bail!("--frictional-min must be a finite number >= 0 (got {})", a.frictional_min);
     }
     if !(a.sem_floor.is_finite() && (0.0..1.0).contains(&a.sem_floor)) {
         anyhow::bail!("--sem-floor must be in [0, 1) (got {})", a.sem_floor);
     }
-    let opts = FitOptions { iv_max: a.iv_max, frictional_min: a.frictional_min, sem_floor: a.sem_floor };
+    let opts = FitOptions {
+        iv_max: a.iv_max,
+        frictional_min: a.frictional_min,
+        sem_floor: a.sem_floor,
+        eq15_iv_max: a.eq15_iv_max,
+    };
     let (rows, source, db) = match &a.rows {
         Some(f) => (read_rows_file(f, a.campaign.as_deref())?, f.display().to_string(), None),
         None => {

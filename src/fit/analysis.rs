@@ -20,11 +20,19 @@ pub struct FitOptions {
     pub frictional_min: f64,
     /// Relative floor on the standard error of every point (weights of rows with sem = 0).
     pub sem_floor: f64,
+    /// Largest I_v of Eq. 15's exponent fit (paper: Fig. 7b shows the power law up to
+    /// I_v = 0.1, the range of Boyer et al.'s correlation).
+    #[serde(default = "default_eq15_iv_max")]
+    pub eq15_iv_max: f64,
+}
+
+fn default_eq15_iv_max() -> f64 {
+    0.1
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { iv_max: 0.1, frictional_min: 0.36, sem_floor: 0.01 }
+        FitOptions { iv_max: 0.1, frictional_min: 0.36, sem_floor: 0.01, eq15_iv_max: default_eq15_iv_max() }
     }
 }
 
@@ -51,6 +59,9 @@ pub struct DataPoint {
     pub mu_ls: Option<Estimate>,
     /// Relative viscosity η_r.
     pub eta_r: Option<Estimate>,
+    /// Inertial (kinetic) share of the shear stress.
+    #[serde(default)]
+    pub inertial_frac: Option<Estimate>,
     /// Bulk shear rate over the nominal one (profile slope; absent in older results).
     pub shear_rate_ratio: Option<Estimate>,
     /// Whether the row carries its series (so `sweep show` can draw it).
@@ -127,6 +138,9 @@ pub struct GroupPhiM {
     pub spread: f64,
     /// √(se_stat² + spread²): the uncertainty used downstream (Eq. 13, Fig. 6).
     pub se: f64,
+    /// Eq. 15's exponent fitted on this group alone (I_v ≤ `eq15_iv_max`, φ_m retained).
+    #[serde(default)]
+    pub eq15: Option<Fit>,
 }
 
 /// A comparison of a law (no fitted parameter) with data.
@@ -186,6 +200,12 @@ pub struct Analysis {
     pub skipped: Vec<Skipped>,
     /// Data problems that did not stop the analysis (rows ignored, missing observables).
     pub warnings: Vec<String>,
+    /// The fidelity checks against Eqs. 13–15 ([`super::claims::checks`]).
+    #[serde(default)]
+    pub checks: Vec<super::claims::Check>,
+    /// The paper's §III statements beside ours ([`super::claims::claims`]).
+    #[serde(default)]
+    pub claims: Vec<super::claims::Claim>,
     /// The points used (for the figures; not part of the JSON output).
     #[serde(skip)]
     pub data: Vec<DataPoint>,
@@ -216,7 +236,8 @@ impl Analysis {
     }
     /// Every fit (global and per group), for storing.
     pub fn all_fits(&self) -> Vec<&Fit> {
-        let mut v: Vec<&Fit> = self.groups.iter().flat_map(|g| g.power_law.iter().chain(g.boyer.iter())).collect();
+        let mut v: Vec<&Fit> =
+            self.groups.iter().flat_map(|g| g.power_law.iter().chain(g.boyer.iter()).chain(g.eq15.iter())).collect();
         v.extend(self.fits.iter());
         v
     }
@@ -283,6 +304,7 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
             _ => None,
         });
         let eta_r = est(r, names::ETA_R, &mut warn, &key);
+        let inertial_frac = r.result.observables.get(names::INERTIAL_FRAC).copied();
         let shear_rate_ratio = r.result.observables.get(names::SHEAR_RATE_RATIO).copied();
         let has_series = r.result.series.is_some();
         let wall_exclusion = (r.params.boundary_kind() == BoundaryKind::Plates).then(|| r.params.wall_exclusion());
@@ -297,6 +319,7 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
             mu_ln,
             mu_ls,
             eta_r,
+            inertial_frac,
             shear_rate_ratio,
             has_series,
             profiles: r.result.profiles.clone(),
@@ -437,6 +460,7 @@ pub fn phi_m_group(mu_m: f64, pts: &[&DataPoint], o: &FitOptions, skipped: &mut 
         se_stat: chosen.se,
         spread,
         se: chosen.se.hypot(spread),
+        eq15: None,
     })
 }
 
@@ -531,13 +555,33 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
             comparisons,
             skipped,
             warnings,
+            checks: vec![],
+            claims: vec![],
             data,
         };
     }
 
     // φ_m per μ_m.
     let grouped = groups(&data);
-    let gs: Vec<GroupPhiM> = grouped.iter().filter_map(|(m, v)| phi_m_group(*m, v, o, &mut skipped)).collect();
+    let mut gs: Vec<GroupPhiM> = grouped.iter().filter_map(|(m, v)| phi_m_group(*m, v, o, &mut skipped)).collect();
+    // Eq. 15's exponent per group, on the range of the pooled fit.
+    for g in gs.iter_mut() {
+        let Some((_, pts)) = grouped.iter().find(|(m, _)| same_mu(*m, g.mu_m)) else { continue };
+        let pts: Vec<Point> = pts
+            .iter()
+            .filter(|p| p.iv <= o.eq15_iv_max)
+            .map(|p| Point { x: [p.iv, 0.0], y: p.phi.mean / g.phi_m, sem: p.phi.sem / g.phi_m, key: p.key.clone() })
+            .collect();
+        let name = format!("{EQ15}[mu_m={}]", g.mu_m);
+        let f15 = |x: &[f64; 2], p: &[f64]| laws::eq15_ratio(x[0], p[0]);
+        let eq = format!("phi/phi_m = 1/(1 + I_v^n), I_v <= {}, this group", o.eq15_iv_max);
+        match lsq::fit(&name, &eq, &pts, &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))], &f15, o.sem_floor) {
+            Ok(f) if f.dof > 0 => g.eq15 = Some(f),
+            Ok(_) => skipped.push(Skipped { name, why: format!("{} point(s) at I_v <= {}: no degree of freedom", pts.len(), o.eq15_iv_max) }),
+            Err(why) => skipped.push(Skipped { name, why }),
+        }
+    }
+    let gs = gs;
     let phi_m_of = |mu: f64| gs.iter().find(|g| same_mu(g.mu_m, mu)).map(|g| g.phi_m);
 
     // Eq. 13.
@@ -571,9 +615,11 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         }
     }
 
-    // Eq. 15: φ/φ_m = 1/(1 + I_v^n), all I_v, each point with its group's φ_m.
+    // Eq. 15: φ/φ_m = 1/(1 + I_v^n) over I_v ≤ eq15_iv_max, each point with its group's φ_m.
+    let eq15_text = format!("phi/phi_m = 1/(1 + I_v^n), I_v <= {} (phi_m of each mu_m group, its error ignored)", o.eq15_iv_max);
     let pts15: Vec<Point> = data
         .iter()
+        .filter(|p| p.iv <= o.eq15_iv_max)
         .filter_map(|p| {
             phi_m_of(p.mu_m).map(|pm| Point {
                 x: [p.iv, 0.0],
@@ -586,7 +632,7 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     let f15 = |x: &[f64; 2], p: &[f64]| laws::eq15_ratio(x[0], p[0]);
     match lsq::fit(
         EQ15,
-        "phi/phi_m = 1/(1 + I_v^n) (phi_m of each mu_m group, its error ignored)",
+        &eq15_text,
         &pts15,
         &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))],
         &f15,
@@ -721,5 +767,20 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         }),
     }
 
-    Analysis { options: o.clone(), provenance, paper: PAPER, groups: gs, fits, comparisons, skipped, warnings, data }
+    let mut an = Analysis {
+        options: o.clone(),
+        provenance,
+        paper: PAPER,
+        groups: gs,
+        fits,
+        comparisons,
+        skipped,
+        warnings,
+        checks: vec![],
+        claims: vec![],
+        data,
+    };
+    an.checks = super::claims::checks(&an);
+    an.claims = super::claims::claims(&an);
+    an
 }

@@ -10,6 +10,7 @@
 //!   the only part that calls the store and [`crate::report`].
 
 pub mod analysis;
+pub mod claims;
 pub mod fmt;
 pub mod laws;
 pub mod lsq;
@@ -52,17 +53,27 @@ pub fn render_table(an: &Analysis) -> String {
         let _ = writeln!(s, "φ_m per μ_m (I_v ≤ {}):", an.options.iv_max);
         let _ = writeln!(
             s,
-            "  {:>6} {:>4} {:>18} {:>7} {:>18} {:>18} {:>18} {:>8} {:>8}",
-            "μ_m", "n", "power law", "α", "φ_m/(1+I_v^½)", "φ at lowest I_v", "retained ± total", "spread", "Eq.13 p."
+            "  {:>6} {:>4} {:>18} {:>7} {:>18} {:>18} {:>18} {:>8} {:>8} {:>14}",
+            "μ_m",
+            "n",
+            "power law",
+            "α",
+            "φ_m/(1+I_v^½)",
+            "φ at lowest I_v",
+            "retained ± total",
+            "spread",
+            "Eq.13 p.",
+            format!("Eq.15 n≤{}", an.options.eq15_iv_max)
         );
         for g in &an.groups {
             let pl = g.power_law.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let al = g.power_law.as_ref().and_then(|f| f.get("alpha")).map(|a| format!("{a:.3}"));
             let by = g.boyer.as_ref().map(|f| pm(f.get("phi_m").unwrap_or(f64::NAN), f.se("phi_m").unwrap_or(0.0)));
             let lo = g.lowest_iv_mean.as_ref().map(|m| pm(m.value, m.se));
+            let n15 = g.eq15.as_ref().map(|f| pm(f.get("n").unwrap_or(f64::NAN), f.se("n").unwrap_or(0.0)));
             let _ = writeln!(
                 s,
-                "  {:>6} {:>4} {:>18} {:>7} {:>18} {:>18} {:>18} {:>8.4} {:>8.4}{}",
+                "  {:>6} {:>4} {:>18} {:>7} {:>18} {:>18} {:>18} {:>8.4} {:>8.4} {:>14}{}",
                 short(g.mu_m),
                 g.n_points,
                 pl.unwrap_or("skipped".into()),
@@ -72,6 +83,7 @@ pub fn render_table(an: &Analysis) -> String {
                 pm(g.phi_m, g.se),
                 g.spread,
                 laws::eq13_phi_m(g.mu_m, an.paper.phi0, an.paper.delta, an.paper.mu_star),
+                n15.unwrap_or("-".into()),
                 if g.method == "power law" { String::new() } else { format!("  [{}]", g.method) }
             );
         }
@@ -106,6 +118,7 @@ pub fn render_table(an: &Analysis) -> String {
         }
         s.push('\n');
     }
+    s.push_str(&claims::render(an));
     if !an.skipped.is_empty() {
         let _ = writeln!(s, "skipped:");
         for k in &an.skipped {

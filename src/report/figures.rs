@@ -126,6 +126,23 @@ impl<'a> Ctx<'a> {
     fn curve(&self, label: Option<String>, colour: RGBColor, style: Style, f: impl Fn(f64) -> f64) -> Series {
         line(label, colour, style, self.ivs().into_iter().map(|iv| (iv, f(iv))).collect())
     }
+    /// A fitted curve: solid over the fitted range I_v ≤ `fitted_max`, dashed
+    /// (and unlabelled) beyond it, as the paper draws its extrapolations.
+    fn fitted_curve(&self, label: String, colour: RGBColor, fitted_max: f64, f: impl Fn(f64) -> f64) -> Vec<Series> {
+        let ivs = self.ivs();
+        let inside: Vec<(f64, f64)> = ivs.iter().filter(|&&iv| iv <= fitted_max).map(|&iv| (iv, f(iv))).collect();
+        let mut beyond: Vec<(f64, f64)> = ivs.iter().filter(|&&iv| iv > fitted_max).map(|&iv| (iv, f(iv))).collect();
+        if beyond.is_empty() {
+            return vec![line(Some(label), colour, Style::Line, inside)];
+        }
+        if let Some(&last) = inside.last() {
+            beyond.insert(0, last);
+        }
+        vec![
+            line(Some(format!("{label}, fitted Iv ≤ {}", crate::report::plot::tick(fitted_max))), colour, Style::Line, inside),
+            line(Some("… extrapolated".into()), colour, Style::Dashed, beyond),
+        ]
+    }
     /// The three literature correlations (A1–A6) of one quantity, in greys.
     fn correlations(&self, f: impl Fn(&Correlation, f64) -> f64) -> Vec<Series> {
         Correlation::ALL
@@ -274,9 +291,8 @@ fn fig6b_phi_ratio_iv(cx: &Ctx) -> Figure {
         }
     }
     if let Some(n) = cx.an.fit(fit_names::EQ15).and_then(|f| f.get("n")) {
-        s.push(
-            cx.curve(Some(format!("1/(1+Iv^n), fitted n = {n:.3}")), BLACK, Style::Line, |iv| laws::eq15_ratio(iv, n)),
-        );
+        let max = cx.an.options.eq15_iv_max;
+        s.extend(cx.fitted_curve(format!("1/(1+Iv^n), n = {n:.3}"), BLACK, max, |iv| laws::eq15_ratio(iv, n)));
     }
     s.push(cx.curve(Some("Eq. 15, 1/(1+Iv^½)".into()), GREY, Style::Dashed, |iv| laws::eq15_ratio(iv, 0.5)));
     let mut f = cx.iv_figure("fig6b_phi_ratio_iv", "Normalised solid fraction (Fig. 6b)", "φ/φm", false, s);
@@ -389,9 +405,8 @@ fn fig7b_distance_iv(cx: &Ctx) -> Figure {
     }
     s.push(cx.curve(Some("Iv^½".into()), BLACK, Style::Line, f64::sqrt));
     if let Some(n) = cx.an.fit(fit_names::EQ15).and_then(|f| f.get("n")) {
-        s.push(cx.curve(Some(format!("1 − 1/(1+Iv^n), n = {n:.3}")), GREY, Style::Dashed, |iv| {
-            1.0 - laws::eq15_ratio(iv, n)
-        }));
+        let max = cx.an.options.eq15_iv_max;
+        s.extend(cx.fitted_curve(format!("1 − 1/(1+Iv^n), n = {n:.3}"), GREY, max, |iv| 1.0 - laws::eq15_ratio(iv, n)));
     }
     cx.iv_figure("fig7b_distance_iv", "Distance to jamming (Fig. 7b)", "1 − φ/φm", true, s)
 }

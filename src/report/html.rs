@@ -113,6 +113,7 @@ corrections and the methods are those of the project's model document, <code>doc
         }
         h.push_str("</table>\n");
     }
+    claims_table(&mut h, an);
     h.push_str("<h2>Skipped fits</h2>");
     if an.skipped.is_empty() {
         h.push_str("<p>None.</p>");
@@ -216,4 +217,46 @@ fn points_table(h: &mut String, an: &Analysis) {
 /// The layering index (a fraction of φ̄) as the points table prints it, in %.
 pub fn layering_cell(excess: f64) -> String {
     format!("{:.1} %", 100.0 * excess)
+}
+
+/// The checks against Eqs. 13–15 and the paper's §III statements beside ours
+/// ([`crate::fit::claims`]).
+fn claims_table(h: &mut String, an: &Analysis) {
+    if an.checks.is_empty() && an.claims.is_empty() {
+        return;
+    }
+    let (held, total) = an.checks.iter().fold((0, 0), |(a, b), c| (a + c.held, b + c.total));
+    let _ = write!(
+        h,
+        "<h2>The paper, claim by claim</h2><p>Checks at the measured I<sub>v</sub>: {held}/{total} held.</p>\
+         <table><tr><th class=l>check</th><th>held</th><th class=l>misses</th></tr>"
+    );
+    for c in &an.checks {
+        let misses: Vec<String> = c.misses.iter().map(|m| esc(m)).collect();
+        let _ = write!(
+            h,
+            "<tr><td class=l>{}</td><td>{}/{}</td><td class=l>{}</td></tr>",
+            esc(&c.name),
+            c.held,
+            c.total,
+            misses.join("<br>")
+        );
+    }
+    h.push_str("</table>\n<table><tr><th class=l>the paper says</th><th class=l>where</th><th class=l>ours</th><th class=l>verdict (rule)</th></tr>");
+    for c in &an.claims {
+        let verdict = match c.holds {
+            Some(true) => "holds",
+            Some(false) => "misses",
+            None => "n/a",
+        };
+        let _ = write!(
+            h,
+            "<tr><td class=l>{}</td><td class=l>{}</td><td class=l>{}</td><td class=l>{verdict} ({})</td></tr>",
+            esc(&c.claim),
+            esc(&c.paper),
+            esc(&c.ours),
+            esc(&c.rule)
+        );
+    }
+    h.push_str("</table>\n");
 }
