@@ -31,7 +31,8 @@ pub mod walls;
 
 pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
 pub use params::{
-    BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, RollingKind, TwistingKind, WallKind,
+    BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, RollingKind, StickLubrication, TwistingKind,
+    WallKind,
 };
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings, WarmStartError};

@@ -116,6 +116,12 @@ pub struct Params {
     /// absent) or `"off"`.
     #[serde(deserialize_with = "eq9_is_absent")]
     pub twisting: Option<TwistingKind>,
+    /// Shear lubrication (Eq. 7) of a pair in asperity contact that sticks (its
+    /// tangential spring below the Coulomb cap): `"on"` (the default, read as
+    /// absent: Eq. 7 acts on every lubricated pair) or `"off"` (Yade's
+    /// `Lubrication` law: "If no slip: no lubrication!").
+    #[serde(deserialize_with = "on_is_absent")]
+    pub stick_lubrication: Option<StickLubrication>,
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
@@ -194,6 +200,7 @@ impl Default for Params {
             lub_cutoff: 1.0,
             rolling: None,
             twisting: None,
+            stick_lubrication: None,
             theta: 1.0,
             dt_rule: None,
             dt_safety: DT_SAFETY_DEFAULT,
@@ -322,6 +329,21 @@ pub enum TwistingKind {
 /// `twisting = "eq9"` is the default: stored as `None`.
 fn eq9_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<TwistingKind>, D::Error> {
     Ok(Option::<TwistingKind>::deserialize(d)?.filter(|t| *t != TwistingKind::Eq9))
+}
+
+/// Shear lubrication of sticking contacts (the `stick_lubrication` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StickLubrication {
+    /// Eq. 7 on every lubricated pair (the default).
+    On,
+    /// No Eq. 7 force on a contact that sticks (Yade's `Lubrication` law).
+    Off,
+}
+
+/// `stick_lubrication = "on"` is the default: stored as `None`.
+fn on_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<StickLubrication>, D::Error> {
+    Ok(Option::<StickLubrication>::deserialize(d)?.filter(|t| *t != StickLubrication::On))
 }
 
 /// The spheres of the plates (the `walls` key).

@@ -123,6 +123,8 @@ pub struct LawParams {
     /// and `twisting` parameters). The torques of the tangential forces (lever
     /// arms) always apply.
     pub couples: Couples,
+    /// Whether Eq. 7 acts on a sticking contact (the `stick_lubrication` parameter).
+    pub stick_lubrication: bool,
 }
 
 impl LawParams {
@@ -142,6 +144,7 @@ impl LawParams {
                 p.rolling.unwrap_or(crate::RollingKind::Exact),
                 p.twisting.unwrap_or(crate::TwistingKind::Eq9),
             ),
+            stick_lubrication: p.stick_lubrication != Some(crate::StickLubrication::Off),
         }
     }
 }
@@ -456,6 +459,15 @@ pub(crate) fn pair_law<V: Real>(x: &LawIn<V>, p: &LawParams, s: &StepConsts) -> 
     let h_t = h.max(c(s.h_floor));
     let ln_h = crate::fastmath::ln_real(h_t);
     let f_ls = scale(v_s, lub_shear::coefficient_ln(c(s.shear_pref), a, h_t, ln_h));
+    // `stick_lubrication = "off"`: no Eq. 7 force on a contact whose spring is below
+    // the Coulomb cap (a sliding one sits on the cap; a frictionless one always slides).
+    let f_ls = if p.stick_lubrication || !V::any(contact) {
+        f_ls
+    } else {
+        let cap = c(p.mu_m) * f_c;
+        let sticks = V::and(contact, dot(f_ct, f_ct).lt(cap * cap * c(1.0 - 1e-12)));
+        sel3(sticks, zero3(), f_ls)
+    };
 
     // Torques: lever arms of the tangential forces, then the couples (h < a).
     let f_s = add(f_ct, f_ls);

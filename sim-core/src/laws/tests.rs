@@ -16,6 +16,7 @@ pub(crate) fn params(e: f64) -> LawParams {
         theta: 1.0,
         normal: NormalScheme::Implicit,
         couples: Couples::of(crate::RollingKind::Eq8, crate::TwistingKind::Eq9),
+        stick_lubrication: true,
     }
 }
 
@@ -550,4 +551,37 @@ fn two_sphere_rotation_against_jeffrey_onishi() {
     assert!((slope.abs() / (4.0 * PI * jo.yb11.abs()) - 1.0).abs() < 5e-3, "torque {slope} vs {}", 4.0 * PI * jo.yb11);
     // The Goldman–Cox–Brenner wall limit (λ → ∞) of the same functions: 8πηa³ (2/5) ln(1/ξ).
     assert!((JeffreyOnishi::log_coefficients(1e9).yc11 - 0.4).abs() < 1e-8);
+}
+
+/// `stick_lubrication = false` removes Eq. 7 from a contact while its spring is
+/// below the Coulomb cap, and only then: out of contact, and once the contact
+/// slides, the shear lubrication is the same as with the default.
+#[test]
+fn stick_lubrication_off_only_while_sticking() {
+    let on = params(1e4);
+    let off = LawParams { stick_lubrication: false, ..on };
+    let gm = PairGeom { n: V3::x(), gap: 0.0, r1: 1.0, r2: 1.0 };
+    let (mut h_on, mut h_off) = (relaxed(&gm, &on), relaxed(&gm, &on));
+    let kin = PairKin { v2: V3::new(0.0, 0.0, 0.1), ..at_rest() };
+    let (mut stuck, mut slid) = (0, 0);
+    for _ in 0..300 {
+        let a = interact(&gm, &kin, &mut h_on, &on, 1e-3);
+        let b = interact(&gm, &kin, &mut h_off, &off, 1e-3);
+        assert!(a.in_contact && b.in_contact);
+        assert_eq!(a.f_ct, b.f_ct, "the spring does not depend on the lubrication");
+        assert!(a.f_ls.norm() > 0.0);
+        if a.f_ct.norm() < on.mu_m * a.f_cn.norm() * (1.0 - 1e-9) {
+            stuck += 1;
+            assert_eq!(b.f_ls, V3::zeros());
+        } else {
+            slid += 1;
+            assert_eq!(a.f_ls, b.f_ls);
+        }
+    }
+    assert!(stuck > 10 && slid > 10, "stuck {stuck}, slid {slid}");
+    let apart = PairGeom { gap: 0.1, ..gm };
+    let (mut h1, mut h2) = (PairHistory::new(), PairHistory::new());
+    let a = interact(&apart, &kin, &mut h1, &on, 1e-3);
+    let b = interact(&apart, &kin, &mut h2, &off, 1e-3);
+    assert!(!a.in_contact && a.f_ls.norm() > 0.0 && a.f_ls == b.f_ls);
 }
