@@ -100,7 +100,10 @@ fn paper_as_run_is_paper_small_without_the_couples() {
 
 #[test]
 fn study_campaigns_load() {
-    check_dir(&root().join("campaigns/studies"), &[("periodic.toml", 35), ("size.toml", 30), ("walls.toml", 3)]);
+    check_dir(
+        &root().join("campaigns/studies"),
+        &[("couples.toml", 39), ("periodic.toml", 35), ("size.toml", 30), ("walls.toml", 3)],
+    );
 }
 
 #[test]
