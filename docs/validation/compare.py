@@ -6,7 +6,8 @@
 
 Both files are `sweep export --format json` (they may be the same file, split by
 `--old-where` / `--new-where` on parameters, e.g. `roughness=0.04`, `neighbours=delaunay`;
-an absent parameter takes its default: cutoff, slab, plates). Imposed-pressure rows are matched on
+an absent parameter takes its default: cutoff, slab, plates, and for `rolling` eq8 before
+model version 10 and exact from it). Imposed-pressure rows are matched on
 (μ_m, imposed I_v), imposed-φ rows (Fig. 1) on (φ, ϵ, E/(ηγ̇)). Each side gives the
 measured I_v, φ and its deviation from Eq. 15 (n = ½, Eq. 13's φ_m) at that I_v, μ and
 its deviation from Eq. 14 (corrected) at that I_v, and, where the row has them, the bulk
@@ -31,15 +32,23 @@ FROM_WALL = 3.0
 MIN_BINS = 8
 
 
-# What an absent (None) parameter means, for --old-where / --new-where.
-DEFAULTS = {"neighbours": "cutoff", "walls": "slab", "boundary": "plates"}
+# What an absent (None) parameter means, for --old-where / --new-where. `rolling`'s
+# default changed at model version 10 (Eq. 8 as printed before, the exact couple since).
+DEFAULTS = {"neighbours": "cutoff", "walls": "slab", "boundary": "plates", "twisting": "eq9",
+            "stick_lubrication": "on"}
+
+
+def default(r, k):
+    if k == "rolling":
+        return "exact" if int(r["result"].get("model_version", "0")) >= 10 else "eq8"
+    return DEFAULTS.get(k)
 
 
 def select(rows, conds):
     """The rows whose parameters match every KEY=VALUE of `conds` (numbers compared as numbers)."""
     def ok(r, k, v):
         have = r["params"].get(k)
-        have = DEFAULTS.get(k) if have is None else have
+        have = default(r, k) if have is None else have
         try:
             return have is not None and abs(float(have) - float(v)) <= 1e-12 * max(1.0, abs(float(v)))
         except (TypeError, ValueError):
