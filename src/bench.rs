@@ -320,17 +320,17 @@ fn triangulation_main(a: &BenchArgs) -> Result<u8> {
     let mut all = Vec::new();
     for &n in &a.triangulation {
         anyhow::ensure!((4..=2_000_000).contains(&n), "--triangulation: N = {n} is outside [4, 2000000]");
-        eprintln!("packing N = {n} …");
+        crate::errln!("packing N = {n} …");
         all.push(rate::rate(n, (a.rounds as usize).max(3)).with_context(|| format!("triangulation of N = {n}"))?);
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&all)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&all)?)?;
         return Ok(0);
     }
-    println!("{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)", "N", "plain pts/s", "periodic pts/s", "ghosts");
+    crate::outln!("{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)", "N", "plain pts/s", "periodic pts/s", "ghosts")?;
     for r in &all {
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(" ");
-        println!(
+        crate::outln!(
             "{:>7} {:>14.0} {:>16.0} {:>8.2}  {} | {}",
             r.n,
             rate::median(&r.plain),
@@ -338,12 +338,12 @@ fn triangulation_main(a: &BenchArgs) -> Result<u8> {
             r.ghosts_per_sphere,
             fmt(&r.plain),
             fmt(&r.periodic)
-        );
+        )?;
     }
-    println!(
+    crate::outln!(
         "median of the rounds; 5 % polydisperse random packing at φ = 0.45; periodic: real spheres/s, ghosts (5a band) \
          triangulated too; ghosts = ghost points per sphere."
-    );
+    )?;
     Ok(0)
 }
 
@@ -357,7 +357,7 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     for &t in &a.threads {
         let mut base: Vec<Option<f64>> = vec![None; a.neighbours.len()];
         for &n in &a.n {
-            eprintln!("preparing N = {n} ({t} thread{}) …", if t == 1 { "" } else { "s" });
+            crate::errln!("preparing N = {n} ({t} thread{}) …", if t == 1 { "" } else { "s" });
             for (k, mut r) in measure(n, t, &a)?.into_iter().enumerate() {
                 let b = *base[k].get_or_insert(r.ns_per_particle_step);
                 r.cost_ratio = r.ns_per_particle_step / b;
@@ -366,17 +366,17 @@ pub fn main(a: BenchArgs) -> Result<u8> {
         }
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&rows)?)?;
         return Ok(0);
     }
-    println!(
+    crate::outln!(
         "{:>7} {:>7} {:>8} {:>3} {:>8} {:>9} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
         "N", "bodies", "pairs", "thr", "isa", "finder", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
-    );
+    )?;
     for r in &rows {
         let total: f64 = r.stages.iter().map(|s| s.1).sum();
         let st: Vec<String> = r.stages.iter().map(|(k, s)| format!("{k} {:.0}", 100.0 * s / total)).collect();
-        println!(
+        crate::outln!(
             "{:>7} {:>7} {:>8} {:>3} {:>8} {:>9} {:>10.3e} {:>14.3e} {:>10.1} {:>9.1} {:>6.2}  {}",
             r.n,
             r.bodies,
@@ -390,22 +390,22 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             r.ns_per_particle_step,
             r.cost_ratio,
             st.join(", ")
-        );
+        )?;
     }
-    println!("cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00).");
+    crate::outln!("cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00).")?;
     if a.rounds > 1 {
-        println!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps);
+        crate::outln!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps)?;
         for r in &rows {
             let all: Vec<String> = r.rounds_ns.iter().map(|x| format!("{x:.1}")).collect();
-            println!("  N = {} ({} thr, {}): {}", r.n, r.threads, r.neighbours, all.join(" "));
+            crate::outln!("  N = {} ({} thr, {}): {}", r.n, r.threads, r.neighbours, all.join(" "))?;
         }
     }
     if a.neighbours.len() > 1 {
         let first = a.neighbours[0].kind_and_name().1;
-        println!("cost over {first} in the same round (median; rounds), and triangulations per neighbour-list build:");
+        crate::outln!("cost over {first} in the same round (median; rounds), and triangulations per neighbour-list build:")?;
         for r in rows.iter().filter(|r| r.neighbours != first) {
             let all: Vec<String> = r.rounds_ratio.iter().map(|x| format!("{x:.3}")).collect();
-            println!(
+            crate::outln!(
                 "  N = {} ({} thr, {}): {:.3} ({}); {} triangulations / {} builds",
                 r.n,
                 r.threads,
@@ -414,7 +414,7 @@ pub fn main(a: BenchArgs) -> Result<u8> {
                 all.join(" "),
                 r.triangulations,
                 r.rebuilds
-            );
+            )?;
         }
     }
     Ok(0)

@@ -8,12 +8,13 @@
 //! - [`report`]: figures and the HTML report;
 //! - [`runjob`]: the job file of `sweep run` (one simulation) and [`bench`]: `sweep bench`;
 //! - [`cli`]: the command line (clap structs and each subcommand's `*_main`);
-//! - [`text`]: text from files made safe to print.
+//! - [`text`]: text from files made safe to print; [`output`]: stdout and stderr that a closed pipe ends, never panics.
 
 pub mod bench;
 pub mod campaign;
 pub mod cli;
 pub mod fit;
+pub mod output;
 pub mod pool;
 pub mod report;
 pub mod runjob;

@@ -8,6 +8,8 @@
 //! - 4: `sweep launch` finished with some points failed (after their retries);
 //! - 130 / 143: `sweep launch` interrupted by SIGINT / SIGTERM (workers checkpointed).
 //!
+//! A reader that closes standard output early (`sweep export | head`) ends the
+//! output: exit 0, no message ([`sweep::output`]).
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -16,8 +18,9 @@ fn main() -> ExitCode {
     let cli = sweep::cli::Cli::parse();
     match sweep::cli::dispatch(cli.cmd) {
         Ok(code) => ExitCode::from(code),
+        Err(e) if e.chain().any(sweep::output::is_closed_output) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", sweep::cli::error_text(&e));
+            sweep::errln!("error: {}", sweep::cli::error_text(&e));
             ExitCode::from(1)
         }
     }

@@ -53,7 +53,7 @@ pub fn agent_main(a: AgentArgs) -> Result<u8> {
         let checkpoint_dir = match a.checkpoint_dir {
             Some(d) => d,
             None => {
-                let store = crate::store::Store::open_existing(&db).await?;
+                let store = crate::store::Store::open_read_only(&db).await?;
                 let (id, _) = store.campaign_attempts(&a.campaign).await?;
                 let dir = store.checkpoint_dir(id).await?;
                 store.close().await;
@@ -87,9 +87,9 @@ pub fn cancel_main(a: CancelArgs) -> Result<u8> {
         let jobs = slurm::cancel(&store, a.campaign.as_deref()).await?;
         store.close().await;
         if jobs.is_empty() {
-            eprintln!("no Slurm array to cancel");
+            crate::errln!("no Slurm array to cancel");
         } else {
-            eprintln!("cancelled Slurm array(s) {}: running points checkpoint and return to pending", jobs.join(", "));
+            crate::errln!("cancelled Slurm array(s) {}: running points checkpoint and return to pending", jobs.join(", "));
         }
         Ok(0)
     })

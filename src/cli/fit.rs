@@ -93,22 +93,22 @@ pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
     // In table mode the header says it; with --json, stderr does.
     if a.json && an.provenance.campaigns.len() > 1 {
         let list: Vec<String> = an.provenance.campaigns.iter().map(|(c, n)| format!("{c} ({n} rows)")).collect();
-        eprintln!(
+        crate::errln!(
             "note: fitting {} campaigns together: {} (give --campaign NAME to fit one)",
             list.len(),
             list.join(", ")
         );
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&an)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&an)?)?;
     } else {
-        print!("{}", render_table(&an));
+        crate::out!("{}", render_table(&an))?;
     }
     let n_fits = an.all_fits().len();
     if let (Some((db, _)), true) = (&db, a.save) {
         if n_fits > 0 {
             let ids = store_io::save(db, &an).with_context(|| format!("storing the fits in {}", db.display()))?;
-            eprintln!("stored {} fit(s) in {} (ids {:?})", ids.len(), db.display(), ids);
+            crate::errln!("stored {} fit(s) in {} (ids {:?})", ids.len(), db.display(), ids);
         }
     }
     if let Some(dir) = &a.report {
@@ -120,7 +120,7 @@ pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
         for r in rows.iter().filter(|r| r.result.series.is_some() && r.result.outcome == sim_core::Outcome::Steady) {
             drawn += crate::show::figures(r, &points)?.png.len();
         }
-        eprintln!(
+        crate::errln!(
             "report: {} ({} files, {drawn} point figures in {})",
             dir.join("report.html").display(),
             files.len(),
@@ -156,7 +156,7 @@ fn unrun_summary(states: &States) -> String {
 fn report_unrun(states: &States, n_rows: usize, source: &str) {
     let s = unrun_summary(states);
     if n_rows > 0 && !s.is_empty() {
-        eprintln!("note: {source}: not every point has run ({s}); fitting the {n_rows} stored results");
+        crate::errln!("note: {source}: not every point has run ({s}); fitting the {n_rows} stored results");
     }
 }
 
@@ -173,7 +173,7 @@ mod store_io {
     /// Rows of `campaign` (all when None) and the point states of each campaign. Read only.
     pub fn load(db: &DbLocation, campaign: Option<&str>) -> Result<(Vec<ResultRow>, States)> {
         runtime()?.block_on(async {
-            let store = crate::store::Store::open_existing(db.clone()).await?;
+            let store = crate::store::Store::open_read_only(db.clone()).await?;
             let states = store.summaries(campaign).await?.into_iter().map(|s| (s.name, s.states)).collect();
             let rows = store.results(campaign).await?;
             store.close().await;

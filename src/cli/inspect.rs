@@ -23,7 +23,7 @@ pub struct ShowArgs {
 pub fn show_main(a: ShowArgs) -> Result<u8> {
     let db = a.view.location()?;
     let rows = runtime()?.block_on(async {
-        let store = crate::store::Store::open_existing(&db).await?;
+        let store = crate::store::Store::open_read_only(&db).await?;
         let rows = store.results(a.view.campaign.as_deref()).await;
         store.close().await;
         rows
@@ -34,10 +34,10 @@ pub fn show_main(a: ShowArgs) -> Result<u8> {
     let row = crate::show::select(&rows, &a.point)?;
     let drawn = crate::show::figures(row, &a.out)?;
     for p in &drawn.png {
-        println!("{}", p.display());
+        crate::outln!("{}", p.display())?;
     }
     for m in &drawn.missing {
-        eprintln!("warning: point {}: no {m}", &row.point_key[..12.min(row.point_key.len())]);
+        crate::errln!("warning: point {}: no {m}", &row.point_key[..12.min(row.point_key.len())]);
     }
     Ok(0)
 }
@@ -71,7 +71,7 @@ fn snapshot_file(a: &SnapshotArgs) -> Result<PathBuf> {
     }
     let db = a.view.location()?;
     let found = runtime()?.block_on(async {
-        let store = crate::store::Store::open_existing(&db).await?;
+        let store = crate::store::Store::open_read_only(&db).await?;
         let found = store.points_by_prefix(&prefix, a.view.campaign.as_deref()).await;
         store.close().await;
         found
@@ -98,7 +98,7 @@ fn snapshot_file(a: &SnapshotArgs) -> Result<PathBuf> {
     if last.exists() {
         Ok(last)
     } else if running.exists() {
-        eprintln!("point {}: not finished; its last checkpoint {}", &key[..12], running.display());
+        crate::errln!("point {}: not finished; its last checkpoint {}", &key[..12], running.display());
         Ok(running)
     } else {
         bail!(
@@ -118,7 +118,7 @@ pub fn snapshot_main(a: SnapshotArgs) -> Result<u8> {
     let (dir, stem) = vtu_target(&a.out)?;
     let files = crate::vtk::write(&sim.snapshot(), &dir, &stem)?;
     for f in files {
-        println!("{}", f.display());
+        crate::outln!("{}", f.display())?;
     }
     Ok(0)
 }
@@ -164,7 +164,7 @@ pub fn refine_main(a: RefineArgs) -> Result<u8> {
     let campaign = crate::campaign::load(&a.campaign_file)?;
     let db = store_location(a.store.db.as_deref(), Some(&a.campaign_file))?;
     let rows = runtime()?.block_on(async {
-        let store = crate::store::Store::open_existing(&db).await?;
+        let store = crate::store::Store::open_read_only(&db).await?;
         let rows = store.results(Some(&campaign.name)).await;
         store.close().await;
         rows
@@ -173,7 +173,7 @@ pub fn refine_main(a: RefineArgs) -> Result<u8> {
     let ro = crate::fit::refine::RefineOptions { per_group: a.per_group as usize, iv_min: a.iv_min };
     let plan = crate::fit::refine::plan(&an, &ro);
     for s in &plan.skipped {
-        eprintln!("μ_m = {}: no proposal: {}", s.mu_m, s.why);
+        crate::errln!("μ_m = {}: no proposal: {}", s.mu_m, s.why);
     }
     if plan.points.is_empty() {
         bail!("nothing to propose for campaign `{}` ({} steady rows)", campaign.name, an.data.len());
@@ -182,7 +182,7 @@ pub fn refine_main(a: RefineArgs) -> Result<u8> {
     let n = (1..).find(|k| !text.contains(&format!("name = \"refine-{k}\""))).unwrap_or(1);
     let block = crate::fit::refine::block_text(&plan, &format!("refine-{n}"));
     if a.dry_run {
-        print!("{block}");
+        crate::out!("{block}")?;
         return Ok(0);
     }
     // Check that the grown file still loads before replacing the original.
@@ -194,7 +194,7 @@ pub fn refine_main(a: RefineArgs) -> Result<u8> {
         bail!("the proposed block does not load ({e}); {} unchanged", a.campaign_file.display());
     }
     std::fs::rename(&tmp, &a.campaign_file)?;
-    eprintln!("appended block `refine-{n}` ({} points) to {}", plan.points.len(), a.campaign_file.display());
-    print!("{block}");
+    crate::errln!("appended block `refine-{n}` ({} points) to {}", plan.points.len(), a.campaign_file.display());
+    crate::out!("{block}")?;
     Ok(0)
 }

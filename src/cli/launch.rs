@@ -179,16 +179,16 @@ pub fn plan_main(a: PlanArgs) -> Result<u8> {
     );
     let rows = runtime()?.block_on(status::plan(&campaign, &db, &ckpt))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&rows)?)?;
         return Ok(0);
     }
     let mut counts = std::collections::BTreeMap::<&str, usize>::new();
     for r in &rows {
         *counts.entry(r.status.as_str()).or_default() += 1;
         let coords: Vec<String> = r.coords.iter().map(|(k, v)| format!("{k}={v}")).collect();
-        println!("{:<9} {}  {} #{}  {}", r.status, &r.key[..r.key.len().min(12)], r.block, r.replica, coords.join(" "));
+        crate::outln!("{:<9} {}  {} #{}  {}", r.status, &r.key[..r.key.len().min(12)], r.block, r.replica, coords.join(" "))?;
     }
     let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
-    println!("campaign `{}`: {} point(s): {} (store {})", campaign.name, rows.len(), summary.join(", "), db.display());
+    crate::outln!("campaign `{}`: {} point(s): {} (store {})", campaign.name, rows.len(), summary.join(", "), db.display())?;
     Ok(0)
 }

@@ -119,7 +119,7 @@ pub fn main(a: RunArgs) -> Result<u8> {
                 }
             }
             s.set_threads(params.threads);
-            eprintln!("resuming from {} at strain {:.3}", c.display(), s.progress().strain);
+            crate::errln!("resuming from {} at strain {:.3}", c.display(), s.progress().strain);
             s
         }
         _ => Simulation::new(params.clone()).map_err(|e| anyhow::anyhow!("{}: {}", a.job.display(), e))?,
@@ -169,7 +169,7 @@ pub fn main(a: RunArgs) -> Result<u8> {
     let get = |k: &str| {
         result.observables.get(k).map(|e| format!("{:.4} ± {:.4}", e.mean, e.sem)).unwrap_or_else(|| "-".into())
     };
-    eprintln!(
+    crate::errln!(
         "{}: {} ({})\n  μ = {}  φ = {}  I_v = {}  η_r = {}\n  result written to {}",
         a.job.display(),
         result.outcome.as_str(),

@@ -41,7 +41,7 @@ pub struct ExportArgs {
 pub fn status_main(a: StatusArgs) -> Result<u8> {
     let db = a.view.location()?;
     let all = runtime()?.block_on(async {
-        let store = crate::store::Store::open_existing(&db).await?;
+        let store = crate::store::Store::open_read_only(&db).await?;
         let mut all = status::collect(&store, a.view.campaign.as_deref()).await?;
         for c in &mut all {
             let jobs: Vec<String> =
@@ -53,9 +53,9 @@ pub fn status_main(a: StatusArgs) -> Result<u8> {
         Ok::<_, crate::store::StoreError>(all)
     })?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&all)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&all)?)?;
     } else {
-        print!("{}", status::render(&all));
+        crate::out!("{}", status::render(&all))?;
     }
     Ok(0)
 }
@@ -67,7 +67,7 @@ pub fn export_main(a: ExportArgs) -> Result<u8> {
         crate::pool::check_output_file(p)?;
     }
     let rows = runtime()?.block_on(async {
-        let store = crate::store::Store::open_existing(&db).await?;
+        let store = crate::store::Store::open_read_only(&db).await?;
         store.results_with_coords(a.view.campaign.as_deref()).await
     })?;
     let text = match a.format {
@@ -76,10 +76,7 @@ pub fn export_main(a: ExportArgs) -> Result<u8> {
     };
     match &a.out {
         Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?,
-        None => {
-            use std::io::Write;
-            std::io::stdout().write_all(text.as_bytes())?;
-        }
+        None => crate::out!("{text}")?,
     }
     Ok(0)
 }

@@ -167,7 +167,7 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         Backend::Postgres => store.requeue_expired().await?,
     };
     if !stale.is_empty() {
-        eprintln!(
+        crate::errln!(
             "{} point(s) were left running by a coordinator that is gone: marked stale, resuming them",
             stale.len()
         );
@@ -175,14 +175,14 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
     if cfg.retry_failed {
         let n = store.reset_failed(sync.campaign_id).await?;
         if n > 0 {
-            eprintln!("{n} failed point(s) put back to pending (--retry-failed)");
+            crate::errln!("{n} failed point(s) put back to pending (--retry-failed)");
         }
     }
     store.set_checkpoint_dir(sync.campaign_id, &cfg.checkpoint_dir.display().to_string()).await?;
     remove_finished_checkpoints(&store, &cfg.checkpoint_dir, &campaign.name).await;
     let runnable = store.count_runnable(sync.campaign_id).await? as usize;
     let (already_done, resuming) = done_and_resumable(&store, campaign, &cfg.checkpoint_dir).await?;
-    eprintln!(
+    crate::errln!(
         "campaign `{}`: {} point(s) in the file ({} new{}), {} already done, {} to run now ({} resuming from a checkpoint) with {} worker(s); store {}",
         campaign.name,
         spec.points.len(),
@@ -225,11 +225,20 @@ async fn done_and_resumable(store: &Store, campaign: &Campaign, checkpoint_dir: 
 /// An agent: runs the runnable points of a campaign already in the store
 /// (`sweep agent`, what each Slurm array task runs), claiming them one at a
 /// time so that any number of agents and coordinators share the work.
+///
+/// On a SQLite store the agent takes the coordinator lock like `launch`: one
+/// claimer per SQLite store (a `launch` beside it would take the agent's
+/// running points for orphans and run them again).
 pub async fn agent(campaign: &str, cfg: &LaunchConfig) -> Result<LaunchReport> {
+    Store::check_location(&cfg.db, false)?;
+    let _lock = match cfg.db.sqlite_path() {
+        Some(p) => Some(CoordinatorLock::acquire(p)?),
+        None => None,
+    };
     let store = Store::open_existing(&cfg.db).await?;
     let (campaign_id, max_attempts) = store.campaign_attempts(campaign).await?;
     let runnable = store.count_runnable(campaign_id).await? as usize;
-    eprintln!(
+    crate::errln!(
         "agent {} on campaign `{campaign}`: {runnable} runnable point(s), {} worker(s){}; store {}",
         store.owner(),
         cfg.workers,

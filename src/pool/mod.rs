@@ -41,7 +41,7 @@ pub fn exit_code(report: &coordinator::LaunchReport, db: &crate::store::DbLocati
     match report.interrupted_by {
         Some(sig) => (128 + sig) as u8,
         None if report.failed > 0 => {
-            eprintln!("{} point(s) failed: see `sweep status --db {}`", report.failed, db.display());
+            crate::errln!("{} point(s) failed: see `sweep status --db {}`", report.failed, db.display());
             4
         }
         None => 0,
@@ -73,7 +73,7 @@ pub async fn launch_slurm(
     }
     prepare_checkpoint_dir(checkpoint_dir)?;
     store.set_checkpoint_dir(sync.campaign_id, &checkpoint_dir.display().to_string()).await?;
-    eprintln!(
+    crate::errln!(
         "campaign `{}`: {} point(s) in the file ({} new{}); store {}; checkpoints {}",
         campaign.name,
         spec.points.len(),
@@ -83,8 +83,8 @@ pub async fn launch_slurm(
         checkpoint_dir.display()
     );
     match slurm::submit(&store, &campaign.name, sync.campaign_id, checkpoint_dir, o).await? {
-        None => eprintln!("nothing to run: every point is done, failed or running"),
-        Some(s) => eprintln!(
+        None => crate::errln!("nothing to run: every point is done, failed or running"),
+        Some(s) => crate::errln!(
             "submitted Slurm array {} ({} task(s), at most {} at once, {} CPU(s) each) for {} runnable point(s); \
              script {}; `sweep status` follows it, `sweep cancel` cancels it",
             s.job_id,
@@ -122,7 +122,7 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
             .map(|(_, n)| n)
             .sum();
         if last.elapsed() >= Duration::from_secs(10) {
-            eprintln!(
+            crate::errln!(
                 "[slurm] points: {} done, {} running, {} pending, {} failed; array tasks: {:?}",
                 get("done"),
                 get("running"),
@@ -137,7 +137,7 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
         }
         if queued_tasks == 0 && get("running") == 0 {
             let left = store.count_runnable(campaign_id).await?;
-            eprintln!(
+            crate::errln!(
                 "[slurm] array finished: {} done, {} failed, {left} still runnable{}",
                 get("done"),
                 get("failed"),

@@ -282,8 +282,9 @@ pub struct PlanRow {
 /// Classifies every point of a campaign against the store at `db` (which is
 /// not created if missing).
 pub async fn plan(campaign: &Campaign, db: &DbLocation, checkpoint_dir: &Path) -> Result<Vec<PlanRow>, StoreError> {
+    Store::check_location(db, true)?;
     let states = if db.sqlite_path().is_none_or(Path::exists) {
-        Store::open_existing(db).await?.point_states(&campaign.name).await?
+        Store::open_read_only(db).await?.point_states(&campaign.name).await?
     } else {
         Default::default()
     };

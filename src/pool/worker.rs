@@ -128,7 +128,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
         Ok(s) => (s, None),
         Err(why) => {
             let w = format!("{why}; the point restarts from scratch");
-            eprintln!("{w}");
+            crate::errln!("{w}");
             (None, Some(w))
         }
     };
@@ -141,7 +141,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
                 Some(w) => match warm_start(w, &job.params) {
                     Ok(s) => Some(s),
                     Err(why) => {
-                        eprintln!("{why}");
+                        crate::errln!("{why}");
                         cold_reason = Some(why);
                         None
                     }
@@ -248,7 +248,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
                     emit(&Msg::Error { error: e });
                     return 1;
                 }
-                eprintln!("SWEEP_TEST_FAULT: paused at step {} (pause_after_steps:{limit})", p.steps);
+                crate::errln!("SWEEP_TEST_FAULT: paused at step {} (pause_after_steps:{limit})", p.steps);
                 paused = true;
                 continue;
             }

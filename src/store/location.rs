@@ -12,6 +12,12 @@
 //! and `postgresql://` select PostgreSQL, every other scheme (or a malformed
 //! `postgres:` URL) is an error that creates nothing. URLs are shown only
 //! through [`DbLocation::display`], with the password replaced by `***`.
+//!
+//! A store path is a path, never a URL: a text that contains `://` (with blanks
+//! in the scheme, inside quotes, after a byte-order mark) or `password=` (a libpq
+//! keyword string such as `host=h password=p`) is refused, its password
+//! redacted; a SQLite file must be a regular file with one name (no hard link)
+//! and a name of UTF-8 without control characters and without a trailing `/`.
 
 use std::ffi::OsStr;
 use std::io::Read;
@@ -53,27 +59,89 @@ fn url_scheme(text: &str) -> Option<(&str, &str)> {
     (ok && (rest.starts_with('/') || pg)).then_some((scheme, rest))
 }
 
+/// The text without surrounding blanks, leading byte-order marks and one pair
+/// of surrounding quotes (`'…'` or `"…"`): how a pasted URL may arrive.
+fn unwrap_text(s: &str) -> &str {
+    let mut t = s.trim().trim_start_matches('\u{feff}').trim();
+    for q in ['\'', '"'] {
+        if t.len() >= 2 && t.starts_with(q) && t.ends_with(q) {
+            t = t[1..t.len() - 1].trim();
+        }
+    }
+    t
+}
+
+/// Whether the authority part of a URL (`after_slashes` follows `scheme://`)
+/// holds an `@` after a `/`, `?` or `#`: a raw delimiter in the user name or
+/// password, which URL parsers would take for the start of the path.
+fn raw_delimiter_in_userinfo(after_slashes: &str) -> bool {
+    match (after_slashes.rfind('@'), after_slashes.find(['/', '?', '#'])) {
+        (Some(at), Some(delim)) => delim < at,
+        _ => false,
+    }
+}
+
+/// Whether `text` starts like a libpq keyword/value connection string
+/// (`host=… dbname=…`): a first word `KEY=` with a libpq keyword as KEY.
+fn is_libpq_keywords(text: &str) -> bool {
+    const KEYS: [&str; 10] =
+        ["host", "hostaddr", "port", "dbname", "user", "password", "passfile", "sslmode", "service", "options"];
+    let first = text.split_whitespace().next().unwrap_or("");
+    match first.split_once('=') {
+        Some((k, _)) => KEYS.contains(&k.to_ascii_lowercase().as_str()) && text.split_whitespace().count() > 1,
+        None => false,
+    }
+}
+
 impl DbLocation {
     /// A path, or (when the text looks like a URL, see the module documentation)
-    /// a PostgreSQL URL or an [`DbLocation::Invalid`] one. Never touches the file system.
+    /// a PostgreSQL URL or an [`DbLocation::Invalid`] one. Blanks, a leading
+    /// byte-order mark and one pair of surrounding quotes are ignored when
+    /// deciding; a text with `://` or `password=` that is not a usable URL is
+    /// invalid, never a path. Never touches the file system.
     pub fn parse(text: &OsStr) -> DbLocation {
         let Some(s) = text.to_str() else { return DbLocation::Sqlite(PathBuf::from(text)) };
-        let t = s.trim();
-        let Some((scheme, rest)) = url_scheme(t) else { return DbLocation::Sqlite(PathBuf::from(text)) };
-        let lower = scheme.to_ascii_lowercase();
-        match lower.as_str() {
-            "postgres" | "postgresql" if rest.starts_with("//") && rest.len() > 2 => {
-                DbLocation::Postgres(format!("{lower}:{rest}"))
-            }
-            "postgres" | "postgresql" => DbLocation::Invalid(format!(
-                "`{}` is not a PostgreSQL URL: write postgres://USER:PASSWORD@HOST:PORT/DATABASE",
-                redact_url(t)
-            )),
-            _ => DbLocation::Invalid(format!(
-                "`{}` is a URL of scheme `{scheme}:`, which sweep cannot use: give a SQLite file path or a postgres:// URL",
-                redact_url(t)
-            )),
+        let t = unwrap_text(s);
+        if let Some((scheme, rest)) = url_scheme(t) {
+            let lower = scheme.to_ascii_lowercase();
+            return match lower.as_str() {
+                "postgres" | "postgresql" if rest.starts_with("//") && rest.len() > 2 => {
+                    if raw_delimiter_in_userinfo(&rest[2..]) {
+                        DbLocation::Invalid(format!(
+                            "`{}`: the user name or password holds a raw `/`, `?` or `#`: percent-encode it \
+                             (%2F, %3F, %23)",
+                            redact_url(t)
+                        ))
+                    } else {
+                        DbLocation::Postgres(format!("{lower}:{rest}"))
+                    }
+                }
+                "postgres" | "postgresql" => DbLocation::Invalid(format!(
+                    "`{}` is not a PostgreSQL URL: write postgres://USER:PASSWORD@HOST:PORT/DATABASE",
+                    redact_url(t)
+                )),
+                _ => DbLocation::Invalid(format!(
+                    "`{}` is a URL of scheme `{scheme}:`, which sweep cannot use: give a SQLite file path or a postgres:// URL",
+                    redact_url(t)
+                )),
+            };
         }
+        let lower = s.to_ascii_lowercase();
+        if lower.contains("://") {
+            return DbLocation::Invalid(format!(
+                "`{}` looks like a URL (it holds `://`) but is not one sweep can read: write \
+                 postgres://USER:PASSWORD@HOST:PORT/DATABASE without blanks or quotes, or give a SQLite file path",
+                redact_url(s.trim())
+            ));
+        }
+        if lower.contains("password=") || is_libpq_keywords(t) {
+            return DbLocation::Invalid(format!(
+                "`{}` looks like a libpq connection string, not a store path: write \
+                 postgres://USER:PASSWORD@HOST:PORT/DATABASE",
+                redact_url(s.trim())
+            ));
+        }
+        DbLocation::Sqlite(PathBuf::from(text))
     }
 
     /// Text safe to print: the path, the URL with its password replaced by `***`, or the reason it is invalid.
@@ -161,27 +229,24 @@ impl From<&DbLocation> for DbLocation {
     }
 }
 
-/// `postgres://user:secret@host/db` → `postgres://user:***@host/db` (also after
-/// `scheme:/`, and the query string's `password=`).
+/// `postgres://user:secret@host/db` → `postgres://user:***@host/db`: after the
+/// scheme's colon and slashes, everything between the first `:` and the last
+/// `@` of the text (so a raw `/`, `?` or `@` in the password is covered too),
+/// and everything after a `password=` (any letter case: a query parameter or a
+/// libpq keyword string).
 pub fn redact_url(url: &str) -> String {
     let mut out = url.to_string();
     if let Some(colon) = out.find(':') {
         let rest_start = colon + 1 + out[colon + 1..].chars().take_while(|&c| c == '/').count();
-        let auth_end = out[rest_start..].find(['/', '?']).map_or(out.len(), |i| rest_start + i);
-        if let Some(at) = out[rest_start..auth_end].rfind('@') {
-            let userinfo = &out[rest_start..rest_start + at];
-            if let Some(c) = userinfo.find(':') {
+        if let Some(at) = out[rest_start..].rfind('@') {
+            if let Some(c) = out[rest_start..rest_start + at].find(':') {
                 out.replace_range(rest_start + c + 1..rest_start + at, "***");
             }
         }
     }
-    if let Some(q) = out.find('?') {
-        let (head, query) = out.split_at(q + 1);
-        let parts: Vec<String> = query
-            .split('&')
-            .map(|kv| if kv.to_ascii_lowercase().starts_with("password=") { "password=***".into() } else { kv.into() })
-            .collect();
-        out = format!("{head}{}", parts.join("&"));
+    if let Some(i) = out.to_ascii_lowercase().find("password=") {
+        out.truncate(i + "password=".len());
+        out.push_str("***");
     }
     out
 }
@@ -191,6 +256,23 @@ pub fn redact_url(url: &str) -> String {
 pub enum SqliteFileError {
     #[error("the store {0} is a directory: give a file path (e.g. {0}/sweep.db)")]
     Directory(PathBuf),
+    #[error("the store {0} ends with `/`: a store is a file; give its name without the slash")]
+    TrailingSlash(PathBuf),
+    #[error("the store {0} does not name a file (its last part is empty, `.` or `..`)")]
+    NotAFileName(PathBuf),
+    #[error("the store path {0} is not UTF-8 or holds a control character: SQLite needs a plain UTF-8 file name")]
+    BadName(PathBuf),
+    #[error(
+        "the store {0} is not a regular file (a device, a pipe or a socket): give the path of a SQLite file; \
+         nothing was created"
+    )]
+    NotRegular(PathBuf),
+    #[error(
+        "the store {path} has {links} names (hard links): SQLite cannot keep one database consistent through \
+         two names and the coordinator lock would not cover them; keep one name and remove the others \
+         (`find / -xdev -samefile {path}` lists them)"
+    )]
+    HardLinked { path: PathBuf, links: u64 },
     #[error(
         "the store {path} is not a SQLite database (its first bytes are not `SQLite format 3`): nothing was changed"
     )]
@@ -203,12 +285,35 @@ pub enum SqliteFileError {
     Io { path: PathBuf, source: std::io::Error },
 }
 
-/// Checks, without creating anything, that `path` can be a SQLite store: an
-/// existing file must start with the SQLite header (an empty file is accepted:
-/// SQLite initialises it); a missing one needs `create` and an existing directory.
+/// Checks the spelling of a store path: UTF-8 without control characters, no
+/// trailing `/`, a last part that names a file.
+fn check_store_name(path: &Path) -> Result<(), SqliteFileError> {
+    let Some(text) = path.to_str() else { return Err(SqliteFileError::BadName(path.to_path_buf())) };
+    if text.chars().any(char::is_control) {
+        return Err(SqliteFileError::BadName(path.to_path_buf()));
+    }
+    if text.ends_with('/') {
+        return Err(SqliteFileError::TrailingSlash(path.to_path_buf()));
+    }
+    match path.components().next_back() {
+        Some(std::path::Component::Normal(_)) => Ok(()),
+        _ => Err(SqliteFileError::NotAFileName(path.to_path_buf())),
+    }
+}
+
+/// Checks, without creating anything, that `path` can be a SQLite store: a
+/// plain name (see [`check_store_name`]); an existing file must be a regular
+/// file with one name (a hard link is refused: each name would get its own
+/// `-wal` and `-shm`, and writers through two names lose results) and start
+/// with the SQLite header (an empty file is accepted: SQLite initialises it);
+/// a missing one needs `create` and an existing directory.
 pub fn check_sqlite_file(path: &Path, create: bool) -> Result<(), SqliteFileError> {
+    use std::os::unix::fs::MetadataExt;
+    check_store_name(path)?;
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => Err(SqliteFileError::Directory(path.to_path_buf())),
+        Ok(m) if !m.is_file() => Err(SqliteFileError::NotRegular(path.to_path_buf())),
+        Ok(m) if m.nlink() > 1 => Err(SqliteFileError::HardLinked { path: path.to_path_buf(), links: m.nlink() }),
         Ok(m) => {
             if m.len() == 0 {
                 return Ok(());
@@ -241,7 +346,9 @@ pub fn check_sqlite_file(path: &Path, create: bool) -> Result<(), SqliteFileErro
 }
 
 /// The path with symbolic links resolved (the file's directory when the file
-/// does not exist yet), so that every name of one store shares one lock.
+/// does not exist yet), absolute: the one name SQLite, the coordinator lock
+/// and the default checkpoint directory all use, so every symbolic name of one
+/// store shares them.
 pub fn canonical_sqlite_path(path: &Path) -> PathBuf {
     if let Ok(p) = std::fs::canonicalize(path) {
         return p;
@@ -252,8 +359,43 @@ pub fn canonical_sqlite_path(path: &Path) -> PathBuf {
     };
     match (std::fs::canonicalize(dir), path.file_name()) {
         (Ok(d), Some(name)) => d.join(name),
-        _ => path.to_path_buf(),
+        _ => std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf()),
     }
+}
+
+/// How a SQLite store is opened.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SqliteMode {
+    /// Read only: no write, no journal-mode change, nothing created beside a foreign file.
+    ReadOnly,
+    /// Read and write an existing file.
+    ReadWrite,
+    /// Read and write, creating the file if it is missing.
+    Create,
+}
+
+/// The `sqlite://` URL of sqlx's `Any` driver for the file `path` (which must
+/// pass [`check_store_name`]): the canonical path with every byte other than
+/// `A–Z a–z 0–9 - . _ ~ /` percent-encoded, so that sqlx's decoder gives back
+/// exactly the path (a `%41` in a name stays `%41`; `:`, `[`, `?`, `#` …
+/// cannot break the URL). The `Any` driver takes nothing but a URL; this
+/// encoding is its inverse (tested against sqlx's own parser).
+pub fn sqlite_url(path: &Path, mode: SqliteMode) -> String {
+    let canonical = canonical_sqlite_path(path);
+    let mut url = String::from("sqlite://");
+    for &b in canonical.as_os_str().as_encoded_bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            url.push(b as char);
+        } else {
+            url.push_str(&format!("%{b:02X}"));
+        }
+    }
+    url.push_str(match mode {
+        SqliteMode::ReadOnly => "?mode=ro",
+        SqliteMode::ReadWrite => "?mode=rw",
+        SqliteMode::Create => "?mode=rwc",
+    });
+    url
 }
 
 /// This machine's host name.
@@ -296,6 +438,47 @@ mod tests {
     fn redaction_covers_single_slash_and_query_passwords() {
         assert_eq!(redact_url("postgres:/u:pw@h/db"), "postgres:/u:***@h/db");
         assert_eq!(redact_url("POSTGRES://u:pw@h/db?password=x"), "POSTGRES://u:***@h/db?password=***");
+        assert_eq!(redact_url("postgres://u:ab/S3cret?x@h:1/db"), "postgres://u:***@h:1/db");
+        assert_eq!(redact_url("host=h password='a b' user=u"), "host=h password=***");
+    }
+
+    #[test]
+    fn quoted_spaced_and_keyword_spellings_are_refused_without_their_password() {
+        for bad in [
+            "postgres://u:ab/S3cretPw@127.0.0.1:1/db",
+            "postgres://u:ab?S3cretPw@127.0.0.1:1/db",
+            "'postgres://u:S3cretPw@127.0.0.1:1/db'",
+            "\"postgres://u:S3cretPw@127.0.0.1:1/db\"",
+            "\u{feff}postgres://u:S3cretPw@127.0.0.1:1/db",
+            "postgres ://u:S3cretPw@127.0.0.1:1/db",
+            "host=127.0.0.1 port=1 user=u password=S3cretPw dbname=db",
+            "dir/password=S3cretPw.db",
+        ] {
+            let d = parse(bad);
+            assert!(!matches!(d, DbLocation::Sqlite(_)), "{bad:?} taken for a path");
+            assert!(!d.display().contains("S3cretPw"), "{bad:?}: password shown: {}", d.display());
+        }
+        assert!(matches!(parse("'postgres://u:pw@h/db'"), DbLocation::Postgres(_)));
+        assert!(matches!(parse("host=h dbname=x"), DbLocation::Invalid(_)));
+        assert_eq!(parse("runs/host=1.db"), DbLocation::Sqlite("runs/host=1.db".into()));
+    }
+
+    #[test]
+    fn sqlite_urls_decode_to_the_exact_path() {
+        use sqlx::ConnectOptions;
+        let dir = tempfile::tempdir().unwrap();
+        let base = canonical_sqlite_path(dir.path());
+        for name in ["x%41.db", "run-12:30.db", "a[1]^b|c.db", "q?x#y.db", "sp ace&é.db", "%2e%2e.db", "file:z.db"] {
+            let path = dir.path().join(name);
+            check_store_name(&path).unwrap();
+            let url = sqlite_url(&path, SqliteMode::Create);
+            let any: sqlx::any::AnyConnectOptions = url.parse().unwrap();
+            let opts = sqlx::sqlite::SqliteConnectOptions::from_url(&any.database_url).unwrap();
+            assert_eq!(opts.get_filename(), base.join(name), "{name}: {url}");
+        }
+        for bad in ["x\u{1b}y.db", "new.db/", "d/..", ""] {
+            assert!(check_store_name(Path::new(bad)).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

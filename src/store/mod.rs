@@ -28,13 +28,12 @@ pub mod query;
 pub mod slurm_jobs;
 pub mod warm;
 
-pub use location::{hostname, redact_url, DbLocation, LocationError, SqliteFileError};
+pub use location::{hostname, redact_url, DbLocation, LocationError, SqliteFileError, SqliteMode};
 
 use serde::{Deserialize, Serialize};
 use sqlx::any::AnyConnectOptions;
 use sqlx::pool::PoolOptions;
 type AnyPool = sqlx::Pool<sqlx::Any>;
-use sqlx::sqlite::SqliteConnectOptions;
 use sqlx::{AssertSqlSafe, ConnectOptions, Connection, Executor, Row};
 use std::borrow::Cow;
 use std::path::PathBuf;
@@ -88,6 +87,18 @@ pub enum StoreError {
     /// The location is a URL this program cannot use.
     #[error("{0}")]
     BadLocation(String),
+    /// The file is a database of another program (or an empty one): nothing was changed.
+    #[error(
+        "{location} is not a sweep store (it has no sweep tables{detail}): nothing was changed; give the store of a \
+         campaign (--db, or <campaign>.db beside the campaign file)"
+    )]
+    NotSweep { location: String, detail: String },
+    /// A read-only command on a store of an older schema (which only a writer upgrades).
+    #[error(
+        "the store {location} has an older schema (migration {version} is missing): `sweep launch` upgrades it; \
+         nothing was changed"
+    )]
+    OlderSchema { location: String, version: i64 },
     /// Applying the embedded migrations failed.
     #[error("cannot apply the store's migrations: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
@@ -161,16 +172,22 @@ async fn migrate_sqlite(pool: &AnyPool) -> Result<(), sqlx::migrate::MigrateErro
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Opens one connection and reads the schema table: the real cause of a bad
-/// store, within [`CONNECT_TIMEOUT`].
-async fn probe(opts: &AnyConnectOptions, backend: Backend) -> Result<(), sqlx::Error> {
+/// store, within [`CONNECT_TIMEOUT`]. Returns the names of a SQLite file's
+/// tables (read before anything is written: no pragma has run on this connection).
+async fn probe(opts: &AnyConnectOptions, backend: Backend) -> Result<Vec<String>, sqlx::Error> {
     let check = async {
         let mut conn = opts.connect().await?;
-        let sql = match backend {
-            Backend::Sqlite => "SELECT COUNT(*) FROM sqlite_master",
-            Backend::Postgres => "SELECT 1",
+        let tables = match backend {
+            Backend::Sqlite => {
+                sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&mut conn).await?
+            }
+            Backend::Postgres => {
+                conn.execute("SELECT 1").await?;
+                Vec::new()
+            }
         };
-        conn.execute(sql).await?;
-        conn.close().await
+        conn.close().await?;
+        Ok(tables)
     };
     match tokio::time::timeout(CONNECT_TIMEOUT, check).await {
         Ok(r) => r,
@@ -179,6 +196,49 @@ async fn probe(opts: &AnyConnectOptions, backend: Backend) -> Result<(), sqlx::E
             format!("no answer within {} s", CONNECT_TIMEOUT.as_secs()),
         ))),
     }
+}
+
+/// [`StoreError::NotSweep`] for a database with these tables.
+fn not_sweep_store(location: &DbLocation, tables: &[String]) -> StoreError {
+    let detail = if tables.is_empty() {
+        ": it is empty".to_string()
+    } else {
+        let mut shown: Vec<String> = tables.iter().take(5).map(|t| crate::text::escape_controls(t)).collect();
+        if tables.len() > 5 {
+            shown.push("…".into());
+        }
+        format!("; its tables: {}", shown.join(", "))
+    };
+    StoreError::NotSweep { location: location.display(), detail }
+}
+
+/// Tables every sweep store has (besides sqlx's `_sqlx_migrations`).
+const SWEEP_TABLES: [&str; 3] = ["campaigns", "points", "results"];
+
+/// Checks, reading only, that the store is a sweep store of this binary's
+/// schema: sqlx's migration table and sweep's tables exist, and the applied
+/// migrations are exactly the embedded ones.
+async fn check_schema(pool: &AnyPool, backend: Backend, location: &DbLocation) -> Result<(), StoreError> {
+    let tables: Vec<String> = match backend {
+        Backend::Sqlite => sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(pool).await?,
+        Backend::Postgres => {
+            sqlx::query_scalar("SELECT table_name::TEXT FROM information_schema.tables WHERE table_schema = current_schema()")
+                .fetch_all(pool)
+                .await?
+        }
+    };
+    if std::iter::once("_sqlx_migrations").chain(SWEEP_TABLES).any(|t| !tables.iter().any(|x| x == t)) {
+        return Err(not_sweep_store(location, &tables));
+    }
+    let applied: Vec<i64> =
+        sqlx::query_scalar("SELECT version FROM _sqlx_migrations WHERE success").fetch_all(pool).await?;
+    if let Some(&v) = applied.iter().find(|v| !MIGRATOR.iter().any(|m| m.version == **v)) {
+        return Err(StoreError::NewerSchema { location: location.display(), version: v });
+    }
+    if let Some(m) = MIGRATOR.iter().find(|m| !applied.contains(&m.version)) {
+        return Err(StoreError::OlderSchema { location: location.display(), version: m.version });
+    }
+    Ok(())
 }
 
 /// Rewrites `?` / `?N` placeholders as PostgreSQL's `$N` (outside string literals).
@@ -213,15 +273,27 @@ fn to_dollar_placeholders(sql: &str) -> String {
 
 impl Store {
     /// Opens (creating a SQLite file if missing) the store and applies the
-    /// embedded migrations. SQLite runs in WAL mode.
+    /// embedded migrations. SQLite runs in WAL mode. For `launch`.
     pub async fn open(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
-        Self::open_with(db.into(), true).await
+        Self::open_with(db.into(), SqliteMode::Create).await
     }
 
-    /// Like [`Store::open`] but fails with [`StoreError::NotFound`] instead of
-    /// creating a new SQLite file (for `status`, `export`, `plan`, `fit`).
+    /// Opens an existing store for writing (`agent`, `cancel`, `fit`'s record of
+    /// its fits): fails with [`StoreError::NotFound`] instead of creating a SQLite
+    /// file, and with [`StoreError::NotSweep`] for a database of another program
+    /// (checked before anything is written: such a file is never migrated); a sweep store
+    /// of an older schema is upgraded.
     pub async fn open_existing(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
-        Self::open_with(db.into(), false).await
+        Self::open_with(db.into(), SqliteMode::ReadWrite).await
+    }
+
+    /// Opens an existing store read-only (`status`, `export`, `plan`, `fit`, `show`):
+    /// no migration, no write, no journal-mode change, so a SQLite file of another
+    /// program is left as it was (no tables added, no `-wal` or `-shm` beside it:
+    /// SQLite reads a rollback-journal database without them) and is reported as
+    /// [`StoreError::NotSweep`]; a store of another schema version is an error.
+    pub async fn open_read_only(db: impl Into<DbLocation>) -> Result<Store, StoreError> {
+        Self::open_with(db.into(), SqliteMode::ReadOnly).await
     }
 
     /// Checks the location without creating anything: a URL of a known scheme,
@@ -239,14 +311,14 @@ impl Store {
         }
     }
 
-    async fn open_with(location: DbLocation, create: bool) -> Result<Store, StoreError> {
+    async fn open_with(location: DbLocation, mode: SqliteMode) -> Result<Store, StoreError> {
         sqlx::any::install_default_drivers();
-        Self::check_location(&location, create)?;
+        Self::check_location(&location, mode == SqliteMode::Create)?;
         let open_err = |source| StoreError::Open { location: location.display(), source };
         let (opts, backend) = match &location {
             DbLocation::Sqlite(path) => {
-                let url = SqliteConnectOptions::new().filename(path).create_if_missing(create).to_url_lossy();
-                (AnyConnectOptions::from_url(&url).map_err(open_err)?, Backend::Sqlite)
+                let url = location::sqlite_url(path, mode);
+                (url.parse::<AnyConnectOptions>().map_err(open_err)?, Backend::Sqlite)
             }
             DbLocation::Postgres(url) => (url.parse::<AnyConnectOptions>().map_err(open_err)?, Backend::Postgres),
             DbLocation::Invalid(why) => return Err(StoreError::BadLocation(why.clone())),
@@ -254,7 +326,16 @@ impl Store {
         // One connection first, so that a file that is not a database, a corrupted
         // one or a server that refuses connections fails at once with its own
         // message (the pool would retry until its acquire timeout and report only that).
-        probe(&opts, backend).await.map_err(open_err)?;
+        let tables = probe(&opts, backend).await.map_err(open_err)?;
+        if backend == Backend::Sqlite && mode != SqliteMode::ReadOnly {
+            // A writer never migrates a database of another program (nor, unless it
+            // creates the store, an empty file).
+            let fresh = tables.is_empty() && mode == SqliteMode::Create;
+            if !fresh && !tables.iter().any(|t| t == "_sqlx_migrations") {
+                return Err(not_sweep_store(&location, &tables));
+            }
+        }
+        let read_only = mode == SqliteMode::ReadOnly;
         let pool = PoolOptions::<sqlx::Any>::new()
             .max_connections(4)
             .acquire_timeout(Duration::from_secs(60))
@@ -262,14 +343,20 @@ impl Store {
                 Box::pin(async move {
                     if backend == Backend::Sqlite {
                         // NORMAL in WAL mode: a commit survives a process crash; a power cut
-                        // may lose the last commits but never corrupts the file.
-                        for pragma in [
-                            "PRAGMA journal_mode = WAL",
-                            "PRAGMA synchronous = NORMAL",
-                            "PRAGMA busy_timeout = 30000",
-                            "PRAGMA foreign_keys = ON",
-                        ] {
-                            conn.execute(pragma).await?;
+                        // may lose the last commits but never corrupts the file. A reader
+                        // changes nothing (the journal mode is written in the file's header).
+                        let pragmas: &[&str] = if read_only {
+                            &["PRAGMA busy_timeout = 30000"]
+                        } else {
+                            &[
+                                "PRAGMA journal_mode = WAL",
+                                "PRAGMA synchronous = NORMAL",
+                                "PRAGMA busy_timeout = 30000",
+                                "PRAGMA foreign_keys = ON",
+                            ]
+                        };
+                        for pragma in pragmas {
+                            conn.execute(*pragma).await?;
                         }
                     }
                     Ok(())
@@ -278,7 +365,9 @@ impl Store {
             .connect_with(opts)
             .await
             .map_err(open_err)?;
-        if backend == Backend::Postgres {
+        if read_only {
+            check_schema(&pool, backend, &location).await?;
+        } else if backend == Backend::Postgres {
             // Two processes migrating a fresh database at once would race on the
             // migrations table: serialise them on the writers' advisory lock.
             let mut conn = pool.acquire().await?;
