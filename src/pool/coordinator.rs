@@ -150,16 +150,22 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
     };
     // A checkpoint directory that cannot be written fails here, before any point
     // runs (and, on PostgreSQL, only once the server has answered: a wrong URL creates nothing).
-    let check_dir = || if cfg.workers > 0 { super::prepare_checkpoint_dir(&cfg.checkpoint_dir) } else { Ok(()) };
-    if !cfg.db.is_postgres() {
-        check_dir()?;
-    }
-    let store = Store::open(&cfg.db).await?;
+    let check_dir = || {
+        if cfg.workers > 0 {
+            super::prepare_checkpoint_dir_undoable(&cfg.checkpoint_dir)
+        } else {
+            Ok(Vec::new())
+        }
+    };
+    let mut created = if cfg.db.is_postgres() { Vec::new() } else { check_dir()? };
+    // What this launch created goes again if it fails before its first point.
+    let undo = |created: &[PathBuf]| super::remove_empty_dirs(created);
+    let store = Store::open(&cfg.db).await.inspect_err(|_| undo(&created))?;
     if cfg.db.is_postgres() {
-        check_dir()?;
+        created = check_dir()?;
     }
-    let spec = campaign_spec(campaign, cfg.workers)?;
-    let sync = store.sync_campaign(&spec).await?;
+    let spec = campaign_spec(campaign, cfg.workers).inspect_err(|_| undo(&created))?;
+    let sync = store.sync_campaign(&spec).await.inspect_err(|_| undo(&created))?;
     let stale = match store.backend() {
         // We hold the lock: every `running` point belongs to a coordinator that is gone.
         Backend::Sqlite => store.recover_stale().await?,

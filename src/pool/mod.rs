@@ -153,6 +153,26 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
 /// written in it (a file in its place, a read-only directory or a full disk
 /// fail here, before any point runs, instead of burning every point's attempts).
 pub fn prepare_checkpoint_dir(dir: &std::path::Path) -> Result<()> {
+    prepare_checkpoint_dir_undoable(dir).map(|_| ())
+}
+
+/// [`prepare_checkpoint_dir`], returning the directories it created (deepest
+/// first), so that a launch that fails afterwards can remove them
+/// ([`remove_empty_dirs`]).
+pub fn prepare_checkpoint_dir_undoable(dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+    let created: Vec<std::path::PathBuf> = dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(|d| d.to_path_buf()).collect();
+    prepare_checkpoint_dir_inner(dir).inspect_err(|_| remove_empty_dirs(&created))?;
+    Ok(created)
+}
+
+/// Removes the directories of `dirs` (deepest first) that are empty.
+pub fn remove_empty_dirs(dirs: &[std::path::PathBuf]) {
+    for d in dirs {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+fn prepare_checkpoint_dir_inner(dir: &std::path::Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!("the checkpoint directory {} is not a directory (a file is in its place)", dir.display());
     }
