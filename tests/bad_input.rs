@@ -156,3 +156,54 @@ fn run_rejects_bad_seconds_and_an_unwritable_output_before_simulating() {
         assert!(took < Duration::from_secs(3), "{out_arg}: failed only after {took:?}");
     }
 }
+
+#[test]
+fn set_overrides_name_their_key_and_refuse_what_a_job_file_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("job.toml"), "iv = 0.1\nmu_m = 0.4\nn = 50\nlx = 8\nlz = 8\nmax_strain = 50\n")
+        .unwrap();
+    for (set, want) in [
+        ("n=abc", "--set n:"),
+        ("n=100\nmu_m=0.3", "line break"),
+        ("seed=3", "--set seed: not allowed"),
+        ("mu_m=-1", "--set mu_m:"),
+        ("no_such_key=1", "--set no_such_key:"),
+    ] {
+        let (out, took) = sweep(dir.path(), &["run", "job.toml", "-q", "--set", set]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{set:?}: {err}");
+        assert!(err.contains(want), "{set:?}: {err}");
+        assert!(!err.contains("job.toml"), "{set:?} blames the job file: {err}");
+        assert!(took < Duration::from_secs(3), "{set:?}: failed only after {took:?}");
+    }
+}
+
+#[test]
+fn a_json_job_file_with_a_key_twice_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("job.json"), r#"{"iv": 0.1, "mu_m": 0.4, "n": 50, "mu_m": 0.9}"#).unwrap();
+    let (out, _) = sweep(dir.path(), &["run", "job.json", "-q"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("job.json") && err.contains("`mu_m` appears twice"), "{err}");
+}
+
+#[test]
+fn jobs_beyond_the_machine_are_refused_with_the_allowed_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path());
+    let before = tree(dir.path());
+    for sub in ["launch", "agent"] {
+        let mut args = vec![sub, "-j", "100000", "--db", "s.db"];
+        if sub == "launch" {
+            args.push(c.to_str().unwrap());
+        } else {
+            args.extend(["--campaign", "one"]);
+        }
+        let (out, _) = sweep(dir.path(), &args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{sub}: {err}");
+        assert!(err.contains("give 1 to"), "{sub}: {err}");
+    }
+    assert_eq!(tree(dir.path()), before);
+}

@@ -90,6 +90,9 @@ fn a_tiny_job_writes_its_result() {
         serde_json::from_str(&std::fs::read_to_string(p.with_extension("result.json")).unwrap()).unwrap();
     assert_eq!(doc["params"]["mu_m"], 0.5);
     assert_eq!(doc["result"]["model_version"], sim_core::MODEL_VERSION);
+    // Standard output is a pipe here: the same document is printed on it.
+    let printed: serde_json::Value = serde_json::from_slice(&out.stdout).expect("result JSON on stdout");
+    assert_eq!(printed, doc);
     let outcome = doc["result"]["outcome"].as_str().unwrap();
     assert!(["steady", "not_steady", "unstable"].contains(&outcome));
 }

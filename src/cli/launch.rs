@@ -81,6 +81,10 @@ pub struct LaunchArgs {
     /// points requeued) and exit: for `sweep agent`s started by hand on other hosts.
     #[arg(long)]
     pub no_run: bool,
+    /// Stop claiming new points once the elapsed time plus the mean point time would
+    /// pass this many seconds (running points finish; launch again to go on).
+    #[arg(long, value_parser = super::parse_seconds)]
+    pub time_budget: Option<f64>,
     /// Slurm: after submitting, follow the campaign until no point is runnable or running and the array is gone.
     #[arg(long)]
     pub wait: bool,
@@ -160,7 +164,7 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
         summary_seconds: a.timing.summary_seconds,
         retry_failed: a.retry_failed,
         bars: crate::pool::console::stderr_is_tty(),
-        time_budget: None,
+        time_budget: a.time_budget,
     };
     let report = runtime()?.block_on(coordinator::launch(&campaign, &cfg))?;
     Ok(crate::pool::exit_code(&report, &cfg.db))

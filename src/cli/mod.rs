@@ -186,12 +186,23 @@ pub fn parse_seconds_or_zero(s: &str) -> Result<f64, String> {
     check_seconds(parse_f64(s)?, true)
 }
 
-/// A number of worker processes ≥ 1 (clap value parser).
+/// Most worker processes one coordinator runs: 64 per core, and never more
+/// than 4096 (each worker is a process with its own simulation in memory).
+pub fn max_jobs() -> usize {
+    (64 * cores()).min(4096)
+}
+
+/// A number of worker processes in [1, [`max_jobs`]] (clap value parser).
 pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    let max = max_jobs();
     match s.trim().parse::<usize>() {
         Ok(0) => Err("0 workers would run nothing: give at least 1 (or leave -j out for one per core)".into()),
+        Ok(n) if n > max => Err(format!(
+            "{n} workers is more than this machine can run: give 1 to {max} (64 per core, at most 4096; {} core(s) here)",
+            cores()
+        )),
         Ok(n) => Ok(n),
-        Err(_) => Err(format!("`{}` is not a whole number of workers ≥ 1", crate::text::shorten(s))),
+        Err(_) => Err(format!("`{}` is not a whole number of workers in [1, {max}]", crate::text::shorten(s))),
     }
 }
 
@@ -271,5 +282,6 @@ mod tests {
         assert_eq!(parse_seconds_or_zero("0"), Ok(0.0));
         assert!(parse_jobs("0").unwrap_err().contains("at least 1"));
         assert_eq!(parse_jobs("3"), Ok(3));
+        assert!(parse_jobs("100000").unwrap_err().contains(&format!("1 to {}", max_jobs())));
     }
 }

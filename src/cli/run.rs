@@ -19,7 +19,8 @@ pub struct RunArgs {
     /// Override a key: `--set iv=0.1 --set n=500`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Where to write the result JSON (default: the job path with `.result.json`).
+    /// Where to write the result JSON (default: the job path with `.result.json`). The same
+    /// document goes to standard output when it is not a terminal (`sweep run job.toml | jq`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Checkpoint file: resumed from if it exists, rewritten every `--checkpoint-seconds`.
@@ -162,7 +163,8 @@ pub fn main(a: RunArgs) -> Result<u8> {
         "git_revision": crate::GIT_REVISION,
         "model_version": sim_core::MODEL_VERSION,
     });
-    write_atomic(&out, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let json = serde_json::to_string_pretty(&doc)?;
+    write_atomic(&out, json.as_bytes())?;
     if let Some(c) = &a.checkpoint {
         let _ = std::fs::remove_file(c);
     }
@@ -180,5 +182,8 @@ pub fn main(a: RunArgs) -> Result<u8> {
         get("eta_r"),
         out.display()
     );
+    if !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
+        crate::outln!("{json}")?;
+    }
     Ok(if result.outcome == sim_core::Outcome::Steady { 0 } else { 3 })
 }

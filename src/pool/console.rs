@@ -4,7 +4,7 @@
 
 use indicatif::{MultiProgress, ProgressBar};
 use std::io::IsTerminal;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// `iv=0.01 mu_m=0.4` from a coords JSON object.
 pub fn coords_label(coords: &str) -> String {
@@ -14,6 +14,8 @@ pub fn coords_label(coords: &str) -> String {
     }
 }
 
+pub use crate::store::query::with_driving;
+
 pub(super) struct Ui {
     pub(super) multi: Option<MultiProgress>,
     pub(super) overall: Option<ProgressBar>,
@@ -22,6 +24,11 @@ pub(super) struct Ui {
     pub(super) done: usize,
     /// Points already done before this launch.
     pub(super) before: usize,
+    /// Worker processes, and the mean wall seconds of the campaign's finished
+    /// points (from the store, as `sweep status` reads it).
+    pub(super) workers: usize,
+    pub(super) mean_point_seconds: Option<f64>,
+    pub(super) campaign_id: i64,
 }
 
 impl Ui {
@@ -39,14 +46,12 @@ pub(super) fn short(key: &str) -> String {
     key.chars().take(12).collect()
 }
 
-/// `ETA —` until a point of this launch finished, then the mean time per
-/// finished point of this launch times the points left of this launch.
-pub(super) fn eta_text(done: usize, total: usize, elapsed: Duration) -> String {
-    if done == 0 {
-        return "ETA —".into();
-    }
-    let left = total.saturating_sub(done);
-    let secs = elapsed.as_secs_f64() / done as f64 * left as f64;
+/// `ETA —` until a point of the campaign finished, then
+/// [`crate::store::query::eta_seconds`] of the points left: the same number as
+/// `sweep status` shows.
+pub(super) fn eta_text(left: usize, mean_point_seconds: Option<f64>, workers: usize) -> String {
+    let Some(mean) = mean_point_seconds else { return "ETA —".into() };
+    let secs = crate::store::query::eta_seconds(left as u64, mean, workers.min(u32::MAX as usize) as u32);
     let s = secs.round() as u64;
     if s >= 3600 {
         format!("ETA {}h{:02}m", s / 3600, s % 3600 / 60)
@@ -54,6 +59,13 @@ pub(super) fn eta_text(done: usize, total: usize, elapsed: Duration) -> String {
         format!("ETA {}m{:02}s", s / 60, s % 60)
     } else {
         format!("ETA {s}s")
+    }
+}
+
+impl Ui {
+    /// The ETA text of this launch's points left.
+    pub(super) fn eta(&self) -> String {
+        eta_text(self.total.saturating_sub(self.done), self.mean_point_seconds, self.workers)
     }
 }
 
@@ -68,7 +80,7 @@ pub(super) fn summary(ui: &Ui, running: usize, start: Instant) {
         ui.before + ui.total,
         running,
         queued,
-        eta_text(ui.done, ui.total, el)
+        ui.eta()
     ));
 }
 
@@ -92,11 +104,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn eta_is_a_dash_until_a_point_finished_then_counts_the_points_left() {
-        assert_eq!(eta_text(0, 4, Duration::from_secs(100)), "ETA —");
-        assert_eq!(eta_text(1, 4, Duration::from_secs(10)), "ETA 30s");
-        assert_eq!(eta_text(2, 10, Duration::from_secs(60)), "ETA 4m00s");
-        assert_eq!(eta_text(1, 3, Duration::from_secs(3600)), "ETA 2h00m");
-        assert_eq!(eta_text(4, 4, Duration::from_secs(10)), "ETA 0s");
+    fn labels_name_the_iv_a_block_fixes() {
+        let c = with_driving(r#"{"mu_m":0.4}"#, r#"{"iv":0.01,"phi":null,"mu_m":0.4}"#);
+        assert_eq!(coords_label(&c), "iv=0.01 mu_m=0.4");
+        assert_eq!(coords_label(&with_driving(r#"{"iv":1.0}"#, r#"{"iv":1.0}"#)), "iv=1.0");
+    }
+
+    #[test]
+    fn eta_is_a_dash_until_a_point_finished_then_shares_the_points_left_among_the_workers() {
+        assert_eq!(eta_text(4, None, 2), "ETA —");
+        assert_eq!(eta_text(3, Some(20.0), 2), "ETA 30s");
+        assert_eq!(eta_text(8, Some(60.0), 2), "ETA 4m00s");
+        assert_eq!(eta_text(2, Some(3600.0), 1), "ETA 2h00m");
+        assert_eq!(eta_text(0, Some(10.0), 2), "ETA 0s");
     }
 }

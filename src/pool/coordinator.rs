@@ -3,7 +3,7 @@
 //! their results and attempts, retries infrastructure failures and stops
 //! cleanly on SIGINT / SIGTERM.
 
-use super::console::{coords_label, error_lines, eta_text, short, summary, Ui};
+use super::console::{coords_label, error_lines, short, summary, with_driving, Ui};
 use super::paths::{checkpoint_file, final_checkpoint_file, hostname, CoordinatorLock};
 use super::protocol::{Job, Msg, WarmJob};
 use crate::campaign::Campaign;
@@ -210,6 +210,14 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
         return Ok(LaunchReport::default());
     }
     let report = run_points(&store, sync.campaign_id, spec.max_attempts, (already_done, runnable), cfg).await;
+    if let (Some(budget), Ok(r)) = (cfg.time_budget, &report) {
+        let left = store.count_runnable(sync.campaign_id).await?;
+        if left > 0 && r.interrupted_by.is_none() {
+            crate::errln!(
+                "time budget of {budget:.0} s reached: {left} point(s) left to run (launch again to go on; they resume from their checkpoints)"
+            );
+        }
+    }
     store.close().await;
     report
 }
@@ -256,6 +264,20 @@ pub async fn agent(campaign: &str, cfg: &LaunchConfig) -> Result<LaunchReport> {
     report
 }
 
+/// `12.3 s`, or `203.7 s over all attempts (15.3 s this one)` for a resumed point.
+fn wall_text(total: f64, this_attempt: f64) -> String {
+    if total > this_attempt + 0.05 {
+        format!("{total:.1} s over all attempts ({this_attempt:.1} s this one)")
+    } else {
+        format!("{this_attempt:.1} s")
+    }
+}
+
+/// `iv=0.01 mu_m=0.4`: a point's coordinates with its I_v (or φ).
+fn label(p: &QueuedPoint) -> String {
+    coords_label(&with_driving(&p.coords, &p.params))
+}
+
 /// Seconds between claim attempts when nothing was runnable (others may requeue points).
 const RECLAIM: Duration = Duration::from_secs(1);
 
@@ -285,10 +307,11 @@ async fn run_points(
                 .progress_chars("=> "),
         );
         b.set_prefix("overall");
-        b.set_message(eta_text(0, runnable, Duration::ZERO));
+        b.set_message("ETA —");
         b
     });
-    let mut ui = Ui { multi, overall, total: runnable, done: 0, before };
+    let mean_point_seconds = store.mean_point_seconds(campaign_id).await?;
+    let mut ui = Ui { multi, overall, total: runnable, done: 0, before, workers: cfg.workers, mean_point_seconds, campaign_id };
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut slots: HashMap<usize, Slot> = HashMap::new();
@@ -332,7 +355,7 @@ async fn run_points(
                                 .progress_chars("=> "),
                         );
                         b.set_prefix(point.key.chars().take(8).collect::<String>());
-                        b.set_message(coords_label(&point.coords));
+                        b.set_message(label(&point));
                         b
                     });
                     slots.insert(
@@ -369,7 +392,7 @@ async fn run_points(
                     ui.line(&format!(
                         "failed {} {}: cannot start a worker: {e:#}",
                         short(&point.key),
-                        coords_label(&point.coords)
+                        label(&point)
                     ));
                 }
             }
@@ -395,12 +418,12 @@ async fn run_points(
             _ = tick.tick() => {
                 if let Some(o) = &ui.overall {
                     // Redraws the elapsed time too, between point completions.
-                    o.set_message(eta_text(ui.done, ui.total, launch_start.elapsed()));
+                    o.set_message(ui.eta());
                 }
                 for s in slots.values() {
                     if let (Some(bar), Some((p, f))) = (&s.bar, &s.progress) {
                         bar.set_position((f * 1000.0) as u64);
-                        bar.set_message(format!("{}  {:?}  strain {:.3}/{}", coords_label(&s.point.coords), p.phase, p.strain, p.max_strain).to_lowercase());
+                        bar.set_message(format!("{}  {:?}  strain {:.3}/{}", label(&s.point), p.phase, p.strain, p.max_strain).to_lowercase());
                     }
                 }
                 if last_heartbeat.elapsed() >= heartbeat {
@@ -624,13 +647,15 @@ async fn handle_event(
                     if let Some(o) = &ui.overall {
                         o.inc(1);
                     }
+                    ui.mean_point_seconds = store.mean_point_seconds(ui.campaign_id).await?;
+                    let total = store.point_wall_seconds(s.point.id).await?;
                     ui.line(&format!(
-                        "done   {} {}: {} (strain {:.3}, {:.1} s)",
+                        "done   {} {}: {} (strain {:.3}, {})",
                         short(&s.point.key),
-                        coords_label(&s.point.coords),
+                        label(&s.point),
                         result.outcome.as_str(),
                         result.strain,
-                        secs
+                        wall_text(total, secs)
                     ));
                     s.terminal = Some(Msg::Result { result });
                 }
@@ -644,7 +669,7 @@ async fn handle_event(
             }
             let secs = s.started.elapsed().as_secs_f64();
             let key = short(&s.point.key);
-            let label = coords_label(&s.point.coords);
+            let label = label(&s.point);
             let ckpt = checkpoint_file(checkpoint_dir, &s.point.key);
             let mut end = AttemptEnd {
                 class: String::new(),

@@ -18,40 +18,75 @@ const MAX_GRID: usize = 40;
 pub struct CampaignStatus {
     #[serde(flatten)]
     pub summary: CampaignSummary,
+    /// The first of `grids` (kept for scripts that read one grid).
     pub grid_axes: Vec<String>,
     pub grid: Vec<GridCell>,
+    /// I_v × μ_m of the imposed-pressure points, then φ × μ_m of the imposed-volume ones.
+    pub grids: Vec<Grid>,
     pub running: Vec<RunningPoint>,
     pub failures: Vec<FailedPoint>,
     /// Attempts by exit class (`running` for open ones).
     pub attempts: BTreeMap<String, i64>,
     /// Attempts that resumed from a checkpoint.
     pub restored_attempts: i64,
+    /// Pending or stale points whose checkpoint is in the campaign's checkpoint directory
+    /// (they resume from it), when the directory is known.
+    pub resumable: Option<i64>,
     /// Slurm's view of the campaign's job arrays (when it has any).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub slurm: Option<super::slurm::SlurmView>,
 }
 
+/// One grid of `sweep status`: two parameters and the points' cells.
+#[derive(Debug, Serialize)]
+pub struct Grid {
+    pub axes: Vec<String>,
+    pub cells: Vec<GridCell>,
+}
+
+/// The paper's grids, read from the points' parameters whatever the campaign's
+/// axes are (a block may fix I_v and vary μ_m, or zip them): rows I_v
+/// (imposed pressure) or φ (imposed volume), columns μ_m.
+const GRIDS: [(&str, &str); 2] = [("iv", "mu_m"), ("phi", "mu_m")];
+
 /// Collects the status of every campaign (or of one).
 pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<CampaignStatus>, StoreError> {
     let mut out = Vec::new();
     for s in store.summaries(campaign).await? {
-        let axes: Vec<String> = s.axes.iter().take(2).cloned().collect();
-        let grid = match axes.first() {
-            Some(a) => store.grid(s.id, a, axes.get(1).map(String::as_str)).await?,
-            None => Vec::new(),
-        };
+        let mut grids = Vec::new();
+        for (a, b) in GRIDS {
+            let cells: Vec<GridCell> = store.grid(s.id, a, Some(b)).await?.into_iter().filter(|c| c.a.is_some()).collect();
+            if !cells.is_empty() {
+                grids.push(Grid { axes: vec![a.to_string(), b.to_string()], cells });
+            }
+        }
+        let (axes, grid) = grids.first().map(|g| (g.axes.clone(), g.cells.clone())).unwrap_or_default();
         let running = store.running(s.id, 50).await?;
         let failures = store.failed(s.id, 20).await?;
         let attempts = store.attempt_classes(s.id).await?;
         let restored_attempts = store.restored_attempts(s.id).await?;
+        let resumable = match store.checkpoint_dir(s.id).await? {
+            Some(dir) => {
+                let dir = Path::new(&dir);
+                let states = store.point_states(&s.name).await?;
+                let n = states
+                    .iter()
+                    .filter(|(k, (st, _))| matches!(st.as_str(), "pending" | "stale") && checkpoint_file(dir, k).exists())
+                    .count();
+                Some(n as i64)
+            }
+            None => None,
+        };
         out.push(CampaignStatus {
             summary: s,
             grid_axes: axes,
             grid,
+            grids,
             running,
             failures,
             attempts,
             restored_attempts,
+            resumable,
             slurm: None,
         });
     }
@@ -132,6 +167,9 @@ pub fn render(all: &[CampaignStatus]) -> String {
             })
             .collect();
         let _ = write!(o, "  {}", states.join(" · "));
+        if let Some(n) = c.resumable.filter(|&n| n > 0) {
+            let _ = write!(o, " · {n} resumable from a checkpoint");
+        }
         if s.not_in_file > 0 {
             let _ = write!(o, " · {} not in the current file", s.not_in_file);
         }
@@ -197,21 +235,44 @@ pub fn render(all: &[CampaignStatus]) -> String {
     o
 }
 
+/// How a parameter is written in the grid's header.
+fn axis_label(name: &str) -> &str {
+    match name {
+        "iv" => "I_v",
+        "mu_m" => "μ_m",
+        "phi" => "φ",
+        n => n,
+    }
+}
+
 fn render_grid(o: &mut String, c: &CampaignStatus) {
-    let Some(a_name) = c.grid_axes.first() else { return };
-    let a_vals: BTreeSet<_> = c.grid.iter().map(|g| OrdF(g.a)).collect();
-    let b_vals: BTreeSet<_> = c.grid.iter().map(|g| OrdF(g.b)).collect();
+    for g in &c.grids {
+        render_one_grid(o, g);
+    }
+}
+
+fn render_one_grid(o: &mut String, g: &Grid) {
+    let Some(a_name) = g.axes.first().map(|a| axis_label(a)) else { return };
+    let cells = &g.cells;
+    let a_vals: BTreeSet<_> = cells.iter().map(|g| OrdF(g.a)).collect();
+    let b_vals: BTreeSet<_> = cells.iter().map(|g| OrdF(g.b)).collect();
     if a_vals.len() > MAX_GRID || b_vals.len() > MAX_GRID {
         let _ = writeln!(o, "  (grid too large to draw: {} × {} values)", a_vals.len(), b_vals.len());
         return;
     }
-    let b_name = c.grid_axes.get(1).map(String::as_str).unwrap_or("");
+    let b_name = g.axes.get(1).map(|b| axis_label(b)).unwrap_or("");
+    let mut per_cell: BTreeMap<(OrdF, OrdF), i64> = BTreeMap::new();
+    for c in cells {
+        *per_cell.entry((OrdF(c.a), OrdF(c.b))).or_default() += c.count;
+    }
+    let shared = per_cell.values().any(|&n| n > 1);
     let _ = writeln!(
         o,
-        "  grid {a_name}{}  (✓ steady, ~ not_steady, ✗ failed/unstable, ▶ running, · pending)",
-        if b_name.is_empty() { String::new() } else { format!(" × {b_name}") }
+        "  grid {a_name}{}  (✓ steady, ~ not_steady, ✗ failed/unstable, ▶ running, · pending{})",
+        if b_name.is_empty() { String::new() } else { format!(" × {b_name}") },
+        if shared { "; a cell of several points shows the first of ▶ ✗ · ~ ✓ among them" } else { "" }
     );
-    let width = a_vals.iter().map(|v| num(v.0).len()).max().unwrap_or(1).max(a_name.len());
+    let width = a_vals.iter().map(|v| num(v.0).chars().count()).max().unwrap_or(1).max(a_name.chars().count());
     let cols: Vec<String> = b_vals.iter().map(|v| num(v.0)).collect();
     let _ = write!(o, "    {:>width$} ", if b_name.is_empty() { "" } else { b_name });
     for cname in &cols {
@@ -221,8 +282,8 @@ fn render_grid(o: &mut String, c: &CampaignStatus) {
     for a in &a_vals {
         let _ = write!(o, "    {:>width$} ", num(a.0));
         for (b, cname) in b_vals.iter().zip(&cols) {
-            let cells: Vec<&GridCell> = c.grid.iter().filter(|g| OrdF(g.a) == *a && OrdF(g.b) == *b).collect();
-            let m = if cells.is_empty() { ' ' } else { mark(&cells) };
+            let here: Vec<&GridCell> = cells.iter().filter(|g| OrdF(g.a) == *a && OrdF(g.b) == *b).collect();
+            let m = if here.is_empty() { ' ' } else { mark(&here) };
             let _ = write!(o, " {:>w$}", m, w = cname.len().max(1));
         }
         o.push('\n');

@@ -533,6 +533,14 @@ impl Store {
             .await?)
     }
 
+    /// Wall seconds a point took over all its attempts (what its result records).
+    pub async fn point_wall_seconds(&self, point_id: i64) -> Result<f64, StoreError> {
+        Ok(sqlx::query_scalar(self.sql("SELECT wall_seconds FROM points WHERE id = ?"))
+            .bind(point_id)
+            .fetch_one(self.pool())
+            .await?)
+    }
+
     /// Counts the runnable points of a campaign (`pending` or `stale`, in the file).
     pub async fn count_runnable(&self, campaign_id: i64) -> Result<i64, StoreError> {
         Ok(sqlx::query_scalar(self.sql(

@@ -42,6 +42,30 @@ pub struct WarmCounts {
     pub ran_cold: i64,
 }
 
+/// The coordinates JSON of a point with its I_v (or φ) added from its
+/// parameters JSON when a block fixes it instead of a grid axis (so every line
+/// about a point of `paper-small` names its I_v).
+pub fn with_driving(coords: &str, params: &str) -> String {
+    let Ok(mut m) = serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(coords) else {
+        return coords.to_string();
+    };
+    if let Ok(p) = serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(params) {
+        for k in ["iv", "phi"] {
+            if let Some(v) = p.get(k).filter(|v| !v.is_null()) {
+                m.entry(k.to_string()).or_insert_with(|| v.clone());
+            }
+        }
+    }
+    serde_json::Value::Object(m).to_string()
+}
+
+/// The ETA of `sweep launch` and `sweep status` alike: the points left (running
+/// ones included) times the mean wall seconds of the campaign's finished points
+/// (all attempts of each), shared among the workers.
+pub fn eta_seconds(points_left: u64, mean_point_seconds: f64, workers: u32) -> f64 {
+    points_left as f64 * mean_point_seconds / f64::from(workers.max(1))
+}
+
 /// One cell of the status grid: points at (a, b), aggregated over the other axes.
 #[derive(Clone, Debug, Serialize)]
 pub struct GridCell {
@@ -147,15 +171,17 @@ impl Store {
                 .bind(id)
                 .fetch_one(self.pool())
                 .await?;
-                s.eta_seconds = Some((left + running) * mean / f64::from(s.workers));
+                s.eta_seconds = Some(eta_seconds((left + running) as u64, mean, s.workers));
             }
             out.push(s);
         }
         Ok(out)
     }
 
-    /// The grid of a campaign over two axes (values read from the coords JSON),
-    /// counted per (a, b, state, outcome) for the points in the current file.
+    /// The grid of a campaign over two parameters (values read from each point's
+    /// parameters JSON, so that a value fixed per block, such as the `iv` of
+    /// `paper-small`'s blocks, counts like a grid axis), counted per (a, b,
+    /// state, outcome) for the points in the current file.
     pub async fn grid(
         &self,
         campaign_id: i64,
@@ -167,15 +193,15 @@ impl Store {
             super::Backend::Sqlite => (
                 format!("$.\"{}\"", axis_a.replace('"', "")),
                 axis_b.map(|b| format!("$.\"{}\"", b.replace('"', ""))),
-                "SELECT json_extract(p.coords, ?1) AS a, CASE WHEN ?2 IS NULL THEN NULL ELSE json_extract(p.coords, ?2) END AS b, \
+                "SELECT json_extract(p.params, ?1) AS a, CASE WHEN ?2 IS NULL THEN NULL ELSE json_extract(p.params, ?2) END AS b, \
                  p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
                  WHERE p.campaign_id = ?3 AND p.in_file = 1 GROUP BY a, b, p.state, r.outcome",
             ),
             super::Backend::Postgres => (
                 axis_a.to_string(),
                 axis_b.map(str::to_string),
-                "SELECT CAST(CAST(p.coords AS JSON) ->> $1 AS DOUBLE PRECISION) AS a, \
-                 CAST(CAST(p.coords AS JSON) ->> CAST($2 AS TEXT) AS DOUBLE PRECISION) AS b, \
+                "SELECT CAST(CAST(p.params AS JSON) ->> $1 AS DOUBLE PRECISION) AS a, \
+                 CAST(CAST(p.params AS JSON) ->> CAST($2 AS TEXT) AS DOUBLE PRECISION) AS b, \
                  p.state, r.outcome, COUNT(*) FROM points p LEFT JOIN results r ON r.point_id = p.id \
                  WHERE p.campaign_id = $3 AND p.in_file = 1 GROUP BY 1, 2, p.state, r.outcome",
             ),
@@ -197,7 +223,7 @@ impl Store {
 
     /// Running points of a campaign (at most `limit`).
     pub async fn running(&self, campaign_id: i64, limit: i64) -> Result<Vec<RunningPoint>, StoreError> {
-        let rows = sqlx::query(self.sql("SELECT point_key, coords, fraction, phase, strain, max_strain, progress_at, worker_pid, attempts FROM points \
+        let rows = sqlx::query(self.sql("SELECT point_key, coords, fraction, phase, strain, max_strain, progress_at, worker_pid, attempts, params FROM points \
              WHERE campaign_id = ? AND state = 'running' ORDER BY id LIMIT ?"))
         .bind(campaign_id)
         .bind(limit)
@@ -206,6 +232,8 @@ impl Store {
         rows.into_iter()
             .map(|r| {
                 let coords: String = r.try_get(1)?;
+                let params: String = r.try_get(9)?;
+                let coords = with_driving(&coords, &params);
                 Ok(RunningPoint {
                     key: r.try_get(0)?,
                     coords: serde_json::from_str(&coords).map_err(json_err("coords"))?,
