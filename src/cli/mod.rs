@@ -43,7 +43,7 @@ pub enum Cmd {
     Bench(crate::bench::BenchArgs),
     /// Expand a campaign file and run its points in a pool of worker processes.
     Launch(launch::LaunchArgs),
-    /// List every point of a campaign as new, done, resumable or invalid (same as `launch --dry-run`).
+    /// List every point of a campaign as new, done, resumable, failed or invalid (same as `launch --dry-run`).
     Plan(launch::PlanArgs),
     /// Show campaigns in a store: counts per state, grid, running points, failures, ETA.
     Status(view::StatusArgs),
@@ -60,8 +60,10 @@ pub enum Cmd {
     /// Propose the next points of a campaign where they shrink the uncertainty of φ_m most, and append them.
     Refine(inspect::RefineArgs),
     /// Run points of a launched campaign from a shared store (what each Slurm array task runs).
+    #[command(mut_arg("db", |a| a.help("Store: a SQLite file or a postgres:// URL [default: $SWEEP_DB]")))]
     Agent(cluster::AgentArgs),
     /// Cancel the Slurm job arrays of a campaign (running points checkpoint and return to pending).
+    #[command(mut_arg("db", |a| a.help("Store: a SQLite file or a postgres:// URL [default: $SWEEP_DB]")))]
     Cancel(cluster::CancelArgs),
     /// Internal: a worker process run by `launch` (one point, progress on stdout).
     #[command(hide = true)]
