@@ -167,16 +167,6 @@ impl CoordinatorLock {
         let created_db = (!db.exists()).then(|| db.clone());
         // From here on, `partial` removes what was created if a step fails.
         let mut partial = CleanUp { dir: created_dir.clone(), db: created_db.clone(), lock: None };
-        let db_file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(db)
-            .map_err(|source| LockError::Io { path: db.clone(), source })?;
-        if !lock_db_byte(&db_file).map_err(|source| LockError::Io { path: db.clone(), source })? {
-            return Err(LockError::HeldFile { path: db.clone() });
-        }
         std::fs::create_dir_all(&dir).map_err(io)?;
         let mut file = loop {
             let file = std::fs::OpenOptions::new()
@@ -207,6 +197,17 @@ impl CoordinatorLock {
             }
         };
         partial.lock = Some(path.clone());
+        // The database file itself: a holder through another name (a bind mount) has it.
+        let db_file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(db)
+            .map_err(|source| LockError::Io { path: db.clone(), source })?;
+        if !lock_db_byte(&db_file).map_err(|source| LockError::Io { path: db.clone(), source })? {
+            return Err(LockError::HeldFile { path: db.clone() });
+        }
         file.set_len(0).map_err(io)?;
         file.rewind().map_err(io)?;
         write!(file, "pid {} on {}", std::process::id(), hostname()).map_err(io)?;
