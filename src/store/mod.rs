@@ -217,26 +217,32 @@ const SWEEP_TABLES: [&str; 3] = ["campaigns", "points", "results"];
 
 /// Checks, reading only, that the store is a sweep store of this binary's
 /// schema: sqlx's migration table and sweep's tables exist, and the applied
-/// migrations are exactly the embedded ones.
-async fn check_schema(pool: &AnyPool, backend: Backend, location: &DbLocation) -> Result<(), StoreError> {
+/// migrations are exactly the embedded ones. The flag of an error says whether
+/// it may be a store being created (empty, or with part of its migrations).
+async fn check_schema(pool: &AnyPool, backend: Backend, location: &DbLocation) -> Result<(), (StoreError, bool)> {
+    let db = |e: sqlx::Error| (StoreError::Db(e), false);
     let tables: Vec<String> = match backend {
-        Backend::Sqlite => sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(pool).await?,
-        Backend::Postgres => {
-            sqlx::query_scalar("SELECT table_name::TEXT FROM information_schema.tables WHERE table_schema = current_schema()")
-                .fetch_all(pool)
-                .await?
+        Backend::Sqlite => {
+            sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(pool).await.map_err(db)?
         }
+        Backend::Postgres => sqlx::query_scalar(
+            "SELECT table_name::TEXT FROM information_schema.tables WHERE table_schema = current_schema()",
+        )
+        .fetch_all(pool)
+        .await
+        .map_err(db)?,
     };
-    if std::iter::once("_sqlx_migrations").chain(SWEEP_TABLES).any(|t| !tables.iter().any(|x| x == t)) {
-        return Err(not_sweep_store(location, &tables));
+    let has_migrations = tables.iter().any(|t| t == "_sqlx_migrations");
+    if !has_migrations || SWEEP_TABLES.iter().any(|t| !tables.iter().any(|x| x == t)) {
+        return Err((not_sweep_store(location, &tables), tables.is_empty() || has_migrations));
     }
     let applied: Vec<i64> =
-        sqlx::query_scalar("SELECT version FROM _sqlx_migrations WHERE success").fetch_all(pool).await?;
+        sqlx::query_scalar("SELECT version FROM _sqlx_migrations WHERE success").fetch_all(pool).await.map_err(db)?;
     if let Some(&v) = applied.iter().find(|v| !MIGRATOR.iter().any(|m| m.version == **v)) {
-        return Err(StoreError::NewerSchema { location: location.display(), version: v });
+        return Err((StoreError::NewerSchema { location: location.display(), version: v }, false));
     }
     if let Some(m) = MIGRATOR.iter().find(|m| !applied.contains(&m.version)) {
-        return Err(StoreError::OlderSchema { location: location.display(), version: m.version });
+        return Err((StoreError::OlderSchema { location: location.display(), version: m.version }, true));
     }
     Ok(())
 }
@@ -366,7 +372,18 @@ impl Store {
             .await
             .map_err(open_err)?;
         if read_only {
-            check_schema(&pool, backend, &location).await?;
+            // A store that a launch is creating at this moment has an empty schema or only part
+            // of its migrations for a few hundred milliseconds: look again before concluding.
+            let mut tries = 1;
+            loop {
+                match check_schema(&pool, backend, &location).await {
+                    Err((_, true)) if tries < SQLITE_MIGRATE_TRIES => {
+                        tokio::time::sleep(Duration::from_millis(50 * u64::from(tries))).await;
+                        tries += 1;
+                    }
+                    r => break r.map_err(|(e, _)| e)?,
+                }
+            }
         } else if backend == Backend::Postgres {
             // Two processes migrating a fresh database at once would race on the
             // migrations table: serialise them on the writers' advisory lock.
