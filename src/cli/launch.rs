@@ -81,6 +81,10 @@ pub struct LaunchArgs {
     /// points requeued) and exit: for `sweep agent`s started by hand on other hosts.
     #[arg(long)]
     pub no_run: bool,
+    /// Stop claiming new points once the elapsed time plus the mean point time would
+    /// pass this many seconds (running points finish; launch again to go on).
+    #[arg(long, value_parser = super::parse_seconds)]
+    pub time_budget: Option<f64>,
     /// Slurm: after submitting, follow the campaign until no point is runnable or running and the array is gone.
     #[arg(long)]
     pub wait: bool,
@@ -160,7 +164,7 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
         summary_seconds: a.timing.summary_seconds,
         retry_failed: a.retry_failed,
         bars: crate::pool::console::stderr_is_tty(),
-        time_budget: None,
+        time_budget: a.time_budget,
     };
     let report = runtime()?.block_on(coordinator::launch(&campaign, &cfg))?;
     Ok(crate::pool::exit_code(&report, &cfg.db))
@@ -179,16 +183,16 @@ pub fn plan_main(a: PlanArgs) -> Result<u8> {
     );
     let rows = runtime()?.block_on(status::plan(&campaign, &db, &ckpt))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&rows)?)?;
         return Ok(0);
     }
     let mut counts = std::collections::BTreeMap::<&str, usize>::new();
     for r in &rows {
         *counts.entry(r.status.as_str()).or_default() += 1;
         let coords: Vec<String> = r.coords.iter().map(|(k, v)| format!("{k}={v}")).collect();
-        println!("{:<9} {}  {} #{}  {}", r.status, &r.key[..r.key.len().min(12)], r.block, r.replica, coords.join(" "));
+        crate::outln!("{:<9} {}  {} #{}  {}", r.status, &r.key[..r.key.len().min(12)], r.block, r.replica, coords.join(" "))?;
     }
     let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
-    println!("campaign `{}`: {} point(s): {} (store {})", campaign.name, rows.len(), summary.join(", "), db.display());
+    crate::outln!("campaign `{}`: {} point(s): {} (store {})", campaign.name, rows.len(), summary.join(", "), db.display())?;
     Ok(0)
 }

@@ -43,7 +43,7 @@ pub enum Cmd {
     Bench(crate::bench::BenchArgs),
     /// Expand a campaign file and run its points in a pool of worker processes.
     Launch(launch::LaunchArgs),
-    /// List every point of a campaign as new, done, resumable or invalid (same as `launch --dry-run`).
+    /// List every point of a campaign as new, done, resumable, failed or invalid (same as `launch --dry-run`).
     Plan(launch::PlanArgs),
     /// Show campaigns in a store: counts per state, grid, running points, failures, ETA.
     Status(view::StatusArgs),
@@ -60,8 +60,10 @@ pub enum Cmd {
     /// Propose the next points of a campaign where they shrink the uncertainty of φ_m most, and append them.
     Refine(inspect::RefineArgs),
     /// Run points of a launched campaign from a shared store (what each Slurm array task runs).
+    #[command(mut_arg("db", |a| a.help("Store: a SQLite file or a postgres:// URL [default: $SWEEP_DB]")))]
     Agent(cluster::AgentArgs),
     /// Cancel the Slurm job arrays of a campaign (running points checkpoint and return to pending).
+    #[command(mut_arg("db", |a| a.help("Store: a SQLite file or a postgres:// URL [default: $SWEEP_DB]")))]
     Cancel(cluster::CancelArgs),
     /// Internal: a worker process run by `launch` (one point, progress on stdout).
     #[command(hide = true)]
@@ -186,12 +188,23 @@ pub fn parse_seconds_or_zero(s: &str) -> Result<f64, String> {
     check_seconds(parse_f64(s)?, true)
 }
 
-/// A number of worker processes ≥ 1 (clap value parser).
+/// Most worker processes one coordinator runs: 64 per core, and never more
+/// than 4096 (each worker is a process with its own simulation in memory).
+pub fn max_jobs() -> usize {
+    (64 * cores()).min(4096)
+}
+
+/// A number of worker processes in [1, [`max_jobs`]] (clap value parser).
 pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    let max = max_jobs();
     match s.trim().parse::<usize>() {
         Ok(0) => Err("0 workers would run nothing: give at least 1 (or leave -j out for one per core)".into()),
+        Ok(n) if n > max => Err(format!(
+            "{n} workers is more than this machine can run: give 1 to {max} (64 per core, at most 4096; {} core(s) here)",
+            cores()
+        )),
         Ok(n) => Ok(n),
-        Err(_) => Err(format!("`{}` is not a whole number of workers ≥ 1", crate::text::shorten(s))),
+        Err(_) => Err(format!("`{}` is not a whole number of workers in [1, {max}]", crate::text::shorten(s))),
     }
 }
 
@@ -271,5 +284,6 @@ mod tests {
         assert_eq!(parse_seconds_or_zero("0"), Ok(0.0));
         assert!(parse_jobs("0").unwrap_err().contains("at least 1"));
         assert_eq!(parse_jobs("3"), Ok(3));
+        assert!(parse_jobs("100000").unwrap_err().contains(&format!("1 to {}", max_jobs())));
     }
 }

@@ -41,7 +41,7 @@ pub fn exit_code(report: &coordinator::LaunchReport, db: &crate::store::DbLocati
     match report.interrupted_by {
         Some(sig) => (128 + sig) as u8,
         None if report.failed > 0 => {
-            eprintln!("{} point(s) failed: see `sweep status --db {}`", report.failed, db.display());
+            crate::errln!("{} point(s) failed: see `sweep status --db {}`", report.failed, db.display());
             4
         }
         None => 0,
@@ -73,7 +73,7 @@ pub async fn launch_slurm(
     }
     prepare_checkpoint_dir(checkpoint_dir)?;
     store.set_checkpoint_dir(sync.campaign_id, &checkpoint_dir.display().to_string()).await?;
-    eprintln!(
+    crate::errln!(
         "campaign `{}`: {} point(s) in the file ({} new{}); store {}; checkpoints {}",
         campaign.name,
         spec.points.len(),
@@ -83,8 +83,8 @@ pub async fn launch_slurm(
         checkpoint_dir.display()
     );
     match slurm::submit(&store, &campaign.name, sync.campaign_id, checkpoint_dir, o).await? {
-        None => eprintln!("nothing to run: every point is done, failed or running"),
-        Some(s) => eprintln!(
+        None => crate::errln!("nothing to run: every point is done, failed or running"),
+        Some(s) => crate::errln!(
             "submitted Slurm array {} ({} task(s), at most {} at once, {} CPU(s) each) for {} runnable point(s); \
              script {}; `sweep status` follows it, `sweep cancel` cancels it",
             s.job_id,
@@ -122,7 +122,7 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
             .map(|(_, n)| n)
             .sum();
         if last.elapsed() >= Duration::from_secs(10) {
-            eprintln!(
+            crate::errln!(
                 "[slurm] points: {} done, {} running, {} pending, {} failed; array tasks: {:?}",
                 get("done"),
                 get("running"),
@@ -137,7 +137,7 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
         }
         if queued_tasks == 0 && get("running") == 0 {
             let left = store.count_runnable(campaign_id).await?;
-            eprintln!(
+            crate::errln!(
                 "[slurm] array finished: {} done, {} failed, {left} still runnable{}",
                 get("done"),
                 get("failed"),
@@ -153,6 +153,26 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
 /// written in it (a file in its place, a read-only directory or a full disk
 /// fail here, before any point runs, instead of burning every point's attempts).
 pub fn prepare_checkpoint_dir(dir: &std::path::Path) -> Result<()> {
+    prepare_checkpoint_dir_undoable(dir).map(|_| ())
+}
+
+/// [`prepare_checkpoint_dir`], returning the directories it created (deepest
+/// first), so that a launch that fails afterwards can remove them
+/// ([`remove_empty_dirs`]).
+pub fn prepare_checkpoint_dir_undoable(dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+    let created: Vec<std::path::PathBuf> = dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(|d| d.to_path_buf()).collect();
+    prepare_checkpoint_dir_inner(dir).inspect_err(|_| remove_empty_dirs(&created))?;
+    Ok(created)
+}
+
+/// Removes the directories of `dirs` (deepest first) that are empty.
+pub fn remove_empty_dirs(dirs: &[std::path::PathBuf]) {
+    for d in dirs {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+fn prepare_checkpoint_dir_inner(dir: &std::path::Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!("the checkpoint directory {} is not a directory (a file is in its place)", dir.display());
     }
