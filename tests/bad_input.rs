@@ -207,3 +207,23 @@ fn jobs_beyond_the_machine_are_refused_with_the_allowed_range() {
     }
     assert_eq!(tree(dir.path()), before);
 }
+
+/// A point of two million spheres or a million-point campaign starts with a warning that
+/// gives the estimate of memory and time (`sweep::campaign::estimate`); a small one has none.
+#[test]
+fn a_huge_campaign_warns_with_its_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let huge = dir.path().join("huge.toml");
+    std::fs::write(
+        &huge,
+        "version = 1\nname = \"huge\"\n[base]\nn = 2000000\nlx = 400\nlz = 400\n[[block]]\nname = \"a\"\niv = 0.1\n",
+    )
+    .unwrap();
+    let (out, _) = sweep(dir.path(), &["launch", "--no-run", "-j", "1", huge.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("warning: this campaign is large") && err.contains("GB per worker for n = 2000000"), "{err}");
+    let small = campaign(dir.path());
+    let (out, _) = sweep(dir.path(), &["launch", "--no-run", "-j", "1", "--db", "s.db", small.to_str().unwrap()]);
+    assert!(!stderr(&out).contains("warning: this campaign is large"), "{}", stderr(&out));
+}

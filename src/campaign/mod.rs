@@ -129,6 +129,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 mod error;
+pub mod estimate;
 mod expand;
 mod key;
 mod raw;

@@ -123,6 +123,10 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
     );
     let checkpoint_dir = std::path::absolute(&checkpoint_dir).unwrap_or(checkpoint_dir);
     let workers = a.jobs.jobs.unwrap_or_else(cores);
+    let est = crate::campaign::estimate::campaign(&campaign.points);
+    if let Some(w) = est.warning(workers, campaign.points.len()) {
+        let _ = crate::errln!("warning: {w}");
+    }
     let checkpoint_seconds = match a.checkpoint_seconds.or(env_ckpt) {
         Some(s) => s,
         None => super::check_seconds(campaign.settings.checkpoint_minutes * 60.0, false)
