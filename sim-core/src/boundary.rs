@@ -21,8 +21,12 @@
 //! (peculiar velocities unchanged), like a barostat acting on the gradient
 //! direction only (the paper's walls also only move in y).
 
-use crate::params::{Control, Params};
+use crate::measure::{self, Sample, Slab, VirialAcc};
+use crate::pairs::PairStats;
+use crate::params::{BoundaryKind, Control, Params};
+use crate::prepare;
 use crate::state::{Cell, Kind, Particles, V3};
+use crate::stats;
 use serde::{Deserialize, Serialize};
 
 /// Driving mode of the plates.
@@ -90,13 +94,231 @@ pub struct Plates {
     pub tau_wall: f64,
 }
 
-/// The swappable boundary (enum dispatch).
+/// The swappable boundary (enum dispatch): the one value that decides the
+/// boundary of a simulation once it is built ([`Boundary::prepare`] reads
+/// the `boundary` parameter once). The stages ask it, never the cell or the
+/// parameters, what the boundary does: the preparation, which virial it
+/// reads, where the stress is measured, the servo, the sample, the
+/// kinematics of the integration, the bulk region of the profiles.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Boundary {
     /// Two rough rigid plates bounding the cell in y.
     Plates(Plates),
-    /// Fully periodic Lees–Edwards cell (the shift itself lives in [`Cell::le`]).
+    /// Fully periodic Lees–Edwards cell (the cell's sheared image in y,
+    /// [`Cell::le`], is set up by [`Boundary::prepare`] and driven by it).
     LeesEdwards(LeesEdwards),
+}
+
+/// An integrator of the mobile spheres within the cell ([`crate::step::integrate`]).
+pub type Integrator = fn(&mut Particles, &Cell, usize, f64);
+
+impl Boundary {
+    /// The preparation (§II D): the initial bodies and cell of `params`
+    /// (plates with a dilute random packing between them, or a dilute periodic
+    /// cube) and the boundary about to compress them to the target φ (the gap,
+    /// or the whole cube affinely to V_solid/φ; at imposed pressure φ is the
+    /// preparation's estimate and the servo then adjusts). `density` is ρ (= St).
+    pub fn prepare(params: &Params, density: f64) -> (Particles, Cell, Boundary) {
+        match params.boundary_kind() {
+            BoundaryKind::LeesEdwards => {
+                let (parts, cell) = prepare::initial_state_periodic(params, density);
+                let solid = prepare::solid_volume(&parts.radius[..params.n]);
+                let le = LeesEdwards::compressing(solid / params.compression_target());
+                (parts, cell, Boundary::LeesEdwards(le))
+            }
+            BoundaryKind::Plates => {
+                let (parts, cell) = prepare::initial_state_plates(params, density);
+                let solid = prepare::solid_volume(&parts.radius[..params.n]);
+                let target =
+                    prepare::gap_for_phi(solid, cell.area(), params.compression_target(), params.wall_exclusion());
+                let p_stop = prepare::compression_pressure_stop(params);
+                (parts, cell, Boundary::Plates(Plates::compressing(target, p_stop)))
+            }
+        }
+    }
+
+    /// True when the pair stage must sum the virial by part at every step,
+    /// sampling or not: the Lees–Edwards compression reads the cell's virial
+    /// pressure.
+    pub fn reads_cell_virial(&self, shear: bool) -> bool {
+        matches!(self, Boundary::LeesEdwards(_)) && !shear
+    }
+
+    /// True when the pair stage must give Σ F_y d_y at every step (the
+    /// Lees–Edwards servo, [`PairStats::virial_yy`]).
+    pub fn reads_virial_yy(&self) -> bool {
+        matches!(self, Boundary::LeesEdwards(le) if le.servo())
+    }
+
+    /// Where the stress is measured: the bulk slab away from the plates, or
+    /// the whole Lees–Edwards cell.
+    pub fn slab(&self, cell: &Cell, params: &Params) -> Slab {
+        match self {
+            Boundary::Plates(_) => Slab::bulk(cell, params.wall_exclusion(), params.bulk_margin),
+            Boundary::LeesEdwards(_) => Slab::unbounded(),
+        }
+    }
+
+    /// The bulk region of the profiles across the gap, in y measured from
+    /// the bottom plane (the bulk slab, or the whole period).
+    pub fn bulk_region(&self, cell: &Cell, params: &Params) -> Slab {
+        match self {
+            Boundary::Plates(_) => {
+                let b = Slab::bulk(cell, params.wall_exclusion(), params.bulk_margin);
+                Slab { lo: b.lo - cell.y_bottom, hi: b.hi - cell.y_bottom }
+            }
+            Boundary::LeesEdwards(_) => Slab { lo: 0.0, hi: cell.gap() },
+        }
+    }
+
+    /// The boundary stage: reads this step's forces (the wall tractions on
+    /// the plates' spheres, or the cell's virial pressure while compressing
+    /// and under the servo) and sets the drive of the integration. True when
+    /// the compression of the preparation has reached its target.
+    #[allow(clippy::too_many_arguments)]
+    pub fn control(
+        &mut self,
+        params: &Params,
+        parts: &Particles,
+        cell: &Cell,
+        n_mobile: usize,
+        dt: f64,
+        shear: bool,
+        acc: &VirialAcc,
+        ps: &PairStats,
+    ) -> bool {
+        match self {
+            Boundary::Plates(plates) => {
+                plates.read_tractions(parts, cell, n_mobile);
+                plates.control(params, cell, dt)
+            }
+            Boundary::LeesEdwards(le) => {
+                if !shear {
+                    le.p_cell = -acc.yy.iter().sum::<f64>() / cell.volume();
+                } else if le.servo() {
+                    // The pairs' virial pressure (the kinetic part is < 1e-3 of it, §measure).
+                    le.p_cell = -ps.virial_yy / cell.volume();
+                }
+                le.control(params, cell, dt)
+            }
+        }
+    }
+
+    /// The sample of this step from the virial sums `acc` over `slab`
+    /// ([`measure::sample_slab`] with the wall tractions, or
+    /// [`measure::sample_periodic`]).
+    pub fn sample(&self, acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mobile: usize) -> Sample {
+        match self {
+            Boundary::Plates(plates) => {
+                let mut s = measure::sample_slab(acc, parts, cell, slab, n_mobile);
+                s.p_wall = plates.p_wall;
+                s.tau_wall = plates.tau_wall;
+                s
+            }
+            Boundary::LeesEdwards(_) => measure::sample_periodic(acc, parts, cell, n_mobile),
+        }
+    }
+
+    /// The integration within the boundary's kinematics: the plates' spheres
+    /// move after the mobile ones; a Lees–Edwards cell is scaled and shifted
+    /// first, so that the drift wraps with δ(t + dt).
+    pub fn drift(&self, parts: &mut Particles, cell: &mut Cell, n_mobile: usize, dt: f64, integrate: Integrator) {
+        match self {
+            Boundary::Plates(plates) => {
+                integrate(parts, cell, n_mobile, dt);
+                plates.move_plates(parts, cell, n_mobile, dt);
+            }
+            Boundary::LeesEdwards(le) => {
+                le.move_cell(parts, cell, dt);
+                integrate(parts, cell, n_mobile, dt);
+            }
+        }
+    }
+
+    /// The end of the preparation: shear starts with the drive `params` ask
+    /// for (fixed gap or volume, or the servo).
+    pub fn start_shear(&mut self, params: &Params, parts: &mut Particles, cell: &mut Cell) {
+        match self {
+            Boundary::Plates(plates) => plates.start_shear(params),
+            Boundary::LeesEdwards(le) => le.start_shear(params, parts, cell),
+        }
+    }
+
+    /// The velocity in x of the image one period up in y (`None` with plates).
+    pub fn image_velocity(&self, cell: &Cell) -> Option<f64> {
+        match self {
+            Boundary::Plates(_) => None,
+            Boundary::LeesEdwards(_) => cell.le.map(|le| le.velocity),
+        }
+    }
+
+    /// The nominal solid fraction: between the plates (the height open to the
+    /// mobile spheres), or V_solid/V of the periodic cell (exact).
+    pub fn nominal_phi(&self, parts: &Particles, n_mobile: usize, cell: &Cell, params: &Params) -> f64 {
+        let solid = prepare::solid_volume(&parts.radius[..n_mobile]);
+        match self {
+            Boundary::Plates(_) => prepare::phi_for_gap(solid, cell.area(), cell.gap(), params.wall_exclusion()),
+            Boundary::LeesEdwards(_) => solid / cell.volume(),
+        }
+    }
+
+    /// Instantaneous and filtered controlled pressure (η γ̇): the wall
+    /// pressure, or the cell's virial pressure −σ_yy the Lees–Edwards
+    /// preparation and servo read (0 at imposed volume once shearing).
+    pub fn pressures(&self) -> (f64, f64) {
+        match self {
+            Boundary::Plates(p) => (p.p_wall, p.p_filtered),
+            Boundary::LeesEdwards(le) => (le.p_cell, le.p_filtered),
+        }
+    }
+
+    /// At imposed pressure 1/`iv`: whether the controlled pressure of the last
+    /// window of `w` samples is on target (within 5 %, or within twice its
+    /// standard error). It is the wall traction with plates, the cell's pair
+    /// pressure P_p with Lees–Edwards (whose samples have no wall).
+    pub fn servo_on_target(&self, samples: &[Sample], w: usize, iv: f64) -> bool {
+        let n = samples.len();
+        match self {
+            Boundary::LeesEdwards(_) => {
+                // The whole cell's pressure of a few hundred spheres
+                // fluctuates by ~10 % per window, and one window is too
+                // short to estimate its own error: the error of a window
+                // mean comes from blocking the series since the first
+                // window, scaled to one window (as `windows_agree`).
+                let pc: Vec<f64> = samples[w..].iter().map(|s| s.p_total() * iv).collect();
+                let last = stats::mean(&pc[pc.len() - w..]);
+                let se_w = stats::block_sem(&pc) * (pc.len() as f64 / w as f64).sqrt();
+                (last - 1.0).abs() <= 0.05f64.max(2.0 * se_w)
+            }
+            Boundary::Plates(_) => {
+                let pw: Vec<f64> = samples[n - w..].iter().map(|s| s.p_wall * iv).collect();
+                let e = stats::estimate(&pw);
+                (e.mean - 1.0).abs() <= 0.05f64.max(2.0 * e.sem)
+            }
+        }
+    }
+
+    /// The boundary of a warm start: the servo on `p_target` with its
+    /// integral reset (and no scaling pending in a Lees–Edwards cell).
+    pub fn warm(&mut self, p_target: f64) {
+        match self {
+            Boundary::Plates(pl) => {
+                pl.drive = Drive::Servo { p_target };
+                pl.integral = 0.0;
+            }
+            Boundary::LeesEdwards(le) => {
+                le.drive = LeDrive::Servo { p_target };
+                le.integral = 0.0;
+                le.scale = 1.0;
+                le.scale_y = 1.0;
+            }
+        }
+    }
+
+    /// True for the plates (whose cell shape `lx`, `lz` is a parameter).
+    pub fn has_plates(&self) -> bool {
+        matches!(self, Boundary::Plates(_))
+    }
 }
 
 /// Driving mode of the Lees–Edwards cell.

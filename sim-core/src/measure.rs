@@ -138,11 +138,10 @@ impl Sample {
     }
 }
 
-/// Completes a sample from the pair sums of this step and the particle state.
-pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mobile: usize) -> Sample {
-    if cell.le.is_some() {
-        return sample_periodic(acc, parts, cell, n_mobile);
-    }
+/// Completes a sample from the pair sums of this step and the particle state,
+/// in the bulk slab `slab` between plates (the wall tractions are the
+/// boundary's, [`crate::boundary::Boundary::sample`]).
+pub fn sample_slab(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mobile: usize) -> Sample {
     let vol = cell.area() * (slab.hi - slab.lo);
     let mut s = Sample::default();
     for k in 0..4 {
@@ -184,15 +183,22 @@ pub fn sample(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mo
         }
     }
     s.tau_kin = kin / vol;
-    s.z = 2.0 * acc.contacts as f64 / n_mobile as f64;
+    pair_counts(&mut s, acc, n_mobile);
     s.gap = cell.gap();
     s
 }
 
-/// [`sample`] for the Lees–Edwards cell: whole-cell virial over V = L_x L_y L_z,
+/// Contacts and lubricated pairs per mobile sphere, the largest lubricated gap.
+fn pair_counts(s: &mut Sample, acc: &VirialAcc, n_mobile: usize) {
+    s.z = 2.0 * acc.contacts as f64 / n_mobile as f64;
+    s.z_lub = acc.lub_ends as f64 / n_mobile as f64;
+    s.lub_gap_max = acc.lub_gap_max;
+}
+
+/// [`sample_slab`] for the Lees–Edwards cell: whole-cell virial over V = L_x L_y L_z,
 /// φ = Σ 4πr³/3 / V, imposed γ̇ = 1, kinetic σ_xy = −Σ m v'_x v_y / V with
 /// v'_x = v_x − (y − L_y/2). `p_wall` and `tau_wall` stay 0 (there are no walls).
-fn sample_periodic(acc: &VirialAcc, parts: &Particles, cell: &Cell, n_mobile: usize) -> Sample {
+pub fn sample_periodic(acc: &VirialAcc, parts: &Particles, cell: &Cell, n_mobile: usize) -> Sample {
     let vol = cell.volume();
     let mut s = Sample::default();
     for k in 0..4 {
@@ -211,7 +217,7 @@ fn sample_periodic(acc: &VirialAcc, parts: &Particles, cell: &Cell, n_mobile: us
     s.phi = solid / vol;
     s.gamma_dot = 1.0;
     s.tau_kin = kin / vol;
-    s.z = 2.0 * acc.contacts as f64 / n_mobile as f64;
+    pair_counts(&mut s, acc, n_mobile);
     s.gap = cell.gap();
     s
 }

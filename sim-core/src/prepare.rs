@@ -8,7 +8,7 @@
 //! ([`crate::boundary::LeesEdwards`]). The final cube has side
 //! L = (V_solid/φ)^(1/3) (Yade's reference case: N = 1000, φ = 0.5, L ≈ 20.4a).
 
-use crate::params::{BoundaryKind, Control, Params, WallKind};
+use crate::params::{Control, Params, WallKind};
 use crate::rng::Rng;
 use crate::state::{Cell, Kind, Particles, V3};
 use crate::walls;
@@ -96,10 +96,7 @@ fn add_plate(p: &mut Particles, cell: &Cell, y0: f64, kind: Kind, poly: f64, rng
 /// Builds the initial state: mobile spheres at random without overlap in a
 /// dilute box (φ = [`PHI_DILUTE`]) between two rough plates. Returns the
 /// particles and the cell. `density` is ρ in internal units (= St).
-pub fn initial_state(p: &Params, density: f64) -> (Particles, Cell) {
-    if p.boundary_kind() == BoundaryKind::LeesEdwards {
-        return initial_state_periodic(p, density);
-    }
+pub fn initial_state_plates(p: &Params, density: f64) -> (Particles, Cell) {
     let mut rng = Rng::new(p.seed);
     let r = radii(p.n, p.polydispersity, &mut rng);
     let area = p.lx * p.lz;
@@ -148,7 +145,7 @@ pub fn side_for_phi(solid: f64, phi: f64) -> f64 {
 /// Lees–Edwards initial state: all `n` spheres mobile, placed at random without
 /// overlap (0.05a clearance) in a periodic cube at φ = [`PHI_DILUTE`]. Returns
 /// the particles and the (unsheared) cell.
-fn initial_state_periodic(p: &Params, density: f64) -> (Particles, Cell) {
+pub fn initial_state_periodic(p: &Params, density: f64) -> (Particles, Cell) {
     let mut rng = Rng::new(p.seed);
     let r = radii(p.n, p.polydispersity, &mut rng);
     let l = side_for_phi(solid_volume(&r), PHI_DILUTE);
@@ -240,6 +237,7 @@ impl PlacementGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::BoundaryKind;
 
     #[test]
     fn radii_have_unit_mean_and_requested_spread() {
@@ -254,7 +252,7 @@ mod tests {
     #[test]
     fn initial_packing_has_no_overlaps_and_is_dilute() {
         let p = Params { n: 500, lx: 12.0, lz: 12.0, iv: Some(0.1), ..Params::default() };
-        let (parts, cell) = initial_state(&p, 0.01);
+        let (parts, cell) = initial_state_plates(&p, 0.01);
         let mobile: Vec<usize> = (0..parts.len()).filter(|&k| parts.kind[k] == Kind::Mobile).collect();
         assert_eq!(mobile.len(), 500);
         for &i in &mobile {
@@ -272,7 +270,7 @@ mod tests {
     #[test]
     fn periodic_initial_packing_has_no_overlaps_across_any_face() {
         let p = Params { n: 400, phi: Some(0.5), boundary: Some(BoundaryKind::LeesEdwards), ..Params::default() };
-        let (parts, cell) = initial_state(&p, 0.01);
+        let (parts, cell) = initial_state_periodic(&p, 0.01);
         assert_eq!(parts.len(), 400);
         assert!(parts.kind.iter().all(|k| *k == Kind::Mobile));
         assert!(cell.le.is_some() && cell.lx == cell.gap() && cell.lz == cell.lx);

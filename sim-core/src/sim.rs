@@ -11,22 +11,20 @@
 //! `Preparing` compresses (the plate gap or the whole periodic cell) and where
 //! the stress is measured (bulk slab or whole cell, [`crate::measure`]).
 
-use crate::boundary::{Boundary, LeesEdwards, Plates};
+use crate::boundary::Boundary;
 use crate::laws::LawParams;
-use crate::measure::{self, Sample, Slab, VirialAcc};
-use crate::neighbours::{Neighbours, PairFinder, Skin};
+use crate::measure::Sample;
+use crate::neighbours::{Neighbours, Skin};
 use crate::outcome::{names, FinderCounters, Outcome, RunResult};
 use crate::pairs::{self, PairStage, PairStore};
-use crate::prepare;
 use crate::profiles::{ProfileAcc, Series};
 use crate::state::{Cell, Particles};
 use crate::stats;
-use crate::step::{self, Timers, STAGES};
+use crate::step::{self, StepCtx, StepScratch, Timers, World};
 use crate::timestep;
 use crate::{DtRule, Params, Phase, Progress, SimError, MODEL_VERSION};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 mod observables;
 mod warm_start;
@@ -34,14 +32,7 @@ use observables::mu_phi;
 pub use observables::observables;
 pub use warm_start::WarmStartError;
 
-/// Spatial sorting of the mobile spheres happens at every this many neighbour
-/// rebuilds (in steady shear a rebuild comes every ~0.03 strain, a few
-/// thousand steps, so the order is renewed every ~0.3 strain; sorting costs
-/// O(N log N)).
-pub const SORT_EVERY_BUILDS: u64 = 10;
-
-/// Side of the cubes of the spatial sort, in units of a.
-pub const SORT_CELL: f64 = 3.0;
+pub use crate::step::{SORT_CELL, SORT_EVERY_BUILDS};
 
 /// Preparation (compression) that takes longer than this (units 1/γ̇; the
 /// compression itself needs ln(φ/0.19)/rate ≲ 1.2) has jammed below its target.
@@ -57,20 +48,17 @@ pub struct StageTimings {
 /// Scratch that is not part of the physical state (not checkpointed).
 #[derive(Default)]
 struct Scratch {
-    keys: Vec<(u32, u32)>,
-    /// The pair stage's scratch and instruction set.
-    stage: PairStage,
-    pool: Option<rayon::ThreadPool>,
+    /// The stages' scratch and tuning (threads, instruction set).
+    step: StepScratch,
     timers: Timers,
-    /// Largest radius (for the Lees–Edwards skin bound), computed on first use.
-    r_max: Option<f64>,
     /// Per-body sums of the stiffness time-step rule.
     dt_sums: timestep::Sums,
 }
 
 impl Clone for Scratch {
     fn clone(&self) -> Self {
-        Scratch { timers: self.timers.clone(), stage: PairStage::new(self.stage.isa), ..Scratch::default() }
+        let step = StepScratch { stage: PairStage::new(self.step.stage.isa), ..StepScratch::default() };
+        Scratch { timers: self.timers.clone(), step, ..Scratch::default() }
     }
 }
 
@@ -125,7 +113,7 @@ impl Simulation {
     pub fn new(params: Params) -> Result<Self, SimError> {
         params.validate()?;
         let density = params.stokes; // ρ = St in units a = η = γ̇ = 1
-        let (parts, cell) = prepare::initial_state(&params, density);
+        let (parts, cell, boundary) = Boundary::prepare(&params, density);
         let n_mobile = params.n;
         let law = LawParams::from_params(&params);
         let dt_cap = timestep::cap(&law, &parts, n_mobile);
@@ -134,16 +122,6 @@ impl Simulation {
         let dt = match params.dt_rule() {
             DtRule::Fixed => timestep::fixed(&law, &parts, n_mobile, params.dt_safety),
             DtRule::Stiffness => params.dt_safety * dt_cap,
-        };
-        let solid = prepare::solid_volume(&parts.radius[..n_mobile]);
-        let boundary = if cell.le.is_some() {
-            // The cube shrinks to V_solid/φ (at imposed pressure φ is the
-            // preparation's estimate; the servo then adjusts L_y).
-            Boundary::LeesEdwards(LeesEdwards::compressing(solid / params.compression_target()))
-        } else {
-            let target = prepare::gap_for_phi(solid, cell.area(), params.compression_target(), params.wall_exclusion());
-            let p_stop = prepare::compression_pressure_stop(&params);
-            Boundary::Plates(Plates::compressing(target, p_stop))
         };
         let finder = Neighbours::of(params.neighbour_kind());
         let mut sim = Simulation {
@@ -175,15 +153,15 @@ impl Simulation {
     }
 
     fn make_pool(&mut self) {
-        if self.params.threads > 1 && self.scratch.pool.is_none() {
-            self.scratch.pool = rayon::ThreadPoolBuilder::new().num_threads(self.params.threads).build().ok();
+        if self.params.threads > 1 && self.scratch.step.pool.is_none() {
+            self.scratch.step.pool = rayon::ThreadPoolBuilder::new().num_threads(self.params.threads).build().ok();
         }
     }
 
     /// Changes the number of threads of the pair stage. Results do not depend on it.
     pub fn set_threads(&mut self, threads: usize) {
         self.params.threads = threads.max(1);
-        self.scratch.pool = None;
+        self.scratch.step.pool = None;
         self.make_pool();
     }
 
@@ -206,15 +184,15 @@ impl Simulation {
     /// set by [`Simulation::set_isa`]. A tuning value, not a parameter: the
     /// results do not depend on it, it is not checkpointed, and a clone keeps it.
     pub fn isa(&self) -> crate::Isa {
-        self.scratch.stage.isa
+        self.scratch.step.stage.isa
     }
 
     /// Runs the pair stage with the instruction set `isa` from now on (the
     /// widest one this CPU runs if it lacks `isa`; returns the one in use).
     /// [`crate::Isa::Portable`] is the plain-`f64` reference path.
     pub fn set_isa(&mut self, isa: crate::Isa) -> crate::Isa {
-        self.scratch.stage.isa = isa.or_widest();
-        self.scratch.stage.isa
+        self.scratch.step.stage.isa = isa.or_widest();
+        self.scratch.step.stage.isa
     }
 
     /// Runs at most `max_steps` time steps (fewer if the run finishes) and returns the progress.
@@ -229,117 +207,34 @@ impl Simulation {
         self.progress()
     }
 
-    /// One time step: the stages of [`crate::step`] in order.
+    /// One time step: the stages of [`crate::step::PIPELINE`] in order, then
+    /// the clock, the time step, the phase and the stopping rules.
     fn step(&mut self) {
-        let shear = self.phase != Phase::Preparing;
-        let mut law = LawParams::from_params(&self.params);
-        if !shear {
-            // Frictionless compression: a frictional packing jams statically
-            // near random loose packing (φ ≈ 0.55 for μ_m = 0.4), below many
-            // targets that steady shear reaches; friction is switched on with shear.
-            law.mu_m = 0.0;
-        }
-        let sampling = shear && self.strain >= self.next_sample as f64 * self.params.sample_strain;
-        let periodic = self.cell.le.is_some();
-        // The Lees–Edwards compression reads the cell's virial pressure at every step.
-        let virial = sampling || (periodic && !shear);
-        let (reach, cutoff) = self.lubrication();
-        let r_max = *self.scratch.r_max.get_or_insert_with(|| self.parts.radius.iter().cloned().fold(0.0, f64::max));
-        let mut t = Instant::now();
-
-        // 1. neighbours
-        if self.skin.needs_rebuild(&self.parts, &self.cell, self.params.skin, 2.0 * r_max + reach) {
-            if self.skin.builds % SORT_EVERY_BUILDS == 0 {
-                self.sort_spatially();
-            }
-            let sc = &mut self.scratch;
-            self.finder.find(&self.parts, &self.cell, reach, &mut sc.keys);
-            self.pairs.rebuild(&sc.keys);
-            sc.stage.pairs_changed();
-            self.skin.record(&self.parts, &self.cell);
-        }
-        t = self.scratch.timers.stamp(0, t);
-
-        // 2. pair forces
-        let slab = if periodic {
-            Slab::unbounded()
-        } else {
-            Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin)
+        let mut w = World {
+            params: &self.params,
+            parts: &mut self.parts,
+            cell: &mut self.cell,
+            n_mobile: self.n_mobile,
+            pairs: &mut self.pairs,
+            skin: &mut self.skin,
+            finder: &mut self.finder,
+            boundary: &mut self.boundary,
+            phase: self.phase,
+            strain: self.strain,
+            next_sample: self.next_sample,
+            dt: self.dt,
+            samples: &mut self.samples,
+            profiles: &mut self.profiles,
+            scratch: &mut self.scratch.step,
         };
-        let mut acc = VirialAcc::default();
-        let ps = pairs::pair_forces(
-            &mut self.parts,
-            &self.cell,
-            &mut self.pairs,
-            &law,
-            cutoff,
-            self.dt,
-            if virial { Some((&slab, &mut acc)) } else { None },
-            self.scratch.pool.as_ref(),
-            &mut self.scratch.stage,
-            self.n_mobile,
-            matches!(&self.boundary, Boundary::LeesEdwards(le) if le.servo()),
-        );
-        t = self.scratch.timers.stamp(1, t);
+        let cx = step::run(&mut w, &mut self.scratch.timers);
+        self.end_step(cx);
+    }
 
-        // 3. boundary
-        let compressed = match &mut self.boundary {
-            Boundary::Plates(plates) => {
-                plates.read_tractions(&self.parts, &self.cell, self.n_mobile);
-                plates.control(&self.params, &self.cell, self.dt)
-            }
-            Boundary::LeesEdwards(le) => {
-                if !shear {
-                    le.p_cell = -acc.yy.iter().sum::<f64>() / self.cell.volume();
-                } else if le.servo() {
-                    // The pairs' virial pressure (the kinetic part is < 1e-3 of it, §measure).
-                    le.p_cell = -ps.virial_yy / self.cell.volume();
-                }
-                le.control(&self.params, &self.cell, self.dt)
-            }
-        };
-        t = self.scratch.timers.stamp(2, t);
-
-        // 4. observe
-        if sampling {
-            let mut s = measure::sample(&acc, &self.parts, &self.cell, &slab, self.n_mobile);
-            s.z_lub = acc.lub_ends as f64 / self.n_mobile as f64;
-            s.lub_gap_max = acc.lub_gap_max;
-            if let Boundary::Plates(plates) = &self.boundary {
-                s.p_wall = plates.p_wall;
-                s.tau_wall = plates.tau_wall;
-            }
-            self.samples.push(s);
-            if self.phase == Phase::Averaging {
-                let n = self.n_mobile;
-                let p = &self.parts;
-                self.profiles.add(
-                    p.pos[..n].iter().map(|x| x.y),
-                    p.vel[..n].iter().map(|v| v.x),
-                    &p.radius[..n],
-                    self.cell.y_bottom,
-                    self.cell.gap(),
-                    self.cell.area(),
-                    self.cell.le.map(|le| le.velocity),
-                );
-            }
-        }
-        t = self.scratch.timers.stamp(3, t);
-
-        // 5. integrate
-        match &self.boundary {
-            Boundary::Plates(plates) => {
-                step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
-                plates.move_plates(&mut self.parts, &mut self.cell, self.n_mobile, self.dt);
-            }
-            Boundary::LeesEdwards(le) => {
-                // Cell first: the drift wraps with δ(t + dt).
-                le.move_cell(&mut self.parts, &mut self.cell, self.dt);
-                step::integrate(&mut self.parts, &self.cell, self.n_mobile, self.dt);
-            }
-        }
-        self.scratch.timers.stamp(4, t);
-
+    /// After the stages: the clock, the next sample, the time step, the
+    /// start of shear, the instability and stopping tests.
+    fn end_step(&mut self, cx: StepCtx) {
+        let StepCtx { law, shear, sampling, compressed, ps, .. } = cx;
         self.steps += 1;
         self.time += self.dt;
         if shear {
@@ -365,10 +260,7 @@ impl Simulation {
             );
         }
         if compressed {
-            match &mut self.boundary {
-                Boundary::Plates(plates) => plates.start_shear(&self.params),
-                Boundary::LeesEdwards(le) => le.start_shear(&self.params, &mut self.parts, &mut self.cell),
-            }
+            self.boundary.start_shear(&self.params, &mut self.parts, &mut self.cell);
             self.phase = Phase::Transient;
         }
         if let Some(why) = self.instability(ps) {
@@ -398,40 +290,12 @@ impl Simulation {
     ///   lubricated at every step. Whether the finder re-triangulates at a call
     ///   is its own policy (its tolerance and `max_calls`).
     pub fn lubrication(&self) -> (f64, f64) {
-        match &self.finder {
-            Neighbours::CellList(_) => (self.params.lub_cutoff + self.params.skin, self.params.lub_cutoff),
-            Neighbours::Delaunay(d) => (d.config.sure_gap + self.params.skin, f64::INFINITY),
-        }
+        step::lubrication(&self.finder, &self.params)
     }
 
     /// The Delaunay finder (its counters), when `neighbours = "delaunay"`.
     pub fn delaunay(&self) -> Option<&crate::delaunay::DelaunayFinder> {
         self.finder.delaunay()
-    }
-
-    /// Renumbers the mobile spheres in the order of a grid of cubes of side
-    /// [`SORT_CELL`] (y, then z, then x), so that neighbours sit close in memory:
-    /// without it the cost per particle-step grew 1.5× from N = 1000 to 20 000
-    /// (cache misses on the second body of each pair). Deterministic: ties keep
-    /// the old order, and the pair histories follow the renumbering.
-    fn sort_spatially(&mut self) {
-        let n = self.n_mobile;
-        let key = |x: &crate::state::V3| {
-            let c = |v: f64| (v / SORT_CELL).floor() as i64;
-            (c(x.y - self.cell.y_bottom), c(x.z), c(x.x))
-        };
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by_key(|&k| (key(&self.parts.pos[k]), k));
-        if order.iter().enumerate().all(|(k, &o)| k == o) {
-            return;
-        }
-        let mut new_of_old = vec![0u32; n];
-        for (k, &o) in order.iter().enumerate() {
-            new_of_old[o] = k as u32;
-        }
-        self.parts.permute_prefix(&order);
-        self.pairs.renumber(&new_of_old);
-        self.finder.renumber(&new_of_old);
     }
 
     fn instability(&self, ps: pairs::PairStats) -> Option<String> {
@@ -498,25 +362,10 @@ impl Simulation {
                 // must be on target: within 5 %, or within twice its standard
                 // error. It is the wall traction with plates, the cell's pair
                 // pressure P_p with Lees–Edwards (whose samples have no wall).
-                let periodic = self.cell.le.is_some();
+                // At imposed pressure the controlled pressure of the last
+                // window must be on target ([`Boundary::servo_on_target`]).
                 let servo_ok = match self.params.iv {
-                    Some(iv) => {
-                        if periodic {
-                            // The whole cell's pressure of a few hundred spheres
-                            // fluctuates by ~10 % per window, and one window is too
-                            // short to estimate its own error: the error of a window
-                            // mean comes from blocking the series since the first
-                            // window, scaled to one window (as `windows_agree`).
-                            let pc: Vec<f64> = self.samples[w..].iter().map(|s| s.p_total() * iv).collect();
-                            let last = stats::mean(&pc[pc.len() - w..]);
-                            let se_w = stats::block_sem(&pc) * (pc.len() as f64 / w as f64).sqrt();
-                            (last - 1.0).abs() <= 0.05f64.max(2.0 * se_w)
-                        } else {
-                            let pw: Vec<f64> = self.samples[n - w..].iter().map(|s| s.p_wall * iv).collect();
-                            let e = stats::estimate(&pw);
-                            (e.mean - 1.0).abs() <= 0.05f64.max(2.0 * e.sem)
-                        }
-                    }
+                    Some(iv) => self.boundary.servo_on_target(&self.samples, w, iv),
                     None => true,
                 };
                 if flat && servo_ok {
@@ -578,12 +427,7 @@ impl Simulation {
         let from = self.average_from.unwrap_or(self.samples.len() / 2);
         let window = &self.samples[from.min(self.samples.len())..];
         let mut observables = if window.len() >= 8 { observables(window) } else { BTreeMap::new() };
-        let bulk = if self.cell.le.is_some() {
-            Slab { lo: 0.0, hi: self.cell.gap() }
-        } else {
-            let b = Slab::bulk(&self.cell, self.params.wall_exclusion(), self.params.bulk_margin);
-            Slab { lo: b.lo - self.cell.y_bottom, hi: b.hi - self.cell.y_bottom }
-        };
+        let bulk = self.boundary.bulk_region(&self.cell, &self.params);
         if let Some(e) = self.profiles.bulk_shear_rate(bulk) {
             observables.insert(names::SHEAR_RATE_RATIO.to_string(), e);
         }
@@ -705,17 +549,14 @@ impl Simulation {
     /// Per-stage wall-clock timings since construction (or restore).
     pub fn timings(&self) -> StageTimings {
         StageTimings {
-            stages: STAGES.iter().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect(),
+            stages: step::stage_names().zip(self.scratch.timers.seconds).map(|(n, s)| (n.to_string(), s)).collect(),
         }
     }
 
     /// Instantaneous and filtered wall pressure (units η γ̇); for a Lees–Edwards
     /// cell the virial pressure −σ_yy the preparation reads (0 once shearing).
     pub fn wall_pressure(&self) -> (f64, f64) {
-        match &self.boundary {
-            Boundary::Plates(p) => (p.p_wall, p.p_filtered),
-            Boundary::LeesEdwards(le) => (le.p_cell, le.p_filtered),
-        }
+        self.boundary.pressures()
     }
 
     /// The boundary state (plates or Lees–Edwards).
@@ -735,15 +576,7 @@ impl Simulation {
 
     /// Current nominal solid fraction between the plates (for Lees–Edwards the exact V_solid/V).
     pub fn nominal_phi(&self) -> f64 {
-        if self.cell.le.is_some() {
-            return prepare::solid_volume(&self.parts.radius[..self.n_mobile]) / self.cell.volume();
-        }
-        prepare::phi_for_gap(
-            prepare::solid_volume(&self.parts.radius[..self.n_mobile]),
-            self.cell.area(),
-            self.cell.gap(),
-            self.params.wall_exclusion(),
-        )
+        self.boundary.nominal_phi(&self.parts, self.n_mobile, &self.cell, &self.params)
     }
 
     /// Read access to the particle state (positions, velocities …).

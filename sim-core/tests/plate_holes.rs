@@ -11,13 +11,13 @@
 //! centre of the smallest mobile sphere fits among the slab's spheres, from the
 //! open side of the face inwards, must stop within the slab's first layer.
 
-use sim_core::prepare::initial_state;
+use sim_core::prepare::initial_state_plates;
 use sim_core::state::Kind;
 use sim_core::{Params, WallKind};
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 
 fn largest_hole(p: &Params, kind: Kind) -> (f64, f64) {
-    let (parts, cell) = initial_state(p, 0.01);
+    let (parts, cell) = initial_state_plates(p, 0.01);
     let mut tri: DelaunayTriangulation<Point2<f64>> = DelaunayTriangulation::new();
     let mut r_plate_min = f64::INFINITY;
     for k in 0..parts.len() {
@@ -66,7 +66,7 @@ fn no_plate_hole_lets_a_mobile_sphere_through() {
 /// 6-connected) of the points where that sphere overlaps no wall sphere, from
 /// the open side of the face. `None` when the fill crosses the whole slab.
 fn slab_reach(p: &Params, kind: Kind) -> Option<f64> {
-    let (parts, cell) = initial_state(p, 0.01);
+    let (parts, cell) = initial_state_plates(p, 0.01);
     let r = parts.radius[..p.n].iter().cloned().fold(f64::INFINITY, f64::min);
     let t = p.wall_thickness.unwrap_or(sim_core::walls::SLAB_THICKNESS);
     // Depth coordinate d: 0 at the face, growing into the wall.

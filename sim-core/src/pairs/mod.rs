@@ -44,6 +44,13 @@ pub struct PairStats {
     pub virial_yy: f64,
 }
 
+impl Default for PairStats {
+    /// No pair seen yet.
+    fn default() -> Self {
+        PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false, virial_yy: 0.0 }
+    }
+}
+
 /// Scratch of the pair stage, reused between steps, and its tuning: the
 /// instruction set of the kernel.
 pub struct PairStage {
@@ -151,7 +158,7 @@ pub fn pair_forces(
         *t = V3::zeros();
     }
     let bodies = Bodies { pos, radius, vel, spin, cell };
-    let mut stats = PairStats { min_gap: f64::INFINITY, min_pair: (0, 0), non_finite: false, virial_yy: 0.0 };
+    let mut stats = PairStats::default();
     let sc = StepConsts::new(law, dt);
     let laws = StepLaws { law, consts: &sc, cutoff };
     let isa = stage.isa;

@@ -2,7 +2,6 @@
 //! neighbouring point instead of a dilute random cloud.
 
 use super::{Simulation, Skin};
-use crate::boundary::Boundary;
 use crate::laws::LawParams;
 use crate::timestep;
 use crate::{Control, DtRule, Params, Phase, SimError};
@@ -64,7 +63,7 @@ impl Simulation {
                 format!("{:?} {:?}", params.wall_kind(), params.wall_thickness),
             );
         }
-        if from.cell.le.is_none() && (f.lx != params.lx || f.lz != params.lz) {
+        if from.boundary.has_plates() && (f.lx != params.lx || f.lz != params.lz) {
             return refuse("lx, lz", format!("{} × {}", f.lx, f.lz), format!("{} × {}", params.lx, params.lz));
         }
         // dt, sampling and the scratch exactly as a cold start of these parameters.
@@ -72,18 +71,7 @@ impl Simulation {
         let Control::ImposedPressure { iv } = sim.params.control() else { unreachable!("checked above") };
         let p_target = 1.0 / iv;
         let mut boundary = from.boundary.clone();
-        match &mut boundary {
-            Boundary::Plates(pl) => {
-                pl.drive = crate::boundary::Drive::Servo { p_target };
-                pl.integral = 0.0;
-            }
-            Boundary::LeesEdwards(le) => {
-                le.drive = crate::boundary::LeDrive::Servo { p_target };
-                le.integral = 0.0;
-                le.scale = 1.0;
-                le.scale_y = 1.0;
-            }
-        }
+        boundary.warm(p_target);
         sim.parts = from.parts.clone();
         sim.cell = from.cell.clone();
         sim.n_mobile = from.n_mobile;
