@@ -273,7 +273,7 @@ mod tests {
         let (parts, cell) = initial_state_periodic(&p, 0.01);
         assert_eq!(parts.len(), 400);
         assert!(parts.kind.iter().all(|k| *k == Kind::Mobile));
-        assert!(cell.le.is_some() && cell.lx == cell.gap() && cell.lz == cell.lx);
+        assert!(cell.periodic_y() && cell.lx == cell.gap() && cell.lz == cell.lx);
         for i in 0..400 {
             assert!(parts.pos[i].iter().all(|&c| (0.0..cell.lx).contains(&c)));
             for k in i + 1..400 {

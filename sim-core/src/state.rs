@@ -7,6 +7,7 @@
 //! forces); the force the suspension exerts on them is what the wall
 //! tractions and the servo read.
 
+use crate::real::{r3, sub, v3, Real, R3};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -156,52 +157,31 @@ impl Cell {
         self.area() * self.gap()
     }
 
-    /// Minimum-image separation x_j − x_i in the periodic directions. Both
-    /// positions are wrapped into [0, L), so one correction suffices (a branch
-    /// instead of `round`, which is a libm call and showed at 5 % in profiles).
+    /// Minimum-image separation x_j − x_i in the periodic directions
+    /// ([`separation`]).
     #[inline]
     pub fn delta(&self, xi: &V3, xj: &V3) -> V3 {
-        match &self.le {
-            None => {
-                let mut d = xj - xi;
-                d.x = min_image(d.x, self.lx);
-                d.z = min_image(d.z, self.lz);
-                d
-            }
-            Some(le) => self.delta_le(le, xi, xj).0,
-        }
+        self.delta_shift(xi, xj).0
     }
 
     /// Minimum-image separation x_j − x_i and the velocity of j's image relative
     /// to j, which the relative velocity v_j − v_i of the pair must include:
     /// ∓U x̂ when the nearest image of j is one period below/above, else 0
-    /// (always 0 with plates). The y image is chosen first (shifting x by ∓δ), then x and z.
+    /// (always 0 with plates): [`separation`] on one pair.
     #[inline]
     pub fn delta_shift(&self, xi: &V3, xj: &V3) -> (V3, f64) {
-        match &self.le {
-            None => (self.delta(xi, xj), 0.0),
-            Some(le) => self.delta_le(le, xi, xj),
-        }
+        let (d, dv) = separation::<f64>(self, r3(xi), r3(xj));
+        (v3(d), dv)
     }
 
-    #[inline]
-    fn delta_le(&self, le: &LeShift, xi: &V3, xj: &V3) -> (V3, f64) {
-        let mut d = xj - xi;
-        let ly = self.gap();
-        let mut dv = 0.0;
-        if d.y > 0.5 * ly {
-            d.y -= ly;
-            d.x -= le.offset;
-            dv = -le.velocity;
-        } else if d.y < -0.5 * ly {
-            d.y += ly;
-            d.x += le.offset;
-            dv = le.velocity;
-        }
-        // |d.x| < 1.5 L_x here (|δ| ≤ L_x/2): one correction still suffices.
-        d.x = min_image(d.x, self.lx);
-        d.z = min_image(d.z, self.lz);
-        (d, dv)
+    /// The velocity in x of the image one period up in y (`None` with plates).
+    pub fn image_velocity(&self) -> Option<f64> {
+        self.le.map(|le| le.velocity)
+    }
+
+    /// True when the cell is periodic in y (the sheared Lees–Edwards images).
+    pub fn periodic_y(&self) -> bool {
+        self.le.is_some()
     }
 
     /// Wraps a position into the primary cell in x and z.
@@ -256,17 +236,36 @@ impl Cell {
     }
 }
 
-/// Minimum image of a separation `d` with |d| < 2L along a period L.
-#[inline]
-pub(crate) fn min_image(d: f64, l: f64) -> f64 {
-    let h = 0.5 * l;
-    if d > h {
-        d - l
-    } else if d < -h {
-        d + l
-    } else {
-        d
+/// The minimum image, once for every caller (one pair in `f64`, or one pair
+/// per lane in the pair stage): x_j − x_i with, in a Lees–Edwards cell, the y
+/// image first (x shifted by ∓δ), then x and z, and the velocity of j's image
+/// relative to j in x (∓U where the y image is one period down/up, else 0).
+/// Branches are selects. Both positions are wrapped into [0, L), so one
+/// correction per direction suffices (a select instead of `round`, which is
+/// a libm call and showed at 5 % in profiles).
+#[inline(always)]
+pub(crate) fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, V) {
+    let c = V::splat;
+    let [mut dx, mut dy, dz] = sub(xj, xi);
+    let mut shift = c(0.0);
+    if let Some(le) = &cell.le {
+        let ly = cell.gap();
+        let up = dy.gt(c(0.5 * ly));
+        let dn = V::and(dy.lt(c(-0.5 * ly)), V::not(up));
+        dy = V::sel(up, dy - c(ly), V::sel(dn, dy + c(ly), dy));
+        dx = V::sel(up, dx - c(le.offset), V::sel(dn, dx + c(le.offset), dx));
+        shift = V::sel(up, c(-le.velocity), V::sel(dn, c(le.velocity), shift));
     }
+    // |dx| < 1.5 L_x here (|δ| ≤ L_x/2): one correction still suffices.
+    ([min_image(dx, cell.lx), dy, min_image(dz, cell.lz)], shift)
+}
+
+/// Minimum image of a separation `d` with |d| < 2L along a period L:
+/// d − L above L/2, d + L below −L/2.
+#[inline(always)]
+pub(crate) fn min_image<V: Real>(d: V, l: f64) -> V {
+    let h = 0.5 * l;
+    V::sel(d.gt(V::splat(h)), d - V::splat(l), V::sel(d.lt(V::splat(-h)), d + V::splat(l), d))
 }
 
 #[cfg(test)]

@@ -207,7 +207,7 @@ fn packing(cell: &Cell, n: usize, seed: u64, walls: bool) -> Particles {
 fn brute_pairs(p: &Particles, cell: &Cell, checked: &[bool]) -> Vec<(u32, u32)> {
     let (mut pts, mut w, mut key, mut body, mut orig) = (vec![], vec![], vec![], vec![], vec![]);
     let delta = cell.le.map_or(0.0, |le| le.offset);
-    let bs = if cell.le.is_some() { -1..=1 } else { 0..=0 };
+    let bs = if cell.periodic_y() { -1..=1 } else { 0..=0 };
     for i in 0..p.len() {
         for b in bs.clone() {
             for a in -2i32..=2 {
@@ -245,7 +245,7 @@ fn brute_pairs(p: &Particles, cell: &Cell, checked: &[bool]) -> Vec<(u32, u32)> 
 /// Exact regularity of the periodic triangulation around the originals, the
 /// padding check's claim, and equality with the brute-force replicated cell.
 fn check_periodic(p: &Particles, cell: &Cell) -> Periodic {
-    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.le.is_some() || k == Kind::Mobile).collect();
+    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
     let per = Periodic::build(&p.pos, &p.radius, &checked, cell, 2.0).unwrap();
     let t = &per.tri;
     let nv = t.n_points() as u32;

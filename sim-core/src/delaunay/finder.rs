@@ -129,7 +129,7 @@ fn gap(p: &Particles, cell: &Cell, i: u32, j: u32) -> f64 {
 
 /// The body pairs of a fresh periodic triangulation of `p` in `cell`.
 pub fn triangulation_pairs(p: &Particles, cell: &Cell, pad: f64) -> Result<(Vec<(u32, u32)>, Periodic), DelaunayError> {
-    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.le.is_some() || k == Kind::Mobile).collect();
+    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
     let per = Periodic::build(&p.pos, &p.radius, &checked, cell, pad)?;
     let mut pairs = per.body_pairs(&checked);
     pairs.retain(|&(i, j)| p.kind[i as usize] == Kind::Mobile || p.kind[j as usize] == Kind::Mobile);
@@ -139,7 +139,7 @@ pub fn triangulation_pairs(p: &Particles, cell: &Cell, pad: f64) -> Result<(Vec<
 /// Number of checked edges whose length differs from the minimum-image
 /// distance of their bodies (see [`Counters::not_minimum_image`]).
 pub fn not_minimum_image(p: &Particles, cell: &Cell, per: &Periodic) -> usize {
-    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.le.is_some() || k == Kind::Mobile).collect();
+    let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
     per.checked_edges(&checked)
         .filter(|&(u, v)| {
             let (a, b) = (per.tri.point(u), per.tri.point(v));
@@ -166,7 +166,7 @@ impl DelaunayFinder {
             self.config.pad
         };
         let (pairs, per) = triangulation_pairs(p, cell, pad)?;
-        let stars = p.kind.iter().filter(|&&k| cell.le.is_some() || k == Kind::Mobile).count().max(1);
+        let stars = p.kind.iter().filter(|&&k| cell.periodic_y() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;
         self.counters.attempts += per.attempts as u64;
         self.counters.edges = pairs.len();

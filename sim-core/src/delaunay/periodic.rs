@@ -85,7 +85,7 @@ impl Periodic {
     /// The padding check of the module docs.
     fn band_is_enough(&self, checked: &[bool], cell: &Cell) -> bool {
         let wmax = (0..self.tri.n_points() as u32).map(|v| self.tri.weight(v)).fold(0.0, f64::max);
-        let periodic_y = cell.le.is_some();
+        let periodic_y = cell.periodic_y();
         let len = [cell.lx, cell.gap(), cell.lz];
         let lo = [0.0, if periodic_y { 0.0 } else { f64::NEG_INFINITY }, 0.0];
         for v in self.tri.all_tets() {
@@ -140,7 +140,7 @@ type Ghosts = (Vec<[f64; 3]>, Vec<f64>, Vec<u64>, Vec<u32>, Vec<[i8; 3]>);
 fn ghosts(pos: &[V3], radius: &[f64], cell: &Cell, pad: f64) -> Result<Ghosts, DelaunayError> {
     let (lx, ly, lz) = (cell.lx, cell.gap(), cell.lz);
     let delta = cell.le.map_or(0.0, |le| le.offset);
-    let periodic_y = cell.le.is_some();
+    let periodic_y = cell.periodic_y();
     let mut out: Ghosts = (vec![], vec![], vec![], vec![], vec![]);
     let range = |x: f64, l: f64| -> (i32, i32) { (((-pad - x) / l).ceil() as i32, ((l + pad - x) / l).floor() as i32) };
     for (i, (x, &r)) in pos.iter().zip(radius).enumerate() {

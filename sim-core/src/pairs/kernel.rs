@@ -17,7 +17,7 @@ use super::store::SoaChunk;
 pub(crate) use super::store::LANES;
 use crate::laws::{self, LawIn, LawParams, PairShape, StepConsts};
 use crate::real::{sub, Isa, Real, R3};
-use crate::state::{Cell, V3};
+use crate::state::{separation, Cell, V3};
 
 type Lanes = [f64; LANES];
 type Lanes3 = [[f64; LANES]; 3];
@@ -170,32 +170,6 @@ fn groups<V: Real>(c: &mut SoaChunk, start: usize, len: usize, b: &Bodies, l: &S
         group::<V>(c, start + lane, lane, b, l, o, full);
         lane += V::W;
     }
-}
-
-/// x_j − x_i with the minimum image in x and z and, in a Lees–Edwards cell,
-/// the y image first (x shifted by ∓δ), and the velocity of j's image
-/// relative to j in x: [`Cell::delta_shift`] with selects for its branches.
-#[inline(always)]
-fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, V) {
-    let c = V::splat;
-    let [mut dx, mut dy, dz] = sub(xj, xi);
-    let mut shift = c(0.0);
-    if let Some(le) = &cell.le {
-        let ly = cell.gap();
-        let up = dy.gt(c(0.5 * ly));
-        let dn = V::and(dy.lt(c(-0.5 * ly)), V::not(up));
-        dy = V::sel(up, dy - c(ly), V::sel(dn, dy + c(ly), dy));
-        dx = V::sel(up, dx - c(le.offset), V::sel(dn, dx + c(le.offset), dx));
-        shift = V::sel(up, c(-le.velocity), V::sel(dn, c(le.velocity), shift));
-    }
-    ([min_image(dx, cell.lx), dy, min_image(dz, cell.lz)], shift)
-}
-
-/// [`crate::state::min_image`] with selects: d − L above L/2, d + L below −L/2.
-#[inline(always)]
-fn min_image<V: Real>(d: V, l: f64) -> V {
-    let h = 0.5 * l;
-    V::sel(d.gt(V::splat(h)), d - V::splat(l), V::sel(d.lt(V::splat(-h)), d + V::splat(l), d))
 }
 
 /// Component `comp` of the vectors `v[ix[m]]`, lane m.

@@ -227,14 +227,14 @@ pub(crate) type R3<V> = [V; 3];
 
 /// The nalgebra vector as an [`R3`] of f64.
 #[inline(always)]
-pub(crate) fn r3(v: &crate::state::V3) -> R3<f64> {
+pub(crate) fn r3(v: &nalgebra::Vector3<f64>) -> R3<f64> {
     [v.x, v.y, v.z]
 }
 
 /// An [`R3`] of f64 as the nalgebra vector.
 #[inline(always)]
-pub(crate) fn v3(v: R3<f64>) -> crate::state::V3 {
-    crate::state::V3::new(v[0], v[1], v[2])
+pub(crate) fn v3(v: R3<f64>) -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::new(v[0], v[1], v[2])
 }
 
 /// a·b = a_z b_z + (a_y b_y + a_x b_x), two fused steps.
