@@ -41,15 +41,17 @@ pub enum VtkError {
 pub fn check(snap: &Snapshot) -> Result<(), VtkError> {
     let s = &snap.spheres;
     let n = s.pos.len();
+    let stress = s.stress.iter().map(|(f, t)| (f.stress_field(), t.len()));
     for (field, got) in [
         ("radius", s.radius.len()),
         ("velocity", s.vel.len()),
         ("angular_velocity", s.spin.len()),
         ("kind", s.kind.len()),
         ("contacts", s.contacts.len()),
-        ("stress_contact", s.stress_contact.len()),
-        ("stress_lubrication", s.stress_lubrication.len()),
-    ] {
+    ]
+    .into_iter()
+    .chain(stress)
+    {
         if got != n {
             return Err(VtkError::Shape { field, got, want: n });
         }
@@ -90,15 +92,15 @@ fn spheres_vtk(snap: &Snapshot) -> Vtk {
         cell_verts: VertexNumbers::XML { connectivity: (0..n as u64).collect(), offsets: (1..=n as u64).collect() },
         types: vec![CellType::Vertex; n],
     };
-    let point = vec![
+    let mut point = vec![
         Attribute::scalars("radius", 1).with_data(s.radius.clone()),
         Attribute::vectors("velocity").with_data(flat(&s.vel)),
         Attribute::vectors("angular_velocity").with_data(flat(&s.spin)),
         Attribute::scalars("kind", 1).with_data(s.kind.clone()),
         Attribute::scalars("contacts", 1).with_data(s.contacts.clone()),
-        Attribute::tensors("stress_contact").with_data(flat(&s.stress_contact)),
-        Attribute::tensors("stress_lubrication").with_data(flat(&s.stress_lubrication)),
     ];
+    // One tensor per family of stress parts (sim_core::parts::Family).
+    point.extend(s.stress.iter().map(|(f, t)| Attribute::tensors(f.stress_field()).with_data(flat(t))));
     grid(
         format!("sweep spheres, strain {}, step {}", snap.strain, snap.steps),
         points,
@@ -197,6 +199,7 @@ fn xml_escape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sim_core::parts::Family;
     use sim_core::snapshot::{Pairs, Spheres};
     use vtkio::model::IOBuffer;
 
@@ -212,8 +215,7 @@ mod tests {
                 spin: vec![[0.0, 0.0, 0.5]; 3],
                 kind: vec![0, 0, 1],
                 contacts: vec![1, 1, 0],
-                stress_contact: vec![t; 3],
-                stress_lubrication: vec![[0.0; 9]; 3],
+                stress: vec![(Family::Contact, vec![t; 3]), (Family::Lubrication, vec![[0.0; 9]; 3])],
             },
             pairs: Pairs {
                 ends: vec![[0, 1], [0, 2]],

@@ -17,6 +17,7 @@ pub mod neighbours;
 pub mod outcome;
 pub mod pairs;
 pub mod params;
+pub mod parts;
 pub mod prepare;
 pub mod profiles;
 pub(crate) mod real;

@@ -14,11 +14,9 @@
 //! peculiar velocity is v' = v − γ̇ (y − L_y/2) x̂, the profile the shear starts from
 //! (the cell's centre plane is at rest; see [`crate::boundary::LeesEdwards`]).
 
+use crate::parts::{ByPart, Part, N_PARTS};
 use crate::state::{Cell, Particles, V3};
 use serde::{Deserialize, Serialize};
-
-/// Index of the four pair-stress parts.
-pub const PARTS: [&str; 4] = ["contact_normal", "contact_tangential", "lub_normal", "lub_shear"];
 
 /// The bulk slab [lo, hi] in y.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,15 +66,16 @@ impl Slab {
     }
 }
 
-/// Pair-stress sums over one step (before division by the slab volume).
+/// Pair-stress sums over one step (before division by the slab volume), by
+/// stress part ([`Part`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VirialAcc {
     /// Σ w F_x l_y per part.
-    pub xy: [f64; 4],
+    pub xy: ByPart<f64>,
     /// Σ w F_y l_x per part.
-    pub yx: [f64; 4],
+    pub yx: ByPart<f64>,
     /// Σ w F_y l_y per part.
-    pub yy: [f64; 4],
+    pub yy: ByPart<f64>,
     /// Number of pairs in asperity contact involving a mobile sphere.
     pub contacts: u64,
     /// Σ over the lubricated pairs (those the laws act on) of the number of
@@ -87,24 +86,35 @@ pub struct VirialAcc {
 }
 
 impl VirialAcc {
-    /// Adds the pair (forces on i, branch l = x_j − x_i, weight w).
+    /// Adds the pair (forces on i by part, branch l = x_j − x_i, weight w).
     #[inline]
-    pub fn add(&mut self, parts: [&V3; 4], l: &V3, w: f64) {
+    pub fn add(&mut self, parts: &ByPart<V3>, l: &V3, w: f64) {
         for (k, f) in parts.iter().enumerate() {
-            self.xy[k] += w * f.x * l.y;
-            self.yx[k] += w * f.y * l.x;
-            self.yy[k] += w * f.y * l.y;
+            self.add_k(k, f, l, w);
         }
+    }
+
+    /// Adds the force `f` on i of one part (a force stage of its own).
+    #[inline]
+    pub fn add_part(&mut self, part: Part, f: &V3, l: &V3, w: f64) {
+        self.add_k(part.index(), f, l, w);
+    }
+
+    #[inline(always)]
+    fn add_k(&mut self, k: usize, f: &V3, l: &V3, w: f64) {
+        self.xy[k] += w * f.x * l.y;
+        self.yx[k] += w * f.y * l.x;
+        self.yy[k] += w * f.y * l.y;
     }
 }
 
 /// One sample of the observables (stresses in η γ̇, lengths in a).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
-    /// σ_xy per pair part.
-    pub tau: [f64; 4],
-    /// −σ_yy per pair part.
-    pub p: [f64; 4],
+    /// σ_xy per stress part ([`Part::ALL`]).
+    pub tau: ByPart<f64>,
+    /// −σ_yy per stress part.
+    pub p: ByPart<f64>,
     /// σ_yx of the pair stress (all parts).
     pub tau_yx: f64,
     /// Kinetic σ_xy (= −Σ m v'_x v'_y / V).
@@ -136,6 +146,10 @@ impl Sample {
     pub fn p_total(&self) -> f64 {
         self.p.iter().sum()
     }
+    /// σ_xy of the parts of `family`.
+    pub fn tau_family(&self, family: crate::parts::Family) -> f64 {
+        family.sum(&self.tau)
+    }
 }
 
 /// Completes a sample from the pair sums of this step and the particle state,
@@ -144,7 +158,7 @@ impl Sample {
 pub fn sample_slab(acc: &VirialAcc, parts: &Particles, cell: &Cell, slab: &Slab, n_mobile: usize) -> Sample {
     let vol = cell.area() * (slab.hi - slab.lo);
     let mut s = Sample::default();
-    for k in 0..4 {
+    for k in 0..N_PARTS {
         s.tau[k] = acc.xy[k] / vol;
         s.p[k] = -acc.yy[k] / vol;
     }
@@ -201,7 +215,7 @@ fn pair_counts(s: &mut Sample, acc: &VirialAcc, n_mobile: usize) {
 pub fn sample_periodic(acc: &VirialAcc, parts: &Particles, cell: &Cell, n_mobile: usize) -> Sample {
     let vol = cell.volume();
     let mut s = Sample::default();
-    for k in 0..4 {
+    for k in 0..N_PARTS {
         s.tau[k] = acc.xy[k] / vol;
         s.p[k] = -acc.yy[k] / vol;
     }

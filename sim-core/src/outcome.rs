@@ -49,58 +49,109 @@ impl Outcome {
     }
 }
 
-/// Names of the observables in [`RunResult::observables`] (stable: the store and
-/// the fits key on them).
-pub mod names {
-    /// Macroscopic friction μ = τ/P_p (bulk virial, particle stress).
-    pub const MU: &str = "mu";
-    /// Contact contribution μ_C = σ^C_xy / P_p (normal + tangential contact).
-    pub const MU_C: &str = "mu_c";
-    /// Contact normal part of μ_C.
-    pub const MU_CN: &str = "mu_cn";
-    /// Contact tangential part of μ_C.
-    pub const MU_CT: &str = "mu_ct";
-    /// Normal lubrication part μ_L^N.
-    pub const MU_LN: &str = "mu_ln";
-    /// Shear lubrication part μ_L^S.
-    pub const MU_LS: &str = "mu_ls";
-    /// μ_L = μ_L^N + μ_L^S.
-    pub const MU_L: &str = "mu_l";
-    /// Bulk solid fraction φ.
-    pub const PHI: &str = "phi";
+/// The unit of an observable (internal units: a = η = γ̇ = 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// Dimensionless.
+    One,
+    /// A stress, in η γ̇.
+    Stress,
+    /// A shear rate, in units of the nominal γ̇.
+    ShearRate,
+    /// A length, in a.
+    Length,
+}
+
+impl Unit {
+    /// The unit as the exports write it (`[1]`, `[eta*gamma_dot]` …).
+    pub const fn symbol(self) -> &'static str {
+        match self {
+            Unit::One => "1",
+            Unit::Stress => "eta*gamma_dot",
+            Unit::ShearRate => "gamma_dot_nominal",
+            Unit::Length => "a",
+        }
+    }
+}
+
+/// One declared observable of [`RunResult::observables`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Observable {
+    /// The stored name (stable: the store and the fits key on it).
+    pub name: &'static str,
+    /// Its unit.
+    pub unit: Unit,
+    /// What it is.
+    pub doc: &'static str,
+}
+
+/// Declares every observable once: its constant in [`names`], its unit and
+/// its doc in [`OBSERVABLES`] (the order of the export's columns).
+macro_rules! observables {
+    ($( #[doc = $doc:literal] $id:ident = $name:literal, $unit:ident; )*) => {
+        /// Names of the observables in [`RunResult::observables`] (stable: the store and
+        /// the fits key on them); each is declared once, with its unit, in [`OBSERVABLES`].
+        pub mod names {
+            $( #[doc = $doc] pub const $id: &str = $name; )*
+        }
+        /// Every observable a result may carry, with its unit, in the order of
+        /// the export's columns.
+        pub const OBSERVABLES: &[Observable] = &[ $( Observable { name: $name, unit: Unit::$unit, doc: $doc.trim_ascii() } ),* ];
+    };
+}
+
+observables! {
     /// Measured viscous number I_v = η γ̇_measured / P_p.
-    pub const IV: &str = "iv";
+    IV = "iv", One;
+    /// Bulk solid fraction φ.
+    PHI = "phi", One;
+    /// Macroscopic friction μ = τ/P_p (bulk virial, particle stress).
+    MU = "mu", One;
     /// Relative viscosity η_r = σ_xy / (η γ̇_measured) = μ / I_v.
-    pub const ETA_R: &str = "eta_r";
+    ETA_R = "eta_r", One;
+    /// Contact contribution μ_C = σ^C_xy / P_p (normal + tangential contact).
+    MU_C = "mu_c", One;
+    /// Contact normal part of μ_C.
+    MU_CN = "mu_cn", One;
+    /// Contact tangential part of μ_C.
+    MU_CT = "mu_ct", One;
+    /// μ_L = μ_L^N + μ_L^S.
+    MU_L = "mu_l", One;
+    /// Normal lubrication part μ_L^N.
+    MU_LN = "mu_ln", One;
+    /// Shear lubrication part μ_L^S.
+    MU_LS = "mu_ls", One;
     /// Bulk particle pressure P_p = −σ_yy (units η γ̇).
-    pub const P_P: &str = "p_p";
+    P_P = "p_p", Stress;
     /// Bulk shear stress τ = σ_xy (units η γ̇).
-    pub const TAU: &str = "tau";
+    TAU = "tau", Stress;
     /// Shear stress σ_yx (differs from σ_xy by lubrication torques).
-    pub const TAU_YX: &str = "tau_yx";
+    TAU_YX = "tau_yx", Stress;
     /// Measured shear rate in the bulk slab (units of the nominal γ̇).
-    pub const GAMMA_DOT: &str = "gamma_dot";
+    GAMMA_DOT = "gamma_dot", ShearRate;
     /// Inertial (kinetic) stress share |σ^K_xy| / |σ_xy|.
-    pub const INERTIAL_FRAC: &str = "inertial_frac";
+    INERTIAL_FRAC = "inertial_frac", One;
     /// Wall normal traction P_wall (units η γ̇).
-    pub const P_WALL: &str = "p_wall";
+    P_WALL = "p_wall", Stress;
     /// Wall shear traction τ_wall (units η γ̇).
-    pub const TAU_WALL: &str = "tau_wall";
+    TAU_WALL = "tau_wall", Stress;
     /// Share of the lubrication shear stress carried by the tangential (shear) lubrication force.
-    pub const LUB_SHEAR_SHARE: &str = "lub_shear_share";
+    LUB_SHEAR_SHARE = "lub_shear_share", One;
     /// Mean number of asperity contacts per mobile particle.
-    pub const Z_CONTACT: &str = "z_contact";
+    Z_CONTACT = "z_contact", One;
     /// Wall gap H (units of a).
-    pub const GAP: &str = "gap";
-    /// Lubricated pairs (those the laws act on: within `lub_cutoff`, or every
-    /// listed pair under `neighbours = "delaunay"`) per mobile sphere, counting a
-    /// sphere–plate pair once; mean over the samples.
-    pub const Z_LUB: &str = "z_lub";
+    GAP = "gap", Length;
+    /// Lubricated pairs (those the laws act on: within `lub_cutoff`, or every listed pair under `neighbours = "delaunay"`) per mobile sphere, counting a sphere–plate pair once; mean over the samples.
+    Z_LUB = "z_lub", One;
     /// Largest surface gap of a lubricated pair at a sample (a); mean over the samples.
-    pub const LUB_GAP_MAX: &str = "lub_gap_max";
-    /// Bulk shear rate over the nominal one, from the v_x(y) profile (slope in the bulk slab
-    /// per block of samples; 1 in a Lees–Edwards cell, below 1 where plates slip).
-    pub const SHEAR_RATE_RATIO: &str = "shear_rate_ratio";
+    LUB_GAP_MAX = "lub_gap_max", Length;
+    /// Bulk shear rate over the nominal one, from the v_x(y) profile (slope in the bulk slab per block of samples; 1 in a Lees–Edwards cell, below 1 where plates slip).
+    SHEAR_RATE_RATIO = "shear_rate_ratio", One;
+}
+
+/// The declaration of the observable `name`, if it is one.
+pub fn observable(name: &str) -> Option<&'static Observable> {
+    OBSERVABLES.iter().find(|o| o.name == name)
 }
 
 /// Everything one finished simulation reports.

@@ -18,6 +18,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::measure::{Sample, Slab};
+use crate::parts::Family;
 use crate::stats;
 
 /// Target bin width across the gap (a): half a radius resolves the layering of the
@@ -329,8 +330,8 @@ impl Series {
             let last = row * per + chunk.len();
             s.strain.push((end_strain - (samples.len() - last) as f64 * dstrain) as f32);
             s.mu.push(avg(&|x| x.tau_total() / x.p_total()));
-            s.mu_c.push(avg(&|x| (x.tau[0] + x.tau[1]) / x.p_total()));
-            s.mu_l.push(avg(&|x| (x.tau[2] + x.tau[3]) / x.p_total()));
+            s.mu_c.push(avg(&|x| x.tau_family(Family::Contact) / x.p_total()));
+            s.mu_l.push(avg(&|x| x.tau_family(Family::Lubrication) / x.p_total()));
             s.phi.push(avg(&|x| x.phi));
             s.p.push(avg(&|x| x.p_total()));
             s.iv.push(avg(&|x| x.gamma_dot / x.p_total()));

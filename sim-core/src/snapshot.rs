@@ -5,13 +5,14 @@
 //! The pair forces are those the laws give at the current positions and velocities, from a copy
 //! of each pair's history (what the next step would apply; the simulation is not advanced).
 //! Per sphere, the stress contribution is half of each of its pairs' F ⊗ l (F the force on the
-//! sphere, l the branch vector towards the other one), split into contact (F_C,n + F_C,s) and
-//! lubrication (F_L,n + F_L,s) parts: Σ over the spheres, divided by the volume, is the pair
+//! sphere, l the branch vector towards the other one), split by family of stress parts
+//! ([`crate::parts::Family`]: contact F_C,n + F_C,s, lubrication F_L,n + F_L,s): Σ over the spheres, divided by the volume, is the pair
 //! virial stress of [`crate::measure`] (tension positive). Units: a = η = γ̇ = 1 (forces ηγ̇a²,
 //! stress contributions ηγ̇a³).
 
 use crate::laws::{self, LawParams, PairGeom, PairKin};
 use crate::pairs::Pair;
+use crate::parts::Family;
 use crate::state::{Cell, Kind, Particles, V3};
 
 /// The spheres of a snapshot (mobile first, then the plates' spheres).
@@ -29,10 +30,9 @@ pub struct Spheres {
     pub kind: Vec<u8>,
     /// Asperity contacts of each sphere.
     pub contacts: Vec<u32>,
-    /// ½ Σ F_C ⊗ l over the sphere's pairs (row-major 3 × 3).
-    pub stress_contact: Vec<[f64; 9]>,
-    /// ½ Σ F_L ⊗ l over the sphere's pairs (row-major 3 × 3).
-    pub stress_lubrication: Vec<[f64; 9]>,
+    /// Per family of stress parts ([`Family::ALL`], e.g. contact F_C,n + F_C,s and
+    /// lubrication F_L,n + F_L,s): ½ Σ F ⊗ l over the sphere's pairs (row-major 3 × 3).
+    pub stress: Vec<(Family, Vec<[f64; 9]>)>,
 }
 
 /// The pairs within the lubrication cutoff.
@@ -101,8 +101,7 @@ pub(crate) fn take(
         spin: parts.spin.iter().map(arr).collect(),
         kind: parts.kind.iter().map(|k| u8::from(*k != Kind::Mobile)).collect(),
         contacts: vec![0; n],
-        stress_contact: vec![[0.0; 9]; n],
-        stress_lubrication: vec![[0.0; 9]; n],
+        stress: Family::ALL.iter().map(|&f| (f, vec![[0.0; 9]; n])).collect(),
     };
     let mut p = Pairs::default();
     for pair in pairs {
@@ -120,12 +119,15 @@ pub(crate) fn take(
         let kin = PairKin { v1: parts.vel[i], v2, w1: parts.spin[i], w2: parts.spin[j] };
         let mut hist = pair.hist.clone();
         let f = laws::interact(&geom, &kin, &mut hist, law, dt);
-        let fc = f.f_cn + f.f_ct;
-        let fl = f.f_ln + f.f_ls;
+        let parts = f.parts();
         // Body i feels F towards j along l = d; body j feels −F along −d: the same F ⊗ l.
+        for (family, stress) in &mut s.stress {
+            let ff = family.parts().map(|q| parts[q.index()]).reduce(|a, b| a + b).unwrap_or_default();
+            let t = outer_half(&ff, &d);
+            add9(&mut stress[i], &t);
+            add9(&mut stress[j], &t);
+        }
         for k in [i, j] {
-            add9(&mut s.stress_contact[k], &outer_half(&fc, &d));
-            add9(&mut s.stress_lubrication[k], &outer_half(&fl, &d));
             if f.in_contact {
                 s.contacts[k] += 1;
             }

@@ -5,28 +5,11 @@ use sim_core::outcome::names;
 use std::collections::BTreeSet;
 
 /// Unit of an observable, as written in the export header
-/// (dimensionless groups `[1]`, stresses in `eta*gamma_dot`, lengths in `a`).
+/// (dimensionless groups `[1]`, stresses in `eta*gamma_dot`, lengths in `a`):
+/// its declaration in [`sim_core::outcome::OBSERVABLES`]; `?` for a name
+/// sim-core does not declare (a row from another code).
 pub fn unit(name: &str) -> &'static str {
-    match name {
-        names::P_P | names::TAU | names::TAU_YX | names::P_WALL | names::TAU_WALL => "eta*gamma_dot",
-        names::GAMMA_DOT => "gamma_dot_nominal",
-        names::GAP | names::LUB_GAP_MAX => "a",
-        names::MU
-        | names::MU_C
-        | names::MU_CN
-        | names::MU_CT
-        | names::MU_LN
-        | names::MU_LS
-        | names::MU_L
-        | names::PHI
-        | names::IV
-        | names::ETA_R
-        | names::INERTIAL_FRAC
-        | names::LUB_SHEAR_SHARE
-        | names::Z_CONTACT
-        | names::Z_LUB => "1",
-        _ => "?",
-    }
+    sim_core::outcome::observable(name).map_or("?", |o| o.unit.symbol())
 }
 
 /// Column name of an observable: its own name. The convention of every export is
@@ -40,36 +23,13 @@ pub fn column(name: &str) -> String {
 /// (`iv_measured` was the measured I_v, `iv` the imposed one): read back as the observable.
 const LEGACY_COLUMNS: &[(&str, &str)] = &[("iv_measured", names::IV)];
 
-const KNOWN: &[&str] = &[
-    names::IV,
-    names::PHI,
-    names::MU,
-    names::ETA_R,
-    names::MU_C,
-    names::MU_CN,
-    names::MU_CT,
-    names::MU_L,
-    names::MU_LN,
-    names::MU_LS,
-    names::P_P,
-    names::TAU,
-    names::TAU_YX,
-    names::GAMMA_DOT,
-    names::INERTIAL_FRAC,
-    names::P_WALL,
-    names::TAU_WALL,
-    names::LUB_SHEAR_SHARE,
-    names::Z_CONTACT,
-    names::GAP,
-    names::Z_LUB,
-    names::LUB_GAP_MAX,
-];
-
 fn observable_names(rows: &[(ResultRow, String)]) -> Vec<String> {
     let present: BTreeSet<&str> =
         rows.iter().flat_map(|(r, _)| r.result.observables.keys().map(String::as_str)).collect();
-    let mut out: Vec<String> = KNOWN.iter().filter(|k| present.contains(*k)).map(|k| k.to_string()).collect();
-    out.extend(present.iter().filter(|k| !KNOWN.contains(k)).map(|k| k.to_string()));
+    // The declared ones in their order, then any others by name.
+    let known = || sim_core::outcome::OBSERVABLES.iter().map(|o| o.name);
+    let mut out: Vec<String> = known().filter(|k| present.contains(k)).map(|k| k.to_string()).collect();
+    out.extend(present.iter().filter(|k| !known().any(|n| n == **k)).map(|k| k.to_string()));
     out
 }
 
@@ -402,6 +362,11 @@ mod tests {
         assert_eq!(head(&column("iv"), unit("iv")), "iv [1]");
         assert_eq!(head("p_p", unit("p_p")), "p_p [eta*gamma_dot]");
         assert_eq!(head("gap", unit("gap")), "gap [a]");
+        // Regression: `shear_rate_ratio` was exported as `[?]` (a second list of units had drifted).
+        assert_eq!(unit(names::SHEAR_RATE_RATIO), "1");
+        for o in sim_core::outcome::OBSERVABLES {
+            assert_ne!(unit(o.name), "?", "{}", o.name);
+        }
         assert_eq!(csv_field("a,\"b\""), "\"a,\"\"b\"\"\"");
     }
 }

@@ -328,9 +328,9 @@ pub fn interact_with(
     *hist = PairHistory { u: o.u, udot: o.udot, fs_contact: v3(o.f_ct), n_prev: geom.n, initialised: true };
     let n = geom.n;
     PairForces {
-        f_cn: n * (-o.f_c),
+        f_cn: n * o.f_cn,
         f_ct: v3(o.f_ct),
-        f_ln: n * (o.f_c - o.f_tot),
+        f_ln: n * o.f_ln,
         f_ls: v3(o.f_ls),
         t1: v3(o.t1),
         t2: v3(o.t2),
@@ -368,15 +368,16 @@ pub(crate) struct LawIn<V: Real> {
 }
 
 /// What the laws give: the new history (film gap, its rate, the spring
-/// `f_ct`; the new previous normal is `n`), the normal force split, the
+/// `f_ct`; the new previous normal is `n`), the normal parts, the
 /// tangential forces on 1, the total force on 1 and the torques.
 #[derive(Clone, Copy)]
 pub(crate) struct LawOut<V: Real> {
     pub u: V,
     pub udot: V,
-    /// Total normal force F and its asperity part F_C, repulsion positive.
-    pub f_tot: V,
-    pub f_c: V,
+    /// The normal parts of the force on 1 along n (`crate::parts::Part`): contact
+    /// −F_C, lubrication −F_L = F_C − F (the film law's dashpot: F_L = F − F_C, §5).
+    pub f_cn: V,
+    pub f_ln: V,
     /// Asperity contact at the end of the step (u < ε).
     pub contact: V::M,
     pub f_ct: R3<V>,
@@ -471,7 +472,8 @@ pub(crate) fn pair_law<V: Real>(x: &LawIn<V>, p: &LawParams, s: &StepConsts) -> 
         }
     }
 
-    LawOut { u: h, udot: step.udot, f_tot, f_c, contact, f_ct, f_ls, tot: nmul_add3(n, f_tot, f_s), t1, t2 }
+    let (f_cn, f_ln) = (f_c.neg(), f_c - f_tot);
+    LawOut { u: h, udot: step.udot, f_cn, f_ln, contact, f_ct, f_ls, tot: nmul_add3(n, f_tot, f_s), t1, t2 }
 }
 
 /// Floor of the gap seen by the shear-lubrication force and the rolling and

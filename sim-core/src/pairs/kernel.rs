@@ -36,12 +36,12 @@ pub(crate) struct Batch {
     pub tot: Lanes3,
     pub t1: Lanes3,
     pub t2: Lanes3,
-    /// With `full` only (sampling steps): the unit normal, the normal force
-    /// split (total F, contact part F_C; repulsion positive), the tangential
-    /// forces on 1 and the asperity-contact flag.
+    /// With `full` only (sampling steps): the unit normal, the normal parts
+    /// of the force on 1 along it (contact −F_C, lubrication −F_L), the
+    /// tangential parts on 1 and the asperity-contact flag.
     pub n: Lanes3,
-    pub f_tot: Lanes,
-    pub f_c: Lanes,
+    pub f_cn: Lanes,
+    pub f_ln: Lanes,
     pub f_ct: Lanes3,
     pub f_ls: Lanes3,
     pub contact: [bool; LANES],
@@ -59,8 +59,8 @@ impl Default for Batch {
             t1: z3,
             t2: z3,
             n: z3,
-            f_tot: z,
-            f_c: z,
+            f_cn: z,
+            f_ln: z,
             f_ct: z3,
             f_ls: z3,
             contact: [false; LANES],
@@ -302,8 +302,8 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
     put3(&mut o.t2, lane, r.t2);
     if full {
         put3(&mut o.n, lane, n);
-        r.f_tot.store(&mut o.f_tot[lane..]);
-        r.f_c.store(&mut o.f_c[lane..]);
+        r.f_cn.store(&mut o.f_cn[lane..]);
+        r.f_ln.store(&mut o.f_ln[lane..]);
         put3(&mut o.f_ct, lane, r.f_ct);
         put3(&mut o.f_ls, lane, r.f_ls);
         V::store_mask(r.contact, &mut o.contact[lane..]);
@@ -385,12 +385,12 @@ mod tests {
     /// Every instruction set of this CPU gives the portable path's bits
     /// (outputs and new histories), and the portable path gives the bits of
     /// the scalar API [`interact_with`] on the geometry of [`Cell::delta_shift`].
-    /// A set the CPU lacks is named on stdout.
+    /// A set the CPU lacks is named on stderr (shown by the test harness).
     #[test]
     fn every_instruction_set_gives_the_portable_bits() {
         for isa in Isa::ALL {
             if !isa.is_available() {
-                println!(
+                eprintln!(
                     "SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked",
                     isa.name()
                 );
@@ -439,7 +439,7 @@ mod tests {
                         {
                             assert_eq!(bits(x), bits(y), "{isa:?}, lane {l}");
                         }
-                        for (x, y) in [(&got.gap, &want.gap), (&got.f_tot, &want.f_tot), (&got.f_c, &want.f_c)] {
+                        for (x, y) in [(&got.gap, &want.gap), (&got.f_cn, &want.f_cn), (&got.f_ln, &want.f_ln)] {
                             assert_eq!(x[l].to_bits(), y[l].to_bits(), "{isa:?}, lane {l}");
                         }
                         assert_eq!(got.contact[l], want.contact[l]);
@@ -473,7 +473,7 @@ mod tests {
                     assert!(reference.pair(l).hist == h, "history, pair {r}");
                     checked[0] += 1;
                     checked[1] += f.in_contact as usize;
-                    checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * want.f_c[l]) as usize;
+                    checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * -want.f_cn[l]) as usize;
                     checked[3] += !pair.hist.initialised as usize;
                     checked[4] += (shift != 0.0) as usize;
                     let twist = 0.5 * dt * geom.n.dot(&(kin.w1 + kin.w2));

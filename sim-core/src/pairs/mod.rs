@@ -115,11 +115,10 @@ fn add_ij<const YY: bool>(
 /// The forces by part of lane `l` of a batch run with `full`.
 fn forces_of(b: &Batch, l: usize) -> PairForces {
     let n = lane3(&b.n, l);
-    let (f_c, f_tot) = (b.f_c[l], b.f_tot[l]);
     PairForces {
-        f_cn: n * (-f_c),
+        f_cn: n * b.f_cn[l],
         f_ct: lane3(&b.f_ct, l),
-        f_ln: n * (f_c - f_tot),
+        f_ln: n * b.f_ln[l],
         f_ls: lane3(&b.f_ls, l),
         t1: lane3(&b.t1, l),
         t2: lane3(&b.t2, l),
@@ -177,7 +176,7 @@ pub fn pair_forces(
                     let yi = pos[i as usize].y;
                     let w = slab.fraction(yi, yi + d.y);
                     if w > 0.0 {
-                        acc.add([&f.f_cn, &f.f_ct, &f.f_ln, &f.f_ls], &d, w);
+                        acc.add(&f.parts(), &d, w);
                     }
                     if f.in_contact {
                         acc.contacts += 1;

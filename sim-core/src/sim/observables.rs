@@ -3,6 +3,7 @@
 
 use crate::measure::Sample;
 use crate::outcome::{names, Estimate};
+use crate::parts::{Family, Part};
 use crate::stats;
 use std::collections::BTreeMap;
 
@@ -16,10 +17,11 @@ pub(super) fn mu_phi(w: &[Sample]) -> (Estimate, Estimate) {
     (stats::ratio(&tau, &p), stats::estimate(&series(w, |s| s.phi)))
 }
 
-/// The steady-state observables of a window of samples (names in [`names`]).
+/// The steady-state observables of a window of samples (names in [`names`]):
+/// μ by stress part and by family from the list of parts ([`Part`], [`Family`]).
 pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
-    let part = |k: usize| series(w, move |s| s.tau[k]);
-    let (cn, ct, ln, ls) = (part(0), part(1), part(2), part(3));
+    let by_part: Vec<Vec<f64>> = Part::ALL.iter().map(|p| series(w, |s| s.tau[p.index()])).collect();
+    let part = |p: Part| &by_part[p.index()];
     let tau = series(w, Sample::tau_total);
     let p = series(w, Sample::p_total);
     let gd = series(w, |s| s.gamma_dot);
@@ -28,12 +30,13 @@ pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
         o.insert(k.to_string(), e);
     };
     put(names::MU, stats::ratio(&tau, &p));
-    put(names::MU_C, stats::ratio_of_sums(&[&cn, &ct], &p));
-    put(names::MU_CN, stats::ratio(&cn, &p));
-    put(names::MU_CT, stats::ratio(&ct, &p));
-    put(names::MU_LN, stats::ratio(&ln, &p));
-    put(names::MU_LS, stats::ratio(&ls, &p));
-    put(names::MU_L, stats::ratio_of_sums(&[&ln, &ls], &p));
+    for f in Family::ALL {
+        let parts: Vec<&[f64]> = f.parts().map(|q| part(q).as_slice()).collect();
+        put(f.observable(), stats::ratio_of_sums(&parts, &p));
+    }
+    for q in Part::ALL {
+        put(q.observable(), stats::ratio(part(q), &p));
+    }
     put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
     put(names::IV, stats::ratio(&gd, &p));
     put(names::ETA_R, stats::ratio(&tau, &gd));
@@ -46,8 +49,9 @@ pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
     put(names::INERTIAL_FRAC, Estimate { mean: frac.mean.abs(), sem: frac.sem });
     put(names::P_WALL, stats::estimate(&series(w, |s| s.p_wall)));
     put(names::TAU_WALL, stats::estimate(&series(w, |s| s.tau_wall)));
-    let lub: Vec<f64> = ln.iter().zip(&ls).map(|(a, b)| a + b).collect();
-    put(names::LUB_SHEAR_SHARE, stats::ratio(&ls, &lub));
+    let (ln, ls) = (part(Part::LubNormal), part(Part::LubShear));
+    let lub: Vec<f64> = ln.iter().zip(ls).map(|(a, b)| a + b).collect();
+    put(names::LUB_SHEAR_SHARE, stats::ratio(ls, &lub));
     put(names::Z_CONTACT, stats::estimate(&series(w, |s| s.z)));
     put(names::GAP, stats::estimate(&series(w, |s| s.gap)));
     put(names::Z_LUB, stats::estimate(&series(w, |s| s.z_lub)));

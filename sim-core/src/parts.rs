@@ -1,0 +1,149 @@
+//! The parts of the stress: one named list ([`Part::ALL`]) from which the
+//! pair stage's outputs by part ([`crate::laws::PairForces::parts`]), the
+//! virial sums ([`crate::measure::VirialAcc`]), the samples
+//! ([`crate::measure::Sample::tau`], `p`), the observables μ by part and by
+//! family ([`crate::outcome::names`], [`crate::sim::observables`]), the
+//! series of a result and the snapshot's stress fields by family follow.
+//!
+//! Every part is computed as itself by the law that owns it (the normal
+//! lubrication force is the film law's F_L = F − F_C of the series model,
+//! docs/model.md §5, not a residual of the pair's total force), so a new
+//! force term with its own part is one more entry here plus its law; the
+//! total force the bodies receive is the sum of the parts to rounding
+//! (`laws::tests`). A new part changes the layout of the samples in a
+//! checkpoint: it comes with a model version.
+
+use crate::laws::PairForces;
+use crate::outcome::names;
+use crate::state::V3;
+
+/// Number of stress parts.
+pub const N_PARTS: usize = 4;
+
+/// One value per stress part, in the order of [`Part::ALL`].
+pub type ByPart<T> = [T; N_PARTS];
+
+/// A part of the pair stress (the force on body 1 of a pair, split as the
+/// laws split it; Eq. 10, docs/model.md §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// Normal asperity contact, −F_C n (Eq. 2).
+    ContactNormal,
+    /// Tangential contact, the Coulomb-capped spring (Eqs. 4–5).
+    ContactTangential,
+    /// Normal lubrication, −F_L n (Eq. 6, the film law).
+    LubNormal,
+    /// Shear lubrication, c_t v_s (Eq. 7).
+    LubShear,
+}
+
+/// The families the parts belong to (the contact and lubrication shares of
+/// the stress: μ_C, μ_L; the snapshot's stress fields).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    Contact,
+    Lubrication,
+}
+
+impl Part {
+    /// Every part, in the order of [`ByPart`].
+    pub const ALL: ByPart<Part> = [Part::ContactNormal, Part::ContactTangential, Part::LubNormal, Part::LubShear];
+
+    /// The part's name (stable).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Part::ContactNormal => "contact_normal",
+            Part::ContactTangential => "contact_tangential",
+            Part::LubNormal => "lub_normal",
+            Part::LubShear => "lub_shear",
+        }
+    }
+
+    /// Its family.
+    pub const fn family(self) -> Family {
+        match self {
+            Part::ContactNormal | Part::ContactTangential => Family::Contact,
+            Part::LubNormal | Part::LubShear => Family::Lubrication,
+        }
+    }
+
+    /// The observable of its share of μ, σ^part_xy / P_p.
+    pub const fn observable(self) -> &'static str {
+        match self {
+            Part::ContactNormal => names::MU_CN,
+            Part::ContactTangential => names::MU_CT,
+            Part::LubNormal => names::MU_LN,
+            Part::LubShear => names::MU_LS,
+        }
+    }
+
+    /// Index in [`ByPart`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl Family {
+    /// Every family.
+    pub const ALL: [Family; 2] = [Family::Contact, Family::Lubrication];
+
+    /// The family's name (the snapshot's `stress_<name>` fields).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Family::Contact => "contact",
+            Family::Lubrication => "lubrication",
+        }
+    }
+
+    /// The snapshot's field of its stress (`stress_<name>`, VTK).
+    pub const fn stress_field(self) -> &'static str {
+        match self {
+            Family::Contact => "stress_contact",
+            Family::Lubrication => "stress_lubrication",
+        }
+    }
+
+    /// The observable of its share of μ.
+    pub const fn observable(self) -> &'static str {
+        match self {
+            Family::Contact => names::MU_C,
+            Family::Lubrication => names::MU_L,
+        }
+    }
+
+    /// Its parts, in list order.
+    pub fn parts(self) -> impl Iterator<Item = Part> {
+        Part::ALL.into_iter().filter(move |p| p.family() == self)
+    }
+
+    /// Σ over its parts of `v` (in list order, from the first part: no
+    /// added zero, so a family of one part is that part's bits).
+    pub fn sum(self, v: &ByPart<f64>) -> f64 {
+        self.parts().map(|p| v[p.index()]).reduce(|a, b| a + b).unwrap_or(0.0)
+    }
+}
+
+impl PairForces {
+    /// The forces on 1 by part, in the order of [`Part::ALL`].
+    #[inline]
+    pub fn parts(&self) -> ByPart<V3> {
+        [self.f_cn, self.f_ct, self.f_ln, self.f_ls]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_part_has_a_declared_observable_and_one_family() {
+        for (k, p) in Part::ALL.into_iter().enumerate() {
+            assert_eq!(p.index(), k);
+            assert!(crate::outcome::observable(p.observable()).is_some(), "{}", p.name());
+            assert_eq!(Family::ALL.iter().filter(|f| f.parts().any(|q| q == p)).count(), 1);
+        }
+        for f in Family::ALL {
+            assert!(crate::outcome::observable(f.observable()).is_some(), "{}", f.name());
+        }
+    }
+}
