@@ -34,7 +34,7 @@
 //! read the state only, so a checkpoint that stores dt and the step count
 //! restores the same sequence of steps.
 
-use crate::laws::{self, LawParams, TANGENTIAL_GAP_FLOOR};
+use crate::laws::{self, LawParams};
 use crate::pairs::PairStore;
 use crate::state::Particles;
 
@@ -106,8 +106,9 @@ pub fn stiffness(
         v.clear();
         v.resize(n_mobile, 0.0);
     }
-    let h_floor = TANGENTIAL_GAP_FLOOR * law.eps;
-    let nu_per_a2 = 1.5 * std::f64::consts::PI * law.eta;
+    // The laws' own constants of the step (ν = (3/2)π η a², Eq. 6; the floor of Eqs. 7–9).
+    let sc = laws::StepConsts::new(law, dt);
+    let (h_floor, nu_per_a2) = (sc.h_floor, sc.nu_per_a2);
     let inv_theta_dt = 1.0 / (law.theta * dt);
     pairs.for_each_film(|i, j, u, initialised| {
         if !initialised {
@@ -117,6 +118,8 @@ pub fn stiffness(
         let (i, j) = (i as usize, j as usize);
         let (r1, r2) = (parts.radius[i], parts.radius[j]);
         let a = 0.5 * (r1 + r2);
+        // k_n = E · 2r₁r₂/(r₁+r₂) in this association (the pair law's
+        // E · PairShape::two_r_red rounds differently and would change dt's bits).
         let kn = law.e_modulus * 2.0 * r1 * r2 / (r1 + r2);
         let contact = !(u >= law.eps);
         let (k_eps, ks) = if contact { (law.keps * kn, law.ks_over_kn * kn) } else { (0.0, 0.0) };

@@ -6,6 +6,7 @@
 
 use sim_core::{NeighbourKind, Params, Simulation, MODEL_VERSION};
 use std::collections::BTreeMap;
+use std::io::Write;
 
 /// The golden run: 60 spheres between plates, with the cutoff (default) or
 /// the Delaunay lubrication graph.
@@ -46,8 +47,23 @@ fn delaunay_golden_numbers_match_the_model_version() {
     compare(path, golden_case(Some(NeighbourKind::Delaunay)));
 }
 
+/// True when the golden files are to be regenerated (`UPDATE_GOLDEN` set).
+/// Under CI (`CI` set) that is refused: a run that rewrites its own
+/// reference cannot fail, so it must not pass as a test.
+fn updating() -> bool {
+    let update = std::env::var_os("UPDATE_GOLDEN").is_some();
+    assert!(
+        !(update && std::env::var_os("CI").is_some()),
+        "UPDATE_GOLDEN is set under CI: the golden tests would rewrite their references instead of checking them"
+    );
+    if update {
+        let _ = writeln!(std::io::stderr().lock(), "UPDATE_GOLDEN: regenerating the golden files instead of checking them");
+    }
+    update
+}
+
 fn compare(path: &str, got: BTreeMap<String, f64>) {
-    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+    if updating() {
         let doc = serde_json::json!({ "model_version": MODEL_VERSION, "values": got });
         std::fs::write(path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
         return;
@@ -83,7 +99,7 @@ fn checkpoints_of_this_model_version_still_restore() {
     let p = Params { n: 40, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 5, ..Params::default() };
     let mut sim = Simulation::new(p).unwrap();
     sim.advance(300);
-    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+    if updating() {
         std::fs::write(path, sim.checkpoint()).unwrap();
         return;
     }

@@ -8,6 +8,7 @@
 //! virial included). A set the CPU lacks is named on stdout, never passed
 //! silently.
 
+use std::io::Write;
 use sim_core::params::BoundaryKind;
 use sim_core::{Isa, Params, Phase, Simulation};
 
@@ -31,7 +32,9 @@ fn production_path_gives_the_reference_checkpoint() {
     let others: Vec<Isa> = Isa::ALL.into_iter().filter(|&i| i != Isa::Portable).collect();
     for isa in &others {
         if !isa.is_available() {
-            println!(
+            // Straight to stderr: the harness captures print!/eprintln! of a passing test.
+            let _ = writeln!(
+                std::io::stderr().lock(),
                 "SKIPPED: instruction set {} is not available on this CPU; its trajectory was not checked",
                 isa.name()
             );

@@ -385,12 +385,15 @@ mod tests {
     /// Every instruction set of this CPU gives the portable path's bits
     /// (outputs and new histories), and the portable path gives the bits of
     /// the scalar API [`interact_with`] on the geometry of [`Cell::delta_shift`].
-    /// A set the CPU lacks is named on stderr (shown by the test harness).
+    /// A set the CPU lacks is named on stderr, past the harness's capture.
     #[test]
     fn every_instruction_set_gives_the_portable_bits() {
+        use std::io::Write;
         for isa in Isa::ALL {
             if !isa.is_available() {
-                eprintln!(
+                // Straight to stderr: the harness captures print!/eprintln! of a passing test.
+                let _ = writeln!(
+                    std::io::stderr().lock(),
                     "SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked",
                     isa.name()
                 );
