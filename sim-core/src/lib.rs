@@ -11,6 +11,7 @@
 pub mod boundary;
 pub mod delaunay;
 pub mod fastmath;
+pub mod finder;
 pub mod laws;
 pub mod measure;
 pub mod neighbours;
@@ -22,6 +23,7 @@ pub mod prepare;
 pub mod profiles;
 pub(crate) mod real;
 pub mod rng;
+pub mod sizes;
 pub mod sim;
 pub mod snapshot;
 pub mod state;

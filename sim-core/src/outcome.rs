@@ -5,25 +5,7 @@
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// A time average with its standard error (block averaging, Flyvbjerg–Petersen).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Estimate {
-    /// Time average over the steady window.
-    pub mean: f64,
-    /// Standard error of the mean, from the plateau of the blocking analysis.
-    pub sem: f64,
-}
-
-impl Estimate {
-    /// |sem / mean|, or infinity when the mean is zero.
-    pub fn rel_err(&self) -> f64 {
-        if self.mean == 0.0 {
-            f64::INFINITY
-        } else {
-            (self.sem / self.mean).abs()
-        }
-    }
-}
+pub use crate::stats::Estimate;
 
 /// The physics outcome of a run. It is a result, not a failure: only `Steady`
 /// rows enter the fits.
@@ -88,7 +70,7 @@ pub struct Observable {
 /// Declares every observable once: its constant in [`names`], its unit and
 /// its doc in [`OBSERVABLES`] (the order of the export's columns).
 macro_rules! observables {
-    ($( #[doc = $doc:literal] $id:ident = $name:literal, $unit:ident; )*) => {
+    ($( #[doc = $doc:literal] $id:ident = $name:expr, $unit:ident; )*) => {
         /// Names of the observables in [`RunResult::observables`] (stable: the store and
         /// the fits key on them); each is declared once, with its unit, in [`OBSERVABLES`].
         pub mod names {
@@ -110,17 +92,17 @@ observables! {
     /// Relative viscosity η_r = σ_xy / (η γ̇_measured) = μ / I_v.
     ETA_R = "eta_r", One;
     /// Contact contribution μ_C = σ^C_xy / P_p (normal + tangential contact).
-    MU_C = "mu_c", One;
+    MU_C = crate::parts::Family::Contact.observable(), One;
     /// Contact normal part of μ_C.
-    MU_CN = "mu_cn", One;
+    MU_CN = crate::parts::Part::ContactNormal.observable(), One;
     /// Contact tangential part of μ_C.
-    MU_CT = "mu_ct", One;
+    MU_CT = crate::parts::Part::ContactTangential.observable(), One;
     /// μ_L = μ_L^N + μ_L^S.
-    MU_L = "mu_l", One;
+    MU_L = crate::parts::Family::Lubrication.observable(), One;
     /// Normal lubrication part μ_L^N.
-    MU_LN = "mu_ln", One;
+    MU_LN = crate::parts::Part::LubNormal.observable(), One;
     /// Shear lubrication part μ_L^S.
-    MU_LS = "mu_ls", One;
+    MU_LS = crate::parts::Part::LubShear.observable(), One;
     /// Bulk particle pressure P_p = −σ_yy (units η γ̇).
     P_P = "p_p", Stress;
     /// Bulk shear stress τ = σ_xy (units η γ̇).

@@ -17,6 +17,22 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The plates' spheres of the lattice walls reach about one radius into the
+/// gap: the height available to the mobile spheres is H − 2 (H = distance
+/// between the plates' reference planes), which defines the nominal solid
+/// fraction of a cell ([`Params::wall_exclusion`]; the lattice is built by
+/// [`crate::prepare`]).
+pub const PLATE_EXCLUSION: f64 = 1.0;
+
+/// Distance from a slab's face (the cut plane) to where the mobile spheres'
+/// material starts, on average (units of a; [`Params::wall_exclusion`]; the slab walls are [`crate::walls`]).
+/// Mobile spheres fill the holes the cut left, so their φ(y) rises from 0 at the
+/// face to the bulk value about 1a above it; the deficit of that first layer,
+/// ∫(1 − φ(y)/φ_bulk) dy, is 0.35a (measured at φ = 0.52, μ_m = 0.4, N = 1000:
+/// bulk φ 0.5286 against 0.52 nominal with no exclusion, and the same from the profile).
+pub const SLAB_EXCLUSION: f64 = 0.35;
+
+
 /// Random close packing of monodisperse spheres; no imposed-volume run may ask
 /// for a solid fraction above it (the paper's φ_m ≤ 0.63, Eq. 13).
 pub const PHI_RCP: f64 = 0.64;
@@ -480,8 +496,8 @@ impl Params {
     /// [`crate::walls::SLAB_EXCLUSION`] for the slab).
     pub fn wall_exclusion(&self) -> f64 {
         match self.wall_kind() {
-            WallKind::Lattice => crate::prepare::PLATE_EXCLUSION,
-            WallKind::Slab => crate::walls::SLAB_EXCLUSION,
+            WallKind::Lattice => PLATE_EXCLUSION,
+            WallKind::Slab => SLAB_EXCLUSION,
         }
     }
 

@@ -14,7 +14,6 @@
 //! checkpoint: it comes with a model version.
 
 use crate::laws::PairForces;
-use crate::outcome::names;
 use crate::state::V3;
 
 /// Number of stress parts.
@@ -67,13 +66,14 @@ impl Part {
         }
     }
 
-    /// The observable of its share of μ, σ^part_xy / P_p.
+    /// The observable of its share of μ, σ^part_xy / P_p (declared, with its
+    /// unit, in [`crate::outcome::OBSERVABLES`] from this name).
     pub const fn observable(self) -> &'static str {
         match self {
-            Part::ContactNormal => names::MU_CN,
-            Part::ContactTangential => names::MU_CT,
-            Part::LubNormal => names::MU_LN,
-            Part::LubShear => names::MU_LS,
+            Part::ContactNormal => "mu_cn",
+            Part::ContactTangential => "mu_ct",
+            Part::LubNormal => "mu_ln",
+            Part::LubShear => "mu_ls",
         }
     }
 
@@ -103,11 +103,11 @@ impl Family {
         }
     }
 
-    /// The observable of its share of μ.
+    /// The observable of its share of μ (declared in [`crate::outcome::OBSERVABLES`]).
     pub const fn observable(self) -> &'static str {
         match self {
-            Family::Contact => names::MU_C,
-            Family::Lubrication => names::MU_L,
+            Family::Contact => "mu_c",
+            Family::Lubrication => "mu_l",
         }
     }
 

@@ -23,26 +23,9 @@ pub const PLATE_SPACING: f64 = 2.05;
 pub const PLATE_JITTER_XZ: f64 = 0.1;
 /// Out-of-plane jitter of plate spheres (± this, units of a): the roughness of the plate.
 pub const PLATE_JITTER_Y: f64 = 0.25;
-/// The plates' spheres reach about one radius into the gap: the height
-/// available to the mobile spheres is H − 2 (H = distance between the plates'
-/// reference planes), which defines the nominal solid fraction of a cell.
-pub const PLATE_EXCLUSION: f64 = 1.0;
+pub use crate::params::PLATE_EXCLUSION;
 
-/// Radii: Gaussian with relative standard deviation `poly`, truncated at ±3σ,
-/// then rescaled so the mean radius is exactly 1 (the length unit).
-pub fn radii(n: usize, poly: f64, rng: &mut Rng) -> Vec<f64> {
-    let mut r: Vec<f64> = (0..n).map(|_| 1.0 + poly * rng.normal().clamp(-3.0, 3.0)).collect();
-    let m = r.iter().sum::<f64>() / n as f64;
-    for x in &mut r {
-        *x /= m;
-    }
-    r
-}
-
-/// Volume of the mobile spheres.
-pub fn solid_volume(radii: &[f64]) -> f64 {
-    radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum()
-}
+pub use crate::sizes::{radii, solid_volume};
 
 /// Plate gap H for which the mobile spheres fill the fraction φ of the cell
 /// between the plates (nominal solid fraction); `exclusion` is

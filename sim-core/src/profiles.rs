@@ -208,14 +208,14 @@ impl ProfileAcc {
 
     /// The bulk shear rate (least-squares slope of v_x over the bins inside `bulk`) per block,
     /// with its blocked error: [`Profiles::bulk_shear_rate`] with an uncertainty.
-    pub fn bulk_shear_rate(&self, bulk: Slab) -> Option<crate::Estimate> {
+    pub fn bulk_shear_rate(&self, bulk: Slab) -> Option<crate::stats::Estimate> {
         if self.vx.is_empty() {
             return None;
         }
         let y = self.centres();
         let per: Vec<f64> = self.vx.iter().map(|v| slope(&y, v, bulk)).collect();
         let e = stats::estimate(&per);
-        Some(crate::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
+        Some(crate::stats::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
     }
 
     /// Bin centres, y − y_bottom in a, on the mean gap of the samples so far.

@@ -14,7 +14,8 @@
 use crate::boundary::Boundary;
 use crate::laws::LawParams;
 use crate::measure::Sample;
-use crate::neighbours::{Neighbours, Skin};
+use crate::finder::Neighbours;
+use crate::neighbours::Skin;
 use crate::outcome::{names, FinderCounters, Outcome, RunResult};
 use crate::pairs::{self, PairStage, PairStore};
 use crate::profiles::{ProfileAcc, Series};

@@ -1,7 +1,27 @@
 //! Steady-state statistics: block averaging (Flyvbjerg & Petersen 1989),
 //! ratio estimates, and the end-of-transient test (docs/model.md §8).
 
-use crate::outcome::Estimate;
+use serde::{Deserialize, Serialize};
+
+/// A time average with its standard error (block averaging, Flyvbjerg–Petersen).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Time average over the steady window.
+    pub mean: f64,
+    /// Standard error of the mean, from the plateau of the blocking analysis.
+    pub sem: f64,
+}
+
+impl Estimate {
+    /// |sem / mean|, or infinity when the mean is zero.
+    pub fn rel_err(&self) -> f64 {
+        if self.mean == 0.0 {
+            f64::INFINITY
+        } else {
+            (self.sem / self.mean).abs()
+        }
+    }
+}
 
 /// Mean of a series.
 pub fn mean(x: &[f64]) -> f64 {

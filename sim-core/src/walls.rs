@@ -18,7 +18,7 @@
 //! Wall spheres never interact with each other (the pair stage skips plate–plate
 //! pairs), so the small overlaps the relaxation leaves inside a slab are harmless.
 
-use crate::prepare::radii;
+use crate::sizes::radii;
 use crate::rng::Rng;
 use crate::state::{self, Cell, Kind, Particles, V3};
 
@@ -31,13 +31,7 @@ pub const SLAB_PHI: f64 = 0.60;
 /// (2 r + cutoff ≤ 4.5a from the face) belongs to the wall.
 pub const SLAB_THICKNESS: f64 = 4.0;
 
-/// Distance from a slab's face (the cut plane) to where the mobile spheres'
-/// material starts, on average (units of a; [`crate::params::Params::wall_exclusion`]).
-/// Mobile spheres fill the holes the cut left, so their φ(y) rises from 0 at the
-/// face to the bulk value about 1a above it; the deficit of that first layer,
-/// ∫(1 − φ(y)/φ_bulk) dy, is 0.35a (measured at φ = 0.52, μ_m = 0.4, N = 1000:
-/// bulk φ 0.5286 against 0.52 nominal with no exclusion, and the same from the profile).
-pub const SLAB_EXCLUSION: f64 = 0.35;
+pub use crate::params::SLAB_EXCLUSION;
 
 /// Largest overlap (units of a) the relaxation leaves between two slab spheres.
 pub const RELAX_TOLERANCE: f64 = 0.01;

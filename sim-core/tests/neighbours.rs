@@ -5,7 +5,8 @@
 //! state, report their lubrication graph and restore bit for bit.
 
 use sim_core::laws::{interact, LawParams, PairGeom, PairHistory, PairKin};
-use sim_core::neighbours::{Neighbours, PairFinder};
+use sim_core::finder::Neighbours;
+use sim_core::neighbours::PairFinder;
 use sim_core::outcome::names;
 use sim_core::pairs::{self, PairStage, PairStore};
 use sim_core::state::{Cell, Kind, Particles, V3};

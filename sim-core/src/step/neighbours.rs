@@ -3,7 +3,8 @@
 //! builds the mobile spheres are first renumbered in spatial order.
 
 use super::{StepCtx, World};
-use crate::neighbours::{Neighbours, PairFinder};
+use crate::finder::Neighbours;
+use crate::neighbours::PairFinder;
 use crate::params::Params;
 
 /// Spatial sorting of the mobile spheres happens at every this many neighbour
