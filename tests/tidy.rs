@@ -44,7 +44,6 @@ const GLUE_EXCEPTIONS: &[(&str, &str)] = &[
     ("src/pool/mod.rs", "anyhow"),
     // The store rule (`SWEEP_DB`), written twice (issue 34 owns store/ and pool/paths.rs).
     ("src/pool/paths.rs", "std::env::var"),
-    ("src/pool/worker.rs", "std::env::var"),
     ("src/store/ops.rs", "std::env::var"),
 ];
 

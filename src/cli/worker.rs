@@ -24,6 +24,17 @@ pub fn worker_main(a: WorkerArgs) -> Result<u8> {
         checkpoint: a.checkpoint,
         checkpoint_every: Duration::from_secs_f64(a.checkpoint_seconds),
         progress_every: Duration::from_secs_f64(a.progress_seconds),
+        faults: test_faults(),
     };
     Ok(crate::pool::worker::run(&cfg))
+}
+
+/// The kill tests' hook `SWEEP_TEST_FAULT` (see [`crate::pool::protocol`]):
+/// read here, in the binary, and handed to the worker as a value; unset in
+/// production (no faults).
+fn test_faults() -> std::result::Result<crate::pool::protocol::Faults, String> {
+    match std::env::var("SWEEP_TEST_FAULT") {
+        Ok(t) => crate::pool::protocol::Faults::parse(&t),
+        Err(_) => Ok(crate::pool::protocol::Faults::default()),
+    }
 }

@@ -45,7 +45,8 @@
 //! restores it and continues, which gives the result of an uninterrupted run
 //! bit for bit (a `sim_core` guarantee).
 //!
-//! **Test hook** `SWEEP_TEST_FAULT` (read by the worker only; comma-separated):
+//! **Test hook** `SWEEP_TEST_FAULT` (read by `sweep worker`'s glue, `cli/worker.rs`, and
+//! passed to [`super::worker::run`] as a value; comma-separated):
 //! - `panic_after_steps:N`: panic at the first chunk boundary at or after step N
 //!   (every attempt, so the point is retried then failed);
 //! - `pause_after_steps:N`: when a run crosses step N in this process, write a

@@ -31,6 +31,9 @@ pub struct WorkerConfig {
     pub checkpoint: PathBuf,
     pub checkpoint_every: Duration,
     pub progress_every: Duration,
+    /// The kill tests' fault injection ([`super::protocol`]'s test hook, read
+    /// by the binary's glue; none in production), or why its text is invalid.
+    pub faults: Result<Faults, String>,
 }
 
 /// Writes `bytes` to `path` atomically: temporary file beside it, fsync, rename,
@@ -113,15 +116,12 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
             stop.store(true, Ordering::SeqCst);
         });
     }
-    let faults = match std::env::var("SWEEP_TEST_FAULT") {
-        Ok(t) => match Faults::parse(&t) {
-            Ok(f) => f,
-            Err(e) => {
-                emit(&Msg::Error { error: e });
-                return 1;
-            }
-        },
-        Err(_) => Faults::default(),
+    let faults = match &cfg.faults {
+        Ok(f) => f.clone(),
+        Err(e) => {
+            emit(&Msg::Error { error: e.clone() });
+            return 1;
+        }
     };
 
     let (restored_sim, warning) = match restore_checkpoint(&cfg.checkpoint, &job.params) {
