@@ -37,7 +37,6 @@ const SIM_CORE_RULES: &[(&str, &[&str])] = &[
 const GLUE_EXCEPTIONS: &[(&str, &str)] = &[
     // Another engineer's (fit/): typed errors there are theirs to do.
     ("src/fit/rows.rs", "anyhow"),
-    ("src/runjob.rs", "anyhow"),
     ("src/bench.rs", "anyhow"),
     ("src/pool/coordinator.rs", "anyhow"),
     ("src/pool/slurm.rs", "anyhow"),
