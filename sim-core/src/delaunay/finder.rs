@@ -19,7 +19,7 @@
 //! the force stay exact: pairs with gap < `sure_gap` are listed on every call
 //! (0.75a, below the 2(√2 − 1)a ≈ 0.83a under which every pair of equal
 //! spheres is an edge; the smallest non-edge gap measured with 5 %
-//! polydispersity is 0.79a, physics.md §9). What is stale between rebuilds is
+//! polydispersity is 0.79a). What is stale between rebuilds is
 //! measured by [`DelaunayFinder::stale`].
 //!
 //! Defaults: `tolerance` = 0.3a, `max_calls` = 50. Sheared at φ = 0.45,

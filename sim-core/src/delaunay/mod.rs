@@ -6,7 +6,7 @@
 //! **Why our own.** `spade`, the triangulation crate named in the design, is
 //! 2D only and has no weights. The Rust 3D crates are slow (pure-Rust
 //! `delaunay`, ~100–250 points/s) or bindings without weights (`tritet`) or
-//! needing libclang (`qhull`) (physics.md §9, crates.md).
+//! needing libclang (`qhull`).
 //!
 //! **Predicates** ([`predicates`]): orientation is Shewchuk's adaptive exact
 //! orient3d from the `robust` crate (already a dependency of `spade`); it has no

@@ -1,4 +1,4 @@
-//! Pair interaction laws: geometry → pair parameters → laws (house style §4).
+//! Pair interaction laws: geometry → pair parameters → laws (the house style: one file per law).
 //!
 //! One file per law:
 //! - [`normal`]: asperity contact + normal lubrication, coupled in the implicit
