@@ -18,6 +18,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::measure::{Sample, Slab};
+use crate::parts::Family;
 use crate::stats;
 
 /// Target bin width across the gap (a): half a radius resolves the layering of the
@@ -207,14 +208,14 @@ impl ProfileAcc {
 
     /// The bulk shear rate (least-squares slope of v_x over the bins inside `bulk`) per block,
     /// with its blocked error: [`Profiles::bulk_shear_rate`] with an uncertainty.
-    pub fn bulk_shear_rate(&self, bulk: Slab) -> Option<crate::Estimate> {
+    pub fn bulk_shear_rate(&self, bulk: Slab) -> Option<crate::stats::Estimate> {
         if self.vx.is_empty() {
             return None;
         }
         let y = self.centres();
         let per: Vec<f64> = self.vx.iter().map(|v| slope(&y, v, bulk)).collect();
         let e = stats::estimate(&per);
-        Some(crate::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
+        Some(crate::stats::Estimate { mean: e.mean, sem: if e.sem.is_finite() { e.sem } else { 0.0 } })
     }
 
     /// Bin centres, y − y_bottom in a, on the mean gap of the samples so far.
@@ -329,8 +330,8 @@ impl Series {
             let last = row * per + chunk.len();
             s.strain.push((end_strain - (samples.len() - last) as f64 * dstrain) as f32);
             s.mu.push(avg(&|x| x.tau_total() / x.p_total()));
-            s.mu_c.push(avg(&|x| (x.tau[0] + x.tau[1]) / x.p_total()));
-            s.mu_l.push(avg(&|x| (x.tau[2] + x.tau[3]) / x.p_total()));
+            s.mu_c.push(avg(&|x| x.tau_family(Family::Contact) / x.p_total()));
+            s.mu_l.push(avg(&|x| x.tau_family(Family::Lubrication) / x.p_total()));
             s.phi.push(avg(&|x| x.phi));
             s.p.push(avg(&|x| x.p_total()));
             s.iv.push(avg(&|x| x.gamma_dot / x.p_total()));

@@ -17,7 +17,7 @@ use super::store::SoaChunk;
 pub(crate) use super::store::LANES;
 use crate::laws::{self, LawIn, LawParams, PairShape, StepConsts};
 use crate::real::{sub, Isa, Real, R3};
-use crate::state::{Cell, V3};
+use crate::state::{separation, Cell, V3};
 
 type Lanes = [f64; LANES];
 type Lanes3 = [[f64; LANES]; 3];
@@ -36,12 +36,12 @@ pub(crate) struct Batch {
     pub tot: Lanes3,
     pub t1: Lanes3,
     pub t2: Lanes3,
-    /// With `full` only (sampling steps): the unit normal, the normal force
-    /// split (total F, contact part F_C; repulsion positive), the tangential
-    /// forces on 1 and the asperity-contact flag.
+    /// With `full` only (sampling steps): the unit normal, the normal parts
+    /// of the force on 1 along it (contact −F_C, lubrication −F_L), the
+    /// tangential parts on 1 and the asperity-contact flag.
     pub n: Lanes3,
-    pub f_tot: Lanes,
-    pub f_c: Lanes,
+    pub f_cn: Lanes,
+    pub f_ln: Lanes,
     pub f_ct: Lanes3,
     pub f_ls: Lanes3,
     pub contact: [bool; LANES],
@@ -59,8 +59,8 @@ impl Default for Batch {
             t1: z3,
             t2: z3,
             n: z3,
-            f_tot: z,
-            f_c: z,
+            f_cn: z,
+            f_ln: z,
             f_ct: z3,
             f_ls: z3,
             contact: [false; LANES],
@@ -170,32 +170,6 @@ fn groups<V: Real>(c: &mut SoaChunk, start: usize, len: usize, b: &Bodies, l: &S
         group::<V>(c, start + lane, lane, b, l, o, full);
         lane += V::W;
     }
-}
-
-/// x_j − x_i with the minimum image in x and z and, in a Lees–Edwards cell,
-/// the y image first (x shifted by ∓δ), and the velocity of j's image
-/// relative to j in x: [`Cell::delta_shift`] with selects for its branches.
-#[inline(always)]
-fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, V) {
-    let c = V::splat;
-    let [mut dx, mut dy, dz] = sub(xj, xi);
-    let mut shift = c(0.0);
-    if let Some(le) = &cell.le {
-        let ly = cell.gap();
-        let up = dy.gt(c(0.5 * ly));
-        let dn = V::and(dy.lt(c(-0.5 * ly)), V::not(up));
-        dy = V::sel(up, dy - c(ly), V::sel(dn, dy + c(ly), dy));
-        dx = V::sel(up, dx - c(le.offset), V::sel(dn, dx + c(le.offset), dx));
-        shift = V::sel(up, c(-le.velocity), V::sel(dn, c(le.velocity), shift));
-    }
-    ([min_image(dx, cell.lx), dy, min_image(dz, cell.lz)], shift)
-}
-
-/// [`crate::state::min_image`] with selects: d − L above L/2, d + L below −L/2.
-#[inline(always)]
-fn min_image<V: Real>(d: V, l: f64) -> V {
-    let h = 0.5 * l;
-    V::sel(d.gt(V::splat(h)), d - V::splat(l), V::sel(d.lt(V::splat(-h)), d + V::splat(l), d))
 }
 
 /// Component `comp` of the vectors `v[ix[m]]`, lane m.
@@ -328,8 +302,8 @@ fn group<V: Real>(ch: &mut SoaChunk, k: usize, lane: usize, b: &Bodies, sl: &Ste
     put3(&mut o.t2, lane, r.t2);
     if full {
         put3(&mut o.n, lane, n);
-        r.f_tot.store(&mut o.f_tot[lane..]);
-        r.f_c.store(&mut o.f_c[lane..]);
+        r.f_cn.store(&mut o.f_cn[lane..]);
+        r.f_ln.store(&mut o.f_ln[lane..]);
         put3(&mut o.f_ct, lane, r.f_ct);
         put3(&mut o.f_ls, lane, r.f_ls);
         V::store_mask(r.contact, &mut o.contact[lane..]);
@@ -411,12 +385,15 @@ mod tests {
     /// Every instruction set of this CPU gives the portable path's bits
     /// (outputs and new histories), and the portable path gives the bits of
     /// the scalar API [`interact_with`] on the geometry of [`Cell::delta_shift`].
-    /// A set the CPU lacks is named on stdout.
+    /// A set the CPU lacks is named on stderr, past the harness's capture.
     #[test]
     fn every_instruction_set_gives_the_portable_bits() {
+        use std::io::Write;
         for isa in Isa::ALL {
             if !isa.is_available() {
-                println!(
+                // Straight to stderr: the harness captures print!/eprintln! of a passing test.
+                let _ = writeln!(
+                    std::io::stderr().lock(),
                     "SKIPPED: instruction set {} is not available on this CPU; its lanes were not checked",
                     isa.name()
                 );
@@ -465,7 +442,7 @@ mod tests {
                         {
                             assert_eq!(bits(x), bits(y), "{isa:?}, lane {l}");
                         }
-                        for (x, y) in [(&got.gap, &want.gap), (&got.f_tot, &want.f_tot), (&got.f_c, &want.f_c)] {
+                        for (x, y) in [(&got.gap, &want.gap), (&got.f_cn, &want.f_cn), (&got.f_ln, &want.f_ln)] {
                             assert_eq!(x[l].to_bits(), y[l].to_bits(), "{isa:?}, lane {l}");
                         }
                         assert_eq!(got.contact[l], want.contact[l]);
@@ -499,7 +476,7 @@ mod tests {
                     assert!(reference.pair(l).hist == h, "history, pair {r}");
                     checked[0] += 1;
                     checked[1] += f.in_contact as usize;
-                    checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * want.f_c[l]) as usize;
+                    checked[2] += (f.in_contact && f.f_ct.norm() >= 0.999_999 * p.mu_m * -want.f_cn[l]) as usize;
                     checked[3] += !pair.hist.initialised as usize;
                     checked[4] += (shift != 0.0) as usize;
                     let twist = 0.5 * dt * geom.n.dot(&(kin.w1 + kin.w2));
