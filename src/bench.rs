@@ -314,14 +314,14 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
     Ok(rows)
 }
 
-/// `--triangulation`: the rates at each N, `a.rounds` rounds (at least 3).
+/// `--triangulation`: the rates at each N, `a.rounds` rounds (at least 1).
 fn triangulation_main(a: &BenchArgs) -> Result<u8> {
     use sim_core::delaunay::rate;
     let mut all = Vec::new();
     for &n in &a.triangulation {
         anyhow::ensure!((4..=2_000_000).contains(&n), "--triangulation: N = {n} is outside [4, 2000000]");
         crate::errln!("packing N = {n} …");
-        all.push(rate::rate(n, (a.rounds as usize).max(3)).with_context(|| format!("triangulation of N = {n}"))?);
+        all.push(rate::rate(n, (a.rounds as usize).max(1)).with_context(|| format!("triangulation of N = {n}"))?);
     }
     if a.json {
         crate::outln!("{}", serde_json::to_string_pretty(&all)?)?;

@@ -157,3 +157,42 @@ fn frictional_mu_follows_boyers_experimental_correlation() {
     assert_eq!(c.n_points, 15);
     assert!(c.rms_rel_dev < 0.08, "pooled: {:.1} % rms off Boyer's", 100.0 * c.rms_rel_dev);
 }
+
+/// The campaign that reproduces the paper (`campaigns/paper-as-run.toml`, the couples of
+/// Eqs. 8–9 off), re-fitted from its committed export `docs/validation/as-run/paper-as-run.csv`:
+/// the checks recorded in docs/validation/README.md ("Reproducing the paper"), and the
+/// couples' effect against the full-model rows of `paper-small.csv` (Eq. 8 as printed):
+/// without them the frictional packings are denser, φ_m(μ_m) and Eq. 15's exponent come to
+/// the paper's, and more checks hold.
+#[test]
+fn the_as_run_campaign_reproduces_the_papers_solid_fraction() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/validation/as-run/paper-as-run.csv");
+    let as_run = sweep::fit::read_rows_file(&path, Some("paper-as-run")).expect("read the as-run CSV");
+    assert!(as_run.iter().all(|r| r.params.rolling == Some(sim_core::RollingKind::Off)));
+    let an = analyse(&as_run, &FitOptions::default(), Some("paper-as-run"));
+    let full = analyse(&rows(), &FitOptions::default(), Some("paper-small"));
+    let held = |a: &sweep::fit::Analysis, name: &str| {
+        let c = a.checks.iter().find(|c| c.name.starts_with(name)).unwrap_or_else(|| panic!("check {name}"));
+        (c.held, c.total)
+    };
+    // Recorded: φ 28/35, μ 14/27, n 1/1, μ₁ μ₂ I₀ 1/3 (44/66); the full model 17/35, 10/27, 0/1, 1/3.
+    assert_eq!(held(&an, "phi within"), (28, 35));
+    assert_eq!(held(&an, "mu within"), (14, 27));
+    assert_eq!(held(&an, "Eq. 15's n"), (1, 1));
+    assert_eq!(held(&full, "phi within"), (17, 35));
+    assert_eq!(held(&full, "Eq. 15's n"), (0, 1));
+    let n = an.fit(fit_names::EQ15).and_then(|f| f.get("n")).unwrap();
+    assert!((n - 0.520).abs() < 0.01, "n = {n}");
+    // φ_m with the exponent ½ within 0.005 of Eq. 13 at every μ_m, and above the full model's
+    // for every frictional group.
+    for g in &an.groups {
+        let fixed = g.boyer.as_ref().and_then(|f| f.get("phi_m")).unwrap();
+        let p = &an.paper;
+        let eq13 = sweep::fit::laws::eq13_phi_m(g.mu_m, p.phi0, p.delta, p.mu_star);
+        assert!((fixed - eq13).abs() < 0.005, "μ_m = {}: φ_m {fixed} vs Eq. 13 {eq13}", g.mu_m);
+        let other = full.groups.iter().find(|h| h.mu_m == g.mu_m).and_then(|h| h.boyer.as_ref()?.get("phi_m")).unwrap();
+        if g.mu_m > 0.0 {
+            assert!(fixed > other + 0.005, "μ_m = {}: {fixed} vs the full model's {other}", g.mu_m);
+        }
+    }
+}

@@ -266,15 +266,14 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
     };
     let (weak, strong) = (lay(false), lay(true));
     let m = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let text = |v: &[f64]| if v.is_empty() { "no profiles".to_string() } else { format!("{} (mean {:.3})", range_text(v, 3), m(v)) };
     out.push(Claim {
         claim: format!("wall layering for weakly frictional systems (mu_m < {fmin}) at low I_v, none for the frictional ones"),
         paper: "layering accompanies the sharp mu_C transition at mu_m < 0.36 (§III F)".into(),
         ours: format!(
-            "layering index at I_v <= {LAYERING_IV_MAX}: weakly frictional {} (mean {:.3}), frictional {} (mean {:.3})",
-            range_text(&weak, 3),
-            m(&weak),
-            range_text(&strong, 3),
-            m(&strong)
+            "layering index at I_v <= {LAYERING_IV_MAX}: weakly frictional {}, frictional {}",
+            text(&weak),
+            text(&strong)
         ),
         holds: (!weak.is_empty() && !strong.is_empty()).then(|| m(&weak) > m(&strong)),
         rule: "mean index of the weakly frictional groups above the frictional ones'".into(),

@@ -61,11 +61,26 @@ pub struct Rate {
     pub ghosts_per_sphere: f64,
 }
 
-/// The median of `v` (the upper one of an even count).
+/// The median of `v` (the mean of the middle two of an even count; NaN when empty).
 pub fn median(v: &[f64]) -> f64 {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+#[cfg(test)]
+mod median_tests {
+    #[test]
+    fn median_of_an_even_count_is_the_mean_of_the_middle_two() {
+        assert_eq!(super::median(&[3.0, 1.0]), 2.0);
+        assert_eq!(super::median(&[5.0, 1.0, 3.0]), 3.0);
+        assert_eq!(super::median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(super::median(&[]).is_nan());
+    }
 }
 
 /// Times `rounds` triangulations of the 5 % polydisperse packing of `n`
