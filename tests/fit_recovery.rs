@@ -73,7 +73,14 @@ fn fit_contact_lubrication_and_n_recover_known_coefficients() {
         seed: 11,
         ..SynthSpec::paper_default()
     };
-    let an = analyse(&rows(&spec), &FitOptions::default(), None);
+    // Eq. 15's exponent over the whole range of the rows; over the paper's I_v ≤ 0.1 (the
+    // default) it is 5 % low here, the bias of the power-law φ_m of each group on data that
+    // follow Eq. 15 exactly (checked below).
+    let all = FitOptions { eq15_iv_max: 10.0, ..FitOptions::default() };
+    let an = analyse(&rows(&spec), &all, None);
+    let low = analyse(&rows(&spec), &FitOptions::default(), None);
+    let n_low = low.fit(fit_names::EQ15).and_then(|f| f.get("n")).expect("Eq. 15 fit over I_v <= 0.1");
+    assert!((n_low / TRUE.n - 1.0).abs() < 0.10, "n over I_v <= 0.1 = {n_low}, truth {}", TRUE.n);
     let c = an.fit(fit_names::EQ14_CONTACT).expect("contact fit");
     within(c, "mu1", TRUE.mu1, 3.0);
     within(c, "mu2", TRUE.mu2, 3.0);

@@ -265,6 +265,10 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
         group_of(an, fr).filter(|p| p.iv <= LAYERING_IV_MAX).filter_map(|p| p.layering().map(|l| l.excess)).collect()
     };
     let (weak, strong) = (lay(false), lay(true));
+    if weak.is_empty() && strong.is_empty() {
+        // Rows without wall profiles (a CSV export, Lees–Edwards runs) cannot tell.
+        return out;
+    }
     let m = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let text = |v: &[f64]| if v.is_empty() { "no profiles".to_string() } else { format!("{} (mean {:.3})", range_text(v, 3), m(v)) };
     out.push(Claim {
@@ -369,7 +373,9 @@ mod tests {
     fn the_claims_read_the_data() {
         let spec = SynthSpec { ivs: vec![1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0], ..SynthSpec::paper_default() };
         let an = analyse(&rows(&spec), &FitOptions::default(), None);
-        assert_eq!(an.claims.len(), 8);
+        // Eight statements; the layering one needs wall profiles, which these rows lack.
+        assert_eq!(an.claims.len(), 7);
+        assert!(!an.claims.iter().any(|c| c.claim.contains("layering")));
         let claim = |s: &str| an.claims.iter().find(|c| c.claim.starts_with(s)).expect(s);
         // The generator's μ is Eq. 14 with the same φ/φ_m for every μ_m ≥ 0.36: weak dependence.
         assert_eq!(claim("mu(I_v) depends only weakly").holds, Some(true), "{:?}", claim("mu(I_v) depends"));
