@@ -279,8 +279,8 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
             text(&weak),
             text(&strong)
         ),
-        holds: (!weak.is_empty() && !strong.is_empty()).then(|| m(&weak) > m(&strong)),
-        rule: "mean index of the weakly frictional groups above the frictional ones'".into(),
+        holds: (!weak.is_empty() && !strong.is_empty()).then(|| m(&weak) > 1.5 * m(&strong)),
+        rule: "mean index of the weakly frictional groups 1.5× the frictional ones' (a layering beyond the noise)".into(),
     });
     out
 }
