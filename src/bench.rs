@@ -327,7 +327,13 @@ fn triangulation_main(a: &BenchArgs) -> Result<u8> {
         crate::outln!("{}", serde_json::to_string_pretty(&all)?)?;
         return Ok(0);
     }
-    crate::outln!("{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)", "N", "plain pts/s", "periodic pts/s", "ghosts")?;
+    crate::outln!(
+        "{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)",
+        "N",
+        "plain pts/s",
+        "periodic pts/s",
+        "ghosts"
+    )?;
     for r in &all {
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(" ");
         crate::outln!(
@@ -371,7 +377,17 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     crate::outln!(
         "{:>7} {:>7} {:>8} {:>3} {:>8} {:>9} {:>10} {:>14} {:>10} {:>9} {:>6}  stages (% of time)",
-        "N", "bodies", "pairs", "thr", "isa", "finder", "dt", "p-steps/s", "s/strain", "ns/p-step", "cost"
+        "N",
+        "bodies",
+        "pairs",
+        "thr",
+        "isa",
+        "finder",
+        "dt",
+        "p-steps/s",
+        "s/strain",
+        "ns/p-step",
+        "cost"
     )?;
     for r in &rows {
         let total: f64 = r.stages.iter().map(|s| s.1).sum();
@@ -392,7 +408,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             st.join(", ")
         )?;
     }
-    crate::outln!("cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00).")?;
+    crate::outln!(
+        "cost = ns per particle-step relative to the first N of the same thread count and finder (flat = 1.00)."
+    )?;
     if a.rounds > 1 {
         crate::outln!("ns/p-step = the fastest of {} rounds of {} steps; all rounds:", a.rounds, a.steps)?;
         for r in &rows {
@@ -402,7 +420,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     }
     if a.neighbours.len() > 1 {
         let first = a.neighbours[0].kind_and_name().1;
-        crate::outln!("cost over {first} in the same round (median; rounds), and triangulations per neighbour-list build:")?;
+        crate::outln!(
+            "cost over {first} in the same round (median; rounds), and triangulations per neighbour-list build:"
+        )?;
         for r in rows.iter().filter(|r| r.neighbours != first) {
             let all: Vec<String> = r.rounds_ratio.iter().map(|x| format!("{x:.3}")).collect();
             crate::outln!(

@@ -85,7 +85,9 @@ fn snapshot_of_a_checkpoint_and_show_and_refine_of_a_store() {
     // A checkpoint from an interrupted run: checkpoints every 0.05 s, killed while shearing
     // (its averaging needs 45 strain units, so it cannot end as steady before the kill).
     let job = dir.path().join("long.toml");
-    let long = JOB.replace("max_strain = 0.6", "max_strain = 50").replace("min_average_strain = 0.2", "min_average_strain = 45");
+    let long = JOB
+        .replace("max_strain = 0.6", "max_strain = 50")
+        .replace("min_average_strain = 0.2", "min_average_strain = 45");
     std::fs::write(&job, long).unwrap();
     let ckpt = dir.path().join("long.ckpt");
     let mut child = sweep()

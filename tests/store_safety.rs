@@ -196,7 +196,8 @@ fn devices_pipes_and_badly_spelt_stores_are_refused_at_once_creating_nothing() {
     let fifo = dir.join("fifo.db");
     let made = Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
     let before = tree(dir);
-    let mut stores = vec![("/dev/null", "not a regular file"), ("new.db/", "ends with `/`"), ("x\u{1b}y.db", "control")];
+    let mut stores =
+        vec![("/dev/null", "not a regular file"), ("new.db/", "ends with `/`"), ("x\u{1b}y.db", "control")];
     if made {
         stores.push(("fifo.db", "not a regular file"));
     }

@@ -23,8 +23,8 @@ pub mod prepare;
 pub mod profiles;
 pub(crate) mod real;
 pub mod rng;
-pub mod sizes;
 pub mod sim;
+pub mod sizes;
 pub mod snapshot;
 pub mod state;
 pub mod stats;
@@ -34,8 +34,8 @@ pub mod walls;
 
 pub use outcome::{Estimate, FinderCounters, Outcome, RunResult};
 pub use params::{
-    BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, RollingKind, StickLubrication, TwistingKind,
-    WallKind,
+    BoundaryKind, Control, DtRule, NeighbourKind, ParamError, Params, RawInputs, RollingKind, StickLubrication,
+    TwistingKind, WallKind,
 };
 pub use real::Isa;
 pub use sim::{Simulation, StageTimings, WarmStartError};

@@ -32,7 +32,6 @@ pub const PLATE_EXCLUSION: f64 = 1.0;
 /// bulk φ 0.5286 against 0.52 nominal with no exclusion, and the same from the profile).
 pub const SLAB_EXCLUSION: f64 = 0.35;
 
-
 /// Random close packing of monodisperse spheres; no imposed-volume run may ask
 /// for a solid fraction above it (the paper's φ_m ≤ 0.63, Eq. 13).
 pub const PHI_RCP: f64 = 0.64;

@@ -12,9 +12,9 @@
 //! the stress is measured (bulk slab or whole cell, [`crate::measure`]).
 
 use crate::boundary::Boundary;
+use crate::finder::Neighbours;
 use crate::laws::LawParams;
 use crate::measure::Sample;
-use crate::finder::Neighbours;
 use crate::neighbours::Skin;
 use crate::outcome::{names, FinderCounters, Outcome, RunResult};
 use crate::pairs::{self, PairStage, PairStore};

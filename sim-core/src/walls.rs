@@ -18,8 +18,8 @@
 //! Wall spheres never interact with each other (the pair stage skips plate–plate
 //! pairs), so the small overlaps the relaxation leaves inside a slab are harmless.
 
-use crate::sizes::radii;
 use crate::rng::Rng;
+use crate::sizes::radii;
 use crate::state::{self, Cell, Kind, Particles, V3};
 
 /// Solid fraction of the parent packing: dense, random, below random close

@@ -57,7 +57,8 @@ fn updating() -> bool {
         "UPDATE_GOLDEN is set under CI: the golden tests would rewrite their references instead of checking them"
     );
     if update {
-        let _ = writeln!(std::io::stderr().lock(), "UPDATE_GOLDEN: regenerating the golden files instead of checking them");
+        let _ =
+            writeln!(std::io::stderr().lock(), "UPDATE_GOLDEN: regenerating the golden files instead of checking them");
     }
     update
 }

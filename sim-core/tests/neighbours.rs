@@ -4,8 +4,8 @@
 //! pair stage as the step runs them); whole runs under delaunay reach steady
 //! state, report their lubrication graph and restore bit for bit.
 
-use sim_core::laws::{interact, LawParams, PairGeom, PairHistory, PairKin};
 use sim_core::finder::Neighbours;
+use sim_core::laws::{interact, LawParams, PairGeom, PairHistory, PairKin};
 use sim_core::neighbours::PairFinder;
 use sim_core::outcome::names;
 use sim_core::pairs::{self, PairStage, PairStore};

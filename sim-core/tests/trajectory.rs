@@ -8,9 +8,9 @@
 //! virial included). A set the CPU lacks is named on stdout, never passed
 //! silently.
 
-use std::io::Write;
 use sim_core::params::BoundaryKind;
 use sim_core::{Isa, Params, Phase, Simulation};
+use std::io::Write;
 
 fn dense(boundary: BoundaryKind) -> Params {
     Params {

@@ -89,7 +89,10 @@ pub fn cancel_main(a: CancelArgs) -> Result<u8> {
         if jobs.is_empty() {
             crate::errln!("no Slurm array to cancel");
         } else {
-            crate::errln!("cancelled Slurm array(s) {}: running points checkpoint and return to pending", jobs.join(", "));
+            crate::errln!(
+                "cancelled Slurm array(s) {}: running points checkpoint and return to pending",
+                jobs.join(", ")
+            );
         }
         Ok(0)
     })

@@ -194,9 +194,22 @@ pub fn plan_main(a: PlanArgs) -> Result<u8> {
     for r in &rows {
         *counts.entry(r.status.as_str()).or_default() += 1;
         let coords: Vec<String> = r.coords.iter().map(|(k, v)| format!("{k}={v}")).collect();
-        crate::outln!("{:<9} {}  {} #{}  {}", r.status, &r.key[..r.key.len().min(12)], r.block, r.replica, coords.join(" "))?;
+        crate::outln!(
+            "{:<9} {}  {} #{}  {}",
+            r.status,
+            &r.key[..r.key.len().min(12)],
+            r.block,
+            r.replica,
+            coords.join(" ")
+        )?;
     }
     let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
-    crate::outln!("campaign `{}`: {} point(s): {} (store {})", campaign.name, rows.len(), summary.join(", "), db.display())?;
+    crate::outln!(
+        "campaign `{}`: {} point(s): {} (store {})",
+        campaign.name,
+        rows.len(),
+        summary.join(", "),
+        db.display()
+    )?;
     Ok(0)
 }

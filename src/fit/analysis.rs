@@ -577,7 +577,10 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         let eq = format!("phi/phi_m = 1/(1 + I_v^n), I_v <= {}, this group", o.eq15_iv_max);
         match lsq::fit(&name, &eq, &pts, &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))], &f15, o.sem_floor) {
             Ok(f) if f.dof > 0 => g.eq15 = Some(f),
-            Ok(_) => skipped.push(Skipped { name, why: format!("{} point(s) at I_v <= {}: no degree of freedom", pts.len(), o.eq15_iv_max) }),
+            Ok(_) => skipped.push(Skipped {
+                name,
+                why: format!("{} point(s) at I_v <= {}: no degree of freedom", pts.len(), o.eq15_iv_max),
+            }),
             Err(why) => skipped.push(Skipped { name, why }),
         }
     }
@@ -616,7 +619,8 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
     }
 
     // Eq. 15: φ/φ_m = 1/(1 + I_v^n) over I_v ≤ eq15_iv_max, each point with its group's φ_m.
-    let eq15_text = format!("phi/phi_m = 1/(1 + I_v^n), I_v <= {} (phi_m of each mu_m group, its error ignored)", o.eq15_iv_max);
+    let eq15_text =
+        format!("phi/phi_m = 1/(1 + I_v^n), I_v <= {} (phi_m of each mu_m group, its error ignored)", o.eq15_iv_max);
     let pts15: Vec<Point> = data
         .iter()
         .filter(|p| p.iv <= o.eq15_iv_max)
@@ -630,14 +634,7 @@ pub fn analyse(rows: &[ResultRow], o: &FitOptions, campaign: Option<&str>) -> An
         })
         .collect();
     let f15 = |x: &[f64; 2], p: &[f64]| laws::eq15_ratio(x[0], p[0]);
-    match lsq::fit(
-        EQ15,
-        &eq15_text,
-        &pts15,
-        &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))],
-        &f15,
-        o.sem_floor,
-    ) {
+    match lsq::fit(EQ15, &eq15_text, &pts15, &[spec("n", 0.5, 0.05, 3.0, true, Some(PAPER.n))], &f15, o.sem_floor) {
         Ok(f) => fits.push(f),
         Err(why) => skipped.push(Skipped { name: EQ15.into(), why }),
     }

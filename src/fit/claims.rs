@@ -62,7 +62,16 @@ pub fn checks(an: &Analysis) -> Vec<Check> {
     let mut out = Vec::new();
     let phi_m13 = |mu_m: f64| laws::eq13_phi_m(mu_m, PAPER.phi0, PAPER.delta, PAPER.mu_star);
 
-    let mut c = Check { name: format!("mu within {:.0} % of Eq. 14, mu_m >= {}, 1e-3 <= I_v <= 10", MU_TOL * 100.0, an.options.frictional_min), held: 0, total: 0, misses: vec![] };
+    let mut c = Check {
+        name: format!(
+            "mu within {:.0} % of Eq. 14, mu_m >= {}, 1e-3 <= I_v <= 10",
+            MU_TOL * 100.0,
+            an.options.frictional_min
+        ),
+        held: 0,
+        total: 0,
+        misses: vec![],
+    };
     for p in group_of(an, true).filter(|p| p.iv >= MU_IV_RANGE.0 && p.iv <= MU_IV_RANGE.1) {
         let Some(mu) = p.mu else { continue };
         let want = laws::eq14_mu(p.iv, phi_m13(p.mu_m), &PAPER);
@@ -71,12 +80,24 @@ pub fn checks(an: &Analysis) -> Vec<Check> {
         if dev.abs() <= MU_TOL {
             c.held += 1;
         } else {
-            c.misses.push(format!("mu_m {} I_v {:.3e}: mu {:.3} vs {:.3} ({:+.1} %)", p.mu_m, p.iv, mu.mean, want, 100.0 * dev));
+            c.misses.push(format!(
+                "mu_m {} I_v {:.3e}: mu {:.3} vs {:.3} ({:+.1} %)",
+                p.mu_m,
+                p.iv,
+                mu.mean,
+                want,
+                100.0 * dev
+            ));
         }
     }
     out.push(c);
 
-    let mut c = Check { name: format!("phi within {PHI_TOL} of Eq. 15 with Eq. 13's phi_m, I_v <= {PHI_IV_MAX}"), held: 0, total: 0, misses: vec![] };
+    let mut c = Check {
+        name: format!("phi within {PHI_TOL} of Eq. 15 with Eq. 13's phi_m, I_v <= {PHI_IV_MAX}"),
+        held: 0,
+        total: 0,
+        misses: vec![],
+    };
     for p in an.data.iter().filter(|p| p.iv <= PHI_IV_MAX) {
         let want = phi_m13(p.mu_m) * laws::eq15_ratio(p.iv, 0.5);
         let dev = p.phi.mean - want;
@@ -84,12 +105,18 @@ pub fn checks(an: &Analysis) -> Vec<Check> {
         if dev.abs() <= PHI_TOL {
             c.held += 1;
         } else {
-            c.misses.push(format!("mu_m {} I_v {:.3e}: phi {:.4} vs {:.4} ({:+.4})", p.mu_m, p.iv, p.phi.mean, want, dev));
+            c.misses
+                .push(format!("mu_m {} I_v {:.3e}: phi {:.4} vs {:.4} ({:+.4})", p.mu_m, p.iv, p.phi.mean, want, dev));
         }
     }
     out.push(c);
 
-    let mut c = Check { name: format!("Eq. 15's n within 0.5 ± 0.05, fitted over I_v <= {}", an.options.eq15_iv_max), held: 0, total: 1, misses: vec![] };
+    let mut c = Check {
+        name: format!("Eq. 15's n within 0.5 ± 0.05, fitted over I_v <= {}", an.options.eq15_iv_max),
+        held: 0,
+        total: 1,
+        misses: vec![],
+    };
     match an.fit(fit_names::EQ15).and_then(|f| Some((f.get("n")?, f.se("n")?))) {
         Some((n, _)) if (n - 0.5).abs() <= 0.05 => c.held = 1,
         Some((n, se)) => c.misses.push(format!("n = {n:.3} ± {se:.3}")),
@@ -97,7 +124,8 @@ pub fn checks(an: &Analysis) -> Vec<Check> {
     }
     out.push(c);
 
-    let mut c = Check { name: "mu1, mu2, I0 within 0.03, 0.07, x2 of the paper's".into(), held: 0, total: 3, misses: vec![] };
+    let mut c =
+        Check { name: "mu1, mu2, I0 within 0.03, 0.07, x2 of the paper's".into(), held: 0, total: 3, misses: vec![] };
     let f = an.fit(fit_names::EQ14_CONTACT);
     for (name, paper, ok) in [
         ("mu1", PAPER.mu1, &(|v: f64| (v - PAPER.mu1).abs() <= 0.03) as &dyn Fn(f64) -> bool),
@@ -121,7 +149,11 @@ fn iv_bucket(iv: f64) -> i64 {
 
 /// ln-linear interpolation of the I_v where `f` (of a group's points sorted by I_v)
 /// changes sign, and of `g` there.
-fn crossing(pts: &[&DataPoint], f: impl Fn(&DataPoint) -> Option<f64>, g: impl Fn(&DataPoint) -> f64) -> Option<(f64, f64)> {
+fn crossing(
+    pts: &[&DataPoint],
+    f: impl Fn(&DataPoint) -> Option<f64>,
+    g: impl Fn(&DataPoint) -> f64,
+) -> Option<(f64, f64)> {
     let v: Vec<(f64, f64, f64)> = pts.iter().filter_map(|p| Some((p.iv.ln(), f(p)?, g(p)))).collect();
     v.windows(2).find_map(|w| {
         let ((x0, y0, g0), (x1, y1, g1)) = (w[0], w[1]);
@@ -169,7 +201,10 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
         ours: if spreads.is_empty() {
             "no I_v with two frictional groups".into()
         } else {
-            format!("spread (max − min)/mean at each I_v: {} %", range_text(&spreads.iter().map(|s| 100.0 * s).collect::<Vec<_>>(), 1))
+            format!(
+                "spread (max − min)/mean at each I_v: {} %",
+                range_text(&spreads.iter().map(|s| 100.0 * s).collect::<Vec<_>>(), 1)
+            )
         },
         holds: (!spreads.is_empty()).then(|| spreads.iter().all(|&s| s <= 0.10)),
         rule: "spread <= 10 % at every I_v".into(),
@@ -195,17 +230,23 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
             cross.push((*mu_m, iv, ratio));
         }
     }
-    let ours = cross.iter().map(|(m, iv, r)| format!("mu_m {m}: I_v {iv:.3}, phi/phi_m {r:.3}")).collect::<Vec<_>>().join("; ");
+    let ours = cross
+        .iter()
+        .map(|(m, iv, r)| format!("mu_m {m}: I_v {iv:.3}, phi/phi_m {r:.3}"))
+        .collect::<Vec<_>>()
+        .join("; ");
     out.push(Claim {
         claim: "crossover mu_C = mu_L at I_v ≈ 0.1, phi/phi_m ≈ 0.77, independent of mu_m".into(),
         paper: "I_v ≈ 0.1, phi/phi_m ≈ 0.77 (§III E; Eq. 14 itself puts it at 0.15–0.21)".into(),
         ours: if ours.is_empty() { "no crossing in the data".into() } else { ours },
-        holds: (!cross.is_empty()).then(|| cross.iter().all(|(_, iv, r)| (0.05..=0.2).contains(iv) && (r - 0.77).abs() <= 0.03)),
+        holds: (!cross.is_empty())
+            .then(|| cross.iter().all(|(_, iv, r)| (0.05..=0.2).contains(iv) && (r - 0.77).abs() <= 0.03)),
         rule: "every group: 0.05 <= I_v <= 0.2 and |phi/phi_m − 0.77| <= 0.03".into(),
     });
 
     // 4. Tangential lubrication ≈ 1/3 of μ_L.
-    let share: Vec<f64> = an.data.iter().filter_map(|p| Some(p.mu_ls?.mean / p.mu_l?.mean)).filter(|s| s.is_finite()).collect();
+    let share: Vec<f64> =
+        an.data.iter().filter_map(|p| Some(p.mu_ls?.mean / p.mu_l?.mean)).filter(|s| s.is_finite()).collect();
     let mean = share.iter().sum::<f64>() / share.len().max(1) as f64;
     out.push(Claim {
         claim: "tangential lubrication ≈ 1/3 of mu_L".into(),
@@ -254,7 +295,9 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
         claim: "mu(I_v → 0) ≈ 0.37 for frictional spheres, ≈ 0.1 frictionless".into(),
         paper: "0.37 and ~0.1 (§III B)".into(),
         ours: if low.is_empty() { "no data".into() } else { low.join("; ") },
-        holds: frictionless.filter(|_| !frictional_low.is_empty()).map(|(_, mu)| frictional_low.iter().all(|&f| mu < f)),
+        holds: frictionless
+            .filter(|_| !frictional_low.is_empty())
+            .map(|(_, mu)| frictional_low.iter().all(|&f| mu < f)),
         rule: "at the lowest I_v, frictionless mu below every frictional group's (the limits themselves are \
                I_v → 0 extrapolations: Eq. 14's mu1 check holds the frictional one)"
             .into(),
@@ -270,9 +313,17 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
         return out;
     }
     let m = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let text = |v: &[f64]| if v.is_empty() { "no profiles".to_string() } else { format!("{} (mean {:.3})", range_text(v, 3), m(v)) };
+    let text = |v: &[f64]| {
+        if v.is_empty() {
+            "no profiles".to_string()
+        } else {
+            format!("{} (mean {:.3})", range_text(v, 3), m(v))
+        }
+    };
     out.push(Claim {
-        claim: format!("wall layering for weakly frictional systems (mu_m < {fmin}) at low I_v, none for the frictional ones"),
+        claim: format!(
+            "wall layering for weakly frictional systems (mu_m < {fmin}) at low I_v, none for the frictional ones"
+        ),
         paper: "layering accompanies the sharp mu_C transition at mu_m < 0.36 (§III F)".into(),
         ours: format!(
             "layering index at I_v <= {LAYERING_IV_MAX}: weakly frictional {}, frictional {}",
@@ -280,7 +331,8 @@ pub fn claims(an: &Analysis) -> Vec<Claim> {
             text(&strong)
         ),
         holds: (!weak.is_empty() && !strong.is_empty()).then(|| m(&weak) > 1.5 * m(&strong)),
-        rule: "mean index of the weakly frictional groups 1.5× the frictional ones' (a layering beyond the noise)".into(),
+        rule: "mean index of the weakly frictional groups 1.5× the frictional ones' (a layering beyond the noise)"
+            .into(),
     });
     out
 }
@@ -322,7 +374,11 @@ pub fn render(an: &Analysis) -> String {
             Some(false) => "MISSES",
             None => "n/a",
         };
-        let _ = writeln!(s, "  [{verdict}] {}\n      paper: {}\n      ours:  {}\n      rule:  {}", c.claim, c.paper, c.ours, c.rule);
+        let _ = writeln!(
+            s,
+            "  [{verdict}] {}\n      paper: {}\n      ours:  {}\n      rule:  {}",
+            c.claim, c.paper, c.ours, c.rule
+        );
     }
     s.push('\n');
     s
@@ -343,7 +399,8 @@ mod tests {
     /// point and move Eq. 15's exponent, and μ 15 % high fails the μ check.
     #[test]
     fn the_papers_laws_hold_the_checks_and_a_shifted_copy_does_not() {
-        let spec = SynthSpec { ivs: vec![1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0], ..SynthSpec::paper_default() };
+        let spec =
+            SynthSpec { ivs: vec![1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0], ..SynthSpec::paper_default() };
         let good = rows(&spec);
         let an = analyse(&good, &FitOptions::default(), None);
         let c = check(&an, "phi within");
@@ -371,7 +428,8 @@ mod tests {
 
     #[test]
     fn the_claims_read_the_data() {
-        let spec = SynthSpec { ivs: vec![1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0], ..SynthSpec::paper_default() };
+        let spec =
+            SynthSpec { ivs: vec![1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0], ..SynthSpec::paper_default() };
         let an = analyse(&rows(&spec), &FitOptions::default(), None);
         // Eight statements; the layering one needs wall profiles, which these rows lack.
         assert_eq!(an.claims.len(), 7);

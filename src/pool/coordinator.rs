@@ -311,7 +311,8 @@ async fn run_points(
         b
     });
     let mean_point_seconds = store.mean_point_seconds(campaign_id).await?;
-    let mut ui = Ui { multi, overall, total: runnable, done: 0, before, workers: cfg.workers, mean_point_seconds, campaign_id };
+    let mut ui =
+        Ui { multi, overall, total: runnable, done: 0, before, workers: cfg.workers, mean_point_seconds, campaign_id };
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut slots: HashMap<usize, Slot> = HashMap::new();
@@ -389,11 +390,7 @@ async fn run_points(
                     };
                     store.end_attempt(point.id, attempt_id, &end).await?;
                     report.failed += 1;
-                    ui.line(&format!(
-                        "failed {} {}: cannot start a worker: {e:#}",
-                        short(&point.key),
-                        label(&point)
-                    ));
+                    ui.line(&format!("failed {} {}: cannot start a worker: {e:#}", short(&point.key), label(&point)));
                 }
             }
         }

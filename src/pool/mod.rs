@@ -160,7 +160,8 @@ pub fn prepare_checkpoint_dir(dir: &std::path::Path) -> Result<()> {
 /// first), so that a launch that fails afterwards can remove them
 /// ([`remove_empty_dirs`]).
 pub fn prepare_checkpoint_dir_undoable(dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
-    let created: Vec<std::path::PathBuf> = dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(|d| d.to_path_buf()).collect();
+    let created: Vec<std::path::PathBuf> =
+        dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).map(|d| d.to_path_buf()).collect();
     prepare_checkpoint_dir_inner(dir).inspect_err(|_| remove_empty_dirs(&created))?;
     Ok(created)
 }

@@ -109,7 +109,9 @@ pub struct CoordinatorLock {
 pub enum LockError {
     #[error("another coordinator is running on this store ({holder}); lock file {path}")]
     Held { holder: String, path: PathBuf },
-    #[error("another coordinator is running on the store {path} (it holds the database file's lock, through another name)")]
+    #[error(
+        "another coordinator is running on the store {path} (it holds the database file's lock, through another name)"
+    )]
     HeldFile { path: PathBuf },
     #[error("cannot create the lock file {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },

@@ -55,7 +55,8 @@ pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<Campai
     for s in store.summaries(campaign).await? {
         let mut grids = Vec::new();
         for (a, b) in GRIDS {
-            let cells: Vec<GridCell> = store.grid(s.id, a, Some(b)).await?.into_iter().filter(|c| c.a.is_some()).collect();
+            let cells: Vec<GridCell> =
+                store.grid(s.id, a, Some(b)).await?.into_iter().filter(|c| c.a.is_some()).collect();
             if !cells.is_empty() {
                 grids.push(Grid { axes: vec![a.to_string(), b.to_string()], cells });
             }
@@ -71,7 +72,9 @@ pub async fn collect(store: &Store, campaign: Option<&str>) -> Result<Vec<Campai
                 let states = store.point_states(&s.name).await?;
                 let n = states
                     .iter()
-                    .filter(|(k, (st, _))| matches!(st.as_str(), "pending" | "stale") && checkpoint_file(dir, k).exists())
+                    .filter(|(k, (st, _))| {
+                        matches!(st.as_str(), "pending" | "stale") && checkpoint_file(dir, k).exists()
+                    })
                     .count();
                 Some(n as i64)
             }

@@ -139,7 +139,12 @@ impl<'a> Ctx<'a> {
             beyond.insert(0, last);
         }
         vec![
-            line(Some(format!("{label}, fitted Iv ≤ {}", crate::report::plot::tick(fitted_max))), colour, Style::Line, inside),
+            line(
+                Some(format!("{label}, fitted Iv ≤ {}", crate::report::plot::tick(fitted_max))),
+                colour,
+                Style::Line,
+                inside,
+            ),
             line(Some("… extrapolated".into()), colour, Style::Dashed, beyond),
         ]
     }

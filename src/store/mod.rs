@@ -222,9 +222,10 @@ const SWEEP_TABLES: [&str; 3] = ["campaigns", "points", "results"];
 async fn check_schema(pool: &AnyPool, backend: Backend, location: &DbLocation) -> Result<(), (StoreError, bool)> {
     let db = |e: sqlx::Error| (StoreError::Db(e), false);
     let tables: Vec<String> = match backend {
-        Backend::Sqlite => {
-            sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(pool).await.map_err(db)?
-        }
+        Backend::Sqlite => sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'")
+            .fetch_all(pool)
+            .await
+            .map_err(db)?,
         Backend::Postgres => sqlx::query_scalar(
             "SELECT table_name::TEXT FROM information_schema.tables WHERE table_schema = current_schema()",
         )

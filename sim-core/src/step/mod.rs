@@ -37,9 +37,9 @@ pub use integrate::integrate;
 pub use neighbours::{lubrication, SORT_CELL, SORT_EVERY_BUILDS};
 
 use crate::boundary::Boundary;
+use crate::finder::Neighbours;
 use crate::laws::LawParams;
 use crate::measure::{Sample, Slab, VirialAcc};
-use crate::finder::Neighbours;
 use crate::neighbours::Skin;
 use crate::pairs::{PairStage, PairStats, PairStore};
 use crate::params::Params;
