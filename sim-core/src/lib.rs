@@ -12,6 +12,7 @@ pub mod boundary;
 pub mod delaunay;
 pub mod fastmath;
 pub mod finder;
+pub mod fluid;
 pub mod laws;
 pub mod measure;
 pub mod neighbours;

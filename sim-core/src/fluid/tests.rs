@@ -1,0 +1,252 @@
+//! The pore network against conservation, symmetry and the permeability of
+//! packings (Kozeny–Carman; Zick & Homsy 1982).
+
+use super::network::{Network, NetworkConfig, Walls, RESERVOIR};
+use crate::delaunay::Periodic;
+use crate::rng::Rng;
+use crate::state::{Cell, Kind, Particles, V3};
+use crate::walls::dense_packing;
+
+fn particles(spheres: &[(V3, f64)]) -> Particles {
+    let mut p = Particles::default();
+    for &(x, r) in spheres {
+        p.push(x, r, 1.0, Kind::Mobile);
+    }
+    p
+}
+
+/// A random dense periodic packing (φ ≈ 0.60, 5 % polydispersity) in a cube of side `l`.
+fn dense(l: f64, seed: u64) -> (Particles, Cell) {
+    let mut rng = Rng::new(seed);
+    (particles(&dense_packing(l, l, l, 0.05, &mut rng)), Cell::lees_edwards(l, l, l))
+}
+
+fn network(p: &Particles, cell: &Cell, config: NetworkConfig) -> Network {
+    let checked = vec![true; p.len()];
+    let per = Periodic::build(&p.pos, &p.radius, &checked, cell, 5.0).unwrap();
+    Network::build(&per, p, cell, config).unwrap()
+}
+
+fn solid_fraction(p: &Particles, cell: &Cell) -> f64 {
+    p.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum::<f64>() / cell.volume()
+}
+
+/// The permeability k [a²] of a periodic network along x: mean superficial
+/// velocity under a pressure gradient −G x̂, k = η U / G.
+fn permeability(p: &Particles, cell: &Cell) -> f64 {
+    let g = 1.0;
+    let config = NetworkConfig { grad_p: V3::new(-g, 0.0, 0.0), ..Default::default() };
+    let mut net = network(p, cell, config);
+    let mut rates = vec![];
+    net.rates(p, cell, &mut rates);
+    let mut pr = vec![];
+    net.solve(&rates, &mut pr);
+    let u = net.flux_moment(&pr) / cell.volume();
+    assert!(u.y.abs() < 0.2 * u.x && u.z.abs() < 0.2 * u.x, "{u:?}");
+    u.x / g
+}
+
+#[test]
+fn every_pore_once_the_volumes_fill_the_cell_also_with_a_lees_edwards_shift() {
+    let (p, mut cell) = dense(8.0, 1);
+    for offset in [0.0, 1.7, -3.1] {
+        cell.le.as_mut().unwrap().offset = offset;
+        let net = network(&p, &cell, NetworkConfig::default());
+        let total: f64 = net.volume0.iter().sum();
+        assert!((total - cell.volume()).abs() < 1e-9 * cell.volume(), "δ = {offset}: {total} vs {}", cell.volume());
+        assert_eq!(net.stats.unpaired_faces, 0);
+        assert_eq!(net.stats.reservoir_faces, 0);
+        assert!(net.stats.pinned);
+        let per_sphere = net.len() as f64 / p.len() as f64;
+        assert!((5.5..8.0).contains(&per_sphere), "{per_sphere} pores per sphere");
+    }
+}
+
+#[test]
+fn rigid_motions_and_affine_shear_give_zero_rates_pressures_and_forces() {
+    let (mut p, mut cell) = dense(8.0, 2);
+    cell.le.as_mut().unwrap().offset = 2.3;
+    let mut net = network(&p, &cell, NetworkConfig::default());
+    let mut rates = vec![];
+    // Translation, through the bodies' velocities.
+    for v in &mut p.vel {
+        *v = V3::new(0.3, -1.1, 0.7);
+    }
+    net.rates(&p, &cell, &mut rates);
+    assert!(rates.iter().all(|r| r.abs() < 1e-12), "{:?}", rates.iter().cloned().fold(0.0, f64::max));
+    let mut pr = vec![];
+    net.solve(&rates, &mut pr);
+    assert!(pr.iter().all(|x| x.abs() < 1e-9));
+    // Rotation about an axis, as a field of the vertex positions.
+    let w = V3::new(0.2, -0.5, 0.9);
+    net.rates_with(&p, &cell, |x| w.cross(x), &mut rates);
+    let vmax = 0.9 * 8.0 * 3.0;
+    assert!(rates.iter().all(|r| r.abs() < 1e-12 * vmax), "{:?}", rates.iter().cloned().fold(0.0, f64::max));
+    // Simple shear through the bodies' lab velocities and the images' U x̂:
+    // isochoric, so every pore keeps its volume, also across the shifted images.
+    let u = cell.gap();
+    cell.le.as_mut().unwrap().velocity = u;
+    for (x, v) in p.pos.iter().zip(p.vel.iter_mut()) {
+        *v = V3::new(x.y * u / cell.gap(), 0.0, 0.0);
+    }
+    net.rates(&p, &cell, &mut rates);
+    let worst = rates.iter().cloned().map(f64::abs).fold(0.0, f64::max);
+    assert!(worst < 1e-10, "{worst}");
+    // Without the images' velocity the pores across y = 0 would see a rate.
+    cell.le.as_mut().unwrap().velocity = 0.0;
+    net.rates(&p, &cell, &mut rates);
+    assert!(rates.iter().cloned().map(f64::abs).fold(0.0, f64::max) > 1e-3);
+}
+
+#[test]
+fn a_uniform_pressure_pushes_no_sphere() {
+    let (p, cell) = dense(8.0, 3);
+    let net = network(&p, &cell, NetworkConfig::default());
+    let pr = vec![1.0; net.len()];
+    let mut fp = vec![V3::zeros(); p.len()];
+    let mut fv = vec![V3::zeros(); p.len()];
+    net.forces(&pr, &mut fp, &mut fv);
+    // The scale of one sphere's pressure force: p × its cross-section.
+    let scale = std::f64::consts::PI;
+    for k in 0..p.len() {
+        assert!(fp[k].norm() < 1e-10 * scale, "sphere {k}: {:?}", fp[k]);
+    }
+    // The drag is that of the faces' pressure differences: zero too.
+    assert!(fv.iter().all(|f| f.norm() < 1e-10 * scale));
+}
+
+#[test]
+fn the_system_is_symmetric_with_zero_row_sums_and_the_factor_solves_it() {
+    let (p, cell) = dense(8.0, 4);
+    let net = network(&p, &cell, NetworkConfig::default());
+    let n = net.len();
+    let mut rng = Rng::new(9);
+    let x: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let y: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let (ax, ay) = (net.apply(&x), net.apply(&y));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
+    assert!((dot(&y, &ax) - dot(&x, &ay)).abs() < 1e-10 * dot(&x, &ax).abs());
+    // Row sums: A 1 = 0 without a reservoir.
+    let ones = net.apply(&vec![1.0; n]);
+    assert!(ones.iter().all(|s| s.abs() < 1e-12 * net.stats.median_g));
+    assert!(net.faces.iter().all(|f| f.j != RESERVOIR && f.g > 0.0));
+    // The solve: sources of zero sum, residual A p − b at rounding.
+    let mut b: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let mean = b.iter().sum::<f64>() / n as f64;
+    b.iter_mut().for_each(|v| *v -= mean);
+    let rates: Vec<f64> = b.iter().map(|v| -v).collect();
+    let mut pr = vec![];
+    // Uniform pore volumes would make the removed mean zero; with real volumes
+    // the residual is checked against the source net of the removed share.
+    net.solve(&rates, &mut pr);
+    let total_v: f64 = net.volume0.iter().sum();
+    let s: f64 = b.iter().sum();
+    let ap = net.apply(&pr);
+    for i in 0..n {
+        let want = b[i] - s * net.volume0[i] / total_v;
+        assert!((ap[i] - want).abs() < 1e-8 * (1.0 + want.abs()), "{i}: {} vs {want}", ap[i]);
+    }
+}
+
+/// Kozeny–Carman, k = d² n³ / (180 (1 − n)²), for a random dense packing
+/// (n ≈ 0.40), with the Poiseuille conductance (m = 1): within 30 %.
+#[test]
+fn permeability_of_a_random_dense_packing_against_kozeny_carman() {
+    let (p, cell) = dense(10.0, 5);
+    let n = 1.0 - solid_fraction(&p, &cell);
+    let d = 2.0;
+    let kc = d * d * n.powi(3) / (180.0 * (1.0 - n).powi(2));
+    let k = permeability(&p, &cell);
+    eprintln!("fluid: random dense packing, porosity {n:.3}: k = {k:.5} a², Kozeny–Carman {kc:.5} a², ratio {:.3}", k / kc);
+    assert!((k / kc - 1.0).abs() < 0.3, "k = {k}, Kozeny–Carman {kc}");
+}
+
+/// Zick & Homsy (1982), simple cubic array of touching spheres (φ = π/6):
+/// K* = 42.14, k = 2a² / (9 φ K*) = 0.01008 a². Positions perturbed by 10⁻³ d
+/// (the lattice is cospherical: every pore centre is shared by eight cubes'
+/// tetrahedra, the floor of the length L) and radii 0.999 a.
+#[test]
+fn permeability_of_a_perturbed_simple_cubic_array_against_zick_and_homsy() {
+    let m = 5;
+    let mut rng = Rng::new(6);
+    let mut s = vec![];
+    for i in 0..m {
+        for j in 0..m {
+            for k in 0..m {
+                let jitter = V3::new(rng.normal(), rng.normal(), rng.normal()) * 2e-3;
+                s.push((V3::new(i as f64, j as f64, k as f64) * 2.0 + V3::new(1.0, 1.0, 1.0) + jitter, 0.999));
+            }
+        }
+    }
+    let p = particles(&s);
+    let l = 2.0 * m as f64;
+    let cell = Cell::lees_edwards(l, l, l);
+    let phi = std::f64::consts::PI / 6.0;
+    let zh = 2.0 / (9.0 * phi * 42.14);
+    let k = permeability(&p, &cell);
+    let net = network(&p, &cell, NetworkConfig::default());
+    eprintln!(
+        "fluid: simple cubic: k = {k:.5} a², Zick & Homsy {zh:.5} a², ratio {:.3}; treated facets {:.1} %",
+        k / zh,
+        100.0 * net.stats.treated_share()
+    );
+    assert!((k / zh - 1.0).abs() < 0.5, "k = {k}, Zick & Homsy {zh}");
+}
+
+/// The total fluid force on the spheres of a periodic permeameter balances the
+/// imposed gradient on the whole cell: Σ F = −∇P V (the fluid's own weight of
+/// the gradient is carried by the solids through the drag).
+#[test]
+fn global_force_balance_of_a_periodic_permeameter() {
+    let (p, cell) = dense(8.0, 7);
+    let grad = V3::new(-1.0, 0.0, 0.0);
+    let mut net = network(&p, &cell, NetworkConfig { grad_p: grad, ..Default::default() });
+    let mut rates = vec![];
+    net.rates(&p, &cell, &mut rates);
+    let mut pr = vec![];
+    net.solve(&rates, &mut pr);
+    let mut fp = vec![V3::zeros(); p.len()];
+    let mut fv = vec![V3::zeros(); p.len()];
+    net.forces(&pr, &mut fp, &mut fv);
+    let total: V3 = fp.iter().chain(&fv).sum();
+    let want = -grad * cell.volume();
+    eprintln!("fluid: permeameter: Σ F = {total:?}, −∇P V = {want:?}");
+    assert!((total - want).norm() < 0.05 * want.norm(), "{total:?} vs {want:?}");
+}
+
+#[test]
+fn drained_plates_ground_the_system() {
+    // A slab of "wall" spheres below and above a dense packing, periodic in x, z.
+    let (mut p, _) = dense(8.0, 8);
+    for k in 0..p.len() {
+        if p.pos[k].y < 1.5 {
+            p.kind[k] = Kind::Bottom;
+        } else if p.pos[k].y > 6.5 {
+            p.kind[k] = Kind::Top;
+        }
+    }
+    // Bodies ordered mobile first, as in a simulation.
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&k| (p.kind[k] != Kind::Mobile, k));
+    let q = particles(&order.iter().map(|&k| (p.pos[k], p.radius[k])).collect::<Vec<_>>());
+    let mut q = q;
+    for (n, &k) in order.iter().enumerate() {
+        q.kind[n] = p.kind[k];
+    }
+    let cell = Cell::plates(8.0, 8.0, 0.5, 7.5);
+    let checked: Vec<bool> = q.kind.iter().map(|&k| k == Kind::Mobile).collect();
+    let per = Periodic::build(&q.pos, &q.radius, &checked, &cell, 5.0).unwrap();
+    let drained = Network::build(&per, &q, &cell, NetworkConfig { walls: Walls::Drained, ..Default::default() }).unwrap();
+    assert!(drained.stats.reservoir_faces > 0 && !drained.stats.pinned);
+    assert_eq!(drained.stats.unpaired_faces, 0);
+    let closed = Network::build(&per, &q, &cell, NetworkConfig::default()).unwrap();
+    assert!(closed.stats.pinned && closed.stats.reservoir_faces == 0 && closed.stats.closed_faces > 0);
+    // A uniform compression squeezes the fluid out through the plates: p > 0 inside.
+    let mut rates: Vec<f64> = drained.volume0.iter().map(|v| -v).collect();
+    let mut pr = vec![];
+    drained.solve(&rates, &mut pr);
+    assert!(pr.iter().all(|&x| x > 0.0));
+    rates.iter_mut().for_each(|r| *r = 0.0);
+    drained.solve(&rates, &mut pr);
+    assert!(pr.iter().all(|&x| x.abs() < 1e-12));
+}
