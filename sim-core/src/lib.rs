@@ -85,7 +85,12 @@ pub use sim::{Simulation, StageTimings, WarmStartError};
 /// default, c_r = πηa³ (3/5 + (63/125) h/a) ln(a/h) (`rolling = "exact"`; Eq. 8 as
 /// printed, 3/2, is `rolling = "eq8"`, the default of versions ≤ 9), and the
 /// parameters `rolling` and `twisting` select the other readings (docs/model.md §3).
-pub const MODEL_VERSION: &str = "10";
+///
+/// 11: the pore-fluid stage (`pore_pressure = true`, [`fluid`]): the stress has
+/// the parts `fluid_pressure` and `fluid_drag`, so samples and checkpoints carry
+/// six parts and the fluid's statistics, and the step has a `fluid` stage.
+/// Without `pore_pressure` the trajectory's bits are those of version 10.
+pub const MODEL_VERSION: &str = "11";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

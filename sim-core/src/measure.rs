@@ -14,7 +14,7 @@
 //! peculiar velocity is v' = v − γ̇ (y − L_y/2) x̂, the profile the shear starts from
 //! (the cell's centre plane is at rest; see [`crate::boundary::LeesEdwards`]).
 
-use crate::parts::{ByPart, Part, N_PARTS};
+use crate::parts::{ByPart, PairParts, Part, N_PARTS};
 use crate::state::{Cell, Particles, V3};
 use serde::{Deserialize, Serialize};
 
@@ -86,9 +86,9 @@ pub struct VirialAcc {
 }
 
 impl VirialAcc {
-    /// Adds the pair (forces on i by part, branch l = x_j − x_i, weight w).
+    /// Adds the pair (forces on i by pair part, branch l = x_j − x_i, weight w).
     #[inline]
-    pub fn add(&mut self, parts: &ByPart<V3>, l: &V3, w: f64) {
+    pub fn add(&mut self, parts: &PairParts<V3>, l: &V3, w: f64) {
         for (k, f) in parts.iter().enumerate() {
             self.add_k(k, f, l, w);
         }
@@ -135,6 +135,8 @@ pub struct Sample {
     pub z_lub: f64,
     /// Largest surface gap of a lubricated pair (a).
     pub lub_gap_max: f64,
+    /// The pore fluid at this step (zero without `pore_pressure`).
+    pub fluid: crate::fluid::FluidSample,
 }
 
 impl Sample {

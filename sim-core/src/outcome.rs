@@ -103,6 +103,18 @@ observables! {
     MU_LN = crate::parts::Part::LubNormal.observable(), One;
     /// Shear lubrication part μ_L^S.
     MU_LS = crate::parts::Part::LubShear.observable(), One;
+    /// Fluid contribution μ_F = σ^F_xy / P_p (pore pressure + drag; `pore_pressure = true` only).
+    MU_F = crate::parts::Family::Fluid.observable(), One;
+    /// Pore-pressure part of μ_F (the pressure on the sphere surfaces).
+    MU_FP = crate::parts::Part::FluidPressure.observable(), One;
+    /// Drag part of μ_F (the viscous force of the pore flow).
+    MU_FD = crate::parts::Part::FluidDrag.observable(), One;
+    /// Volume-weighted mean pore pressure (units η γ̇; 0 by definition without a drained boundary).
+    P_PORE = "p_pore", Stress;
+    /// Volume-weighted rms of the pore pressure about its mean (units η γ̇).
+    P_PORE_RMS = "p_pore_rms", Stress;
+    /// Share of the pore network's facets whose conductance was floored or clamped (crate::fluid).
+    FLUID_TREATED_SHARE = "fluid_treated_share", One;
     /// Bulk particle pressure P_p = −σ_yy (units η γ̇).
     P_P = "p_p", Stress;
     /// Bulk shear stress τ = σ_xy (units η γ̇).

@@ -137,6 +137,16 @@ pub struct Params {
     /// `Lubrication` law: "If no slip: no lubrication!").
     #[serde(deserialize_with = "on_is_absent")]
     pub stick_lubrication: Option<StickLubrication>,
+    /// Pore-pressure coupling (§II C, [`crate::fluid`]): `true` solves the
+    /// pore-scale finite-volume flow of the fluid between the spheres on the
+    /// regular triangulation at every step and applies its pressure and drag
+    /// forces (no torque); `false` (the default, read as absent: the paper's
+    /// systematic study runs without it, §III A) does not. Needs `neighbours =
+    /// "delaunay"`; not with the Lees–Edwards servo (`boundary =
+    /// "lees_edwards"` with `iv`: an incompressible fluid keeps a periodic cell's
+    /// volume). Plates are impervious at imposed volume and drained at imposed pressure.
+    #[serde(deserialize_with = "false_is_absent")]
+    pub pore_pressure: Option<bool>,
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
@@ -216,6 +226,7 @@ impl Default for Params {
             rolling: None,
             twisting: None,
             stick_lubrication: None,
+            pore_pressure: None,
             theta: 1.0,
             dt_rule: None,
             dt_safety: DT_SAFETY_DEFAULT,
@@ -356,6 +367,11 @@ pub enum StickLubrication {
     Off,
 }
 
+/// `pore_pressure = false` is the default: stored as `None`.
+fn false_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<bool>, D::Error> {
+    Ok(Option::<bool>::deserialize(d)?.filter(|&t| t))
+}
+
 /// `stick_lubrication = "on"` is the default: stored as `None`.
 fn on_is_absent<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<StickLubrication>, D::Error> {
     Ok(Option::<StickLubrication>::deserialize(d)?.filter(|t| *t != StickLubrication::On))
@@ -435,6 +451,22 @@ impl Params {
                 ));
             }
             range("wall_thickness", t, 1.0, 12.0, "must be in [1, 12] (units of a)")?;
+        }
+        if self.pore_pressure() {
+            if self.neighbour_kind() != NeighbourKind::Delaunay {
+                return Err(err(
+                    "pore_pressure",
+                    true,
+                    "needs `neighbours = \"delaunay\"` (the pores are the tetrahedra of the regular triangulation)",
+                ));
+            }
+            if self.boundary_kind() == BoundaryKind::LeesEdwards && self.iv.is_some() {
+                return Err(err(
+                    "pore_pressure",
+                    true,
+                    "not with `boundary = \"lees_edwards\"` at imposed pressure (`iv`): an incompressible pore fluid keeps the periodic cell's volume; use plates (drained) or `phi`",
+                ));
+            }
         }
         range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
         range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;
@@ -520,6 +552,11 @@ impl Params {
             WallKind::Lattice => PLATE_EXCLUSION,
             WallKind::Slab => SLAB_EXCLUSION,
         }
+    }
+
+    /// Whether the pore fluid is coupled (`pore_pressure = true`).
+    pub fn pore_pressure(&self) -> bool {
+        self.pore_pressure == Some(true)
     }
 
     /// How the lubricated pairs are chosen (absent = cutoff).

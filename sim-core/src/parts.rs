@@ -17,10 +17,16 @@ use crate::laws::PairForces;
 use crate::state::V3;
 
 /// Number of stress parts.
-pub const N_PARTS: usize = 4;
+pub const N_PARTS: usize = 6;
 
 /// One value per stress part, in the order of [`Part::ALL`].
 pub type ByPart<T> = [T; N_PARTS];
+
+/// Number of the parts the pair laws produce (the first of [`Part::ALL`]).
+pub const N_PAIR_PARTS: usize = 4;
+
+/// One value per pair part, in the order of [`Part::PAIR`].
+pub type PairParts<T> = [T; N_PAIR_PARTS];
 
 /// A part of the pair stress (the force on body 1 of a pair, split as the
 /// laws split it; Eq. 10, docs/model.md §5).
@@ -34,6 +40,10 @@ pub enum Part {
     LubNormal,
     /// Shear lubrication, c_t v_s (Eq. 7).
     LubShear,
+    /// Pore pressure on the sphere surfaces (the fluid stage, [`crate::fluid`]).
+    FluidPressure,
+    /// Viscous drag of the pore flow, shared by wetted area ([`crate::fluid`]).
+    FluidDrag,
 }
 
 /// The families the parts belong to (the contact and lubrication shares of
@@ -42,11 +52,23 @@ pub enum Part {
 pub enum Family {
     Contact,
     Lubrication,
+    /// The pore fluid of `pore_pressure = true` (zero otherwise).
+    Fluid,
 }
 
 impl Part {
     /// Every part, in the order of [`ByPart`].
-    pub const ALL: ByPart<Part> = [Part::ContactNormal, Part::ContactTangential, Part::LubNormal, Part::LubShear];
+    pub const ALL: ByPart<Part> = [
+        Part::ContactNormal,
+        Part::ContactTangential,
+        Part::LubNormal,
+        Part::LubShear,
+        Part::FluidPressure,
+        Part::FluidDrag,
+    ];
+
+    /// The parts of the pair laws ([`crate::laws::PairForces::parts`]), the first of [`Part::ALL`].
+    pub const PAIR: PairParts<Part> = [Part::ContactNormal, Part::ContactTangential, Part::LubNormal, Part::LubShear];
 
     /// The part's name (stable).
     pub const fn name(self) -> &'static str {
@@ -55,6 +77,8 @@ impl Part {
             Part::ContactTangential => "contact_tangential",
             Part::LubNormal => "lub_normal",
             Part::LubShear => "lub_shear",
+            Part::FluidPressure => "fluid_pressure",
+            Part::FluidDrag => "fluid_drag",
         }
     }
 
@@ -63,6 +87,7 @@ impl Part {
         match self {
             Part::ContactNormal | Part::ContactTangential => Family::Contact,
             Part::LubNormal | Part::LubShear => Family::Lubrication,
+            Part::FluidPressure | Part::FluidDrag => Family::Fluid,
         }
     }
 
@@ -74,6 +99,8 @@ impl Part {
             Part::ContactTangential => "mu_ct",
             Part::LubNormal => "mu_ln",
             Part::LubShear => "mu_ls",
+            Part::FluidPressure => "mu_fp",
+            Part::FluidDrag => "mu_fd",
         }
     }
 
@@ -85,13 +112,14 @@ impl Part {
 
 impl Family {
     /// Every family.
-    pub const ALL: [Family; 2] = [Family::Contact, Family::Lubrication];
+    pub const ALL: [Family; 3] = [Family::Contact, Family::Lubrication, Family::Fluid];
 
     /// The family's name (the snapshot's `stress_<name>` fields).
     pub const fn name(self) -> &'static str {
         match self {
             Family::Contact => "contact",
             Family::Lubrication => "lubrication",
+            Family::Fluid => "fluid",
         }
     }
 
@@ -100,6 +128,7 @@ impl Family {
         match self {
             Family::Contact => "stress_contact",
             Family::Lubrication => "stress_lubrication",
+            Family::Fluid => "stress_fluid",
         }
     }
 
@@ -108,6 +137,7 @@ impl Family {
         match self {
             Family::Contact => "mu_c",
             Family::Lubrication => "mu_l",
+            Family::Fluid => "mu_f",
         }
     }
 
@@ -124,9 +154,9 @@ impl Family {
 }
 
 impl PairForces {
-    /// The forces on 1 by part, in the order of [`Part::ALL`].
+    /// The forces on 1 by pair part, in the order of [`Part::PAIR`].
     #[inline]
-    pub fn parts(&self) -> ByPart<V3> {
+    pub fn parts(&self) -> PairParts<V3> {
         [self.f_cn, self.f_ct, self.f_ln, self.f_ls]
     }
 }
@@ -142,6 +172,7 @@ mod tests {
             assert!(crate::outcome::observable(p.observable()).is_some(), "{}", p.name());
             assert_eq!(Family::ALL.iter().filter(|f| f.parts().any(|q| q == p)).count(), 1);
         }
+        assert_eq!(Part::PAIR, Part::ALL[..N_PAIR_PARTS]);
         for f in Family::ALL {
             assert!(crate::outcome::observable(f.observable()).is_some(), "{}", f.name());
         }

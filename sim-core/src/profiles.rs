@@ -387,8 +387,8 @@ mod tests {
     fn series_is_compacted_by_averaging() {
         let samples: Vec<Sample> = (0..2500)
             .map(|k| Sample {
-                tau: [1.0, 0.0, 0.0, 0.0],
-                p: [2.0, 0.0, 0.0, 0.0],
+                tau: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                p: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                 phi: k as f64,
                 gamma_dot: 1.0,
                 ..Sample::default()

@@ -11,8 +11,14 @@ use std::io::Write;
 /// The golden run: 60 spheres between plates, with the cutoff (default) or
 /// the Delaunay lubrication graph.
 fn golden_case(neighbours: Option<NeighbourKind>) -> BTreeMap<String, f64> {
-    let p =
-        Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, neighbours, ..Params::default() };
+    golden_run(Params { neighbours, ..golden_params() })
+}
+
+fn golden_params() -> Params {
+    Params { n: 60, lx: 6.0, lz: 6.0, iv: Some(0.2), e_over_eta_gd: 1e5, seed: 3, ..Params::default() }
+}
+
+fn golden_run(p: Params) -> BTreeMap<String, f64> {
     let mut sim = Simulation::new(p).unwrap();
     while sim.progress().phase == sim_core::Phase::Preparing {
         sim.advance(500);
@@ -45,6 +51,20 @@ fn golden_numbers_match_the_model_version() {
 fn delaunay_golden_numbers_match_the_model_version() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden_delaunay.json");
     compare(path, golden_case(Some(NeighbourKind::Delaunay)));
+}
+
+/// The Delaunay run with the pore fluid (drained plates at imposed pressure;
+/// its own file, since model version 11).
+#[test]
+fn pore_pressure_golden_numbers_match_the_model_version() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/golden_pore_pressure.json");
+    let p = Params { neighbours: Some(NeighbourKind::Delaunay), pore_pressure: Some(true), ..golden_params() };
+    let mut got = golden_run(p.clone());
+    // The fluid must act: the same run without it ends elsewhere.
+    let dry = golden_run(Params { pore_pressure: None, ..p });
+    assert!((got["sum_v2"] - dry["sum_v2"]).abs() > 1e-6 * dry["sum_v2"], "the pore fluid changed nothing");
+    got.insert("dry_sum_v2".into(), dry["sum_v2"]);
+    compare(path, got);
 }
 
 /// True when the golden files are to be regenerated (`UPDATE_GOLDEN` set).

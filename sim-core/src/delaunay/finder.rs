@@ -119,6 +119,12 @@ pub struct DelaunayFinder {
     cells: CellList,
     #[serde(skip)]
     near: Vec<(u32, u32)>,
+    /// Keep the last triangulation ([`DelaunayFinder::triangulation`]; the fluid
+    /// stage's pores). Scratch: not checkpointed.
+    #[serde(skip)]
+    pub keep: bool,
+    #[serde(skip)]
+    last: Option<Periodic>,
 }
 
 /// Surface gap of pair (i, j) (minimum image).
@@ -177,7 +183,13 @@ impl DelaunayFinder {
         self.edges = pairs;
         self.skin.record(p, cell);
         self.since = 0;
+        self.last = self.keep.then_some(per);
         Ok(())
+    }
+
+    /// The last triangulation, when [`DelaunayFinder::keep`] was set at its build.
+    pub fn triangulation(&self) -> Option<&Periodic> {
+        self.last.as_ref()
     }
 
     /// The pairs of the last triangulation.

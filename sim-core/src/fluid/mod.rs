@@ -84,7 +84,7 @@ pub struct FluidState {
 }
 
 /// What one step of the fluid stage measured (on sampling steps).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FluidSample {
     /// Volume-weighted mean pore pressure [ηγ̇].
     pub mean: f64,

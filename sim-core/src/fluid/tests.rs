@@ -190,12 +190,14 @@ fn permeability_of_a_perturbed_simple_cubic_array_against_zick_and_homsy() {
         k / zh,
         100.0 * net.stats.treated_share()
     );
-    assert!((k / zh - 1.0).abs() < 0.5, "k = {k}, Zick & Homsy {zh}");
+    assert!((k / zh - 1.0).abs() < 0.15, "k = {k}, Zick & Homsy {zh}");
 }
 
 /// The total fluid force on the spheres of a periodic permeameter balances the
-/// imposed gradient on the whole cell: Σ F = −∇P V (the fluid's own weight of
-/// the gradient is carried by the solids through the drag).
+/// imposed gradient on the whole cell: Σ F = −∇P V (buoyancy on the solid
+/// volume, and the gradient on the fluid volume passed to the solids by the
+/// drag). The discrete scheme holds it exactly: the sectors and the drag shares
+/// of each face sum to the face's fluid and solid areas.
 #[test]
 fn global_force_balance_of_a_periodic_permeameter() {
     let (p, cell) = dense(8.0, 7);
@@ -211,7 +213,7 @@ fn global_force_balance_of_a_periodic_permeameter() {
     let total: V3 = fp.iter().chain(&fv).sum();
     let want = -grad * cell.volume();
     eprintln!("fluid: permeameter: Σ F = {total:?}, −∇P V = {want:?}");
-    assert!((total - want).norm() < 0.05 * want.norm(), "{total:?} vs {want:?}");
+    assert!((total - want).norm() < 1e-9 * want.norm(), "{total:?} vs {want:?}");
 }
 
 #[test]

@@ -30,12 +30,19 @@ pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
         o.insert(k.to_string(), e);
     };
     put(names::MU, stats::ratio(&tau, &p));
-    for f in Family::ALL {
+    // The fluid's observables only for runs with the pore fluid.
+    let fluid = w.iter().any(|s| s.fluid != Default::default());
+    for f in Family::ALL.into_iter().filter(|&f| fluid || f != Family::Fluid) {
         let parts: Vec<&[f64]> = f.parts().map(|q| part(q).as_slice()).collect();
         put(f.observable(), stats::ratio_of_sums(&parts, &p));
     }
-    for q in Part::ALL {
+    for q in Part::ALL.into_iter().filter(|q| fluid || q.family() != Family::Fluid) {
         put(q.observable(), stats::ratio(part(q), &p));
+    }
+    if fluid {
+        put(names::P_PORE, stats::estimate(&series(w, |s| s.fluid.mean)));
+        put(names::P_PORE_RMS, stats::estimate(&series(w, |s| s.fluid.rms)));
+        put(names::FLUID_TREATED_SHARE, stats::estimate(&series(w, |s| s.fluid.treated_share)));
     }
     put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
     put(names::IV, stats::ratio(&gd, &p));

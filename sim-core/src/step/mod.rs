@@ -10,11 +10,13 @@
 //! 2. `pair_forces` — the laws on every listed pair within the cutoff, forces
 //!    and torques accumulated in list order, plus the virial sums by stress
 //!    part ([`crate::parts`]) on sampling steps ([`crate::pairs::pair_forces`]);
-//! 3. `boundary` — what the boundary reads and decides: wall tractions or the
+//! 3. `fluid` — with `pore_pressure = true`, the pore pressures and their
+//!    forces on the spheres ([`crate::fluid`]);
+//! 4. `boundary` — what the boundary reads and decides: wall tractions or the
 //!    cell's pressure, servo, compression ([`crate::boundary::Boundary::control`]);
-//! 4. `observe` — on sampling steps, complete the sample (stresses, φ, γ̇;
+//! 5. `observe` — on sampling steps, complete the sample (stresses, φ, γ̇;
 //!    [`crate::boundary::Boundary::sample`], [`crate::measure`]) and the profiles;
-//! 5. `integrate` — leapfrog for the mobile spheres (Eq. 1, [`integrate`]) with
+//! 6. `integrate` — leapfrog for the mobile spheres (Eq. 1, [`integrate`]) with
 //!    the boundary's kinematics ([`crate::boundary::Boundary::drift`]).
 //!
 //! Forces at step n use positions x(t_n) and velocities v(t_n − dt/2).
@@ -22,12 +24,14 @@
 //! Adding a stage is one module here with a `run(&mut World, &mut StepCtx)`
 //! and one line in [`PIPELINE`]; its timer, its name in
 //! [`crate::Simulation::timings`] and its column in `sweep bench` follow. A
-//! force stage (the pore fluid, say) goes after `pair_forces` and before
-//! `integrate`: the pair stage has zeroed and filled `parts.force` and
-//! `parts.torque`, and on sampling steps `StepCtx::acc` takes the stage's own
-//! stress part ([`crate::parts::Part`]) with [`crate::measure::VirialAcc::add_part`].
+//! force stage (as `fluid`) goes after `pair_forces` and before `boundary`:
+//! the pair stage has zeroed and filled `parts.force` and `parts.torque`, the
+//! boundary reads the plate spheres' forces, and on sampling steps
+//! `StepCtx::acc` takes the stage's own stress parts ([`crate::parts::Part`])
+//! with [`crate::measure::VirialAcc::add_part`].
 
 mod boundary;
+mod fluid;
 mod integrate;
 mod neighbours;
 mod observe;
@@ -61,6 +65,7 @@ pub struct Stage {
 pub const PIPELINE: &[Stage] = &[
     Stage { name: "neighbours", run: neighbours::run },
     Stage { name: "pair_forces", run: pair_forces::run },
+    Stage { name: "fluid", run: fluid::run },
     Stage { name: "boundary", run: boundary::run },
     Stage { name: "observe", run: observe::run },
     Stage { name: "integrate", run: integrate::run },
@@ -103,6 +108,8 @@ pub struct StepScratch {
     pub(crate) pool: Option<rayon::ThreadPool>,
     /// Largest radius (the neighbour reach of the skin criterion), computed on first use.
     pub(crate) r_max: Option<f64>,
+    /// The fluid stage's network and pressures (`pore_pressure = true`).
+    pub(crate) fluid: crate::fluid::FluidState,
 }
 
 /// The state of a simulation as the stages see it: lent by
@@ -155,6 +162,8 @@ pub struct StepCtx {
     pub ps: PairStats,
     /// The boundary stage found the preparation done.
     pub compressed: bool,
+    /// The fluid stage's statistics of this step (sampling steps).
+    pub fluid: crate::fluid::FluidSample,
 }
 
 impl StepCtx {
@@ -185,6 +194,7 @@ impl StepCtx {
             acc: VirialAcc::default(),
             ps: PairStats::default(),
             compressed: false,
+            fluid: Default::default(),
         }
     }
 }

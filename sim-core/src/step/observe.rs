@@ -9,7 +9,8 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
     if !cx.sampling {
         return;
     }
-    let s = w.boundary.sample(&cx.acc, w.parts, w.cell, &cx.slab, w.n_mobile);
+    let mut s = w.boundary.sample(&cx.acc, w.parts, w.cell, &cx.slab, w.n_mobile);
+    s.fluid = cx.fluid;
     w.samples.push(s);
     if w.phase == Phase::Averaging {
         let n = w.n_mobile;
