@@ -120,6 +120,10 @@ pub enum BenchNeighbours {
     Cutoff,
     /// The regular triangulation's edges.
     Delaunay,
+    /// The regular triangulation's edges and the pore fluid on its
+    /// tetrahedra (`pore_pressure = true`).
+    #[value(name = "delaunay_fluid")]
+    DelaunayFluid,
 }
 
 impl BenchNeighbours {
@@ -127,6 +131,7 @@ impl BenchNeighbours {
         match self {
             BenchNeighbours::Cutoff => (None, "cutoff"),
             BenchNeighbours::Delaunay => (Some(NeighbourKind::Delaunay), "delaunay"),
+            BenchNeighbours::DelaunayFluid => (Some(NeighbourKind::Delaunay), "delaunay_fluid"),
         }
     }
 }
@@ -178,6 +183,12 @@ pub struct BenchRow {
     pub rounds_ratio: Vec<f64>,
     /// Triangulations during the timed steps (delaunay only, else 0).
     pub triangulations: u64,
+    /// Pores of the fluid's last network (delaunay_fluid only, else 0).
+    pub pores: usize,
+    /// Pore networks built during the timed steps.
+    pub fluid_rebuilds: u64,
+    /// Seconds of the fluid stage spent building networks during the timed steps.
+    pub fluid_build_s: f64,
 }
 
 /// The reference system of `n` spheres, prepared and warmed up (at least 200
@@ -199,6 +210,7 @@ fn prepared(n: usize, threads: usize, nb: BenchNeighbours, a: &BenchArgs) -> Res
         min_average_strain: 1e4,
         boundary,
         neighbours: nb.kind_and_name().0,
+        pore_pressure: (nb == BenchNeighbours::DelaunayFluid).then_some(true),
         ..Params::default()
     };
     let t0 = Instant::now();
@@ -226,6 +238,7 @@ struct Timed {
     before: sim_core::StageTimings,
     builds0: u64,
     tri0: u64,
+    fluid0: (u64, f64),
     strain0: f64,
     rounds_ns: Vec<f64>,
     rounds_z: Vec<f64>,
@@ -243,6 +256,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
     for &nb in &a.neighbours {
         let (sim, prepare_wall_s) = prepared(n, threads, nb, a)?;
         let (before, builds0, tri0) = (sim.timings(), sim.neighbour_builds(), triangulations(&sim));
+        let fluid0 = (sim.fluid().rebuilds, sim.fluid().build_seconds);
         let strain0 = sim.progress().strain;
         systems.push(Timed {
             sim,
@@ -251,6 +265,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
             before,
             builds0,
             tri0,
+            fluid0,
             strain0,
             rounds_ns: vec![],
             rounds_z: vec![],
@@ -309,6 +324,9 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
             rebuilds: sim.neighbour_builds() - t.builds0,
             neighbours: t.nb.kind_and_name().1.into(),
             triangulations: triangulations(sim) - t.tri0,
+            pores: sim.fluid().net.as_ref().map_or(0, |n| n.len()),
+            fluid_rebuilds: sim.fluid().rebuilds - t.fluid0.0,
+            fluid_build_s: sim.fluid().build_seconds - t.fluid0.1,
         });
     }
     Ok(rows)
@@ -417,6 +435,19 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             let all: Vec<String> = r.rounds_ns.iter().map(|x| format!("{x:.1}")).collect();
             crate::outln!("  N = {} ({} thr, {}): {}", r.n, r.threads, r.neighbours, all.join(" "))?;
         }
+    }
+    for r in rows.iter().filter(|r| r.pores > 0) {
+        let stage = r.stages.iter().find(|s| s.0 == "fluid").map_or(0.0, |s| s.1);
+        let steps = a.rounds as f64 * a.steps as f64;
+        crate::outln!(
+            "  fluid, N = {}: {} pores; {} networks built, {:.1} ms each; {:.1} µs per step besides ({:.0} % of the step)",
+            r.n,
+            r.pores,
+            r.fluid_rebuilds,
+            1e3 * r.fluid_build_s / (r.fluid_rebuilds.max(1) as f64),
+            1e6 * (stage - r.fluid_build_s) / steps,
+            100.0 * stage / r.stages.iter().map(|s| s.1).sum::<f64>()
+        )?;
     }
     if a.neighbours.len() > 1 {
         let first = a.neighbours[0].kind_and_name().1;

@@ -176,6 +176,11 @@ impl Simulation {
         self.parts.len()
     }
 
+    /// The fluid stage's network, pressures and counters (`pore_pressure = true`).
+    pub fn fluid(&self) -> &crate::fluid::FluidState {
+        &self.scratch.step.fluid
+    }
+
     /// Number of pairs currently listed.
     pub fn pair_count(&self) -> usize {
         self.pairs.len()

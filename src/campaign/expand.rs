@@ -40,6 +40,7 @@ const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace
 enum Scalar {
     Int(i64),
     Float(f64),
+    Bool(bool),
     Text(String),
 }
 
@@ -48,6 +49,7 @@ impl Scalar {
         match self {
             Scalar::Int(i) => serde_json::Value::from(*i),
             Scalar::Float(x) => serde_json::Value::from(*x),
+            Scalar::Bool(b) => serde_json::Value::from(*b),
             Scalar::Text(t) => serde_json::Value::from(t.as_str()),
         }
     }
@@ -55,6 +57,7 @@ impl Scalar {
         match self {
             Scalar::Int(i) => *i as f64,
             Scalar::Float(x) => *x,
+            Scalar::Bool(b) => *b as u8 as f64,
             Scalar::Text(_) => f64::NAN,
         }
     }
@@ -65,6 +68,7 @@ impl Display for Scalar {
         match self {
             Scalar::Int(i) => write!(f, "{i}"),
             Scalar::Float(x) => f.write_str(&display_f64(*x)),
+            Scalar::Bool(b) => write!(f, "{b}"),
             Scalar::Text(t) => write!(f, "{t:?}"),
         }
     }
@@ -100,6 +104,7 @@ enum Kind {
     Float,
     Unsigned,
     Integer,
+    Bool,
     Other,
 }
 
@@ -109,6 +114,7 @@ impl Kind {
             Kind::Float => "a number",
             Kind::Unsigned => "a non-negative integer",
             Kind::Integer => "an integer",
+            Kind::Bool => "true or false",
             Kind::Other => "a value of another type",
         }
     }
@@ -151,6 +157,8 @@ fn kind(key: &str) -> Kind {
         Kind::Integer
     } else if accepts(key, serde_json::json!(1)) {
         Kind::Unsigned
+    } else if accepts(key, serde_json::json!(true)) {
+        Kind::Bool
     } else {
         Kind::Other
     }
@@ -315,6 +323,7 @@ impl<'a> Reader<'a> {
             Raw::Int(i) => Scalar::Int(*i),
             Raw::Float(x) if x.is_finite() => Scalar::Float(*x),
             Raw::Float(_) => return Err(self.invalid(&key.span, param, v, "must be a finite number")),
+            Raw::Bool(b) => Scalar::Bool(*b),
             _ => return Err(self.wrong_type_param(key, param, v, hint)),
         };
         if accepts(param, s.json()) {

@@ -75,6 +75,9 @@ pub struct FluidState {
     pub builds: u64,
     /// Networks built.
     pub rebuilds: u64,
+    /// Wall-clock seconds spent building networks (triangulation when the
+    /// finder had none, conductances, factor), part of the stage's time.
+    pub build_seconds: f64,
     /// dV/dt per pore (scratch).
     pub rates: Vec<f64>,
     /// Pressures per pore of the last step.

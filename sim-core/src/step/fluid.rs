@@ -1,5 +1,5 @@
 //! Stage `fluid`: the pore-pressure coupling ([`crate::fluid`]) of
-//! `pore_pressure = true`. At every triangulation of the Delaunay finder the
+//! `pore_pressure = true`, from the start of shear. At every triangulation of the Delaunay finder the
 //! pore network is rebuilt from it (conductances, force cache, factor); every
 //! step the pore volumes' rates follow from x(t_n) and v(t_n − dt/2), one
 //! substitution gives the pressures, and their forces are added to the bodies
@@ -14,7 +14,9 @@ use crate::parts::Part;
 use crate::state::Kind;
 
 pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
-    if !w.params.pore_pressure() {
+    // The preparation runs without the pore fluid, so that the coupled and the
+    // uncoupled run of a point start shear from the same packing.
+    if !w.params.pore_pressure() || !cx.shear {
         return;
     }
     // `Params::validate` asks for the Delaunay finder.
@@ -23,6 +25,7 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
     let st = &mut w.scratch.fluid;
     let builds = finder.counters.builds;
     if st.net.is_none() || st.builds != builds {
+        let t0 = std::time::Instant::now();
         let config = NetworkConfig {
             eta: cx.law.eta,
             walls: if w.params.iv.is_some() { Walls::Drained } else { Walls::Impervious },
@@ -41,6 +44,7 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
         };
         st.builds = builds;
         st.rebuilds += 1;
+        st.build_seconds += t0.elapsed().as_secs_f64();
         match built {
             Ok(net) => {
                 st.net = Some(net);

@@ -29,7 +29,7 @@ impl Reader<'_> {
         }
         let at = |value| Setting { key: key.name.clone(), value, span: key.span.clone() };
         match v {
-            Raw::Int(_) | Raw::Float(_) => Ok(vec![at(self.scalar(key, &key.name, v, "")?)]),
+            Raw::Int(_) | Raw::Float(_) | Raw::Bool(_) => Ok(vec![at(self.scalar(key, &key.name, v, "")?)]),
             Raw::Array(items) => {
                 if items.is_empty() {
                     return Err(self.invalid(&key.span, &key.name, v, "empty axis: an axis needs at least one value"));
