@@ -357,6 +357,21 @@ impl Network {
         })
     }
 
+    /// Follows a renumbering of the bodies (`new_of_old[k]` = new index of body
+    /// k; bodies beyond its length keep theirs), as the spatial sort of the
+    /// neighbour stage makes.
+    pub fn renumber(&mut self, new_of_old: &[u32]) {
+        for b in &mut self.vbody {
+            if let Some(&n) = new_of_old.get(*b as usize) {
+                *b = n;
+            }
+        }
+        let old = self.pos_ref[..new_of_old.len()].to_vec();
+        for (k, &n) in new_of_old.iter().enumerate() {
+            self.pos_ref[n as usize] = old[k];
+        }
+    }
+
     /// Number of pores.
     pub fn len(&self) -> usize {
         self.pores.len()

@@ -252,3 +252,37 @@ fn drained_plates_ground_the_system() {
     drained.solve(&rates, &mut pr);
     assert!(pr.iter().all(|&x| x.abs() < 1e-12));
 }
+
+/// A renumbering of the bodies (the spatial sort) leaves every sphere's fluid force as it was.
+#[test]
+fn renumbered_bodies_keep_their_forces() {
+    let (mut p, cell) = dense(8.0, 10);
+    let mut rng = Rng::new(11);
+    for v in &mut p.vel {
+        *v = V3::new(rng.normal(), rng.normal(), rng.normal());
+    }
+    let mut net = network(&p, &cell, NetworkConfig::default());
+    let force = |net: &mut Network, p: &Particles| {
+        let (mut rates, mut pr) = (vec![], vec![]);
+        net.rates(p, &cell, &mut rates);
+        net.solve(&rates, &mut pr);
+        let mut fp = vec![V3::zeros(); p.len()];
+        let mut fv = vec![V3::zeros(); p.len()];
+        net.forces(&pr, &mut fp, &mut fv);
+        fp.iter().zip(&fv).map(|(a, b)| a + b).collect::<Vec<V3>>()
+    };
+    let before = force(&mut net, &p);
+    assert!(before.iter().any(|f| f.norm() > 1e-3));
+    let n = p.len();
+    let order: Vec<usize> = (0..n).rev().collect();
+    let mut new_of_old = vec![0u32; n];
+    for (k, &o) in order.iter().enumerate() {
+        new_of_old[o] = k as u32;
+    }
+    p.permute_prefix(&order);
+    net.renumber(&new_of_old);
+    let after = force(&mut net, &p);
+    for k in 0..n {
+        assert!((after[new_of_old[k] as usize] - before[k]).norm() < 1e-9 * (1.0 + before[k].norm()), "{k}");
+    }
+}

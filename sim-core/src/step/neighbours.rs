@@ -63,4 +63,7 @@ fn sort_spatially(w: &mut World) {
     w.parts.permute_prefix(&order);
     w.pairs.renumber(&new_of_old);
     w.finder.renumber(&new_of_old);
+    if let Some(net) = w.scratch.fluid.net.as_mut() {
+        net.renumber(&new_of_old);
+    }
 }
