@@ -74,14 +74,40 @@ pub fn check(snap: &Snapshot) -> Result<(), VtkError> {
     Ok(())
 }
 
-/// Writes `<stem>.spheres.vtu` and `<stem>.pairs.vtu` in `dir`; returns both paths.
-pub fn write(snap: &Snapshot, dir: &Path, stem: &str) -> Result<[PathBuf; 2], VtkError> {
+/// Writes `<stem>.spheres.vtu` and `<stem>.pairs.vtu` in `dir`, and
+/// `<stem>.pores.vtu` (tetrahedra with their pressure) when the snapshot has
+/// pores; returns the paths.
+pub fn write(snap: &Snapshot, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, VtkError> {
     check(snap)?;
     let spheres = dir.join(format!("{stem}.spheres.vtu"));
     let pairs = dir.join(format!("{stem}.pairs.vtu"));
     export(spheres_vtk(snap), &spheres)?;
     export(pairs_vtk(snap), &pairs)?;
-    Ok([spheres, pairs])
+    let mut files = vec![spheres, pairs];
+    if !snap.pores.tets.is_empty() {
+        let pores = dir.join(format!("{stem}.pores.vtu"));
+        export(pores_vtk(snap), &pores)?;
+        files.push(pores);
+    }
+    Ok(files)
+}
+
+/// The pores as tetrahedra (four points each), the pressure as cell data.
+fn pores_vtk(snap: &Snapshot) -> Vtk {
+    let t = &snap.pores;
+    let m = t.tets.len() as u64;
+    let points: Vec<f64> = t.tets.iter().flatten().flatten().copied().collect();
+    let cells = Cells {
+        cell_verts: VertexNumbers::XML { connectivity: (0..4 * m).collect(), offsets: (1..=m).map(|k| 4 * k).collect() },
+        types: vec![CellType::Tetra; m as usize],
+    };
+    let cell = vec![Attribute::scalars("pressure", 1).with_data(t.pressure.clone())];
+    grid(
+        format!("sweep pores, strain {}, step {}", snap.strain, snap.steps),
+        points,
+        cells,
+        Attributes { point: Vec::new(), cell },
+    )
 }
 
 fn spheres_vtk(snap: &Snapshot) -> Vtk {
@@ -224,6 +250,7 @@ mod tests {
                 contact: vec![1, 0],
                 gap: vec![-0.05, 0.5],
             },
+            pores: Default::default(),
         }
     }
 
@@ -252,7 +279,9 @@ mod tests {
     fn snapshot_files_parse_back_with_every_field() {
         let dir = tempfile::tempdir().unwrap();
         let snap = two_spheres();
-        let [sp, pp] = write(&snap, dir.path(), "s0001").unwrap();
+        let files = write(&snap, dir.path(), "s0001").unwrap();
+        let [sp, pp] = [files[0].clone(), files[1].clone()];
+        assert_eq!(files.len(), 2, "no pores, no pores file");
 
         let p = piece(&sp);
         assert_eq!(p.points.len(), 9, "three points of three coordinates");
@@ -279,6 +308,21 @@ mod tests {
         // The second pair is drawn to the image of sphere 2 at x = 1 − 1.5, not across the cell.
         let pts: Vec<f64> = q.points.clone().into_vec().unwrap();
         assert_eq!(&pts[12..15], &[-0.5, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn pores_are_written_as_tetrahedra_with_their_pressure() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut snap = two_spheres();
+        snap.pores.tets = vec![[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]; 2];
+        snap.pores.pressure = vec![0.5, -1.5];
+        let files = write(&snap, dir.path(), "s0002").unwrap();
+        assert_eq!(files.len(), 3);
+        let p = piece(&files[2]);
+        assert_eq!(p.cells.types, vec![CellType::Tetra; 2]);
+        assert_eq!(p.points.len(), 3 * 8);
+        let pr: Vec<f64> = array(&p.data.cell, "pressure").clone().into_vec().unwrap();
+        assert_eq!(pr, snap.pores.pressure);
     }
 
     #[test]

@@ -265,6 +265,10 @@ impl Simulation {
                 &mut self.scratch.dt_sums,
             );
         }
+        if let Some(b) = self.scratch.step.fluid.dt_bound {
+            // The explicit pore-fluid coupling's bound (crate::fluid, "Time step").
+            self.dt = self.dt.min(self.params.dt_safety * b);
+        }
         if compressed {
             self.boundary.start_shear(&self.params, &mut self.parts, &mut self.cell);
             self.phase = Phase::Transient;
@@ -501,7 +505,7 @@ impl Simulation {
             law.mu_m = 0.0;
         }
         let mut pairs = self.pairs.clone();
-        crate::snapshot::take(
+        let mut snap = crate::snapshot::take(
             &self.parts,
             &self.cell,
             pairs.records(),
@@ -510,7 +514,14 @@ impl Simulation {
             self.lubrication().1,
             self.strain,
             self.steps,
-        )
+        );
+        let fluid = &self.scratch.step.fluid;
+        if let Some(net) = fluid.net.as_ref().filter(|n| fluid.pressure.len() == n.len()) {
+            snap.pores.tets =
+                (0..net.len()).map(|i| std::array::from_fn(|k| net.vertex(i, k).into())).collect::<Vec<[[f64; 3]; 4]>>();
+            snap.pores.pressure = fluid.pressure.clone();
+        }
+        snap
     }
 
     /// Full state as bytes (model version, particles, pair histories, servo, statistics).

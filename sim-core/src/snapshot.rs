@@ -50,6 +50,17 @@ pub struct Pairs {
     pub gap: Vec<f64>,
 }
 
+/// The pores of the fluid stage (`pore_pressure = true`; empty otherwise):
+/// tetrahedra of the sphere centres (their vertices as the pore sees them,
+/// images included) and their pressure [ηγ̇].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pores {
+    /// The four vertices of each pore.
+    pub tets: Vec<[[f64; 3]; 4]>,
+    /// The pore pressure of the last step.
+    pub pressure: Vec<f64>,
+}
+
 /// One snapshot.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Snapshot {
@@ -61,6 +72,8 @@ pub struct Snapshot {
     pub spheres: Spheres,
     /// The pair network.
     pub pairs: Pairs,
+    /// The pore pressures.
+    pub pores: Pores,
 }
 
 fn arr(v: &V3) -> [f64; 3] {
@@ -138,5 +151,5 @@ pub(crate) fn take(
         p.contact.push(u8::from(f.in_contact));
         p.gap.push(gap);
     }
-    Snapshot { strain, steps, spheres: s, pairs: p }
+    Snapshot { strain, steps, spheres: s, pairs: p, pores: Pores::default() }
 }

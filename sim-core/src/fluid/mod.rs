@@ -54,6 +54,12 @@
 //! [`crate::parts::Part::FluidDrag`]) are the virial of the forces pore i
 //! exerts on its four spheres about its centre c_i: −Σ_k (x_k − c_i) ⊗ F_ik / V.
 //!
+//! **Time step.** The coupling is explicit: the fluid force is a damping of the
+//! velocities, F = −R v, stable for dt < 2/λ with λ the largest rate of M⁻¹R.
+//! λ is estimated at every network build by power iteration
+//! ([`Network::damping_rate`], [`DAMPING_ITERATIONS`] solves) and the step is
+//! kept below `dt_safety`/λ ([`FluidState::dt_bound`]).
+//!
 //! **Order** in the step ([`crate::step`]): after the pair forces, before the
 //! boundary reads the wall forces: rates from x(t_n), v(t_n − dt/2); solve; add
 //! the forces. Explicit, with the one-step lag of the velocities.
@@ -64,6 +70,9 @@ pub mod solve;
 
 pub use network::{Network, NetworkConfig, NetworkStats, Walls};
 pub use solve::SolveError;
+
+/// Power iterations of the damping rate at each network build.
+pub const DAMPING_ITERATIONS: usize = 20;
 
 /// The fluid stage's state between steps (scratch: rebuilt from the
 /// triangulation after a restore, not checkpointed).
@@ -82,6 +91,11 @@ pub struct FluidState {
     pub rates: Vec<f64>,
     /// Pressures per pore of the last step.
     pub pressure: Vec<f64>,
+    /// The time step the explicit coupling allows with the last network:
+    /// 1/λ of [`Network::damping_rate`] (half the stability limit 2/λ, for the
+    /// estimate from a few iterations); the simulation's step is at most
+    /// `dt_safety` × this.
+    pub dt_bound: Option<f64>,
     /// The last error of a network build (the step then had no fluid forces).
     pub last_error: Option<String>,
 }

@@ -423,6 +423,41 @@ impl Network {
         self.rates_here(out);
     }
 
+    /// The largest rate λ [1/time] at which the fluid forces damp the mobile
+    /// spheres' velocities, |M⁻¹ F(v)| ≤ λ |v| (M-norm), by power iteration from
+    /// a fixed start (`iters` solves): F(v) is the fluid force of the body
+    /// velocities v alone, at the current positions. The explicit coupling of the
+    /// step is stable for dt < 2/λ (leapfrog: v ← v (1 − λ dt)).
+    pub fn damping_rate(&mut self, p: &Particles, cell: &Cell, n_mobile: usize, iters: usize) -> f64 {
+        self.follow(p, cell);
+        let nb = p.len();
+        let mut v: Vec<V3> = (0..nb)
+            .map(|k| if k < n_mobile { V3::new(1.0, 0.7 - (k % 7) as f64 * 0.2, 0.3 * ((k % 3) as f64 - 1.0)) } else { V3::zeros() })
+            .collect();
+        let norm = |v: &[V3]| (0..n_mobile).map(|k| v[k].norm_squared() / p.inv_mass[k]).sum::<f64>().sqrt();
+        let (mut rates, mut pr) = (vec![], vec![]);
+        let (mut fp, mut fv) = (vec![V3::zeros(); nb], vec![V3::zeros(); nb]);
+        let mut lambda = 0.0;
+        for _ in 0..iters {
+            let n0 = norm(&v);
+            if !(n0 > 0.0) {
+                return lambda;
+            }
+            for &k in &self.used {
+                self.vs[k as usize] = v[self.vbody[k as usize] as usize];
+            }
+            self.rates_here(&mut rates);
+            self.solve(&rates, &mut pr);
+            fp.iter_mut().chain(fv.iter_mut()).for_each(|f| *f = V3::zeros());
+            self.forces(&pr, &mut fp, &mut fv);
+            for k in 0..nb {
+                v[k] = if k < n_mobile { (fp[k] + fv[k]) * (p.inv_mass[k] / n0) } else { V3::zeros() };
+            }
+            lambda = norm(&v);
+        }
+        lambda
+    }
+
     fn rates_here(&self, out: &mut Vec<f64>) {
         out.clear();
         for (i, v) in self.pores.iter().enumerate() {

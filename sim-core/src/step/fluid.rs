@@ -46,12 +46,15 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
         st.rebuilds += 1;
         st.build_seconds += t0.elapsed().as_secs_f64();
         match built {
-            Ok(net) => {
+            Ok(mut net) => {
+                let lambda = net.damping_rate(w.parts, w.cell, w.n_mobile, crate::fluid::DAMPING_ITERATIONS);
+                st.dt_bound = (lambda > 0.0).then(|| 1.0 / lambda);
                 st.net = Some(net);
                 st.last_error = None;
             }
             Err(e) => {
                 st.net = None;
+                st.dt_bound = None;
                 st.last_error = Some(e);
             }
         }
