@@ -34,6 +34,9 @@ pub struct NetworkConfig {
     /// `minKdivKmean`, `maxKdivKmean` = 10⁻⁴, 10², with a median g as the
     /// reference so that the window does not depend on the unit of length).
     pub clamp: (f64, f64),
+    /// Order the factor by a nested dissection of the pore centres
+    /// ([`super::solve::nested_dissection`]) instead of minimum degree.
+    pub nested_dissection: bool,
     /// Macroscopic pressure gradient carried by the periodic images
     /// (p of an image = p + ∇P·shift; zero in simulations, set by permeameters).
     pub grad_p: V3,
@@ -41,7 +44,7 @@ pub struct NetworkConfig {
 
 impl Default for NetworkConfig {
     fn default() -> Self {
-        NetworkConfig { eta: 1.0, permeability_factor: 1.0, walls: Walls::Impervious, clamp: (1e-4, 1e2), grad_p: V3::zeros() }
+        NetworkConfig { eta: 1.0, permeability_factor: 1.0, walls: Walls::Impervious, clamp: (1e-4, 1e2), nested_dissection: true, grad_p: V3::zeros() }
     }
 }
 
@@ -127,7 +130,8 @@ pub struct Network {
     vs: Vec<V3>,
     /// Counts.
     pub stats: NetworkStats,
-    factor: Factor,
+    /// The factorised system.
+    pub factor: Factor,
 }
 
 /// (body, image) of a vertex.
@@ -318,7 +322,7 @@ impl Network {
         if pinned {
             diag[0] = 1.0;
         }
-        let factor = Factor::new(&diag, &off)?;
+        let factor = Factor::new(&diag, &off, config.nested_dissection.then_some(centre.as_slice()))?;
         stats.pinned = pinned;
         stats.regularised = factor.regularised;
         // The vertices the pores use, and the state at the build.

@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""The pore-pressure study (campaigns/studies/pore-pressure.toml): the paper's Fig. 3 and
+the start-up transient, from the campaign's JSON export (with its series).
+
+    python3 docs/validation/pore_pressure.py pore-pressure.json docs/validation/studies
+
+prints the Fig. 3 table (η_r with and without the coupling, and their difference in units
+of the combined standard error) and the start-up table, and writes
+`pore-pressure-fig3.svg` and `pore-pressure-startup.svg` into the output directory.
+Standard library only (the figures are plain SVG)."""
+
+import json
+import math
+import sys
+
+
+def obs(row, name):
+    o = row["result"]["observables"].get(name)
+    return (o["mean"], o["sem"]) if o else (math.nan, math.nan)
+
+
+def svg(path, title, xlabel, ylabel, series, ylog=False):
+    """A small line/marker plot: series = [(label, colour, [(x, y, err)], dashed)]."""
+    w, h, ml, mr, mt, mb = 640, 420, 70, 20, 40, 55
+    xs = [p[0] for _, _, pts, _ in series for p in pts]
+    ys = [v for _, _, pts, _ in series for p in pts for v in (p[1] - p[2], p[1] + p[2])]
+    ys = [y for y in ys if math.isfinite(y) and (y > 0 or not ylog)]
+    x0, x1 = min(xs), max(xs)
+    y0, y1 = min(ys), max(ys)
+    f = (lambda v: math.log10(v)) if ylog else (lambda v: v)
+    pad = 0.05 * (x1 - x0 or 1)
+    x0, x1 = x0 - pad, x1 + pad
+    ypad = 0.08 * (f(y1) - f(y0) or 1)
+    fy0, fy1 = f(y0) - ypad, f(y1) + ypad
+    X = lambda x: ml + (x - x0) / (x1 - x0) * (w - ml - mr)
+    Y = lambda y: h - mb - (f(y) - fy0) / (fy1 - fy0) * (h - mt - mb)
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">',
+           f'<rect width="{w}" height="{h}" fill="white"/>',
+           f'<text x="{w / 2}" y="20" text-anchor="middle" font-size="14">{title}</text>',
+           f'<rect x="{ml}" y="{mt}" width="{w - ml - mr}" height="{h - mt - mb}" fill="none" stroke="black"/>',
+           f'<text x="{(ml + w - mr) / 2}" y="{h - 15}" text-anchor="middle">{xlabel}</text>',
+           f'<text x="18" y="{(mt + h - mb) / 2}" text-anchor="middle" transform="rotate(-90 18 {(mt + h - mb) / 2})">{ylabel}</text>']
+    for k in range(6):
+        xv = x0 + (x1 - x0) * k / 5
+        out.append(f'<text x="{X(xv):.1f}" y="{h - mb + 16}" text-anchor="middle">{xv:.3g}</text>')
+        fv = fy0 + (fy1 - fy0) * k / 5
+        yv = 10 ** fv if ylog else fv
+        out.append(f'<text x="{ml - 6}" y="{Y(yv) + 4:.1f}" text-anchor="end">{yv:.3g}</text>')
+    for i, (label, colour, pts, dashed) in enumerate(series):
+        pts = [p for p in pts if math.isfinite(p[1]) and (p[1] > 0 or not ylog)]
+        d = " ".join(f"{X(x):.1f},{Y(y):.1f}" for x, y, _ in pts)
+        dash = ' stroke-dasharray="6 4"' if dashed else ""
+        out.append(f'<polyline points="{d}" fill="none" stroke="{colour}" stroke-width="1.5"{dash}/>')
+        for x, y, e in pts:
+            if e > 0:
+                out.append(f'<line x1="{X(x):.1f}" x2="{X(x):.1f}" y1="{Y(max(y - e, 1e-300)):.1f}" '
+                           f'y2="{Y(y + e):.1f}" stroke="{colour}"/>')
+                out.append(f'<circle cx="{X(x):.1f}" cy="{Y(y):.1f}" r="3" fill="{colour}"/>')
+        out.append(f'<line x1="{ml + 12}" x2="{ml + 36}" y1="{mt + 16 + 16 * i}" y2="{mt + 16 + 16 * i}" '
+                   f'stroke="{colour}" stroke-width="2"{dash}/>')
+        out.append(f'<text x="{ml + 42}" y="{mt + 20 + 16 * i}">{label}</text>')
+    out.append("</svg>")
+    with open(path, "w") as fh:
+        fh.write("\n".join(out) + "\n")
+
+
+def main(export, outdir):
+    rows = json.load(open(export))["rows"]
+    fig3 = [r for r in rows if r["params"].get("phi") is not None]
+    startup = [r for r in rows if r["params"].get("iv") is not None]
+    coupled = lambda r: bool(r["params"].get("pore_pressure"))
+    print("Fig. 3, μ_m = 0.3, imposed volume (plates impervious), N = 500:")
+    print("| φ (nominal) | φ bulk, dry | η_r, dry | η_r, coupled | difference / σ | μ_F, coupled | p_rms/P_p |")
+    print("|---|---|---|---|---|---|---|")
+    curves = {False: [], True: []}
+    for phi in sorted({r["params"]["phi"] for r in fig3}):
+        pair = {coupled(r): r for r in fig3 if r["params"]["phi"] == phi}
+        if len(pair) != 2:
+            continue
+        (ed, sd), (ec, sc) = obs(pair[False], "eta_r"), obs(pair[True], "eta_r")
+        z = (ec - ed) / math.hypot(sd, sc)
+        mf = obs(pair[True], "mu_f")[0]
+        prms = obs(pair[True], "p_pore_rms")[0] / obs(pair[True], "p_p")[0]
+        print(f"| {phi} | {obs(pair[False], 'phi')[0]:.4f} | {ed:.2f} ± {sd:.2f} | {ec:.2f} ± {sc:.2f} | {z:+.2f} | "
+              f"{mf:+.4f} | {prms:.3f} |")
+        for c in (False, True):
+            curves[c].append((obs(pair[c], "phi")[0], obs(pair[c], "eta_r")[0], obs(pair[c], "eta_r")[1]))
+    if curves[False]:
+        svg(f"{outdir}/pore-pressure-fig3.svg", "Fig. 3: η_r with and without the pore-pressure coupling, μm = 0.3",
+            "bulk solid fraction φ", "η_r", [("without the coupling", "#1f77b4", curves[False], False),
+                                            ("with the coupling", "#d62728", curves[True], True)], ylog=True)
+    print()
+    print("Start-up of shear at imposed pressure (drained plates), I_v = 1e-2:")
+    series = []
+    for r in sorted(startup, key=coupled):
+        s = r["result"].get("series")
+        tag = "with" if coupled(r) else "without"
+        if not s:
+            print(f"  {tag}: no series in the export")
+            continue
+        pts = [(g, f, 0.0) for g, f in zip(s["strain"], s["phi"])]
+        first = next((g for g, f in zip(s["strain"], s["phi"]) if f <= s["phi"][-1] + 0.25 * (s["phi"][0] - s["phi"][-1])), None)
+        print(f"  {tag} the coupling: φ {s['phi'][0]:.4f} at strain {s['strain'][0]:.2f} → {s['phi'][-1]:.4f} at "
+              f"{s['strain'][-1]:.2f}; 75 % of the dilation done at strain {first}; outcome {r['result']['outcome']}")
+        series.append((f"{tag} the coupling", "#d62728" if coupled(r) else "#1f77b4", pts, coupled(r)))
+    if series:
+        svg(f"{outdir}/pore-pressure-startup.svg", "Start-up of shear at imposed pressure, Iv = 1e-2, μm = 0.3",
+            "strain γ", "bulk solid fraction φ", series)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else ".")
