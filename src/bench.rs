@@ -21,7 +21,31 @@
 //! times the regular triangulation alone instead (points/s, plain and
 //! periodic, on the packings of `sim_core::delaunay::rate`).
 
-use anyhow::{Context, Result};
+/// Why `sweep bench` stopped; messages name the flag or the system size.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Sim(#[from] sim_core::SimError),
+    /// The reference system of `n` spheres ended (`when`: during preparation or warm-up, …).
+    #[error("N = {n}: the reference system ended during {when}: {reason}")]
+    Ended { n: usize, when: &'static str, reason: String },
+    #[error("--between: cannot run `{cmd}`: {source}")]
+    BetweenSpawn { cmd: String, source: std::io::Error },
+    #[error("--between: `{cmd}` failed after round {round} ({status})")]
+    BetweenFailed { cmd: String, round: u32, status: std::process::ExitStatus },
+    #[error("--triangulation: N = {0} is outside [4, 2000000]")]
+    TriangulationSize(usize),
+    #[error("triangulation of N = {n}: {source}")]
+    Triangulation { n: usize, source: sim_core::delaunay::DelaunayError },
+    #[error("--neighbours: give at least one of cutoff, delaunay")]
+    NoFinder,
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    #[error("{0}")]
+    Output(#[from] crate::output::OutputError),
+}
+
+type Result<T, E = BenchError> = std::result::Result<T, E>;
 use sim_core::{BoundaryKind, NeighbourKind, Params, Phase, Simulation};
 use std::time::Instant;
 
@@ -213,7 +237,7 @@ fn prepared(n: usize, threads: usize, nb: BenchNeighbours, a: &BenchArgs) -> Res
     // `advance` stops by itself if the run ends.
     sim.advance(((a.warm_strain / sim.dt()).ceil() as u64).max(200));
     if let Some(r) = sim.result() {
-        anyhow::bail!("N = {n}: the reference system ended during preparation or warm-up: {}", r.reason);
+        return Err(BenchError::Ended { n, when: "preparation or warm-up", reason: r.reason.clone() });
     }
     Ok((sim, prepare_s))
 }
@@ -272,8 +296,10 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
                 .env("SWEEP_BENCH_N", n.to_string())
                 .env("SWEEP_BENCH_ROUND", r.to_string())
                 .status()
-                .with_context(|| format!("--between: cannot run `{cmd}`"))?;
-            anyhow::ensure!(st.success(), "--between: `{cmd}` failed after round {r} ({st})");
+                .map_err(|source| BenchError::BetweenSpawn { cmd: cmd.clone(), source })?;
+            if !st.success() {
+                return Err(BenchError::BetweenFailed { cmd: cmd.clone(), round: r, status: st });
+            }
         }
     }
     let first: Vec<f64> = systems.first().map(|t| t.rounds_ns.clone()).unwrap_or_default();
@@ -281,7 +307,7 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
     for t in systems {
         let sim = &t.sim;
         if let Some(r) = sim.result() {
-            anyhow::bail!("N = {n}: the reference system ended during the timed steps: {}", r.reason);
+            return Err(BenchError::Ended { n, when: "the timed steps", reason: r.reason.clone() });
         }
         let after = sim.timings();
         let stages = after.stages.iter().zip(&t.before.stages).map(|((k, a), (_, b))| (k.clone(), a - b)).collect();
@@ -319,9 +345,11 @@ fn triangulation_main(a: &BenchArgs) -> Result<u8> {
     use sim_core::delaunay::rate;
     let mut all = Vec::new();
     for &n in &a.triangulation {
-        anyhow::ensure!((4..=2_000_000).contains(&n), "--triangulation: N = {n} is outside [4, 2000000]");
+        if !(4..=2_000_000).contains(&n) {
+            return Err(BenchError::TriangulationSize(n));
+        }
         crate::errln!("packing N = {n} …");
-        all.push(rate::rate(n, (a.rounds as usize).max(1)).with_context(|| format!("triangulation of N = {n}"))?);
+        all.push(rate::rate(n, (a.rounds as usize).max(1)).map_err(|source| BenchError::Triangulation { n, source })?);
     }
     if a.json {
         crate::outln!("{}", serde_json::to_string_pretty(&all)?)?;
@@ -358,7 +386,9 @@ pub fn main(a: BenchArgs) -> Result<u8> {
     if !a.triangulation.is_empty() {
         return triangulation_main(&a);
     }
-    anyhow::ensure!(!a.neighbours.is_empty(), "--neighbours: give at least one of cutoff, delaunay");
+    if a.neighbours.is_empty() {
+        return Err(BenchError::NoFinder);
+    }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &t in &a.threads {
         let mut base: Vec<Option<f64>> = vec![None; a.neighbours.len()];

@@ -7,21 +7,45 @@
 //! `youngs_modulus`, optional `pressure`) may replace the dimensionless groups
 //! `iv`, `stokes`, `e_over_eta_gd` (`sim_core::RawInputs`).
 
-use anyhow::{bail, Context, Result};
 use sim_core::Params;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why a job file or a `--set` was refused; messages name the file or the `--set`, the key and
+/// the allowed values.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    #[error("cannot read job file {}: {source}", path.display())]
+    Read { path: PathBuf, source: std::io::Error },
+    /// The file does not parse, or a value does not fit its key (`{file}: {why}`).
+    #[error("{}: {why}", path.display())]
+    Invalid { path: PathBuf, why: String },
+    #[error("{}: table `raw`: {why}", path.display())]
+    Raw { path: PathBuf, why: String },
+    /// A TOML job file's error at its line and column.
+    #[error(transparent)]
+    Campaign(#[from] crate::campaign::CampaignError),
+    /// One `--set ARG` refused (`--set {arg}: {why}`).
+    #[error("--set {arg}: {why}")]
+    Set { arg: String, why: String },
+    #[error("cannot write {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
+fn set_err(arg: impl Into<String>, why: impl Into<String>) -> JobError {
+    JobError::Set { arg: arg.into(), why: why.into() }
+}
 
 /// Reads a job file (TOML, or JSON when named `*.json`) and the `--set`
 /// overrides into validated `Params`. Errors name the file and the key.
-pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read job file {}", path.display()))?;
-    let raw_err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: table `raw`: {}", path.display(), e);
+pub fn load_job(path: &Path, set: &[String]) -> Result<Params, JobError> {
+    let text = std::fs::read_to_string(path).map_err(|source| JobError::Read { path: path.to_path_buf(), source })?;
+    let raw_err = |e: &dyn std::fmt::Display| JobError::Raw { path: path.to_path_buf(), why: e.to_string() };
+    let invalid = |e: &dyn std::fmt::Display| JobError::Invalid { path: path.to_path_buf(), why: e.to_string() };
     let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let (mut v, raw) = if is_json {
-        let mut v: serde_json::Value =
-            serde_json::from_str::<NoDuplicates>(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?.0;
+        let mut v: serde_json::Value = serde_json::from_str::<NoDuplicates>(&text).map_err(|e| invalid(&e))?.0;
         let Some(obj) = v.as_object_mut() else {
-            bail!("{}: a JSON job file must be an object of parameters", path.display());
+            return Err(invalid(&"a JSON job file must be an object of parameters"));
         };
         let raw = match obj.remove("raw") {
             Some(r) => Some(serde_json::from_value::<sim_core::RawInputs>(r).map_err(|e| raw_err(&e))?),
@@ -30,13 +54,12 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
         (v, raw)
     } else {
         crate::campaign::check_job(&text, path)?;
-        let mut table: toml::Table =
-            text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| invalid(&e))?;
         let raw = match table.remove("raw") {
             Some(r) => Some(r.try_into::<sim_core::RawInputs>().map_err(|e| raw_err(&e))?),
             None => None,
         };
-        (serde_json::to_value(table)?, raw)
+        (serde_json::to_value(table).map_err(|e| invalid(&e))?, raw)
     };
     let mut set_keys: Vec<String> = Vec::new();
     for s in set {
@@ -44,18 +67,18 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
         v[k.as_str()] = val;
         set_keys.push(k);
     }
-    let mut p: Params = serde_json::from_value(v).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let mut p: Params = serde_json::from_value(v).map_err(|e| invalid(&e))?;
     if let Some(raw) = raw {
-        raw.apply(&mut p).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        raw.apply(&mut p).map_err(|e| invalid(&e))?;
     }
     if let Err(e) = p.validate() {
         if set_keys.contains(&e.key) {
-            bail!("--set {}: {} = {} is not allowed: {}", e.key, e.key, e.value, e.allowed);
+            return Err(set_err(&e.key, format!("{} = {} is not allowed: {}", e.key, e.value, e.allowed)));
         }
         if !is_json {
             return Err(crate::campaign::job_error(&text, path, e).into());
         }
-        return Err(anyhow::anyhow!("{}: {}", path.display(), e));
+        return Err(invalid(&e));
     }
     Ok(p)
 }
@@ -64,20 +87,23 @@ pub fn load_job(path: &Path, set: &[String]) -> Result<Params> {
 /// string). Errors name the key and never the job file: one key per `--set`
 /// (a line break is refused, not read as a second key), `seed` is refused as
 /// in a job file, and the value must fit the key's type.
-fn parse_set(s: &str) -> Result<(String, serde_json::Value)> {
+fn parse_set(s: &str) -> Result<(String, serde_json::Value), JobError> {
     let shown = crate::text::shorten(s);
     if s.contains(['\n', '\r']) {
-        bail!("--set {shown}: one KEY=VALUE per --set (this one holds a line break): repeat --set for each key");
+        return Err(set_err(shown, "one KEY=VALUE per --set (this one holds a line break): repeat --set for each key"));
     }
-    let (k, val) = s.split_once('=').with_context(|| format!("--set {shown}: expected KEY=VALUE"))?;
+    let (k, val) = s.split_once('=').ok_or_else(|| set_err(shown.clone(), "expected KEY=VALUE"))?;
     let k = k.trim();
     match k {
-        "" => bail!("--set {shown}: expected KEY=VALUE (the key is empty)"),
-        "seed" => bail!(
-            "--set seed: not allowed: seeds derive from each point's key and replica (in a campaign; `sweep run` \
-             uses the default seed)"
-        ),
-        "raw" => bail!("--set raw: the `[raw]` table of SI inputs belongs in the job file"),
+        "" => return Err(set_err(shown, "expected KEY=VALUE (the key is empty)")),
+        "seed" => {
+            return Err(set_err(
+                "seed",
+                "not allowed: seeds derive from each point's key and replica (in a campaign; `sweep run` \
+                 uses the default seed)",
+            ))
+        }
+        "raw" => return Err(set_err("raw", "the `[raw]` table of SI inputs belongs in the job file")),
         _ => {}
     }
     let parsed: toml::Value = format!("x = {val}")
@@ -87,16 +113,14 @@ fn parse_set(s: &str) -> Result<(String, serde_json::Value)> {
         .unwrap_or_else(|| toml::Value::String(val.trim().to_string()));
     if let toml::Value::Float(x) = parsed {
         if !x.is_finite() {
-            bail!(
-                "--set {shown}: {} is not allowed: give a finite number",
-                if x.is_nan() { "NaN".into() } else { x.to_string() }
-            );
+            let x = if x.is_nan() { "NaN".into() } else { x.to_string() };
+            return Err(set_err(shown, format!("{x} is not allowed: give a finite number")));
         }
     }
-    let value = serde_json::to_value(parsed)?;
+    let value = serde_json::to_value(parsed).map_err(|e| set_err(shown, e.to_string()))?;
     // The key alone, over the defaults: an unknown key or a value of the wrong type names the key.
     if let Err(e) = serde_json::from_value::<Params>(serde_json::json!({ k: value.clone() })) {
-        bail!("--set {k}: {e}");
+        return Err(set_err(k, e.to_string()));
     }
     Ok((k.to_string(), value))
 }
@@ -154,6 +178,7 @@ impl<'de> serde::Deserialize<'de> for NoDuplicates {
 
 /// Writes `bytes` to `path` atomically (the worker's writer: temporary file,
 /// fsync, rename, fsync of the directory), naming the file on error.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::pool::worker::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), JobError> {
+    crate::pool::worker::write_atomic(path, bytes)
+        .map_err(|source| JobError::Write { path: path.to_path_buf(), source })
 }

@@ -14,7 +14,6 @@ fn sweep(dir: &Path, args: &[&str]) -> (Output, Duration) {
         .args(args)
         .current_dir(dir)
         .env_remove("SWEEP_DB")
-        .env_remove("SWEEP_TEST_FAULT")
         .env_remove("SWEEP_CHECKPOINT_SECONDS")
         .env_remove("SWEEP_LEASE_SECONDS")
         .output()

@@ -159,11 +159,7 @@ impl Env {
     }
     fn cmd(&self, args: &[&str]) -> Command {
         let mut c = Command::new(BIN);
-        c.args(args)
-            .env_remove("SWEEP_TEST_FAULT")
-            .env_remove("SWEEP_CHECKPOINT_SECONDS")
-            .env("SWEEP_DB", &self.url)
-            .env("SWEEP_LEASE_SECONDS", "3");
+        c.args(args).env_remove("SWEEP_CHECKPOINT_SECONDS").env("SWEEP_DB", &self.url).env("SWEEP_LEASE_SECONDS", "3");
         if let Some(conf) = &self.slurm_conf {
             c.env("SLURM_CONF", conf);
         }
@@ -316,7 +312,7 @@ fn two_coordinators_and_agents_racing_run_each_point_exactly_once() {
     let text = std::fs::read_to_string(&c).unwrap().replace("iv = [0.1, 0.3]", "iv = [0.1, 0.2, 0.3, 0.4, 0.5]");
     std::fs::write(&c, text).unwrap();
     let spawn = |mut cmd: Command| {
-        cmd.env("SWEEP_TEST_FAULT", SLOW).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+        cmd.arg("--test-fault").arg(SLOW).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
     };
     let mut a = spawn(env.launch(&c, &["-j", "2"]));
     let mut b = spawn(env.launch(&c, &["-j", "2"]));
@@ -356,7 +352,7 @@ fn killed_agent_point_is_requeued_after_its_lease_and_resumed_from_its_checkpoin
     let mut agent = {
         use std::os::unix::process::CommandExt;
         let mut a = env.agent("1");
-        a.env("SWEEP_TEST_FAULT", SLOW).stdout(Stdio::null()).stderr(Stdio::null()).process_group(0);
+        a.arg("--test-fault").arg(SLOW).stdout(Stdio::null()).stderr(Stdio::null()).process_group(0);
         a.spawn().unwrap()
     };
     wait_until("a checkpoint of the agent's point", || env.checkpoints() >= 1);
@@ -429,7 +425,8 @@ fn slurm_cancelled_task_checkpoints_and_the_point_resumes_in_the_next_array() {
     // One task with 2 CPUs, slowed so that it is still running when cancelled.
     let out = env
         .launch(&c, &["--executor", "slurm", "--cpus-per-task", "2", "--tasks", "1"])
-        .env("SWEEP_TEST_FAULT", "sleep_ms_per_chunk:100,chunk_steps:10")
+        .arg("--test-fault")
+        .arg("sleep_ms_per_chunk:100,chunk_steps:10")
         .output()
         .unwrap();
     ok(&out);

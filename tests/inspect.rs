@@ -9,7 +9,7 @@ use vtkio::model::{Attribute, DataSet, Piece, Vtk};
 
 fn sweep() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
-    c.env_remove("SWEEP_DB").env_remove("SWEEP_TEST_FAULT").env_remove("SWEEP_CHECKPOINT_SECONDS");
+    c.env_remove("SWEEP_DB").env_remove("SWEEP_CHECKPOINT_SECONDS");
     c
 }
 

@@ -1,6 +1,6 @@
 //! Integration tests of `sweep launch / plan / status / export` driving the real
 //! binary against a real SQLite file in a temporary directory, with faults
-//! injected through the worker's test hook `SWEEP_TEST_FAULT` (see
+//! injected through the hidden test flag `--test-fault` (see
 //! `sweep::pool::protocol`). Campaigns are tiny (n = 50, lx = lz = 8,
 //! max_strain = 0.3, E/(ηγ̇) = 1e4) so the set runs in well under two minutes.
 
@@ -42,7 +42,7 @@ impl Env {
     }
     fn cmd(&self, args: &[&str]) -> Command {
         let mut c = Command::new(BIN);
-        c.args(args).env_remove("SWEEP_TEST_FAULT").env_remove("SWEEP_DB").env_remove("SWEEP_CHECKPOINT_SECONDS");
+        c.args(args).env_remove("SWEEP_DB").env_remove("SWEEP_CHECKPOINT_SECONDS");
         c
     }
     fn launch_cmd(&self, campaign: &Path, fault: Option<&str>) -> Command {
@@ -60,7 +60,7 @@ impl Env {
         ]);
         c.arg(campaign).arg("--db").arg(db);
         if let Some(f) = fault {
-            c.env("SWEEP_TEST_FAULT", f);
+            c.arg("--test-fault").arg(f);
         }
         c
     }
@@ -393,7 +393,6 @@ fn run_worker(dir: &Path, job: &Value) -> (Option<i32>, Vec<Value>) {
     let mut child = Command::new(BIN)
         .args(["worker", "--checkpoint-seconds", "0.1", "--checkpoint"])
         .arg(dir.join("w.ckpt"))
-        .env_remove("SWEEP_TEST_FAULT")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())

@@ -22,7 +22,6 @@ fn cmd(dir: &Path, args: &[&str]) -> Command {
     c.args(args)
         .current_dir(dir)
         .env_remove("SWEEP_DB")
-        .env_remove("SWEEP_TEST_FAULT")
         .env_remove("SWEEP_CHECKPOINT_SECONDS")
         .env_remove("SWEEP_LEASE_SECONDS");
     c
@@ -66,7 +65,7 @@ fn launch_args<'a>(campaign: &'a str, db: &'a str) -> Vec<&'a str> {
 fn spawn(dir: &Path, args: &[&str], fault: Option<&str>) -> Child {
     let mut c = cmd(dir, args);
     if let Some(f) = fault {
-        c.env("SWEEP_TEST_FAULT", f);
+        c.arg("--test-fault").arg(f);
     }
     c.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn sweep")
 }

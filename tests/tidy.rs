@@ -8,8 +8,8 @@
 //! - sweep: `store` imports nothing of `pool`, `fit` nothing of `report`, and
 //!   `sim-core` nothing of `sweep`;
 //! - `anyhow` and `std::env::var` appear only in the binary's glue
-//!   (`src/main.rs`, `src/cli/`), with the exceptions listed in [`GLUE_EXCEPTIONS`]
-//!   (each must still need its exception, so the list only shrinks).
+//!   (`src/main.rs`, `src/cli/`): the library modules return typed errors and
+//!   take values.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -30,21 +30,6 @@ const SIM_CORE_RULES: &[(&str, &[&str])] = &[
     // Only the driver runs the step; nothing but the crate root uses the driver.
     ("*", &["sim"]),
     ("*-sim", &["step"]),
-];
-
-/// Files (relative to the root) that may still use `anyhow` or read the
-/// environment outside the glue, and why. Each entry must still match.
-const GLUE_EXCEPTIONS: &[(&str, &str)] = &[
-    // Not yet converted to typed errors.
-    ("src/fit/rows.rs", "anyhow"),
-    ("src/runjob.rs", "anyhow"),
-    ("src/bench.rs", "anyhow"),
-    ("src/pool/coordinator.rs", "anyhow"),
-    ("src/pool/slurm.rs", "anyhow"),
-    ("src/pool/mod.rs", "anyhow"),
-    // Environment still read by the library (the lease length; the store rule's `SWEEP_DB`).
-    ("src/pool/paths.rs", "std::env::var"),
-    ("src/store/ops.rs", "std::env::var"),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -295,9 +280,5 @@ fn anyhow_and_the_environment_only_in_the_binary_glue() {
             }
         }
     }
-    let allowed: BTreeSet<(String, &str)> = GLUE_EXCEPTIONS.iter().map(|(f, w)| (f.to_string(), *w)).collect();
-    let new: Vec<_> = found.difference(&allowed).collect();
-    assert!(new.is_empty(), "anyhow or std::env::var outside src/cli/ and src/main.rs: {new:?}");
-    let stale: Vec<_> = allowed.difference(&found).collect();
-    assert!(stale.is_empty(), "these exceptions are no longer needed, remove them from GLUE_EXCEPTIONS: {stale:?}");
+    assert!(found.is_empty(), "anyhow or std::env::var outside src/cli/ and src/main.rs: {found:?}");
 }

@@ -50,14 +50,14 @@ impl Env {
     }
     fn cmd(&self, args: &[&str]) -> Command {
         let mut c = Command::new(BIN);
-        c.args(args).env_remove("SWEEP_TEST_FAULT").env_remove("SWEEP_DB");
+        c.args(args).env_remove("SWEEP_DB");
         c
     }
     fn launch_cmd(&self, campaign: &Path, fault: Option<&str>) -> Command {
         let mut c = self.cmd(&["launch", "-j", "2", "--checkpoint-seconds", "0.2", "--summary-seconds", "0"]);
         c.arg(campaign).arg("--db").arg(self.db());
         if let Some(f) = fault {
-            c.env("SWEEP_TEST_FAULT", f);
+            c.arg("--test-fault").arg(f);
         }
         c
     }

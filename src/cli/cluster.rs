@@ -1,6 +1,6 @@
 //! `sweep agent` and `sweep cancel`: the cluster side of a PostgreSQL store.
 
-use super::{check_lease_env, cores, runtime, store_location, JobsOpt, StoreOpt, WorkerTiming};
+use super::{cores, lease_seconds, runtime, store_location, JobsOpt, StoreOpt, WorkerTiming};
 use crate::pool::{coordinator, slurm};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -41,7 +41,7 @@ pub struct CancelArgs {
 
 /// Entry point of `sweep agent`.
 pub fn agent_main(a: AgentArgs) -> Result<u8> {
-    check_lease_env()?;
+    let lease_seconds = lease_seconds()?;
     let db = store_location(a.store.db.as_deref(), None)?;
     let workers = a
         .jobs
@@ -73,6 +73,8 @@ pub fn agent_main(a: AgentArgs) -> Result<u8> {
             retry_failed: false,
             bars: false,
             time_budget: a.time_budget,
+            lease_seconds,
+            test_fault: a.timing.test_fault.clone(),
         };
         let report = coordinator::agent(&a.campaign, &cfg).await?;
         Ok(crate::pool::exit_code(&report, &cfg.db))

@@ -1,6 +1,6 @@
 //! `sweep launch` and `sweep plan`.
 
-use super::{check_lease_env, cores, env_seconds, runtime, store_location, JobsOpt, StoreOpt, WorkerTiming};
+use super::{cores, env_seconds, lease_seconds, runtime, store_location, JobsOpt, StoreOpt, WorkerTiming};
 use crate::pool::{coordinator, paths, slurm, status};
 use anyhow::Result;
 use std::path::PathBuf;
@@ -109,7 +109,7 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
         return plan_main(PlanArgs { campaign: a.campaign, store: a.store, json: a.json });
     }
     let env_ckpt = env_seconds("SWEEP_CHECKPOINT_SECONDS")?;
-    check_lease_env()?;
+    let lease_seconds = lease_seconds()?;
     let campaign = crate::campaign::load(&a.campaign)?;
     let db = store_location(a.store.db.as_deref(), Some(&a.campaign))?;
     crate::store::Store::check_location(&db, true)?;
@@ -149,15 +149,16 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
             tasks: a.tasks,
             sbatch_args: a.sbatch_args.clone(),
             checkpoint_seconds,
+            test_fault: a.timing.test_fault.clone(),
         };
-        return runtime()?.block_on(crate::pool::launch_slurm(
+        return Ok(runtime()?.block_on(crate::pool::launch_slurm(
             &campaign,
             &db,
             &checkpoint_dir,
             &o,
             a.wait,
             a.retry_failed,
-        ));
+        ))?);
     }
     let cfg = coordinator::LaunchConfig {
         db,
@@ -169,6 +170,8 @@ pub fn launch_main(a: LaunchArgs) -> Result<u8> {
         retry_failed: a.retry_failed,
         bars: crate::pool::console::stderr_is_tty(),
         time_budget: a.time_budget,
+        lease_seconds,
+        test_fault: a.timing.test_fault.clone(),
     };
     let report = runtime()?.block_on(coordinator::launch(&campaign, &cfg))?;
     Ok(crate::pool::exit_code(&report, &cfg.db))

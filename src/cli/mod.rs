@@ -83,7 +83,7 @@ pub struct FitCmd {
 pub fn dispatch(cmd: Cmd) -> Result<u8> {
     match cmd {
         Cmd::Run(a) => run::main(a),
-        Cmd::Bench(a) => crate::bench::main(a),
+        Cmd::Bench(a) => Ok(crate::bench::main(a)?),
         Cmd::Launch(a) => launch::launch_main(a),
         Cmd::Plan(a) => launch::plan_main(a),
         Cmd::Status(a) => view::status_main(a),
@@ -150,6 +150,16 @@ pub struct WorkerTiming {
     /// Seconds between progress reports of a worker.
     #[arg(long, default_value_t = 0.5, hide = true, value_parser = parse_seconds)]
     pub progress_seconds: f64,
+    /// Test hook of the kill tests (hidden, never for production): faults that every worker
+    /// injects, `name:N,…` (panic_after_steps, pause_after_steps, sleep_ms_per_chunk with
+    /// chunk_steps; see `pool::protocol`), handed on to `sweep worker --test-fault`.
+    #[arg(long, hide = true, value_name = "FAULTS", value_parser = parse_faults)]
+    pub test_fault: Option<String>,
+}
+
+/// A `--test-fault` text that [`crate::pool::protocol::Faults::parse`] accepts (clap value parser).
+pub fn parse_faults(s: &str) -> Result<String, String> {
+    crate::pool::protocol::Faults::parse(s).map(|_| s.to_string())
 }
 
 /// Largest accepted number of seconds for an interval (about 31 years).
@@ -220,10 +230,10 @@ pub fn env_seconds(name: &str) -> Result<Option<f64>> {
     }
 }
 
-/// Validates `SWEEP_LEASE_SECONDS` (the lease of a claimed point) before anything starts.
-pub fn check_lease_env() -> Result<()> {
-    env_seconds("SWEEP_LEASE_SECONDS")?;
-    Ok(())
+/// The lease of a claimed point: `SWEEP_LEASE_SECONDS` (a number of seconds in (0, 1e9],
+/// checked before anything starts), else [`crate::store::ops::DEFAULT_LEASE_SECONDS`].
+pub fn lease_seconds() -> Result<f64> {
+    Ok(env_seconds("SWEEP_LEASE_SECONDS")?.unwrap_or(crate::store::ops::DEFAULT_LEASE_SECONDS))
 }
 
 /// An error and its causes as one line, each cause shown once (an error whose
@@ -248,7 +258,7 @@ pub fn cores() -> usize {
 
 /// The async runtime of the store-using subcommands.
 pub fn runtime() -> Result<tokio::runtime::Runtime> {
-    crate::pool::runtime()
+    Ok(crate::pool::runtime()?)
 }
 
 #[cfg(test)]

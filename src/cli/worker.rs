@@ -16,6 +16,10 @@ pub struct WorkerArgs {
     /// Seconds between progress lines, in (0, 1e9].
     #[arg(long, default_value_t = 0.5, value_parser = super::parse_seconds)]
     pub progress_seconds: f64,
+    /// Test hook of the kill tests (hidden, never for production): faults to inject, `name:N,…`
+    /// (see `pool::protocol`); `launch` and `agent` pass on their own `--test-fault`.
+    #[arg(long, hide = true, value_name = "FAULTS")]
+    pub test_fault: Option<String>,
 }
 
 /// Entry point of `sweep worker`.
@@ -24,17 +28,8 @@ pub fn worker_main(a: WorkerArgs) -> Result<u8> {
         checkpoint: a.checkpoint,
         checkpoint_every: Duration::from_secs_f64(a.checkpoint_seconds),
         progress_every: Duration::from_secs_f64(a.progress_seconds),
-        faults: test_faults(),
+        // An unreadable `--test-fault` is reported by the worker on its protocol.
+        faults: a.test_fault.as_deref().map_or(Ok(Default::default()), crate::pool::protocol::Faults::parse),
     };
     Ok(crate::pool::worker::run(&cfg))
-}
-
-/// The kill tests' hook `SWEEP_TEST_FAULT` (see [`crate::pool::protocol`]):
-/// read here, in the binary, and handed to the worker as a value; unset in
-/// production (no faults).
-fn test_faults() -> std::result::Result<crate::pool::protocol::Faults, String> {
-    match std::env::var("SWEEP_TEST_FAULT") {
-        Ok(t) => crate::pool::protocol::Faults::parse(&t),
-        Err(_) => Ok(crate::pool::protocol::Faults::default()),
-    }
 }

@@ -20,7 +20,7 @@ pub mod synthetic;
 
 pub use analysis::{analyse, Analysis, Comparison, DataPoint, FitOptions, GroupPhiM, Skipped};
 pub use lsq::{Fit, FitParam};
-pub use rows::read_rows_file;
+pub use rows::{read_rows_file, RowsError};
 
 use fmt::{pm, short};
 use std::fmt::Write as _;

@@ -6,10 +6,10 @@
 use super::console::{coords_label, error_lines, short, summary, with_driving, Ui};
 use super::paths::{checkpoint_file, final_checkpoint_file, hostname, CoordinatorLock};
 use super::protocol::{Job, Msg, WarmJob};
+use super::{PoolError, Result};
 use crate::campaign::Campaign;
-use crate::store::ops::{lease_seconds, AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
+use crate::store::ops::{AttemptEnd, CampaignSpec, NewResult, PointSpec, ProgressUpdate, QueuedPoint};
 use crate::store::{Backend, DbLocation, Store};
-use anyhow::{Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -44,6 +44,11 @@ pub struct LaunchConfig {
     /// Stop claiming new points once this many seconds have passed minus the
     /// expected length of one more point (an agent packing points into a Slurm task).
     pub time_budget: Option<f64>,
+    /// Lease of a claimed point, in seconds (renewed every quarter of it; on
+    /// PostgreSQL, a point whose holder stops renewing is requeued after it).
+    pub lease_seconds: f64,
+    /// The kill tests' faults, handed to every worker (`--test-fault`); `None` in production.
+    pub test_fault: Option<String>,
 }
 
 /// What a launch did.
@@ -64,12 +69,15 @@ pub fn campaign_spec(c: &Campaign, workers: usize) -> Result<CampaignSpec> {
                 axes.push(k.clone());
             }
         }
-        let params = serde_json::to_string(&serde_json::to_value(&p.params)?)?;
+        // Through a `Value`: the keys in sorted order.
+        let params = serde_json::to_value(&p.params)
+            .and_then(|v| serde_json::to_string(&v))
+            .map_err(PoolError::json("cannot encode a point's parameters"))?;
         points.push(PointSpec {
             key: p.key.clone(),
             replica: p.replica,
             block: p.block.clone(),
-            coords: serde_json::to_string(&p.coords)?,
+            coords: serde_json::to_string(&p.coords).map_err(PoolError::json("cannot encode a point's coordinates"))?,
             params,
             invalid: p.params.validate().err().map(|e| e.to_string()),
             warm_from: p.warm_from.clone(),
@@ -160,7 +168,8 @@ pub async fn launch(campaign: &Campaign, cfg: &LaunchConfig) -> Result<LaunchRep
     let mut created = if cfg.db.is_postgres() { Vec::new() } else { check_dir()? };
     // What this launch created goes again if it fails before its first point.
     let undo = |created: &[PathBuf]| super::remove_empty_dirs(created);
-    let store = Store::open(&cfg.db).await.inspect_err(|_| undo(&created))?;
+    let mut store = Store::open(&cfg.db).await.inspect_err(|_| undo(&created))?;
+    store.set_lease_seconds(cfg.lease_seconds);
     if cfg.db.is_postgres() {
         created = check_dir()?;
     }
@@ -249,7 +258,8 @@ pub async fn agent(campaign: &str, cfg: &LaunchConfig) -> Result<LaunchReport> {
         Some(p) => Some(CoordinatorLock::acquire(p)?),
         None => None,
     };
-    let store = Store::open_existing(&cfg.db).await?;
+    let mut store = Store::open_existing(&cfg.db).await?;
+    store.set_lease_seconds(cfg.lease_seconds);
     let (campaign_id, max_attempts) = store.campaign_attempts(campaign).await?;
     let runnable = store.count_runnable(campaign_id).await? as usize;
     crate::errln!(
@@ -295,7 +305,7 @@ async fn run_points(
     if runnable == 0 && store.backend() == Backend::Sqlite {
         return Ok(report);
     }
-    let exe = std::env::current_exe().context("cannot find the sweep executable to spawn workers")?;
+    let exe = std::env::current_exe().map_err(PoolError::io("cannot find the sweep executable to spawn workers"))?;
     let host = hostname();
     let multi = if cfg.bars { Some(MultiProgress::with_draw_target(ProgressDrawTarget::stderr())) } else { None };
     let overall = multi.as_ref().map(|m| {
@@ -317,15 +327,15 @@ async fn run_points(
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut slots: HashMap<usize, Slot> = HashMap::new();
     let mut next_slot = 0usize;
-    let mut sigint = signal(SignalKind::interrupt())?;
-    let mut sigterm = signal(SignalKind::terminate())?;
+    let mut sigint = signal(SignalKind::interrupt()).map_err(PoolError::io("cannot handle SIGINT"))?;
+    let mut sigterm = signal(SignalKind::terminate()).map_err(PoolError::io("cannot handle SIGTERM"))?;
     let mut stopping: Option<(i32, Instant)> = None;
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     let mut last_flush = Instant::now();
     let mut last_wal = Instant::now();
     let mut last_summary = Instant::now();
     let launch_start = Instant::now();
-    let heartbeat = Duration::from_secs_f64(lease_seconds() / 4.0);
+    let heartbeat = Duration::from_secs_f64(store.lease_seconds() / 4.0);
     let mut last_heartbeat = Instant::now();
     // None: claim now; Some(t): nothing was runnable at t.
     let mut exhausted: Option<Instant> = None;
@@ -381,16 +391,16 @@ async fn run_points(
                     // Cannot even start a worker (bad params JSON, exec failure): fail the point.
                     let end = AttemptEnd {
                         class: "spawn".into(),
-                        detail: format!("{e:#}"),
+                        detail: format!("{e}"),
                         stderr_tail: String::new(),
                         seconds: 0.0,
                         next_state: "failed",
                         counts_as_failure: true,
-                        last_error: Some(format!("cannot start a worker: {e:#}")),
+                        last_error: Some(format!("cannot start a worker: {e}")),
                     };
                     store.end_attempt(point.id, attempt_id, &end).await?;
                     report.failed += 1;
-                    ui.line(&format!("failed {} {}: cannot start a worker: {e:#}", short(&point.key), label(&point)));
+                    ui.line(&format!("failed {} {}: cannot start a worker: {e}", short(&point.key), label(&point)));
                 }
             }
         }
@@ -523,7 +533,8 @@ async fn spawn_worker(
     slot: usize,
     tx: mpsc::UnboundedSender<Event>,
 ) -> Result<(Option<u32>, ChildStdin, sim_core::Params, bool)> {
-    let params: sim_core::Params = serde_json::from_str(&point.params).context("stored parameters are not valid")?;
+    let params: sim_core::Params =
+        serde_json::from_str(&point.params).map_err(PoolError::json("stored parameters are not valid"))?;
     let ckpt = checkpoint_file(checkpoint_dir, &point.key);
     let restored = ckpt.exists();
     let mut child = Command::new(exe)
@@ -534,16 +545,18 @@ async fn spawn_worker(
         .arg(cfg.checkpoint_seconds.to_string())
         .arg("--progress-seconds")
         .arg(cfg.progress_seconds.to_string())
+        .args(cfg.test_fault.iter().flat_map(|f| ["--test-fault", f.as_str()]))
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .with_context(|| format!("cannot spawn {}", exe.display()))?;
+        .map_err(PoolError::io(format!("cannot spawn {}", exe.display())))?;
     let pid = child.id();
-    let mut stdin = child.stdin.take().context("worker stdin")?;
-    let stdout = child.stdout.take().context("worker stdout")?;
-    let stderr = child.stderr.take().context("worker stderr")?;
-    let mut line = serde_json::to_string(&Job { key: point.key.clone(), params: params.clone(), warm })?;
+    let mut stdin = child.stdin.take().ok_or(PoolError::WorkerPipe("stdin"))?;
+    let stdout = child.stdout.take().ok_or(PoolError::WorkerPipe("stdout"))?;
+    let stderr = child.stderr.take().ok_or(PoolError::WorkerPipe("stderr"))?;
+    let mut line = serde_json::to_string(&Job { key: point.key.clone(), params: params.clone(), warm })
+        .map_err(PoolError::json("cannot encode the worker's job"))?;
     line.push('\n');
     // A worker that dies at once shows up as its exit below; ignore the write error.
     let _ = stdin.write_all(line.as_bytes()).await;
@@ -741,7 +754,11 @@ async fn flush_progress(store: &Store, slots: &mut HashMap<usize, Slot>) -> Resu
     let mut ups = Vec::new();
     for s in slots.values_mut() {
         if let (true, Some((p, f))) = (s.progress_dirty, &s.progress) {
-            let phase = serde_json::to_value(p.phase)?.as_str().unwrap_or("").to_string();
+            let phase = serde_json::to_value(p.phase)
+                .map_err(PoolError::json("cannot encode a phase"))?
+                .as_str()
+                .unwrap_or("")
+                .to_string();
             ups.push(ProgressUpdate {
                 point_id: s.point.id,
                 fraction: *f,

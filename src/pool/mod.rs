@@ -7,7 +7,7 @@
 //!   [`console`] draws its progress bars, summary lines and ETA;
 //! - [`worker`]: one point per process, progress and result as JSON lines on
 //!   stdout, atomic checkpoints ([`protocol`] documents the protocol and the
-//!   `SWEEP_TEST_FAULT` test hook);
+//!   `--test-fault` test hook);
 //! - [`status`] and [`export`]: read-only views of the store;
 //! - [`paths`]: where the store, the checkpoints (`<db>.d/checkpoints/`, or a
 //!   shared directory) and the coordinator lock (`<db>.d/lock`) live;
@@ -24,8 +24,62 @@ pub mod slurm;
 pub mod status;
 pub mod worker;
 
-use anyhow::{Context, Result};
+use std::path::PathBuf;
 use std::time::Duration;
+
+/// Why a launch, an agent, a Slurm submission or a check of its files failed;
+/// messages name the file, the command or the store.
+#[derive(Debug, thiserror::Error)]
+pub enum PoolError {
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
+    #[error(transparent)]
+    Lock(#[from] paths::LockError),
+    /// An I/O step that failed (`what`: "cannot create …", "cannot spawn …").
+    #[error("{what}: {source}")]
+    Io { what: String, source: std::io::Error },
+    /// A value that could not be encoded or decoded as JSON (`what`: which one).
+    #[error("{what}: {source}")]
+    Json { what: String, source: serde_json::Error },
+    #[error("the checkpoint directory {} is not a directory (a file is in its place)", .0.display())]
+    CheckpointDirIsFile(PathBuf),
+    #[error("the output {} is a directory: give a file name", .0.display())]
+    OutputIsDir(PathBuf),
+    #[error("cannot write {}: the directory {} does not exist", path.display(), dir.display())]
+    OutputDirMissing { path: PathBuf, dir: PathBuf },
+    /// The Slurm executor with a SQLite store (shown as `store`).
+    #[error(
+        "--executor slurm needs a store that every node can reach: give --db postgres://… or SWEEP_DB \
+         (the store {store} is a SQLite file, for one machine)"
+    )]
+    SlurmNeedsSharedStore { store: String },
+    /// A Slurm client command that ran and failed.
+    #[error("`{command}` failed ({status}): {stderr}")]
+    SlurmCommand { command: String, status: std::process::ExitStatus, stderr: String },
+    #[error("sbatch printed `{0}`, not a job id")]
+    NoJobId(String),
+    #[error("cannot follow the array: {0}")]
+    FollowArray(String),
+    /// A pipe of a worker process that was not there (`which`: stdin, stdout, stderr).
+    #[error("worker {0}: not piped")]
+    WorkerPipe(&'static str),
+}
+
+impl PoolError {
+    /// [`PoolError::Io`] with its `what`.
+    pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> PoolError {
+        let what = what.into();
+        move |source| PoolError::Io { what, source }
+    }
+
+    /// [`PoolError::Json`] with its `what`.
+    pub(crate) fn json(what: impl Into<String>) -> impl FnOnce(serde_json::Error) -> PoolError {
+        let what = what.into();
+        move |source| PoolError::Json { what, source }
+    }
+}
+
+pub(crate) type Result<T, E = PoolError> = std::result::Result<T, E>;
 
 /// The async runtime of the store-using subcommands.
 pub fn runtime() -> Result<tokio::runtime::Runtime> {
@@ -33,7 +87,7 @@ pub fn runtime() -> Result<tokio::runtime::Runtime> {
         .worker_threads(2)
         .enable_all()
         .build()
-        .context("cannot start the async runtime")
+        .map_err(PoolError::io("cannot start the async runtime"))
 }
 
 /// The exit status of a finished launch (4 with failed points, 128 + signal when interrupted).
@@ -58,11 +112,7 @@ pub async fn launch_slurm(
     retry_failed: bool,
 ) -> Result<u8> {
     if !db.is_postgres() {
-        anyhow::bail!(
-            "--executor slurm needs a store that every node can reach: give --db postgres://… or SWEEP_DB \
-             (the store {} is a SQLite file, for one machine)",
-            db.display()
-        );
+        return Err(PoolError::SlurmNeedsSharedStore { store: db.display().to_string() });
     }
     let store = crate::store::Store::open(db).await?;
     let spec = coordinator::campaign_spec(campaign, o.cpus_per_task as usize)?;
@@ -133,7 +183,7 @@ async fn follow(store: &crate::store::Store, name: &str, campaign_id: i64) -> Re
             last = std::time::Instant::now();
         }
         if let Some(e) = &live.error {
-            anyhow::bail!("cannot follow the array: {e}");
+            return Err(PoolError::FollowArray(e.clone()));
         }
         if queued_tasks == 0 && get("running") == 0 {
             let left = store.count_runnable(campaign_id).await?;
@@ -175,33 +225,33 @@ pub fn remove_empty_dirs(dirs: &[std::path::PathBuf]) {
 
 fn prepare_checkpoint_dir_inner(dir: &std::path::Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
-        anyhow::bail!("the checkpoint directory {} is not a directory (a file is in its place)", dir.display());
+        return Err(PoolError::CheckpointDirIsFile(dir.to_path_buf()));
     }
     std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the checkpoint directory {}", dir.display()))?;
+        .map_err(PoolError::io(format!("cannot create the checkpoint directory {}", dir.display())))?;
     let probe = dir.join(format!(".sweep-write-test.{}", std::process::id()));
     let r = worker::write_atomic(&probe, b"sweep");
     let _ = std::fs::remove_file(&probe);
-    r.with_context(|| format!("cannot write in the checkpoint directory {}", dir.display()))
+    r.map_err(PoolError::io(format!("cannot write in the checkpoint directory {}", dir.display())))
 }
 
 /// Checks, before any work, that `path` can be an output file: not a directory,
 /// in an existing directory, writable (the file is not created).
 pub fn check_output_file(path: &std::path::Path) -> Result<()> {
     if path.is_dir() {
-        anyhow::bail!("the output {} is a directory: give a file name", path.display());
+        return Err(PoolError::OutputIsDir(path.to_path_buf()));
     }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => std::path::Path::new("."),
     };
     if !dir.is_dir() {
-        anyhow::bail!("cannot write {}: the directory {} does not exist", path.display(), dir.display());
+        return Err(PoolError::OutputDirMissing { path: path.to_path_buf(), dir: dir.to_path_buf() });
     }
     let existed = path.exists();
     let r = std::fs::OpenOptions::new().append(true).create(true).open(path);
     if !existed {
         let _ = std::fs::remove_file(path);
     }
-    r.map(|_| ()).with_context(|| format!("cannot write {}", path.display()))
+    r.map(|_| ()).map_err(PoolError::io(format!("cannot write {}", path.display())))
 }

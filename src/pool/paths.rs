@@ -6,28 +6,6 @@ use crate::store::DbLocation;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-/// The store by the rule of [`crate::store::location::resolve`], reading
-/// `SWEEP_DB` itself; with neither flag, variable nor campaign file, `sweep.db`
-/// in the current directory. Kept for callers that predate
-/// `store::location::resolve` (which the command line uses).
-pub fn db_location(flag: Option<&Path>, campaign: Option<&Path>) -> DbLocation {
-    DbLocation::from(db_path(flag, campaign))
-}
-
-/// The store's text as given (a path or a URL): see [`db_location`].
-pub fn db_path(flag: Option<&Path>, campaign: Option<&Path>) -> PathBuf {
-    if let Some(p) = flag {
-        return p.to_path_buf();
-    }
-    if let Some(p) = std::env::var_os("SWEEP_DB").filter(|s| !s.is_empty()) {
-        return PathBuf::from(p);
-    }
-    match campaign {
-        Some(c) => crate::store::location::default_store_path(c),
-        None => PathBuf::from("sweep.db"),
-    }
-}
-
 /// The data directory beside the database: `<db>.d/`.
 pub fn data_dir(db: &Path) -> PathBuf {
     let mut s = db.as_os_str().to_owned();
@@ -257,12 +235,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn db_defaults_beside_the_campaign() {
-        if std::env::var_os("SWEEP_DB").is_none() {
-            assert_eq!(db_path(None, Some(Path::new("a/b/c.toml"))), PathBuf::from("a/b/c.db"));
-            assert_eq!(db_path(None, Some(Path::new("c.toml"))), PathBuf::from("c.db"));
-        }
-        assert_eq!(db_path(Some(Path::new("x.db")), None), PathBuf::from("x.db"));
+    fn checkpoints_live_beside_the_store() {
         assert_eq!(checkpoint_path(Path::new("d/s.db"), "ab"), PathBuf::from("d/s.db.d/checkpoints/ab.ckpt"));
         let dir = Path::new("d/s.db.d/checkpoints");
         assert_eq!(final_beside(&checkpoint_file(dir, "ab")), final_checkpoint_file(dir, "ab"));

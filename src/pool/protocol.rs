@@ -45,8 +45,10 @@
 //! restores it and continues, which gives the result of an uninterrupted run
 //! bit for bit (a `sim_core` guarantee).
 //!
-//! **Test hook** `SWEEP_TEST_FAULT` (read by `sweep worker`'s glue, `cli/worker.rs`, and
-//! passed to [`super::worker::run`] as a value; comma-separated):
+//! **Test hook** `--test-fault FAULTS`, a hidden flag of `sweep launch`, `sweep agent` and
+//! `sweep worker` for the kill tests (never for production): `launch` and `agent` pass it on to
+//! their workers (and a Slurm array to its agents), `sweep worker`'s glue (`cli/worker.rs`)
+//! parses it and hands it to [`super::worker::run`] as a value; comma-separated:
 //! - `panic_after_steps:N`: panic at the first chunk boundary at or after step N
 //!   (every attempt, so the point is retried then failed);
 //! - `pause_after_steps:N`: when a run crosses step N in this process, write a
@@ -112,7 +114,7 @@ pub enum Msg {
 /// Exit status of a worker after [`Msg::Invalid`].
 pub const EXIT_INVALID: u8 = 4;
 
-/// Parsed `SWEEP_TEST_FAULT` (see the module documentation).
+/// Parsed `--test-fault` (see the module documentation).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Faults {
     pub panic_after_steps: Option<u64>,
@@ -127,14 +129,14 @@ impl Faults {
         let mut f = Faults::default();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (name, value) =
-                item.split_once(':').ok_or_else(|| format!("SWEEP_TEST_FAULT item `{item}`: want name:N"))?;
-            let n: u64 = value.parse().map_err(|_| format!("SWEEP_TEST_FAULT item `{item}`: N must be an integer"))?;
+                item.split_once(':').ok_or_else(|| format!("--test-fault item `{item}`: want name:N"))?;
+            let n: u64 = value.parse().map_err(|_| format!("--test-fault item `{item}`: N must be an integer"))?;
             match name {
                 "panic_after_steps" => f.panic_after_steps = Some(n),
                 "pause_after_steps" => f.pause_after_steps = Some(n),
                 "sleep_ms_per_chunk" => f.sleep_ms_per_chunk = Some(n),
                 "chunk_steps" => f.chunk_steps = Some(n.max(1)),
-                _ => return Err(format!("SWEEP_TEST_FAULT: unknown item `{name}`")),
+                _ => return Err(format!("--test-fault: unknown item `{name}`")),
             }
         }
         Ok(f)

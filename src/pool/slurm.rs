@@ -17,8 +17,8 @@
 //! Credentials: the store URL reaches the tasks through the environment
 //! (`SWEEP_DB`, exported by `sbatch`), never through the script's text.
 
+use super::{PoolError, Result};
 use crate::store::{DbLocation, Store};
-use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -36,6 +36,8 @@ pub struct SlurmOptions {
     /// Extra `sbatch` arguments, passed as given.
     pub sbatch_args: Vec<String>,
     pub checkpoint_seconds: f64,
+    /// The kill tests' `--test-fault`, passed on to every agent (`None` in production).
+    pub test_fault: Option<String>,
 }
 
 /// What a submission did.
@@ -87,13 +89,14 @@ pub fn script_text(
     let budget = o.pack_minutes.or(o.time_minutes.map(|t| 0.9 * t)).map(|m| m * 60.0);
     s.push_str("# The store URL comes from the environment (SWEEP_DB, exported by sbatch).\n");
     s.push_str(&format!(
-        "exec {} agent --campaign {} --jobs {} --checkpoint-dir {} --checkpoint-seconds {}{} --summary-seconds 60\n",
+        "exec {} agent --campaign {} --jobs {} --checkpoint-dir {} --checkpoint-seconds {}{} --summary-seconds 60{}\n",
         sh_quote(&exe.display().to_string()),
         sh_quote(campaign),
         o.cpus_per_task.max(1),
         sh_quote(&checkpoint_dir.display().to_string()),
         o.checkpoint_seconds,
         budget.map(|b| format!(" --time-budget {b:.0}")).unwrap_or_default(),
+        o.test_fault.as_deref().map(|f| format!(" --test-fault {}", sh_quote(f))).unwrap_or_default(),
     ));
     s
 }
@@ -105,14 +108,13 @@ fn slurm_cmd(program: &str, args: &[&str], env: &[(&str, &str)]) -> Result<Strin
     for (k, v) in env {
         c.env(k, v);
     }
-    let out = c.output().with_context(|| format!("cannot run `{program}` (is Slurm installed and on PATH?)"))?;
+    let out = c.output().map_err(PoolError::io(format!("cannot run `{program}` (is Slurm installed and on PATH?)")))?;
     if !out.status.success() {
-        bail!(
-            "`{program} {}` failed ({}): {}",
-            args.join(" "),
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        );
+        return Err(PoolError::SlurmCommand {
+            command: format!("{program} {}", args.join(" ")),
+            status: out.status,
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
@@ -127,10 +129,7 @@ pub async fn submit(
     o: &SlurmOptions,
 ) -> Result<Option<Submitted>> {
     let DbLocation::Postgres(url) = store.location() else {
-        bail!(
-            "the Slurm executor needs a store that every node can reach: give --db postgres://… or SWEEP_DB \
-             (a SQLite file is for one machine; use --executor local)"
-        );
+        return Err(PoolError::SlurmNeedsSharedStore { store: store.location().display().to_string() });
     };
     let runnable = store.count_runnable(campaign_id).await?;
     if runnable == 0 {
@@ -140,13 +139,14 @@ pub async fn submit(
     let pack = o.pack_minutes.or(o.time_minutes.map(|t| 0.9 * t)).map(|m| m * 60.0);
     let tasks = o.tasks.unwrap_or_else(|| array_size(runnable, o.cpus_per_task, pack, mean));
     let log_dir = checkpoint_dir.join("slurm");
-    std::fs::create_dir_all(&log_dir).with_context(|| format!("cannot create {}", log_dir.display()))?;
-    let exe = std::env::current_exe().context("cannot find the sweep executable for the batch script")?;
+    std::fs::create_dir_all(&log_dir).map_err(PoolError::io(format!("cannot create {}", log_dir.display())))?;
+    let exe =
+        std::env::current_exe().map_err(PoolError::io("cannot find the sweep executable for the batch script"))?;
     let stamp = crate::store::now_rfc3339().replace([':', '.'], "-");
     let script = log_dir.join(format!("{campaign}-{stamp}.sh"));
     let job_name = format!("sweep-{campaign}");
     std::fs::write(&script, script_text(&exe, campaign, &job_name, tasks, o, &log_dir, checkpoint_dir))
-        .with_context(|| format!("cannot write {}", script.display()))?;
+        .map_err(PoolError::io(format!("cannot write {}", script.display())))?;
     let script_s = script.display().to_string();
     let mut args: Vec<&str> = vec!["--parsable", "--export=ALL"];
     args.extend(o.sbatch_args.iter().map(String::as_str));
@@ -155,7 +155,7 @@ pub async fn submit(
     // `--parsable` prints `jobid` or `jobid;cluster`.
     let job_id = out.trim().split(';').next().unwrap_or("").to_string();
     if job_id.is_empty() || !job_id.chars().all(|c| c.is_ascii_digit()) {
-        bail!("sbatch printed `{}`, not a job id", out.trim());
+        return Err(PoolError::NoJobId(out.trim().to_string()));
     }
     store
         .record_slurm_job(
@@ -202,7 +202,7 @@ pub fn view(jobs: Vec<String>) -> SlurmView {
     let list = jobs.join(",");
     match slurm_cmd("squeue", &["-h", "-r", "--states=all", "-j", &list, "-o", "%i|%T"], &[]) {
         Ok(out) => SlurmView { tasks: count_states(&out), jobs, error: None },
-        Err(e) => SlurmView { jobs, tasks: Default::default(), error: Some(format!("{e:#}")) },
+        Err(e) => SlurmView { jobs, tasks: Default::default(), error: Some(e.to_string()) },
     }
 }
 
@@ -246,13 +246,14 @@ mod tests {
             tasks: None,
             sbatch_args: vec![],
             checkpoint_seconds: 60.0,
+            test_fault: None,
         };
         let s = script_text(Path::new("/opt/sweep"), "c'x", "sweep-c", 8, &o, Path::new("/d/slurm"), Path::new("/d"));
         assert!(s.contains("#SBATCH --array=0-7%3\n"), "{s}");
         assert!(s.contains("#SBATCH --time=30\n") && s.contains("#SBATCH --partition=debug\n"), "{s}");
         assert!(s.contains("--time-budget 1620"), "{s}");
         assert!(s.contains("--campaign 'c'\\''x'"), "{s}");
-        assert!(!s.contains("postgres"), "{s}");
+        assert!(!s.contains("postgres") && !s.contains("--test-fault"), "{s}");
     }
 
     #[test]

@@ -239,7 +239,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
         }
         if let Some(limit) = faults.panic_after_steps {
             if p.steps >= limit {
-                panic!("SWEEP_TEST_FAULT: injected panic at step {} (panic_after_steps:{limit})", p.steps);
+                panic!("--test-fault: injected panic at step {} (panic_after_steps:{limit})", p.steps);
             }
         }
         if let Some(limit) = faults.pause_after_steps {
@@ -248,7 +248,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
                     emit(&Msg::Error { error: e });
                     return 1;
                 }
-                crate::errln!("SWEEP_TEST_FAULT: paused at step {} (pause_after_steps:{limit})", p.steps);
+                crate::errln!("--test-fault: paused at step {} (pause_after_steps:{limit})", p.steps);
                 paused = true;
                 continue;
             }

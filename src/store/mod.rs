@@ -131,6 +131,8 @@ pub struct Store {
     backend: Backend,
     /// This process's identity as a lease holder: `host:pid:start-nanos`.
     owner: String,
+    /// Length of the leases this holder takes and renews, in seconds.
+    lease_seconds: f64,
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
@@ -398,7 +400,7 @@ impl Store {
         }
         let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
         let owner = format!("{}:{}:{nanos}", hostname(), std::process::id());
-        Ok(Store { pool, location, backend, owner })
+        Ok(Store { pool, location, backend, owner, lease_seconds: ops::DEFAULT_LEASE_SECONDS })
     }
 
     /// The statement text for this backend (placeholders rewritten for PostgreSQL).
@@ -435,6 +437,19 @@ impl Store {
     /// This process's lease-holder identity.
     pub fn owner(&self) -> &str {
         &self.owner
+    }
+
+    /// Length of the leases this holder takes ([`Store::claim`]) and renews, in seconds
+    /// ([`ops::DEFAULT_LEASE_SECONDS`] unless set).
+    pub fn lease_seconds(&self) -> f64 {
+        self.lease_seconds
+    }
+
+    /// Sets the lease length, in (0, 1e9] seconds (anything else keeps the current one).
+    pub fn set_lease_seconds(&mut self, seconds: f64) {
+        if seconds.is_finite() && seconds > 0.0 && seconds <= 1e9 {
+            self.lease_seconds = seconds;
+        }
     }
 
     pub(crate) fn pool(&self) -> &AnyPool {

@@ -369,7 +369,7 @@ impl Store {
         .bind(&now)
         .bind(&now)
         .bind(self.owner())
-        .bind(unix_now() + lease_seconds())
+        .bind(unix_now() + self.lease_seconds())
         .bind(point_id)
         .execute(&mut *tx)
         .await?;
@@ -451,7 +451,7 @@ impl Store {
     pub async fn renew_leases(&self) -> Result<u64, StoreError> {
         let mut tx = self.begin_write().await?;
         let n = sqlx::query(self.sql("UPDATE points SET lease_until = ? WHERE state = 'running' AND lease_owner = ?"))
-            .bind(unix_now() + lease_seconds())
+            .bind(unix_now() + self.lease_seconds())
             .bind(self.owner())
             .execute(&mut *tx)
             .await?
@@ -773,13 +773,7 @@ pub fn unix_now() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_secs_f64()
 }
 
-/// Lease length in seconds: `SWEEP_LEASE_SECONDS` when it is a number in
-/// (0, 1e9] (the command line rejects any other value before starting), else 120.
+/// Lease length of a claimed point unless the holder sets another
+/// ([`Store::set_lease_seconds`]; the command line's `SWEEP_LEASE_SECONDS`).
 /// Holders renew at a quarter of it.
-pub fn lease_seconds() -> f64 {
-    std::env::var("SWEEP_LEASE_SECONDS")
-        .ok()
-        .and_then(|v| v.trim().parse::<f64>().ok())
-        .filter(|x| x.is_finite() && *x > 0.0 && *x <= 1e9)
-        .unwrap_or(120.0)
-}
+pub const DEFAULT_LEASE_SECONDS: f64 = 120.0;
