@@ -144,8 +144,8 @@ fn sheared(
             cell.wrap(&mut x);
             p.pos[k] = x;
         }
-        if let Some(s) = &mut cell.le {
-            s.velocity = h;
+        if cell.periodic_y() {
+            cell.shift.velocity = h;
         }
         cell.advance_shift(dt);
         if skin_state.needs_rebuild(&p, &cell, skin, 2.0 * r_max + reach) {

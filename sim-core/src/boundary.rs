@@ -248,7 +248,7 @@ impl Boundary {
     pub fn image_velocity(&self, cell: &Cell) -> Option<f64> {
         match self {
             Boundary::Plates(_) => None,
-            Boundary::LeesEdwards(_) => cell.le.map(|le| le.velocity),
+            Boundary::LeesEdwards(_) => Some(cell.shift.velocity),
         }
     }
 
@@ -424,10 +424,7 @@ impl LeesEdwards {
                 x.y *= s;
                 v.x += (x.y - y0) - half_dly;
             }
-            let ly = cell.y_top;
-            if let Some(le) = &mut cell.le {
-                le.velocity = ly;
-            }
+            cell.shift.velocity = cell.y_top;
         }
         cell.advance_shift(dt);
     }
@@ -443,10 +440,8 @@ impl LeesEdwards {
         self.scale = 1.0;
         self.scale_y = 1.0;
         let ly = cell.gap();
-        if let Some(le) = &mut cell.le {
-            le.offset = 0.0;
-            le.velocity = ly;
-        }
+        cell.shift.offset = 0.0;
+        cell.shift.velocity = ly;
         for (x, v) in parts.pos.iter().zip(parts.vel.iter_mut()) {
             v.x += x.y - 0.5 * ly;
         }

@@ -53,7 +53,7 @@ impl PairFinder for CellList {
         }
         let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
         let side = 2.0 * r_max + reach;
-        let periodic = cell.le;
+        let periodic = cell.periodic_y.then_some(cell.shift);
         let (y_min, y_max) = match periodic {
             Some(_) => (0.0, cell.gap()),
             None => p.pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.y), hi.max(x.y))),
@@ -203,7 +203,7 @@ impl Skin {
             return true;
         }
         let within = max_centre - skin;
-        match (&cell.le, self.le_at_build) {
+        match (cell.periodic_y.then_some(&cell.shift), self.le_at_build) {
             (None, _) if affine => self.sheared_plates(p, cell, skin, within),
             (None, _) => {
                 let lim2 = 0.25 * skin * skin;
@@ -299,11 +299,11 @@ impl Skin {
     pub fn record(&mut self, p: &Particles, cell: &Cell) {
         self.reference.clone_from(&p.pos);
         self.builds += 1;
-        self.le_at_build = cell.le.map(|le| (cell.lx, le.travelled));
+        self.le_at_build = cell.periodic_y.then_some((cell.lx, cell.shift.travelled));
         self.ly_at_build = cell.gap();
         let first = |k: Kind| p.kind.iter().position(|&q| q == k).map(|i| i as u32);
-        self.plate_refs = match (cell.le, first(Kind::Bottom), first(Kind::Top)) {
-            (None, Some(b), Some(t)) => Some((b, t)),
+        self.plate_refs = match (cell.periodic_y, first(Kind::Bottom), first(Kind::Top)) {
+            (false, Some(b), Some(t)) => Some((b, t)),
             _ => None,
         };
     }
@@ -370,7 +370,7 @@ mod tests {
         // Several sizes (1, 2 and more bin rows in y) and offsets, including ±L_x/2.
         for (l, offset) in [(12.0, 0.0), (12.0, 3.7), (12.0, -5.99), (20.0, 9.3), (6.5, 2.1), (9.0, -1.3)] {
             let mut cell = Cell::lees_edwards(l, l * 0.9, l * 1.1);
-            cell.le = Some(crate::state::LeShift { offset, velocity: 0.9 * l, travelled: 0.0 });
+            cell.shift = crate::state::LeShift { offset, velocity: 0.9 * l, travelled: 0.0 };
             let mut rng = Rng::new(5);
             let mut p = Particles::default();
             for _ in 0..400 {
@@ -444,8 +444,8 @@ mod tests {
                 cell.wrap(&mut x);
                 p.pos[k] = x;
             }
-            if let Some(shift) = &mut cell.le {
-                shift.velocity = cell.y_top;
+            if cell.periodic_y {
+                cell.shift.velocity = cell.y_top;
                 // The servo's affine breathing of L_y (x unchanged).
                 let w = 2.0 * std::f64::consts::PI / 400.0;
                 let s = 1.0 + 0.002 * w * (w * step as f64).cos();
@@ -488,9 +488,7 @@ mod tests {
         p.push(V3::new(1.0, 1.0, 1.0), 1.0, 1.0, Kind::Mobile);
         let mut skin = Skin::default();
         skin.record(&p, &cell);
-        if let Some(le) = &mut cell.le {
-            le.velocity = 10.0;
-        }
+        cell.shift.velocity = 10.0;
         // Lab frame: 3Δδ ≤ skin.
         assert!(!skin.needs_rebuild_in(&p, &cell, 0.3, 3.6, false));
         cell.advance_shift(0.0099); // Δδ = 0.099: 3Δδ ≈ skin

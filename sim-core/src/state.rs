@@ -98,21 +98,50 @@ impl Particles {
     }
 }
 
-/// The cell: periodic in x (flow) and z (vorticity); in y (gradient) either
-/// bounded by the plates (`le` = `None`) or periodic with the Lees–Edwards
-/// shift `le` (then `y_bottom` = 0 and `y_top` = L_y, the period in y).
+/// The cell's geometry: periodic in x (flow) and z (vorticity); in y (gradient)
+/// either bounded by the plates or periodic (`periodic_y`, then `y_bottom` = 0 and
+/// `y_top` = L_y, the period in y) with the sheared images of `shift`. Which one is
+/// the boundary's decision ([`crate::boundary::Boundary::prepare`] builds the cell).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "CellLayout", into = "CellLayout")]
 pub struct Cell {
     /// Period in x.
     pub lx: f64,
     /// Period in z.
     pub lz: f64,
-    /// y of the bottom plate's reference plane (mean centre height of its spheres); 0 for Lees–Edwards.
+    /// y of the bottom plate's reference plane (mean centre height of its spheres); 0 when periodic in y.
     pub y_bottom: f64,
-    /// y of the top plate's reference plane; L_y for Lees–Edwards.
+    /// y of the top plate's reference plane; L_y when periodic in y.
     pub y_top: f64,
-    /// Lees–Edwards shift of the periodic images in y, or `None` with plates.
-    pub le: Option<LeShift>,
+    /// Periodic in y (the Lees–Edwards images); false between plates.
+    pub periodic_y: bool,
+    /// The shift of the images one period up in y: zero, and never read, between plates.
+    pub shift: LeShift,
+}
+
+/// The serialized layout of a [`Cell`] (checkpoints): the shift present exactly
+/// when the cell is periodic in y, as checkpoints have always stored it.
+#[derive(Clone, Serialize, Deserialize)]
+struct CellLayout {
+    lx: f64,
+    lz: f64,
+    y_bottom: f64,
+    y_top: f64,
+    le: Option<LeShift>,
+}
+
+impl From<CellLayout> for Cell {
+    fn from(c: CellLayout) -> Cell {
+        let CellLayout { lx, lz, y_bottom, y_top, le } = c;
+        Cell { lx, lz, y_bottom, y_top, periodic_y: le.is_some(), shift: le.unwrap_or_default() }
+    }
+}
+
+impl From<Cell> for CellLayout {
+    fn from(c: Cell) -> CellLayout {
+        let Cell { lx, lz, y_bottom, y_top, periodic_y, shift } = c;
+        CellLayout { lx, lz, y_bottom, y_top, le: periodic_y.then_some(shift) }
+    }
 }
 
 /// Lees–Edwards image convention (lab-frame velocities): the image of a body at
@@ -120,7 +149,7 @@ pub struct Cell {
 /// U = γ̇ L_y; one period down, (x − δ, y − L_y, z) with v − U x̂.
 /// δ(t) = U t mod L_x, kept in [−L_x/2, L_x/2) so that one x correction of
 /// the minimum image suffices.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LeShift {
     /// Offset δ of the image above, in [−L_x/2, L_x/2) (units of a).
     pub offset: f64,
@@ -134,12 +163,12 @@ pub struct LeShift {
 impl Cell {
     /// A cell bounded by plates at `y_bottom` and `y_top`.
     pub fn plates(lx: f64, lz: f64, y_bottom: f64, y_top: f64) -> Cell {
-        Cell { lx, lz, y_bottom, y_top, le: None }
+        Cell { lx, lz, y_bottom, y_top, periodic_y: false, shift: LeShift::default() }
     }
 
     /// A fully periodic Lees–Edwards cell [0, lx) × [0, ly) × [0, lz), not yet sheared (δ = U = 0).
     pub fn lees_edwards(lx: f64, ly: f64, lz: f64) -> Cell {
-        Cell { lx, lz, y_bottom: 0.0, y_top: ly, le: Some(LeShift { offset: 0.0, velocity: 0.0, travelled: 0.0 }) }
+        Cell { lx, lz, y_bottom: 0.0, y_top: ly, periodic_y: true, shift: LeShift::default() }
     }
 
     /// Distance between the plates' reference planes (the period L_y for Lees–Edwards).
@@ -174,14 +203,9 @@ impl Cell {
         (v3(d), dv)
     }
 
-    /// The velocity in x of the image one period up in y (`None` with plates).
-    pub fn image_velocity(&self) -> Option<f64> {
-        self.le.map(|le| le.velocity)
-    }
-
     /// True when the cell is periodic in y (the sheared Lees–Edwards images).
     pub fn periodic_y(&self) -> bool {
-        self.le.is_some()
+        self.periodic_y
     }
 
     /// Wraps a position into the primary cell in x and z.
@@ -205,8 +229,8 @@ impl Cell {
     /// peculiar velocity v − γ̇ y x̂ is continuous. Call [`Cell::wrap`] after it.
     #[inline]
     pub fn wrap_y(&self, p: &mut V3, v: &mut V3) {
-        if let Some(le) = &self.le {
-            let ly = self.gap();
+        if self.periodic_y {
+            let (le, ly) = (&self.shift, self.gap());
             if p.y >= ly {
                 p.y -= ly;
                 p.x -= le.offset;
@@ -227,7 +251,8 @@ impl Cell {
     /// [−L_x/2, L_x/2)), `travelled` += U dt. No-op with plates.
     pub fn advance_shift(&mut self, dt: f64) {
         let lx = self.lx;
-        if let Some(le) = &mut self.le {
+        if self.periodic_y {
+            let le = &mut self.shift;
             let step = le.velocity * dt;
             le.travelled += step;
             let o = le.offset + step;
@@ -248,8 +273,8 @@ pub(crate) fn separation<V: Real>(cell: &Cell, xi: R3<V>, xj: R3<V>) -> (R3<V>, 
     let c = V::splat;
     let [mut dx, mut dy, dz] = sub(xj, xi);
     let mut shift = c(0.0);
-    if let Some(le) = &cell.le {
-        let ly = cell.gap();
+    if cell.periodic_y {
+        let (le, ly) = (&cell.shift, cell.gap());
         let up = dy.gt(c(0.5 * ly));
         let dn = V::and(dy.lt(c(-0.5 * ly)), V::not(up));
         dy = V::sel(up, dy - c(ly), V::sel(dn, dy + c(ly), dy));
@@ -281,7 +306,7 @@ mod tests {
 
     fn sheared(offset: f64) -> Cell {
         let mut c = Cell::lees_edwards(10.0, 6.0, 8.0);
-        c.le = Some(LeShift { offset, velocity: 6.0, travelled: 0.0 });
+        c.shift = LeShift { offset, velocity: 6.0, travelled: 0.0 };
         c
     }
 
@@ -314,7 +339,7 @@ mod tests {
         assert!((v.x - x.y - peculiar).abs() < 1e-12);
         let mut c = sheared(4.0);
         c.advance_shift(0.25); // δ = 4 + 1.5 → wraps to −4.5
-        let le = c.le.unwrap();
+        let le = c.shift;
         assert!((le.offset + 4.5).abs() < 1e-12 && (le.travelled - 1.5).abs() < 1e-12);
     }
 }

@@ -206,7 +206,7 @@ fn packing(cell: &Cell, n: usize, seed: u64, walls: bool) -> Particles {
 /// (images a, c ∈ −2..2, b ∈ −1..1 with Lees–Edwards), keyed like the ghosts.
 fn brute_pairs(p: &Particles, cell: &Cell, checked: &[bool]) -> Vec<(u32, u32)> {
     let (mut pts, mut w, mut key, mut body, mut orig) = (vec![], vec![], vec![], vec![], vec![]);
-    let delta = cell.le.map_or(0.0, |le| le.offset);
+    let delta = if cell.periodic_y() { cell.shift.offset } else { 0.0 };
     let bs = if cell.periodic_y() { -1..=1 } else { 0..=0 };
     for i in 0..p.len() {
         for b in bs.clone() {
@@ -278,7 +278,7 @@ fn periodic_lees_edwards_and_plates_match_the_replicated_cell() {
     let e = per.body_pairs(&vec![true; p.len()]).len() as f64;
     assert!((5.0..10.0).contains(&(e / p.len() as f64)), "{e} edges for {}", p.len());
     for offset in [3.7, -4.5] {
-        cell.le = Some(LeShift { offset, velocity: 1.0, travelled: offset });
+        cell.shift = LeShift { offset, velocity: 1.0, travelled: offset };
         let p = packing(&cell, 60, 2, false);
         check_periodic(&p, &cell);
     }

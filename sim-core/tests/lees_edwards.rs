@@ -35,7 +35,7 @@ struct Two {
 impl Two {
     fn new(x1: V3, x2: V3, v1: V3, v2: V3) -> Two {
         let mut cell = Cell::lees_edwards(12.0, 10.0, 12.0);
-        cell.le = Some(LeShift { offset: 3.25, velocity: 10.0, travelled: 0.0 });
+        cell.shift = LeShift { offset: 3.25, velocity: 10.0, travelled: 0.0 };
         let mut parts = Particles::default();
         // Heavy spheres (ρ = 50) so that they keep their velocities for the test's few hundred steps.
         parts.push(x1, 0.96875, 50.0, Kind::Mobile);
@@ -212,7 +212,7 @@ fn lees_edwards_checkpoint_and_threads_are_bit_identical() {
     let mut resumed = Simulation::restore(&resumed.checkpoint()).unwrap();
     resumed.advance(1050);
     assert!(!straight.samples().is_empty());
-    assert!(straight.cell().le.unwrap().travelled > 0.0);
+    assert!(straight.cell().shift.travelled > 0.0);
     assert_eq!(straight.checkpoint(), resumed.checkpoint());
     let mut two = Simulation::new(Params { threads: 2, ..p }).unwrap();
     two.advance(prep + 2000);
@@ -246,7 +246,7 @@ fn lees_edwards_pressure_servo_holds_the_imposed_pressure() {
     let c = sim.cell();
     assert_eq!((c.lx, c.lz), (lx, lz), "the servo must move L_y only");
     assert!((c.gap() / ly0 - 1.0).abs() > 1e-4, "L_y did not move: {} → {}", ly0, c.gap());
-    assert_eq!(c.le.unwrap().velocity, c.gap(), "U = γ̇ L_y");
+    assert_eq!(c.shift.velocity, c.gap(), "U = γ̇ L_y");
     let (sum, abs) = peculiar_momentum(&sim);
     assert!(sum.norm() / abs < 1e-9, "relative peculiar momentum {}", sum.norm() / abs);
     let w = sim.samples();

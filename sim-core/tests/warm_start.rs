@@ -109,5 +109,5 @@ fn a_warm_started_run_reaches_its_own_target_pressure() {
     assert!(head * iv_to < 0.5, "the run starts far from its target: P = {head}");
     assert!((p_end * iv_to - 1.0).abs() < 0.1, "the servo holds the new target: P = {p_end}, P* = {}", 1.0 / iv_to);
     assert!(warm.nominal_phi() > phi_from + 0.01, "φ {} → {}", phi_from, warm.nominal_phi());
-    assert_eq!(warm.cell().le.unwrap().velocity, warm.cell().gap(), "U = γ̇ L_y");
+    assert_eq!(warm.cell().shift.velocity, warm.cell().gap(), "U = γ̇ L_y");
 }

@@ -139,7 +139,7 @@ type Ghosts = (Vec<[f64; 3]>, Vec<f64>, Vec<u64>, Vec<u32>, Vec<[i8; 3]>);
 /// The bodies (wrapped into the cell) and their images within the padded box.
 fn ghosts(pos: &[V3], radius: &[f64], cell: &Cell, pad: f64) -> Result<Ghosts, DelaunayError> {
     let (lx, ly, lz) = (cell.lx, cell.gap(), cell.lz);
-    let delta = cell.le.map_or(0.0, |le| le.offset);
+    let delta = if cell.periodic_y() { cell.shift.offset } else { 0.0 };
     let periodic_y = cell.periodic_y();
     let mut out: Ghosts = (vec![], vec![], vec![], vec![], vec![]);
     let range = |x: f64, l: f64| -> (i32, i32) { (((-pad - x) / l).ceil() as i32, ((l + pad - x) / l).floor() as i32) };

@@ -330,7 +330,7 @@ mod tests {
     /// kind, once mixed.
     fn case(rng: &mut Rng, round: usize) -> (Cell, Vec<V3>, Vec<V3>, Vec<V3>, Vec<f64>, Vec<Pair>) {
         let mut cell = Cell::lees_edwards(12.0, 9.0, 11.0);
-        cell.le = Some(LeShift { offset: 3.7, velocity: 9.0, travelled: 0.0 });
+        cell.shift = LeShift { offset: 3.7, velocity: 9.0, travelled: 0.0 };
         let (mut pos, mut vel, mut spin, mut radius, mut pairs) = (vec![], vec![], vec![], vec![], vec![]);
         for k in 0..LANES {
             let (r1, r2) = (0.9 + 0.2 * rng.uniform(), 0.9 + 0.2 * rng.uniform());
