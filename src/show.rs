@@ -87,6 +87,30 @@ pub struct Drawn {
     pub png: Vec<PathBuf>,
     /// What the result lacks (older results have no series or profiles).
     pub missing: Vec<String>,
+    /// The averages as text ([`observables_text`]): `<key>-observables.txt`.
+    pub table: Option<PathBuf>,
+}
+
+/// The averages of a result, one line per declared observable it carries
+/// ([`sim_core::outcome::OBSERVABLES`]: name, mean ± sem, unit, what it is), in the
+/// export's column order; a stored name that is not declared comes last, unit `?`.
+pub fn observables_text(r: &sim_core::RunResult) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let line = |s: &mut String, name: &str, e: &sim_core::Estimate, unit: &str, doc: &str| {
+        let _ = writeln!(s, "{name:<18} {:>24}  [{unit}]  {doc}", crate::fit::fmt::pm(e.mean, e.sem));
+    };
+    for o in sim_core::outcome::OBSERVABLES {
+        if let Some(e) = r.observables.get(o.name) {
+            line(&mut s, o.name, e, o.unit.symbol(), o.doc);
+        }
+    }
+    for (name, e) in &r.observables {
+        if sim_core::outcome::observable(name).is_none() {
+            line(&mut s, name, e, "?", "");
+        }
+    }
+    s
 }
 
 fn figure(name: String, title: String, xlabel: &str, ylabel: &str) -> Figure {
@@ -270,6 +294,9 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
             out.missing.push("profiles (result stored before profiles were recorded, or no averaging window)".into())
         }
     }
+    let table = dir.join(format!("{key}-observables.txt"));
+    std::fs::write(&table, observables_text(r)).map_err(|e| draw_err(&table.display().to_string(), e.to_string()))?;
+    out.table = Some(table);
     Ok(out)
 }
 

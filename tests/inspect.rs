@@ -127,9 +127,14 @@ fn snapshot_of_a_checkpoint_and_show_and_refine_of_a_store() {
     assert!(listed.contains("-series.png") && listed.contains("-phi.png"), "{listed}");
     // A point this short may end before its averaging window: then it says so.
     assert!(listed.contains("-profiles.png") || warned.contains("no profiles"), "{listed}\n{warned}");
-    for line in listed.lines() {
+    for line in listed.lines().filter(|l| l.ends_with(".png")) {
         assert!(std::fs::metadata(line).unwrap().len() > 5000, "{line} is drawn");
     }
+    // The averages, named and with their units as declared once in sim-core.
+    let table = listed.lines().find(|l| l.ends_with("-observables.txt")).expect("the averages are listed");
+    let table = std::fs::read_to_string(table).unwrap();
+    assert!(table.lines().any(|l| l.starts_with("mu ") && l.contains("[1]")), "{table}");
+    assert!(table.lines().any(|l| l.starts_with("p_p ") && l.contains("[eta*gamma_dot]")), "{table}");
     let out = sweep().args(["show", "iv=0.2"]).arg(&c).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no stored result matches"));

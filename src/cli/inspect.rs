@@ -33,7 +33,7 @@ pub fn show_main(a: ShowArgs) -> Result<u8> {
     }
     let row = crate::show::select(&rows, &a.point)?;
     let drawn = crate::show::figures(row, &a.out)?;
-    for p in &drawn.png {
+    for p in drawn.png.iter().chain(&drawn.table) {
         crate::outln!("{}", p.display())?;
     }
     for m in &drawn.missing {

@@ -73,6 +73,10 @@ pub struct DataPoint {
     /// Lees–Edwards (no walls).
     #[serde(default)]
     pub wall_exclusion: Option<f64>,
+    /// Every average of the row (the report's table of averages, by
+    /// `sim_core::outcome::OBSERVABLES`).
+    #[serde(default)]
+    pub observables: std::collections::BTreeMap<String, Estimate>,
 }
 
 /// Distance (a) beyond the walls' exclusion where the layering index of the report starts:
@@ -324,6 +328,7 @@ pub fn extract(rows: &[ResultRow]) -> (Vec<DataPoint>, Vec<String>, usize) {
             has_series,
             profiles: r.result.profiles.clone(),
             wall_exclusion,
+            observables: r.result.observables.clone(),
         });
     }
     if n_volume > 0 {

@@ -132,6 +132,7 @@ corrections and the methods are those of the project's model document, <code>doc
         h.push_str("</ul>");
     }
     points_table(&mut h, an);
+    averages_table(&mut h, an);
     h.push_str("<h2>Figures</h2><p>Literature curves: Boyer et al. (A1–A2), Gallier et al. (A3–A4, sign of A3 corrected), Lecampion–Garagash (A5–A6, contact term implemented as printed); the forms and the corrections are in <code>docs/model.md</code> §9.4. Error bars: standard errors of the rows. Abscissae I<sub>v</sub> and φ are the measured values of each run.</p>\n");
     for f in figs {
         // The caption is trusted HTML written in `figures` (sub/superscripts), the title plain text.
@@ -210,6 +211,40 @@ fn points_table(h: &mut String, an: &Analysis) {
             pm(p.phi.mean, p.phi.sem),
             p.mu.map(|e| pm(e.mean, e.sem)).unwrap_or_else(|| "–".into()),
         );
+    }
+    h.push_str("</table>\n");
+}
+
+/// Every average of the points: one column per observable declared in
+/// [`sim_core::outcome::OBSERVABLES`] that some point carries (its name, unit and
+/// description from the declaration), in the export's order.
+fn averages_table(h: &mut String, an: &Analysis) {
+    let cols: Vec<_> = sim_core::outcome::OBSERVABLES
+        .iter()
+        .filter(|o| an.data.iter().any(|p| p.observables.contains_key(o.name)))
+        .collect();
+    if cols.is_empty() {
+        return;
+    }
+    h.push_str(
+        "<h2>Averages</h2><p>Every steady-state average of the points above (mean ± standard error; hover a column \
+         for its definition), as <code>sweep export</code> writes them.</p><table><tr><th class=l>point</th>",
+    );
+    for o in &cols {
+        let _ = write!(h, "<th title=\"{}\"><code>{}</code> [{}]</th>", esc(o.doc), o.name, o.unit.symbol());
+    }
+    h.push_str("</tr>\n");
+    for p in &an.data {
+        let _ = write!(h, "<tr><td class=l><code>{}</code></td>", esc(&p.key[..12.min(p.key.len())]));
+        for o in &cols {
+            match p.observables.get(o.name) {
+                Some(e) => {
+                    let _ = write!(h, "<td>{}</td>", pm(e.mean, e.sem));
+                }
+                None => h.push_str("<td>–</td>"),
+            }
+        }
+        h.push_str("</tr>\n");
     }
     h.push_str("</table>\n");
 }
