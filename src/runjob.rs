@@ -21,14 +21,20 @@ pub enum JobError {
     Invalid { path: PathBuf, why: String },
     #[error("{}: table `raw`: {why}", path.display())]
     Raw { path: PathBuf, why: String },
-    /// A TOML job file's error at its line and column.
+    /// A TOML job file's error at its line and column (boxed: it is large).
     #[error(transparent)]
-    Campaign(#[from] crate::campaign::CampaignError),
+    Campaign(Box<crate::campaign::CampaignError>),
     /// One `--set ARG` refused (`--set {arg}: {why}`).
     #[error("--set {arg}: {why}")]
     Set { arg: String, why: String },
     #[error("cannot write {}: {source}", path.display())]
     Write { path: PathBuf, source: std::io::Error },
+}
+
+impl From<crate::campaign::CampaignError> for JobError {
+    fn from(e: crate::campaign::CampaignError) -> JobError {
+        JobError::Campaign(Box::new(e))
+    }
 }
 
 fn set_err(arg: impl Into<String>, why: impl Into<String>) -> JobError {
