@@ -14,7 +14,7 @@ pub struct ShowArgs {
     pub point: String,
     #[command(flatten)]
     pub view: super::ViewOpt,
-    /// Directory for the figures (PNG and SVG).
+    /// Directory for the figures (PNG and SVG) and the averages (`<key>-observables.txt`).
     #[arg(long, default_value = "show")]
     pub out: PathBuf,
 }
