@@ -239,7 +239,7 @@ fn averages_table(h: &mut String, an: &Analysis) {
         for o in &cols {
             match p.observables.get(o.name) {
                 Some(e) => {
-                    let _ = write!(h, "<td>{}</td>", pm(e.mean, e.sem));
+                    let _ = write!(h, "<td>{}</td>", pm_compact(e.mean, e.sem));
                 }
                 None => h.push_str("<td>–</td>"),
             }
@@ -247,6 +247,18 @@ fn averages_table(h: &mut String, an: &Analysis) {
         h.push_str("</tr>\n");
     }
     h.push_str("</table>\n");
+}
+
+/// [`pm`], in scientific notation where it would take more than 6 decimals
+/// (the small averages: an inertial share of 4e-4, a measured I_v of 1e-3).
+fn pm_compact(mean: f64, sem: f64) -> String {
+    let text = pm(mean, sem);
+    let long = text.split(' ').any(|t| t.split_once('.').is_some_and(|(_, frac)| frac.len() > 6));
+    if long {
+        format!("{mean:.2e} ± {sem:.1e}")
+    } else {
+        text
+    }
 }
 
 /// The layering index (a fraction of φ̄) as the points table prints it, in %.
