@@ -14,7 +14,7 @@ pub struct ShowArgs {
     pub point: String,
     #[command(flatten)]
     pub view: super::ViewOpt,
-    /// Directory for the figures (PNG and SVG).
+    /// Directory for the figures (PNG and SVG) and the averages (`<key>-observables.txt`).
     #[arg(long, default_value = "show")]
     pub out: PathBuf,
 }
@@ -33,7 +33,7 @@ pub fn show_main(a: ShowArgs) -> Result<u8> {
     }
     let row = crate::show::select(&rows, &a.point)?;
     let drawn = crate::show::figures(row, &a.out)?;
-    for p in &drawn.png {
+    for p in drawn.png.iter().chain(&drawn.table) {
         crate::outln!("{}", p.display())?;
     }
     for m in &drawn.missing {
