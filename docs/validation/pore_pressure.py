@@ -70,9 +70,18 @@ def main(export, outdir):
     startup = [r for r in rows if r["params"].get("iv") is not None]
     coupled = lambda r: bool(r["params"].get("pore_pressure"))
     print("Fig. 3, μ_m = 0.3, imposed volume (plates impervious), N = 500:")
-    print("| φ (nominal) | φ bulk, dry | η_r, dry | η_r, coupled | difference / σ | μ_F, coupled | p_rms/P_p |")
-    print("|---|---|---|---|---|---|---|")
+    print("| φ (nominal) | φ bulk, dry / coupled | η_r, dry | η_r, coupled | difference / σ | coupled / dry at its φ | μ_F, coupled | p_rms/P_p |")
+    print("|---|---|---|---|---|---|---|---|")
     curves = {False: [], True: []}
+    dry = sorted((obs(r, "phi")[0], obs(r, "eta_r")[0]) for r in fig3 if not coupled(r))
+
+    def dry_at(phi):
+        """ln η_r of the uncoupled rows, interpolated linearly in φ (extrapolated from the end pair)."""
+        if len(dry) < 2:
+            return math.nan
+        k = max(1, min(len(dry) - 1, next((i for i, (f, _) in enumerate(dry) if f >= phi), len(dry) - 1)))
+        (f0, e0), (f1, e1) = dry[k - 1], dry[k]
+        return math.exp(math.log(e0) + (math.log(e1) - math.log(e0)) * (phi - f0) / (f1 - f0))
     for phi in sorted({r["params"]["phi"] for r in fig3}):
         pair = {coupled(r): r for r in fig3 if r["params"]["phi"] == phi}
         if len(pair) != 2:
@@ -81,8 +90,9 @@ def main(export, outdir):
         z = (ec - ed) / math.hypot(sd, sc)
         mf = obs(pair[True], "mu_f")[0]
         prms = obs(pair[True], "p_pore_rms")[0] / obs(pair[True], "p_p")[0]
-        print(f"| {phi} | {obs(pair[False], 'phi')[0]:.4f} | {ed:.2f} ± {sd:.2f} | {ec:.2f} ± {sc:.2f} | {z:+.2f} | "
-              f"{mf:+.4f} | {prms:.3f} |")
+        at = ec / dry_at(obs(pair[True], "phi")[0])
+        print(f"| {phi} | {obs(pair[False], 'phi')[0]:.4f} / {obs(pair[True], 'phi')[0]:.4f} | {ed:.2f} ± {sd:.2f} | "
+              f"{ec:.2f} ± {sc:.2f} | {z:+.2f} | {at:.3f} | {mf:+.4f} | {prms:.3f} |")
         for c in (False, True):
             curves[c].append((obs(pair[c], "phi")[0], obs(pair[c], "eta_r")[0], obs(pair[c], "eta_r")[1]))
     if curves[False]:

@@ -143,7 +143,7 @@ fn minus(a: [i8; 3], b: [i8; 3]) -> [i8; 3] {
 
 /// The lattice vector of image (a, b, c): (a L_x + b δ, b L_y, c L_z).
 fn lattice(cell: &Cell, img: [i8; 3]) -> V3 {
-    let delta = cell.le.map_or(0.0, |le| le.offset);
+    let delta = cell.shift.offset;
     let (a, b, c) = (img[0] as f64, img[1] as f64, img[2] as f64);
     V3::new(a * cell.lx + b * delta, b * cell.gap(), c * cell.lz)
 }
@@ -352,7 +352,7 @@ impl Network {
             u_p,
             u_v,
             pos_ref: p.pos.clone(),
-            travelled0: cell.le.map_or(0.0, |le| le.travelled),
+            travelled0: cell.shift.travelled,
             used,
             xs: vec![V3::zeros(); nv],
             vs: vec![V3::zeros(); nv],
@@ -391,7 +391,7 @@ impl Network {
     /// shift) and sets their velocities (lab frame; an image above moves with
     /// v + U x̂).
     fn follow(&mut self, p: &Particles, cell: &Cell) {
-        let (travelled, u) = cell.le.map_or((0.0, 0.0), |le| (le.travelled, le.velocity));
+        let (travelled, u) = (cell.shift.travelled, cell.shift.velocity);
         let moved = travelled - self.travelled0;
         for &v in &self.used {
             let v = v as usize;

@@ -50,7 +50,7 @@ fn permeability(p: &Particles, cell: &Cell) -> f64 {
 fn every_pore_once_the_volumes_fill_the_cell_also_with_a_lees_edwards_shift() {
     let (p, mut cell) = dense(8.0, 1);
     for offset in [0.0, 1.7, -3.1] {
-        cell.le.as_mut().unwrap().offset = offset;
+        cell.shift.offset = offset;
         let net = network(&p, &cell, NetworkConfig::default());
         let total: f64 = net.volume0.iter().sum();
         assert!((total - cell.volume()).abs() < 1e-9 * cell.volume(), "δ = {offset}: {total} vs {}", cell.volume());
@@ -65,7 +65,7 @@ fn every_pore_once_the_volumes_fill_the_cell_also_with_a_lees_edwards_shift() {
 #[test]
 fn rigid_motions_and_affine_shear_give_zero_rates_pressures_and_forces() {
     let (mut p, mut cell) = dense(8.0, 2);
-    cell.le.as_mut().unwrap().offset = 2.3;
+    cell.shift.offset = 2.3;
     let mut net = network(&p, &cell, NetworkConfig::default());
     let mut rates = vec![];
     // Translation, through the bodies' velocities.
@@ -85,7 +85,7 @@ fn rigid_motions_and_affine_shear_give_zero_rates_pressures_and_forces() {
     // Simple shear through the bodies' lab velocities and the images' U x̂:
     // isochoric, so every pore keeps its volume, also across the shifted images.
     let u = cell.gap();
-    cell.le.as_mut().unwrap().velocity = u;
+    cell.shift.velocity = u;
     for (x, v) in p.pos.iter().zip(p.vel.iter_mut()) {
         *v = V3::new(x.y * u / cell.gap(), 0.0, 0.0);
     }
@@ -93,7 +93,7 @@ fn rigid_motions_and_affine_shear_give_zero_rates_pressures_and_forces() {
     let worst = rates.iter().cloned().map(f64::abs).fold(0.0, f64::max);
     assert!(worst < 1e-10, "{worst}");
     // Without the images' velocity the pores across y = 0 would see a rate.
-    cell.le.as_mut().unwrap().velocity = 0.0;
+    cell.shift.velocity = 0.0;
     net.rates(&p, &cell, &mut rates);
     assert!(rates.iter().cloned().map(f64::abs).fold(0.0, f64::max) > 1e-3);
 }
