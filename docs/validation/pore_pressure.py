@@ -109,9 +109,10 @@ def main(export, outdir):
             print(f"  {tag}: no series in the export")
             continue
         pts = [(g, f, 0.0) for g, f in zip(s["strain"], s["phi"])]
-        first = next((g for g, f in zip(s["strain"], s["phi"]) if f <= s["phi"][-1] + 0.25 * (s["phi"][0] - s["phi"][-1])), None)
-        print(f"  {tag} the coupling: φ {s['phi'][0]:.4f} at strain {s['strain'][0]:.2f} → {s['phi'][-1]:.4f} at "
-              f"{s['strain'][-1]:.2f}; 75 % of the dilation done at strain {first}; outcome {r['result']['outcome']}")
+        f0, f1 = s["phi"][0], s["phi"][-1]
+        done = lambda q: next((g for g, f in zip(s["strain"], s["phi"]) if (f - f0) / (f1 - f0) >= q), math.nan)
+        print(f"  {tag} the coupling: φ {f0:.4f} at strain {s['strain'][0]:.2f} → {f1:.4f} at {s['strain'][-1]:.2f}; "
+              f"half the change at strain {done(0.5):.2f}, 90 % at {done(0.9):.2f}; outcome {r['result']['outcome']}")
         series.append((f"{tag} the coupling", "#d62728" if coupled(r) else "#1f77b4", pts, coupled(r)))
     if series:
         svg(f"{outdir}/pore-pressure-startup.svg", "Start-up of shear at imposed pressure, Iv = 1e-2, μm = 0.3",
