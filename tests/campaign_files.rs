@@ -42,7 +42,9 @@ fn check_invariants(c: &Campaign) {
         assert_eq!(p.params.iv.is_some(), p.params.phi.is_none());
         for (k, v) in &p.coords {
             let json = serde_json::to_value(&p.params).unwrap();
-            assert_eq!(json[k].as_f64(), Some(*v), "{}: coordinate {k} of {}", c.path.display(), p.label());
+            // A boolean axis (`pore_pressure`) has the coordinates 0 and 1; false is stored as absent.
+            let got = json[k].as_f64().or_else(|| json[k].as_bool().map(|b| b as u8 as f64)).or(json[k].is_null().then_some(0.0));
+            assert_eq!(got, Some(*v), "{}: coordinate {k} of {}", c.path.display(), p.label());
         }
     }
     // Loading twice gives the same points in the same order.
@@ -102,8 +104,27 @@ fn paper_as_run_is_paper_small_without_the_couples() {
 fn study_campaigns_load() {
     check_dir(
         &root().join("campaigns/studies"),
-        &[("couples.toml", 39), ("periodic.toml", 35), ("size.toml", 30), ("walls.toml", 3)],
+        &[("couples.toml", 39), ("periodic.toml", 35), ("pore-pressure.toml", 10), ("size.toml", 30), ("walls.toml", 3)],
     );
+}
+
+/// The pore-pressure study pairs every point with its twin without the fluid
+/// (`pore_pressure` a boolean axis: the twin's key is the point's without the key).
+#[test]
+fn the_pore_pressure_study_pairs_each_point_with_its_dry_twin() {
+    let c = load_ok(&root().join("campaigns/studies/pore-pressure.toml"));
+    let (wet, dry): (Vec<_>, Vec<_>) = c.points.iter().partition(|p| p.params.pore_pressure());
+    assert_eq!(wet.len(), dry.len());
+    for w in &wet {
+        let twin = sim_core::Params { pore_pressure: None, ..w.params.clone() };
+        // The seed derives from the key, so it differs between the twins.
+        let found = dry.iter().any(|d| {
+            let t = sim_core::Params { seed: d.params.seed, ..twin.clone() };
+            d.params == t && d.key == campaign::point_key(&t, d.replica)
+        });
+        assert!(found, "{}", w.label());
+        assert_eq!(w.params.neighbour_kind(), sim_core::NeighbourKind::Delaunay);
+    }
 }
 
 #[test]
