@@ -6,6 +6,7 @@
 //! periodic one (per real sphere, ghosts included in the work).
 //! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
 //! gap at φ = 0.30, 0.45, 0.55 (`-- facts [N [band]]`, N = 4000, initial band 5a), with the pairs a 1.0a cutoff misses.
+//! `-- phases [N…]` splits the periodic build (ghosts, triangulation, band check) and prints the walk and power-test counts per point.
 //! `-- lattice [m]` times the m³ simple cubic lattice (degenerate input).
 //! `-- policy [N [tolerance [max_calls]]]` shears a packing (affine shear plus a random non-affine
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
@@ -17,7 +18,7 @@
 
 use sim_core::delaunay::finder::{not_minimum_image, triangulation_pairs};
 use sim_core::delaunay::rate::{self, packing};
-use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Regular};
+use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
 use sim_core::neighbours::{CellList, PairFinder, Skin};
 use sim_core::rng::Rng;
 use sim_core::state::{Cell, Particles, V3};
@@ -39,6 +40,45 @@ fn rates(ns: &[usize]) {
             rate::median(&r.periodic),
             fmt(&r.periodic),
             r.ghosts_per_sphere
+        );
+    }
+}
+
+/// `-- phases [N…]`: the periodic build's phases (ghosts + triangulation + band
+/// check), the triangulation's work counters, median of 5 rounds.
+fn phases(ns: &[usize]) {
+    let ns = if ns.is_empty() { vec![1000, 5000, 20000] } else { ns.to_vec() };
+    println!("N       build ms  tri ms (points)  walk orients/pt  power tests/pt  exact/pt  band (builds)");
+    for n in ns {
+        let (p, cell) = packing(n, 0.45, n as u64);
+        let checked = vec![true; n];
+        let (mut tb, mut tt) = (vec![], vec![]);
+        let mut last = None;
+        for _ in 0..5 {
+            let t = Instant::now();
+            let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
+            tb.push(t.elapsed().as_secs_f64() * 1e3);
+            let m = per.tri.n_points();
+            let pts: Vec<[f64; 3]> = (0..m as u32).map(|v| *per.tri.point(v)).collect();
+            let w: Vec<f64> = (0..m as u32).map(|v| per.tri.weight(v)).collect();
+            let k: Vec<u64> = (0..m as u32).map(|v| per.tri.key(v)).collect();
+            let t = Instant::now();
+            let tri = Regular::new(&pts, &w, Some(&k)).unwrap();
+            tt.push(t.elapsed().as_secs_f64() * 1e3);
+            last = Some((per, tri));
+        }
+        let (per, tri) = last.unwrap();
+        let m = tri.n_points() as f64;
+        println!(
+            "{n:<7} {:>8.2}  {:>6.2} ({:.0})  {:>15.2}  {:>14.2}  {:>8.4}  {:.2}a ({})",
+            median(tb),
+            median(tt),
+            m,
+            tri.stats.walk_orients as f64 / m,
+            tri.stats.power_tests as f64 / m,
+            tri.stats.exact_tests as f64 / m,
+            per.pad,
+            per.attempts
         );
     }
 }
@@ -238,6 +278,7 @@ fn lattice(m: usize) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
+        Some("phases") => phases(&args[1..].iter().filter_map(|s| s.parse().ok()).collect::<Vec<usize>>()),
         Some("lattice") => lattice(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(17)),
         Some("facts") => facts(
             args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000),

@@ -17,8 +17,11 @@
 //! magnitude bound (|p_i − q| per coordinate, |p_i − q|² + |w_i| + |w_q| for the
 //! lift; u = 2⁻⁵³), so the computed determinant is within ~30u of the
 //! permanent P of those bounds (the sum of the 24 products' magnitudes, the
-//! form of Shewchuk's insphere bound, 16u P); the filter accepts |D̃| > 10⁻¹³ P
-//! (≈ 450u P) and otherwise evaluates D exactly with non-overlapping
+//! form of Shewchuk's insphere bound, 16u P); the filter accepts
+//! |D̃| > 24 · 10⁻¹³ min(Π_k max_i b_ik, Π_i max_k b_ik) ≥ 10⁻¹³ P (≈ 450u P;
+//! b_ik the bound of entry (i, k): each of the 24 products takes one entry
+//! per row and per column, so it is at most the product of the columns'
+//! largest bounds, and of the rows') and otherwise evaluates D exactly with non-overlapping
 //! expansions (Shewchuk 1997: two-sum, two-product by fused multiply-add,
 //! zero-eliminating sum and scale).
 //!
@@ -48,32 +51,29 @@ pub fn orient(a: &P3, b: &P3, c: &P3, d: &P3) -> f64 {
 
 /// Floating-point value of the power determinant and its error bound.
 #[inline]
-fn power_filter(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> (f64, f64) {
+pub(crate) fn power_filter(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> (f64, f64) {
     let mut m = [[0.0; 4]; 4];
-    let mut a = [[0.0; 4]; 4];
+    let mut col = [0.0f64; 4];
+    let mut row = 1.0f64;
+    let wq_abs = wq.abs();
     for i in 0..4 {
         let dx = p[i][0] - q[0];
         let dy = p[i][1] - q[1];
         let dz = p[i][2] - q[2];
         let s = dx * dx + dy * dy + dz * dz;
         m[i] = [dx, dy, dz, s - (w[i] - wq)];
-        a[i] = [dx.abs(), dy.abs(), dz.abs(), s + w[i].abs() + wq.abs()];
+        let h = s + w[i].abs() + wq_abs;
+        col[0] = col[0].max(dx.abs());
+        col[1] = col[1].max(dy.abs());
+        col[2] = col[2].max(dz.abs());
+        col[3] = col[3].max(h);
+        row *= dx.abs().max(dy.abs()).max(dz.abs()).max(h);
     }
-    (det4(&m), 1e-13 * perm4(&a))
-}
-
-#[inline]
-fn perm3(a: &[f64; 4], b: &[f64; 4], c: &[f64; 4]) -> f64 {
-    a[0] * (b[1] * c[2] + b[2] * c[1]) + a[1] * (b[0] * c[2] + b[2] * c[0]) + a[2] * (b[0] * c[1] + b[1] * c[0])
-}
-
-/// Permanent of the absolute values, expanded like [`det4`].
-#[inline]
-fn perm4(m: &[[f64; 4]; 4]) -> f64 {
-    m[0][3] * perm3(&m[1], &m[2], &m[3])
-        + m[1][3] * perm3(&m[0], &m[2], &m[3])
-        + m[2][3] * perm3(&m[0], &m[1], &m[3])
-        + m[3][3] * perm3(&m[0], &m[1], &m[2])
+    // Each of the 24 products of the permanent P of the entries' bounds takes
+    // one entry per row and per column, so it is at most the product of the
+    // columns' largest bounds and at most the product of the rows' largest
+    // (the latter is tight when one point is far, e.g. a bounding dummy).
+    (det4(&m), 24e-13 * (col[0] * col[1] * col[2] * col[3]).min(row))
 }
 
 #[inline]
@@ -127,7 +127,14 @@ pub fn power_exact_sign(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> i32 {
 /// Power test with symbolic perturbation: `true` when q is in conflict with the
 /// positive tetrahedron (a, b, c, d) (see the module docs). `keys` order the
 /// perturbations: keys of a, b, c, d and then q; they must be distinct.
+#[inline]
 pub fn in_conflict(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64, keys: [u64; 5]) -> bool {
+    in_conflict_with(p, w, q, wq, || keys)
+}
+
+/// [`in_conflict`] with the keys asked for only when the filter abstains.
+#[inline]
+pub fn in_conflict_with(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64, keys: impl FnOnce() -> [u64; 5]) -> bool {
     let (d, bound) = power_filter(p, w, q, wq);
     if d > bound {
         return true;
@@ -135,6 +142,12 @@ pub fn in_conflict(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64, keys: [u64; 5]) ->
     if d < -bound {
         return false;
     }
+    exact_conflict(p, w, q, wq, keys())
+}
+
+/// The exact path of [`in_conflict`] (kept out of line: it is rare).
+#[inline(never)]
+pub(crate) fn exact_conflict(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64, keys: [u64; 5]) -> bool {
     match power_exact_sign(p, w, q, wq) {
         1 => true,
         -1 => false,

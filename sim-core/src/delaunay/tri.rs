@@ -17,7 +17,7 @@
 //! convex hull a few tetrahedra of the input's own regular triangulation may be
 //! replaced by dummy tetrahedra; the periodic layer discards that region.
 
-use super::predicates::{in_conflict, orient, P3};
+use super::predicates::{exact_conflict, in_conflict, orient, power_filter, P3};
 use super::DelaunayError;
 
 const NONE: u32 = u32::MAX;
@@ -52,10 +52,9 @@ pub struct Regular {
     tets: Vec<Tet>,
     free: Vec<u32>,
     hidden: Vec<bool>,
-    /// Per tetrahedron: the insertion during which it was last visited, and
-    /// whether it was in conflict then.
+    /// Per tetrahedron: 2 × the insertion during which it was last visited,
+    /// plus 1 if it was in conflict then.
     stamp: Vec<u32>,
-    conflict: Vec<bool>,
     vstamp: Vec<u32>,
     round: u32,
     last: u32,
@@ -76,6 +75,8 @@ pub struct Stats {
     pub walk_orients: u64,
     /// Power tests.
     pub power_tests: u64,
+    /// Power tests the floating-point filter left to the exact arithmetic.
+    pub exact_tests: u64,
 }
 
 impl Regular {
@@ -129,7 +130,6 @@ impl Regular {
             free: vec![],
             hidden: vec![false; n + 4],
             stamp: vec![],
-            conflict: vec![],
             vstamp: vec![0; n + 4],
             round: 0,
             last: 0,
@@ -144,8 +144,7 @@ impl Regular {
         let v = if t.orient_ids([a, b, cc, d]) > 0.0 { [a, b, cc, d] } else { [b, a, cc, d] };
         t.tets.push(Tet { v, n: [NONE; 4] });
         t.stamp.push(0);
-        t.conflict.push(false);
-        for i in hilbert_order(points, lo, hi) {
+        for i in brio_order(points, lo, hi) {
             t.insert(i as u32);
         }
         Ok(t)
@@ -156,18 +155,24 @@ impl Regular {
         orient(p(0), p(1), p(2), p(3))
     }
 
+    #[inline]
     fn conflicts(&mut self, t: u32, q: u32) -> bool {
         self.stats.power_tests += 1;
         let v = self.tets[t as usize].v;
         let (p, w, key) = (&self.pts, &self.w, &self.key);
         let q = q as usize;
-        in_conflict(
-            std::array::from_fn(|k| &p[v[k] as usize]),
-            std::array::from_fn(|k| w[v[k] as usize]),
-            &p[q],
-            w[q],
-            [key[v[0] as usize], key[v[1] as usize], key[v[2] as usize], key[v[3] as usize], key[q]],
-        )
+        let pv = std::array::from_fn(|k| &p[v[k] as usize]);
+        let wv = std::array::from_fn(|k| w[v[k] as usize]);
+        let (d, bound) = power_filter(pv, wv, &p[q], w[q]);
+        if d > bound {
+            return true;
+        }
+        if d < -bound {
+            return false;
+        }
+        self.stats.exact_tests += 1;
+        let keys = [key[v[0] as usize], key[v[1] as usize], key[v[2] as usize], key[v[3] as usize], key[q]];
+        exact_conflict(pv, wv, &p[q], w[q], keys)
     }
 
     /// A tetrahedron whose closure contains point q (visibility walk).
@@ -209,7 +214,6 @@ impl Regular {
             None => {
                 self.tets.push(tet);
                 self.stamp.push(0);
-                self.conflict.push(false);
                 (self.tets.len() - 1) as u32
             }
         }
@@ -223,8 +227,7 @@ impl Regular {
             self.hidden[q as usize] = true;
             return;
         }
-        self.stamp[t0 as usize] = round;
-        self.conflict[t0 as usize] = true;
+        self.stamp[t0 as usize] = 2 * round + 1;
         self.stack.clear();
         self.cavity.clear();
         self.boundary.clear();
@@ -236,12 +239,11 @@ impl Regular {
                 let nb = tet.n[i];
                 let inside = if nb == NONE {
                     false
-                } else if self.stamp[nb as usize] == round {
-                    self.conflict[nb as usize]
+                } else if self.stamp[nb as usize] >> 1 == round {
+                    self.stamp[nb as usize] & 1 == 1
                 } else {
                     let x = self.conflicts(nb, q);
-                    self.stamp[nb as usize] = round;
-                    self.conflict[nb as usize] = x;
+                    self.stamp[nb as usize] = 2 * round + x as u32;
                     if x {
                         self.stack.push(nb);
                     }
@@ -445,8 +447,36 @@ impl Regular {
     }
 }
 
-/// Insertion order: the points sorted along a Hilbert curve of 2¹⁰ cells per axis.
-fn hilbert_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
+/// Insertion order (BRIO, Amenta, Choi & Rote 2003, as CGAL's `spatial_sort`):
+/// the points in a fixed pseudo-random order, then the last 7/8 sorted along a
+/// Hilbert curve, and the first 1/8 recursively alike. Each round fills the
+/// space evenly, so an insertion does not meet the frontier of the points
+/// inserted so far (whose tetrahedra reach the far dummies and are all in
+/// conflict with a point just outside it), and within a round consecutive
+/// points are close, so the walks are short. The triangulation does not depend
+/// on the order (exact predicates with symbolic perturbation).
+fn brio_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
+    let keys = hilbert_keys(points, lo, hi);
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    // Fisher–Yates with a fixed xorshift seed.
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    for i in (1..order.len()).rev() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        order.swap(i, (s % (i as u64 + 1)) as usize);
+    }
+    let mut end = order.len();
+    while end > 0 {
+        let start = if end > 64 { end / 8 } else { 0 };
+        order[start..end].sort_unstable_by_key(|&i| keys[i]);
+        end = start;
+    }
+    order
+}
+
+/// Hilbert index of each point on a curve of 2¹⁰ cells per axis over the box.
+fn hilbert_keys(points: &[P3], lo: P3, hi: P3) -> Vec<u64> {
     const BITS: u32 = 10;
     let scale: [f64; 3] = std::array::from_fn(|k| {
         let e = hi[k] - lo[k];
@@ -456,16 +486,13 @@ fn hilbert_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
             0.0
         }
     });
-    let mut keyed: Vec<(u64, usize)> = points
+    points
         .iter()
-        .enumerate()
-        .map(|(i, p)| {
+        .map(|p| {
             let x: [u32; 3] = std::array::from_fn(|k| ((p[k] - lo[k]) * scale[k]) as u32);
-            (hilbert_index(x, BITS), i)
+            hilbert_index(x, BITS)
         })
-        .collect();
-    keyed.sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+        .collect()
 }
 
 /// Hilbert index of a 3D cell (Skilling 2004, "Programming the Hilbert curve").
