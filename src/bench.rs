@@ -328,27 +328,34 @@ fn triangulation_main(a: &BenchArgs) -> Result<u8> {
         return Ok(0);
     }
     crate::outln!(
-        "{:>7} {:>14} {:>16} {:>8}  rounds (plain | periodic)",
+        "{:>7} {:>14} {:>16} {:>8} {:>15} {:>8}  rounds (plain | periodic | default band)",
         "N",
         "plain pts/s",
         "periodic pts/s",
+        "ghosts",
+        "default pts/s",
         "ghosts"
     )?;
     for r in &all {
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(" ");
         crate::outln!(
-            "{:>7} {:>14.0} {:>16.0} {:>8.2}  {} | {}",
+            "{:>7} {:>14.0} {:>16.0} {:>8.2} {:>15.0} {:>8.2}  {} | {} | {}",
             r.n,
             rate::median(&r.plain),
             rate::median(&r.periodic),
             r.ghosts_per_sphere,
+            rate::median(&r.default_band),
+            r.default_ghosts_per_sphere,
             fmt(&r.plain),
-            fmt(&r.periodic)
+            fmt(&r.periodic),
+            fmt(&r.default_band)
         )?;
     }
     crate::outln!(
         "median of the rounds; 5 % polydisperse random packing at φ = 0.45; periodic: real spheres/s, ghosts (5a band) \
-         triangulated too; ghosts = ghost points per sphere."
+         triangulated too; ghosts = ghost points per sphere; default: from the finder's default band {}a (ghosts: with \
+         the images the check added beyond it).",
+        sim_core::delaunay::periodic::DEFAULT_PAD
     )?;
     Ok(0)
 }

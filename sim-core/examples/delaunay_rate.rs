@@ -29,56 +29,76 @@ fn median(v: Vec<f64>) -> f64 {
 }
 
 fn rates(ns: &[usize]) {
-    println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)");
+    println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)        default band (median; ghosts)");
     for &n in ns {
         let r = rate::rate(n, 5).unwrap();
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{:.0}", x)).collect::<Vec<_>>().join(" ");
         println!(
-            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {:.2})",
+            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {:.2})   {:>8.0} ({}; {:.2})",
             rate::median(&r.plain),
             fmt(&r.plain),
             rate::median(&r.periodic),
             fmt(&r.periodic),
-            r.ghosts_per_sphere
+            r.ghosts_per_sphere,
+            rate::median(&r.default_band),
+            fmt(&r.default_band),
+            r.default_ghosts_per_sphere
         );
     }
 }
 
-/// `-- phases [N…]`: the periodic build's phases (ghosts + triangulation + band
-/// check), the triangulation's work counters, median of 5 rounds.
+/// `-- phases [N…]`: the periodic build from several initial bands (time,
+/// points, passes, images added beyond the band), the triangulation alone on
+/// the 5a build's points and its work counters; median of 5 rounds.
 fn phases(ns: &[usize]) {
     let ns = if ns.is_empty() { vec![1000, 5000, 20000] } else { ns.to_vec() };
-    println!("N       build ms  tri ms (points)  walk orients/pt  power tests/pt  exact/pt  band (builds)");
     for n in ns {
         let (p, cell) = packing(n, 0.45, n as u64);
         let checked = vec![true; n];
-        let (mut tb, mut tt) = (vec![], vec![]);
-        let mut last = None;
+        println!("N = {n}: band  build ms  points/sphere  passes  added");
+        let mut reference = None;
+        for pad in [5.0, 4.0, 3.5, 3.0, 2.5, 2.0, 1.5] {
+            let mut tb = vec![];
+            let mut last = None;
+            for _ in 0..5 {
+                let t = Instant::now();
+                let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, pad).unwrap();
+                tb.push(t.elapsed().as_secs_f64() * 1e3);
+                last = Some(per);
+            }
+            let per = last.unwrap();
+            let pairs = per.body_pairs(&checked);
+            let same = reference.get_or_insert_with(|| pairs.clone()) == &pairs;
+            println!(
+                "        {pad:.1}a  {:>8.2}  {:>13.2}  {:>6}  {:>5}{}",
+                median(tb),
+                per.tri.n_points() as f64 / n as f64,
+                per.attempts,
+                per.extra,
+                if same { "" } else { "  EDGES DIFFER" }
+            );
+        }
+        let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
+        let m = per.tri.n_points();
+        let pts: Vec<[f64; 3]> = (0..m as u32).map(|v| *per.tri.point(v)).collect();
+        let w: Vec<f64> = (0..m as u32).map(|v| per.tri.weight(v)).collect();
+        let k: Vec<u64> = (0..m as u32).map(|v| per.tri.key(v)).collect();
+        let mut tt = vec![];
+        let mut tri = None;
         for _ in 0..5 {
             let t = Instant::now();
-            let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
-            tb.push(t.elapsed().as_secs_f64() * 1e3);
-            let m = per.tri.n_points();
-            let pts: Vec<[f64; 3]> = (0..m as u32).map(|v| *per.tri.point(v)).collect();
-            let w: Vec<f64> = (0..m as u32).map(|v| per.tri.weight(v)).collect();
-            let k: Vec<u64> = (0..m as u32).map(|v| per.tri.key(v)).collect();
-            let t = Instant::now();
-            let tri = Regular::new(&pts, &w, Some(&k)).unwrap();
+            tri = Some(Regular::new(&pts, &w, Some(&k)).unwrap());
             tt.push(t.elapsed().as_secs_f64() * 1e3);
-            last = Some((per, tri));
         }
-        let (per, tri) = last.unwrap();
-        let m = tri.n_points() as f64;
+        let tri = tri.unwrap();
+        let m = m as f64;
         println!(
-            "{n:<7} {:>8.2}  {:>6.2} ({:.0})  {:>15.2}  {:>14.2}  {:>8.4}  {:.2}a ({})",
-            median(tb),
-            median(tt),
-            m,
+            "  triangulation of the 5a points: {:.2} ms ({:.0} points/s); walk orients/point {:.2}, power tests/point {:.2}, exact/point {:.4}",
+            median(tt.clone()),
+            m / median(tt) * 1e3,
             tri.stats.walk_orients as f64 / m,
             tri.stats.power_tests as f64 / m,
-            tri.stats.exact_tests as f64 / m,
-            per.pad,
-            per.attempts
+            tri.stats.exact_tests as f64 / m
         );
     }
 }

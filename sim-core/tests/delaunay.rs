@@ -406,3 +406,102 @@ fn finder_follows_a_renumbering() {
     assert_eq!(f.counters.builds, 1, "no motion, no new triangulation");
     assert_eq!(out, edges);
 }
+
+/// The stars of the checked originals as (body, image relative to the
+/// smallest vertex) tuples, sorted: comparable across ghost bands.
+fn stars(per: &Periodic, checked: &[bool]) -> Vec<Vec<(u32, [i8; 3])>> {
+    let t = &per.tri;
+    let mut out: Vec<Vec<(u32, [i8; 3])>> = t
+        .all_tets()
+        .filter(|v| {
+            v.iter()
+                .any(|&x| !t.is_dummy(x) && per.image[x as usize] == [0; 3] && checked[per.body[x as usize] as usize])
+        })
+        .map(|v| {
+            let tags: Vec<(u32, [i8; 3])> = v.iter().map(|&x| (per.body[x as usize], per.image[x as usize])).collect();
+            let rep = *tags.iter().min().unwrap();
+            let mut k: Vec<(u32, [i8; 3])> =
+                tags.iter().map(|&(b, i)| (b, [i[0] - rep.1[0], i[1] - rep.1[1], i[2] - rep.1[2]])).collect();
+            k.sort_unstable();
+            k
+        })
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+#[test]
+fn thin_bands_give_the_stars_of_the_wide_band() {
+    // Random periodic sets (Lees–Edwards unsheared, then the same spheres
+    // after the offset has moved, and a fresh set at δ = −L_x/2) and plates:
+    // every initial band, down to far too thin (1a, which grows), gives the
+    // same stars and edges as the 6a band, and the images the check adds are
+    // few from 3a on.
+    let mut cell = Cell::lees_edwards(15.0, 14.0, 15.0);
+    let p = packing(&cell, 220, 11, false);
+    let mut cases = vec![(p.clone(), cell.clone())];
+    for offset in [2.3, 9.1] {
+        cell.le = Some(LeShift { offset, velocity: 1.0, travelled: offset });
+        cases.push((p.clone(), cell.clone()));
+    }
+    cell.le = Some(LeShift { offset: -7.0, velocity: 1.0, travelled: -7.0 });
+    cases.push((packing(&cell, 220, 12, false), cell.clone()));
+    let plates = Cell::plates(14.0, 3f64.sqrt() * 8.0, 0.0, 14.0);
+    cases.push((packing(&plates, 110, 13, true), plates));
+    for (p, cell) in &cases {
+        let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
+        let wide = Periodic::build(&p.pos, &p.radius, &checked, cell, 6.0).unwrap();
+        let (want_stars, want_pairs) = (stars(&wide, &checked), wide.body_pairs(&checked));
+        assert!(want_pairs.len() > 5 * p.len() / 2);
+        for pad in [1.0, 2.0, 3.0, 4.0] {
+            let per = Periodic::build(&p.pos, &p.radius, &checked, cell, pad).unwrap();
+            assert_eq!(stars(&per, &checked), want_stars, "stars with band {pad}");
+            assert_eq!(per.body_pairs(&checked), want_pairs, "edges with band {pad}");
+            if pad >= 3.0 {
+                assert!(per.extra < p.len() / 5, "{} images added to band {pad}", per.extra);
+            }
+        }
+    }
+}
+
+#[test]
+fn extending_a_triangulation_equals_triangulating_all_points() {
+    let (p, w) = random_set(400, 10.0, 21);
+    // The first part holds the extreme points and the largest weight, so that
+    // the dummies are the same.
+    let mut first: Vec<usize> = (0..3)
+        .flat_map(|k| {
+            let lo = (0..p.len()).min_by(|&a, &b| p[a][k].total_cmp(&p[b][k])).unwrap();
+            let hi = (0..p.len()).max_by(|&a, &b| p[a][k].total_cmp(&p[b][k])).unwrap();
+            [lo, hi]
+        })
+        .collect();
+    first.push((0..p.len()).max_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap());
+    first.extend(0..150);
+    first.sort_unstable();
+    first.dedup();
+    let rest: Vec<usize> = (0..p.len()).filter(|i| first.binary_search(i).is_err()).collect();
+    let order: Vec<usize> = first.iter().chain(&rest).cloned().collect();
+    let pts: Vec<[f64; 3]> = order.iter().map(|&i| p[i]).collect();
+    let ws: Vec<f64> = order.iter().map(|&i| w[i]).collect();
+    let whole = Regular::new(&pts, &ws, None).unwrap();
+    let k = first.len();
+    let mut part = Regular::new(&pts[..k], &ws[..k], None).unwrap();
+    part.extend(&pts[k..], &ws[k..], Some(&(k as u64..pts.len() as u64).collect::<Vec<_>>())).unwrap();
+    check_whole(&part);
+    let sorted = |t: &Regular| {
+        let mut v: Vec<[u32; 4]> = t
+            .all_tets()
+            .map(|mut x| {
+                x.sort_unstable();
+                x
+            })
+            .collect();
+        v.sort_unstable();
+        v
+    };
+    assert_eq!(sorted(&part), sorted(&whole));
+    assert_eq!(part.hidden(), whole.hidden());
+    assert_eq!(part.edges(), whole.edges());
+}

@@ -16,16 +16,16 @@
 //! ordered by a per-point key, so that no test ever returns zero. Lattices,
 //! cospherical points and duplicated points are handled exactly.
 //!
-//! **Algorithm** ([`tri`]): incremental Bowyer–Watson in Hilbert-curve order
-//! inside a far bounding tetrahedron, visibility walk from the last created
+//! **Algorithm** ([`tri`]): incremental Bowyer–Watson in BRIO order (random
+//! rounds, each sorted along a Hilbert curve) inside a far bounding tetrahedron, visibility walk from the last created
 //! tetrahedron, conflict region grown through faces, hidden (redundant)
 //! points detected and kept out of the vertex set.
 //!
 //! **Periodicity** ([`periodic`]): ghost images in a padded box, keys
-//! invariant under the image lattice, and a verified padding (every
-//! tetrahedron touching an original sphere has its orthogonal sphere inside
-//! the padded box; otherwise the band grows by 1.5× and the triangulation is
-//! rebuilt).
+//! invariant under the image lattice, and a verified padding (every image
+//! inside the grown orthogonal sphere of a tetrahedron touching an original
+//! sphere is a vertex; the missing ones are inserted into the triangulation and
+//! the check repeated).
 //!
 //! **Finder** ([`finder`]): edges of the last triangulation ∪ pairs with gap
 //! below `sure_gap` (0.75a: for equal spheres every pair with gap < 2(√2 − 1)a
@@ -69,6 +69,9 @@ pub enum DelaunayError {
     /// A coordinate or weight is NaN or infinite.
     #[error("triangulation input: point {0} has a non-finite coordinate or radius")]
     NotFinite(usize),
+    /// A point added by [`Regular::extend`] is too far from the first points.
+    #[error("triangulation input: added point {0} is beyond 100 × the first points' extent")]
+    OutOfReach(usize),
     /// The ghost band needed exceeds the images the keys can index.
     #[error(
         "periodic triangulation: ghost band {pad} a exceeds the limit {limit} a (cell too small for its spheres?)"

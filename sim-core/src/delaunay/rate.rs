@@ -1,6 +1,7 @@
 //! Reference packings and the triangulation rate, for `sweep bench
 //! --triangulation` and `examples/delaunay_rate.rs` (one copy of each).
 
+use super::periodic::DEFAULT_PAD;
 use super::{DelaunayError, Periodic, Regular};
 use crate::neighbours::{CellList, PairFinder};
 use crate::rng::Rng;
@@ -59,6 +60,12 @@ pub struct Rate {
     pub periodic: Vec<f64>,
     /// Ghost points per real sphere of the periodic triangulation.
     pub ghosts_per_sphere: f64,
+    /// Periodic triangulation from the default band [`DEFAULT_PAD`] (the
+    /// finder's), real spheres per second, per round.
+    pub default_band: Vec<f64>,
+    /// Ghost points per real sphere with the default band (images the check
+    /// added beyond it included).
+    pub default_ghosts_per_sphere: f64,
 }
 
 /// The median of `v` (the mean of the middle two of an even count; NaN when empty).
@@ -84,13 +91,21 @@ mod median_tests {
 }
 
 /// Times `rounds` triangulations of the 5 % polydisperse packing of `n`
-/// spheres at φ = 0.45 ([`packing`], seed n), plain and periodic, alternately.
+/// spheres at φ = 0.45 ([`packing`], seed n), plain, periodic from the 5a band
+/// and periodic from the default band, alternately.
 pub fn rate(n: usize, rounds: usize) -> Result<Rate, DelaunayError> {
     let (p, cell) = packing(n, 0.45, n as u64);
     let pts: Vec<[f64; 3]> = p.pos.iter().map(|x| [x.x, x.y, x.z]).collect();
     let w: Vec<f64> = p.radius.iter().map(|r| r * r).collect();
     let checked = vec![true; n];
-    let mut r = Rate { n, plain: vec![], periodic: vec![], ghosts_per_sphere: 0.0 };
+    let mut r = Rate {
+        n,
+        plain: vec![],
+        periodic: vec![],
+        ghosts_per_sphere: 0.0,
+        default_band: vec![],
+        default_ghosts_per_sphere: 0.0,
+    };
     for _ in 0..rounds {
         let t = Instant::now();
         let tri = Regular::new(&pts, &w, None)?;
@@ -100,6 +115,10 @@ pub fn rate(n: usize, rounds: usize) -> Result<Rate, DelaunayError> {
         let pt = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0)?;
         r.periodic.push(n as f64 / t.elapsed().as_secs_f64());
         r.ghosts_per_sphere = pt.tri.n_points() as f64 / n as f64 - 1.0;
+        let t = Instant::now();
+        let pt = Periodic::build(&p.pos, &p.radius, &checked, &cell, DEFAULT_PAD)?;
+        r.default_band.push(n as f64 / t.elapsed().as_secs_f64());
+        r.default_ghosts_per_sphere = pt.tri.n_points() as f64 / n as f64 - 1.0;
     }
     Ok(r)
 }

@@ -150,6 +150,71 @@ impl Regular {
         Ok(t)
     }
 
+    /// Inserts more points (ids n..n + m after the current n input points;
+    /// the four dummies move to ids n + m..n + m + 4). The result is the
+    /// triangulation that [`Regular::new`] would give for all points with the
+    /// same dummies (it does not depend on the insertion order). The dummies
+    /// stay where the first points put them, so the new points must lie within
+    /// 100 × the first points' extent of their centre.
+    pub fn extend(&mut self, points: &[P3], weights: &[f64], keys: Option<&[u64]>) -> Result<(), DelaunayError> {
+        let (n0, m) = (self.n, points.len());
+        if weights.len() != m || keys.is_some_and(|k| k.len() != m) {
+            return Err(DelaunayError::Length { points: m, other: weights.len() });
+        }
+        if n0 + m >= (u32::MAX / 2) as usize {
+            return Err(DelaunayError::TooMany(n0 + m));
+        }
+        let dummies: Vec<P3> = self.pts[n0..].to_vec();
+        let c: P3 = std::array::from_fn(|k| 0.25 * dummies.iter().map(|d| d[k]).sum::<f64>());
+        // The dummies are at c + s (±1, ±1, ±1) with s = 10³ × the extent.
+        let reach = 0.1 * (0..3).map(|k| (dummies[0][k] - c[k]).abs()).fold(0.0, f64::max);
+        let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+        for (i, p) in points.iter().enumerate() {
+            if !p.iter().all(|x| x.is_finite()) || !weights[i].is_finite() {
+                return Err(DelaunayError::NotFinite(n0 + i));
+            }
+            if (0..3).any(|k| (p[k] - c[k]).abs() > reach) {
+                return Err(DelaunayError::OutOfReach(n0 + i));
+            }
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        if m == 0 {
+            return Ok(());
+        }
+        let shift = m as u32;
+        for t in self.tets.iter_mut().filter(|t| t.v[0] != NONE) {
+            for x in t.v.iter_mut() {
+                if *x as usize >= n0 {
+                    *x += shift;
+                }
+            }
+        }
+        self.pts.truncate(n0);
+        self.pts.extend_from_slice(points);
+        self.pts.extend(dummies);
+        self.w.truncate(n0);
+        self.w.extend_from_slice(weights);
+        self.w.extend([0.0; 4]);
+        let dkeys: Vec<u64> = self.key[n0..].to_vec();
+        self.key.truncate(n0);
+        match keys {
+            Some(k) => self.key.extend_from_slice(k),
+            None => self.key.extend(n0 as u64..(n0 + m) as u64),
+        }
+        self.key.extend(dkeys);
+        self.hidden.truncate(n0);
+        self.hidden.resize(n0 + m + 4, false);
+        self.vstamp.resize(n0 + m + 4, 0);
+        self.n = n0 + m;
+        for i in brio_order(points, lo, hi) {
+            self.insert((n0 + i) as u32);
+        }
+        Ok(())
+    }
+
     fn orient_ids(&self, v: [u32; 4]) -> f64 {
         let p = |k: usize| &self.pts[v[k] as usize];
         orient(p(0), p(1), p(2), p(3))
