@@ -52,6 +52,14 @@ pub fn orient(a: &P3, b: &P3, c: &P3, d: &P3) -> f64 {
 /// Floating-point value of the power determinant and its error bound.
 #[inline]
 pub(crate) fn power_filter(p: [&P3; 4], w: [f64; 4], q: &P3, wq: f64) -> (f64, f64) {
+    let pp: [[f64; 4]; 4] = std::array::from_fn(|i| [p[i][0], p[i][1], p[i][2], w[i]]);
+    power_filter_packed(std::array::from_fn(|i| &pp[i]), &[q[0], q[1], q[2], wq])
+}
+
+/// [`power_filter`] of points packed as (x, y, z, w).
+#[inline]
+pub(crate) fn power_filter_packed(p: [&[f64; 4]; 4], q: &[f64; 4]) -> (f64, f64) {
+    let (w, wq): ([f64; 4], f64) = (std::array::from_fn(|i| p[i][3]), q[3]);
     let mut m = [[0.0; 4]; 4];
     let mut col = [0.0f64; 4];
     let mut row = 1.0f64;

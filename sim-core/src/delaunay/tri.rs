@@ -17,7 +17,7 @@
 //! convex hull a few tetrahedra of the input's own regular triangulation may be
 //! replaced by dummy tetrahedra; the periodic layer discards that region.
 
-use super::predicates::{exact_conflict, in_conflict, orient, power_filter, P3};
+use super::predicates::{exact_conflict, in_conflict, orient, power_filter_packed, P3};
 use super::DelaunayError;
 
 const NONE: u32 = u32::MAX;
@@ -27,6 +27,9 @@ const NONE: u32 = u32::MAX;
 struct Tet {
     v: [u32; 4],
     n: [u32; 4],
+    /// 2 × the insertion during which it was last visited, plus 1 if it was
+    /// in conflict then (next to the vertices: a visit reads both).
+    stamp: u32,
 }
 
 /// A face of the conflict region's boundary: the new tetrahedron's vertices,
@@ -52,9 +55,8 @@ pub struct Regular {
     tets: Vec<Tet>,
     free: Vec<u32>,
     hidden: Vec<bool>,
-    /// Per tetrahedron: 2 × the insertion during which it was last visited,
-    /// plus 1 if it was in conflict then.
-    stamp: Vec<u32>,
+    /// Position and weight of each point, packed for the power tests.
+    pw: Vec<[f64; 4]>,
     vstamp: Vec<u32>,
     round: u32,
     last: u32,
@@ -121,15 +123,16 @@ impl Regular {
             None => (0..n as u64).collect(),
         };
         key.extend((0..4).map(|k| u64::MAX - 3 + k));
+        let pw = pts.iter().zip(&w).map(|(p, &w)| [p[0], p[1], p[2], w]).collect();
         let mut t = Regular {
             pts,
             w,
+            pw,
             key,
             n,
             tets: Vec::with_capacity(7 * n + 16),
             free: vec![],
             hidden: vec![false; n + 4],
-            stamp: vec![],
             vstamp: vec![0; n + 4],
             round: 0,
             last: 0,
@@ -142,8 +145,7 @@ impl Regular {
         };
         let (a, b, cc, d) = (n as u32, n as u32 + 1, n as u32 + 2, n as u32 + 3);
         let v = if t.orient_ids([a, b, cc, d]) > 0.0 { [a, b, cc, d] } else { [b, a, cc, d] };
-        t.tets.push(Tet { v, n: [NONE; 4] });
-        t.stamp.push(0);
+        t.tets.push(Tet { v, n: [NONE; 4], stamp: 0 });
         for i in brio_order(points, lo, hi) {
             t.insert(i as u32);
         }
@@ -198,6 +200,7 @@ impl Regular {
         self.w.truncate(n0);
         self.w.extend_from_slice(weights);
         self.w.extend([0.0; 4]);
+        self.pw = self.pts.iter().zip(&self.w).map(|(p, &w)| [p[0], p[1], p[2], w]).collect();
         let dkeys: Vec<u64> = self.key[n0..].to_vec();
         self.key.truncate(n0);
         match keys {
@@ -224,11 +227,9 @@ impl Regular {
     fn conflicts(&mut self, t: u32, q: u32) -> bool {
         self.stats.power_tests += 1;
         let v = self.tets[t as usize].v;
-        let (p, w, key) = (&self.pts, &self.w, &self.key);
+        let pw = &self.pw;
         let q = q as usize;
-        let pv = std::array::from_fn(|k| &p[v[k] as usize]);
-        let wv = std::array::from_fn(|k| w[v[k] as usize]);
-        let (d, bound) = power_filter(pv, wv, &p[q], w[q]);
+        let (d, bound) = power_filter_packed(std::array::from_fn(|k| &pw[v[k] as usize]), &pw[q]);
         if d > bound {
             return true;
         }
@@ -236,6 +237,9 @@ impl Regular {
             return false;
         }
         self.stats.exact_tests += 1;
+        let (p, w, key) = (&self.pts, &self.w, &self.key);
+        let pv = std::array::from_fn(|k| &p[v[k] as usize]);
+        let wv = std::array::from_fn(|k| w[v[k] as usize]);
         let keys = [key[v[0] as usize], key[v[1] as usize], key[v[2] as usize], key[v[3] as usize], key[q]];
         exact_conflict(pv, wv, &p[q], w[q], keys)
     }
@@ -278,7 +282,6 @@ impl Regular {
             }
             None => {
                 self.tets.push(tet);
-                self.stamp.push(0);
                 (self.tets.len() - 1) as u32
             }
         }
@@ -292,7 +295,7 @@ impl Regular {
             self.hidden[q as usize] = true;
             return;
         }
-        self.stamp[t0 as usize] = 2 * round + 1;
+        self.tets[t0 as usize].stamp = 2 * round + 1;
         self.stack.clear();
         self.cavity.clear();
         self.boundary.clear();
@@ -304,11 +307,11 @@ impl Regular {
                 let nb = tet.n[i];
                 let inside = if nb == NONE {
                     false
-                } else if self.stamp[nb as usize] >> 1 == round {
-                    self.stamp[nb as usize] & 1 == 1
+                } else if self.tets[nb as usize].stamp >> 1 == round {
+                    self.tets[nb as usize].stamp & 1 == 1
                 } else {
                     let x = self.conflicts(nb, q);
-                    self.stamp[nb as usize] = 2 * round + x as u32;
+                    self.tets[nb as usize].stamp = 2 * round + x as u32;
                     if x {
                         self.stack.push(nb);
                     }
@@ -346,18 +349,18 @@ impl Regular {
         // Cone the boundary to q; link the new tetrahedra through the edges
         // opposite q in their shared faces (open addressing on the edge key).
         let nb_faces = self.boundary.len();
-        let size = (4 * 3 * nb_faces).next_power_of_two();
+        // 3F/2 distinct edges: load ≤ 3/8.
+        let size = (4 * nb_faces).next_power_of_two().max(16);
         self.table.clear();
         self.table.resize(size, (u64::MAX, NONE, 0));
         let mask = size - 1;
         for k in 0..nb_faces {
             let b = self.boundary[k];
-            let id = self.alloc(Tet { v: b.v, n: [NONE; 4] });
+            let id = self.alloc(Tet { v: b.v, n: [NONE; 4], stamp: 0 });
             self.tets[id as usize].n[b.slot as usize] = b.outer;
             if b.outer != NONE {
                 self.tets[b.outer as usize].n[b.outer_slot as usize] = id;
             }
-            self.stamp[id as usize] = 0;
             for j in 0..4 {
                 if j == b.slot as usize {
                     continue;
