@@ -78,6 +78,21 @@ fn phases(ns: &[usize]) {
                 if same { "" } else { "  EDGES DIFFER" }
             );
         }
+        let (mut tf, mut tp) = (vec![], vec![]);
+        for _ in 0..5 {
+            let mut f = DelaunayFinder::new(DelaunayConfig::default());
+            let t = Instant::now();
+            f.rebuild(&p, &cell).unwrap();
+            tf.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            std::hint::black_box(Periodic::build(&p.pos, &p.radius, &checked, &cell, f.config.pad).unwrap());
+            tp.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        println!(
+            "  finder rebuild {:.2} ms, of which the periodic build (default band) {:.2} ms",
+            median(tf),
+            median(tp)
+        );
         let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
         let m = per.tri.n_points();
         let pts: Vec<[f64; 3]> = (0..m as u32).map(|v| *per.tri.point(v)).collect();

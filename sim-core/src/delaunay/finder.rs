@@ -129,19 +129,35 @@ fn gap(p: &Particles, cell: &Cell, i: u32, j: u32) -> f64 {
 
 /// The body pairs of a fresh periodic triangulation of `p` in `cell`.
 pub fn triangulation_pairs(p: &Particles, cell: &Cell, pad: f64) -> Result<(Vec<(u32, u32)>, Periodic), DelaunayError> {
+    let (pairs, per, _) = triangulation_edges(p, cell, pad)?;
+    Ok((pairs, per))
+}
+
+/// [`triangulation_pairs`] and the checked edges (vertex ids) they come from.
+fn triangulation_edges(
+    p: &Particles,
+    cell: &Cell,
+    pad: f64,
+) -> Result<(Vec<(u32, u32)>, Periodic, Vec<(u32, u32)>), DelaunayError> {
     let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
     let per = Periodic::build(&p.pos, &p.radius, &checked, cell, pad)?;
-    let mut pairs = per.body_pairs(&checked);
+    let edges = per.checked_edge_list(&checked);
+    let mut pairs = per.body_pairs_of(&edges);
     pairs.retain(|&(i, j)| p.kind[i as usize] == Kind::Mobile || p.kind[j as usize] == Kind::Mobile);
-    Ok((pairs, per))
+    Ok((pairs, per, edges))
 }
 
 /// Number of checked edges whose length differs from the minimum-image
 /// distance of their bodies (see [`Counters::not_minimum_image`]).
 pub fn not_minimum_image(p: &Particles, cell: &Cell, per: &Periodic) -> usize {
     let checked: Vec<bool> = p.kind.iter().map(|&k| cell.periodic_y() || k == Kind::Mobile).collect();
-    per.checked_edges(&checked)
-        .filter(|&(u, v)| {
+    count_not_minimum_image(p, cell, per, &per.checked_edge_list(&checked))
+}
+
+fn count_not_minimum_image(p: &Particles, cell: &Cell, per: &Periodic, edges: &[(u32, u32)]) -> usize {
+    edges
+        .iter()
+        .filter(|&&(u, v)| {
             let (a, b) = (per.tri.point(u), per.tri.point(v));
             let edge = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
             let (i, j) = (per.body[u as usize] as usize, per.body[v as usize] as usize);
@@ -165,7 +181,7 @@ impl DelaunayFinder {
         } else {
             self.config.pad
         };
-        let (pairs, per) = triangulation_pairs(p, cell, pad)?;
+        let (pairs, per, edges) = triangulation_edges(p, cell, pad)?;
         let stars = p.kind.iter().filter(|&&k| cell.periodic_y() || k == Kind::Mobile).count().max(1);
         self.counters.builds += 1;
         self.counters.attempts += per.attempts as u64;
@@ -173,7 +189,7 @@ impl DelaunayFinder {
         self.counters.edges_per_sphere = 2.0 * pairs.len() as f64 / stars as f64;
         self.counters.largest_gap = pairs.iter().map(|&(i, j)| gap(p, cell, i, j)).fold(0.0, f64::max);
         self.counters.pad = per.pad;
-        self.counters.not_minimum_image = not_minimum_image(p, cell, &per);
+        self.counters.not_minimum_image = count_not_minimum_image(p, cell, &per, &edges);
         self.edges = pairs;
         self.skin.record(p, cell);
         self.since = 0;

@@ -188,15 +188,43 @@ impl Periodic {
 
     /// Edges (vertex ids) touching the original of a checked body.
     pub fn checked_edges<'a>(&'a self, checked: &'a [bool]) -> impl Iterator<Item = (u32, u32)> + 'a {
-        self.tri.edges().into_iter().filter(move |&(u, v)| self.is_checked(u, checked) || self.is_checked(v, checked))
+        self.checked_edge_list(checked).into_iter()
+    }
+
+    /// [`Periodic::checked_edges`] as a sorted list (from the tetrahedra
+    /// touching a checked original only: those hold every such edge).
+    pub fn checked_edge_list(&self, checked: &[bool]) -> Vec<(u32, u32)> {
+        let mut e = Vec::with_capacity(16 * checked.len());
+        for v in self.tri.all_tets() {
+            let c = v.map(|x| self.is_checked(x, checked));
+            if !c.iter().any(|&x| x) {
+                continue;
+            }
+            for a in 0..4 {
+                for b in a + 1..4 {
+                    let (x, y) = (v[a], v[b]);
+                    if (c[a] || c[b]) && !self.tri.is_dummy(x) && !self.tri.is_dummy(y) {
+                        e.push((x.min(y), x.max(y)));
+                    }
+                }
+            }
+        }
+        e.sort_unstable();
+        e.dedup();
+        e
     }
 
     /// Pairs (i, j), i < j, of bodies joined by an edge touching the original
     /// of a checked body (self-image edges dropped), sorted and unique.
     pub fn body_pairs(&self, checked: &[bool]) -> Vec<(u32, u32)> {
-        let mut out: Vec<(u32, u32)> = self
-            .checked_edges(checked)
-            .map(|(u, v)| {
+        self.body_pairs_of(&self.checked_edge_list(checked))
+    }
+
+    /// The body pairs of a list of vertex edges (as [`Periodic::body_pairs`]).
+    pub fn body_pairs_of(&self, edges: &[(u32, u32)]) -> Vec<(u32, u32)> {
+        let mut out: Vec<(u32, u32)> = edges
+            .iter()
+            .map(|&(u, v)| {
                 let (i, j) = (self.body[u as usize], self.body[v as usize]);
                 (i.min(j), i.max(j))
             })
