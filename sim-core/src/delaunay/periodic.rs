@@ -82,13 +82,17 @@ impl Periodic {
             return Err(DelaunayError::Padding { pad, limit });
         }
         let lat = Lattice::new(pos, radius, cell)?;
-        let (pts, w, key, body, image) = lat.ghosts(pad, None);
+        let (pts, w, key, body, image) = lat.ghosts(pad, None)?;
         let tri = Regular::new(&pts, &w, Some(&key))?;
         let mut per = Periodic { tri, body, image, pad, attempts: 1, extra: 0 };
         let mut extra: HashSet<u64> = HashSet::new();
         let mut grid: Option<Grid> = None;
+        // After images beyond the band are added, only the tetrahedra touched by
+        // their insertion need the check again (the others passed, or had all
+        // their missing images added); after the band grows, all of them.
+        let mut since: Option<u32> = None;
         loop {
-            let missing = match per.missing_images(checked, &lat, &extra, &mut grid) {
+            let missing = match per.missing_images(checked, &lat, &extra, &mut grid, since) {
                 Some(m) => m,
                 None => {
                     // A dummy touches a checked star: the band is far too thin.
@@ -97,7 +101,7 @@ impl Periodic {
                         return Err(DelaunayError::Padding { pad: 1.5 * pad, limit });
                     }
                     let grown = (1.5 * pad).min(limit);
-                    let (pts, w, key, body, image) = lat.ghosts(grown, Some(pad));
+                    let (pts, w, key, body, image) = lat.ghosts(grown, Some(pad))?;
                     let (pts, w, key, body, image) = drop_extra((pts, w, key, body, image), &mut extra);
                     per.tri.extend(&pts, &w, Some(&key))?;
                     per.body.extend(body);
@@ -106,6 +110,7 @@ impl Periodic {
                     per.pad = pad;
                     per.extra = extra.len();
                     per.attempts += 1;
+                    since = None;
                     continue;
                 }
             };
@@ -121,6 +126,7 @@ impl Periodic {
                 extra.insert(image_key(i, img));
                 lat.push(&mut add, i, img);
             }
+            since = Some(per.tri.insertions());
             per.tri.extend(&add.0, &add.1, Some(&add.2))?;
             per.body.extend(add.3);
             per.image.extend(add.4);
@@ -143,12 +149,17 @@ impl Periodic {
         lat: &Lattice,
         extra: &HashSet<u64>,
         grid: &mut Option<Grid>,
+        since: Option<u32>,
     ) -> Option<Vec<(u32, [i32; 3])>> {
         let wmax = (0..self.tri.n_points() as u32).map(|v| self.tri.weight(v)).fold(0.0, f64::max);
         let len = [lat.lx, lat.ly, lat.lz];
         let lo = [0.0, if lat.periodic_y { 0.0 } else { f64::NEG_INFINITY }, 0.0];
         let mut missing = vec![];
-        for v in self.tri.all_tets() {
+        let tets: Box<dyn Iterator<Item = [u32; 4]>> = match since {
+            Some(mark) => Box::new(self.tri.tets_visited_since(mark)),
+            None => Box::new(self.tri.all_tets()),
+        };
+        for v in tets {
             if !v.iter().any(|&x| self.is_checked(x, checked)) {
                 continue;
             }
@@ -328,7 +339,7 @@ impl Lattice {
 
     /// The bodies and their images within the box padded by `pad` (only those
     /// outside the box padded by `inner`, when given).
-    fn ghosts(&self, pad: f64, inner: Option<f64>) -> Ghosts {
+    fn ghosts(&self, pad: f64, inner: Option<f64>) -> Result<Ghosts, DelaunayError> {
         let mut out: Ghosts = (vec![], vec![], vec![], vec![], vec![]);
         for (i, &(p, _)) in self.base.iter().enumerate() {
             let (b0, b1) = if self.periodic_y { Self::range(pad, p[1], self.ly) } else { (0, 0) };
@@ -338,6 +349,9 @@ impl Lattice {
                 let (c0, c1) = Self::range(pad, p[2], self.lz);
                 for a in a0..=a1 {
                     for c in c0..=c1 {
+                        if a.abs().max(b.abs()).max(c.abs()) > MAX_IMAGE {
+                            return Err(DelaunayError::Padding { pad, limit: 0.0 });
+                        }
                         if inner.is_some_and(|q| self.in_band(i as u32, [a, b, c], q)) {
                             continue;
                         }
@@ -346,7 +360,7 @@ impl Lattice {
                 }
             }
         }
-        out
+        Ok(out)
     }
 }
 

@@ -356,7 +356,7 @@ impl Regular {
         let mask = size - 1;
         for k in 0..nb_faces {
             let b = self.boundary[k];
-            let id = self.alloc(Tet { v: b.v, n: [NONE; 4], stamp: 0 });
+            let id = self.alloc(Tet { v: b.v, n: [NONE; 4], stamp: 2 * round });
             self.tets[id as usize].n[b.slot as usize] = b.outer;
             if b.outer != NONE {
                 self.tets[b.outer as usize].n[b.outer_slot as usize] = id;
@@ -412,6 +412,17 @@ impl Regular {
     /// All live tetrahedra, dummy ones included (positively oriented).
     pub fn all_tets(&self) -> impl Iterator<Item = [u32; 4]> + '_ {
         self.tets.iter().filter(|t| t.v[0] != NONE).map(|t| t.v)
+    }
+
+    /// Insertions so far (a mark for [`Regular::tets_visited_since`]).
+    pub fn insertions(&self) -> u32 {
+        self.round
+    }
+
+    /// Live tetrahedra created or tested during an insertion after `mark`
+    /// ([`Regular::insertions`]): every tetrahedron created since is among them.
+    pub fn tets_visited_since(&self, mark: u32) -> impl Iterator<Item = [u32; 4]> + '_ {
+        self.tets.iter().filter(move |t| t.v[0] != NONE && t.stamp >> 1 > mark).map(|t| t.v)
     }
 
     /// Tetrahedra with four input vertices.
