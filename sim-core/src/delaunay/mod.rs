@@ -34,10 +34,13 @@
 //! shear (the skin bound of [`crate::neighbours::Skin`]) or every `max_calls`
 //! calls; the stale edges this leaves are measured and documented there.
 //!
-//! **Speed** (`cargo run --release -p sim-core --example delaunay_rate`): about
-//! 10⁵ points/s for the plain triangulation at N = 1000–20 000 (CGAL's regular
-//! triangulation: ≈ 8·10⁴); the periodic one also triangulates the ghosts
-//! (0.6–2.2 per sphere with the 5a band, from N = 20 000 down to 1000).
+//! **Speed** (`cargo run --release -p sim-core --example delaunay_rate`, and
+//! `-- phases` for the work counters): about 1.2·10⁵ points/s for the plain
+//! triangulation at N = 1000–20 000 on a loaded 2-core host (CGAL's regular
+//! triangulation: ≈ 8·10⁴), with 44 power tests and 13 orientation tests per
+//! point; the periodic one also triangulates the ghosts (0.35–1.11 per sphere
+//! with the default 3a band, 0.6–2.2 with 5a, from N = 20 000 down to 1000).
+//! Figures against the earlier code: `docs/benchmarks.md`.
 //! Exactly degenerate inputs are slow: on a simple cubic lattice most power
 //! tests are exactly zero and go through the expansion arithmetic and the
 //! perturbation, ≈ 6·10³ points/s (`-- lattice 17`).

@@ -35,8 +35,9 @@ use std::collections::HashSet;
 /// Initial ghost band, in units of a. The check adds the few images beyond it
 /// that some tetrahedron's ball reaches (§9 estimated the band that needs no
 /// additions at ~5a dense, ~7a dilute; at φ = 0.45 the largest need measured
-/// is 4.6–5.0a, while 3a leaves 0.01–0.02 images per sphere to add, and fewer
-/// ghosts in all: `examples/delaunay_rate.rs -- phases`).
+/// is 4.6–5.0a, while 3a leaves 0.008–0.017 images per sphere to add, and
+/// 0.35–1.11 ghosts per sphere instead of 0.61–2.20 from N = 20 000 down to
+/// 1000: `examples/delaunay_rate.rs -- phases`).
 pub const DEFAULT_PAD: f64 = 3.0;
 
 /// Largest |a|, |b|, |c| of an image (keeps the key in 11³ slots per body).
