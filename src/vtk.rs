@@ -98,7 +98,10 @@ fn pores_vtk(snap: &Snapshot) -> Vtk {
     let m = t.tets.len() as u64;
     let points: Vec<f64> = t.tets.iter().flatten().flatten().copied().collect();
     let cells = Cells {
-        cell_verts: VertexNumbers::XML { connectivity: (0..4 * m).collect(), offsets: (1..=m).map(|k| 4 * k).collect() },
+        cell_verts: VertexNumbers::XML {
+            connectivity: (0..4 * m).collect(),
+            offsets: (1..=m).map(|k| 4 * k).collect(),
+        },
         types: vec![CellType::Tetra; m as usize],
     };
     let cell = vec![Attribute::scalars("pressure", 1).with_data(t.pressure.clone())];

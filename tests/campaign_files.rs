@@ -43,7 +43,10 @@ fn check_invariants(c: &Campaign) {
         for (k, v) in &p.coords {
             let json = serde_json::to_value(&p.params).unwrap();
             // A boolean axis (`pore_pressure`) has the coordinates 0 and 1; false is stored as absent.
-            let got = json[k].as_f64().or_else(|| json[k].as_bool().map(|b| b as u8 as f64)).or(json[k].is_null().then_some(0.0));
+            let got = json[k]
+                .as_f64()
+                .or_else(|| json[k].as_bool().map(|b| b as u8 as f64))
+                .or(json[k].is_null().then_some(0.0));
             assert_eq!(got, Some(*v), "{}: coordinate {k} of {}", c.path.display(), p.label());
         }
     }
@@ -104,7 +107,13 @@ fn paper_as_run_is_paper_small_without_the_couples() {
 fn study_campaigns_load() {
     check_dir(
         &root().join("campaigns/studies"),
-        &[("couples.toml", 39), ("periodic.toml", 35), ("pore-pressure.toml", 10), ("size.toml", 30), ("walls.toml", 3)],
+        &[
+            ("couples.toml", 39),
+            ("periodic.toml", 35),
+            ("pore-pressure.toml", 10),
+            ("size.toml", 30),
+            ("walls.toml", 3),
+        ],
     );
 }
 

@@ -6,6 +6,7 @@
 //! periodic one (per real sphere, ghosts included in the work).
 //! `-- facts` prints edges per sphere and the largest / 99th-percentile edge
 //! gap at φ = 0.30, 0.45, 0.55 (`-- facts [N [band]]`, N = 4000, initial band 5a), with the pairs a 1.0a cutoff misses.
+//! `-- phases [N…]` splits the periodic build (ghosts, triangulation, band check) and prints the walk and power-test counts per point.
 //! `-- lattice [m]` times the m³ simple cubic lattice (degenerate input).
 //! `-- policy [N [tolerance [max_calls]]]` shears a packing (affine shear plus a random non-affine
 //! velocity 0.4 a γ̇, as in the neighbour-list tests) and compares the time
@@ -17,7 +18,7 @@
 
 use sim_core::delaunay::finder::{not_minimum_image, triangulation_pairs};
 use sim_core::delaunay::rate::{self, packing};
-use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Regular};
+use sim_core::delaunay::{DelaunayConfig, DelaunayFinder, Periodic, Regular};
 use sim_core::neighbours::{CellList, PairFinder, Skin};
 use sim_core::rng::Rng;
 use sim_core::state::{Cell, Particles, V3};
@@ -28,17 +29,91 @@ fn median(v: Vec<f64>) -> f64 {
 }
 
 fn rates(ns: &[usize]) {
-    println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)");
+    println!("N       plain points/s (median of 5; rounds)        periodic real spheres/s (median; ghosts per sphere)        default band (median; ghosts)");
     for &n in ns {
         let r = rate::rate(n, 5).unwrap();
         let fmt = |v: &[f64]| v.iter().map(|x| format!("{:.0}", x)).collect::<Vec<_>>().join(" ");
         println!(
-            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {:.2})",
+            "{n:<7} {:>8.0} ({})   {:>8.0} ({}; {:.2})   {:>8.0} ({}; {:.2})",
             rate::median(&r.plain),
             fmt(&r.plain),
             rate::median(&r.periodic),
             fmt(&r.periodic),
-            r.ghosts_per_sphere
+            r.ghosts_per_sphere,
+            rate::median(&r.default_band),
+            fmt(&r.default_band),
+            r.default_ghosts_per_sphere
+        );
+    }
+}
+
+/// `-- phases [N…]`: the periodic build from several initial bands (time,
+/// points, passes, images added beyond the band), the triangulation alone on
+/// the 5a build's points and its work counters; median of 5 rounds.
+fn phases(ns: &[usize]) {
+    let ns = if ns.is_empty() { vec![1000, 5000, 20000] } else { ns.to_vec() };
+    for n in ns {
+        let (p, cell) = packing(n, 0.45, n as u64);
+        let checked = vec![true; n];
+        println!("N = {n}: band  build ms  points/sphere  passes  added");
+        let mut reference = None;
+        for pad in [5.0, 4.0, 3.5, 3.0, 2.5, 2.0, 1.5] {
+            let mut tb = vec![];
+            let mut last = None;
+            for _ in 0..5 {
+                let t = Instant::now();
+                let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, pad).unwrap();
+                tb.push(t.elapsed().as_secs_f64() * 1e3);
+                last = Some(per);
+            }
+            let per = last.unwrap();
+            let pairs = per.body_pairs(&checked);
+            let same = reference.get_or_insert_with(|| pairs.clone()) == &pairs;
+            println!(
+                "        {pad:.1}a  {:>8.2}  {:>13.2}  {:>6}  {:>5}{}",
+                median(tb),
+                per.tri.n_points() as f64 / n as f64,
+                per.attempts,
+                per.extra,
+                if same { "" } else { "  EDGES DIFFER" }
+            );
+        }
+        let (mut tf, mut tp) = (vec![], vec![]);
+        for _ in 0..5 {
+            let mut f = DelaunayFinder::new(DelaunayConfig::default());
+            let t = Instant::now();
+            f.rebuild(&p, &cell).unwrap();
+            tf.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            std::hint::black_box(Periodic::build(&p.pos, &p.radius, &checked, &cell, f.config.pad).unwrap());
+            tp.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        println!(
+            "  finder rebuild {:.2} ms, of which the periodic build (default band) {:.2} ms",
+            median(tf),
+            median(tp)
+        );
+        let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
+        let m = per.tri.n_points();
+        let pts: Vec<[f64; 3]> = (0..m as u32).map(|v| *per.tri.point(v)).collect();
+        let w: Vec<f64> = (0..m as u32).map(|v| per.tri.weight(v)).collect();
+        let k: Vec<u64> = (0..m as u32).map(|v| per.tri.key(v)).collect();
+        let mut tt = vec![];
+        let mut tri = None;
+        for _ in 0..5 {
+            let t = Instant::now();
+            tri = Some(Regular::new(&pts, &w, Some(&k)).unwrap());
+            tt.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let tri = tri.unwrap();
+        let m = m as f64;
+        println!(
+            "  triangulation of the 5a points: {:.2} ms ({:.0} points/s); walk orients/point {:.2}, power tests/point {:.2}, exact/point {:.4}",
+            median(tt.clone()),
+            m / median(tt) * 1e3,
+            tri.stats.walk_orients as f64 / m,
+            tri.stats.power_tests as f64 / m,
+            tri.stats.exact_tests as f64 / m
         );
     }
 }
@@ -238,6 +313,7 @@ fn lattice(m: usize) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
+        Some("phases") => phases(&args[1..].iter().filter_map(|s| s.parse().ok()).collect::<Vec<usize>>()),
         Some("lattice") => lattice(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(17)),
         Some("facts") => facts(
             args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000),

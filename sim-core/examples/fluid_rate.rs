@@ -27,11 +27,13 @@ fn main() {
         let cell = Cell::lees_edwards(l, l, l);
         let checked = vec![true; p.len()];
         let t = Instant::now();
-        let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, 5.0).unwrap();
+        let per =
+            Periodic::build(&p.pos, &p.radius, &checked, &cell, sim_core::delaunay::periodic::DEFAULT_PAD).unwrap();
         let t_tri = t.elapsed().as_secs_f64();
         let nd = std::env::var_os("AMD").is_none();
         let t = Instant::now();
-        let mut net = Network::build(&per, &p, &cell, NetworkConfig { nested_dissection: nd, ..Default::default() }).unwrap();
+        let mut net =
+            Network::build(&per, &p, &cell, NetworkConfig { nested_dissection: nd, ..Default::default() }).unwrap();
         let t_net = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let lambda = net.damping_rate(&p, &cell, p.len(), DAMPING_ITERATIONS);
@@ -69,4 +71,3 @@ per step: rates {:.2} ms, solve {:.2} ms, forces {:.2} ms",
         );
     }
 }
-

@@ -517,8 +517,9 @@ impl Simulation {
         );
         let fluid = &self.scratch.step.fluid;
         if let Some(net) = fluid.net.as_ref().filter(|n| fluid.pressure.len() == n.len()) {
-            snap.pores.tets =
-                (0..net.len()).map(|i| std::array::from_fn(|k| net.vertex(i, k).into())).collect::<Vec<[[f64; 3]; 4]>>();
+            snap.pores.tets = (0..net.len())
+                .map(|i| std::array::from_fn(|k| net.vertex(i, k).into()))
+                .collect::<Vec<[[f64; 3]; 4]>>();
             snap.pores.pressure = fluid.pressure.clone();
         }
         snap

@@ -16,16 +16,16 @@
 //! ordered by a per-point key, so that no test ever returns zero. Lattices,
 //! cospherical points and duplicated points are handled exactly.
 //!
-//! **Algorithm** ([`tri`]): incremental Bowyer–Watson in Hilbert-curve order
-//! inside a far bounding tetrahedron, visibility walk from the last created
+//! **Algorithm** ([`tri`]): incremental Bowyer–Watson in BRIO order (random
+//! rounds, each sorted along a Hilbert curve) inside a far bounding tetrahedron, visibility walk from the last created
 //! tetrahedron, conflict region grown through faces, hidden (redundant)
 //! points detected and kept out of the vertex set.
 //!
 //! **Periodicity** ([`periodic`]): ghost images in a padded box, keys
-//! invariant under the image lattice, and a verified padding (every
-//! tetrahedron touching an original sphere has its orthogonal sphere inside
-//! the padded box; otherwise the band grows by 1.5× and the triangulation is
-//! rebuilt).
+//! invariant under the image lattice, and a verified padding (every image
+//! inside the grown orthogonal sphere of a tetrahedron touching an original
+//! sphere is a vertex; the missing ones are inserted into the triangulation and
+//! the check repeated).
 //!
 //! **Finder** ([`finder`]): edges of the last triangulation ∪ pairs with gap
 //! below `sure_gap` (0.75a: for equal spheres every pair with gap < 2(√2 − 1)a
@@ -34,10 +34,13 @@
 //! shear (the skin bound of [`crate::neighbours::Skin`]) or every `max_calls`
 //! calls; the stale edges this leaves are measured and documented there.
 //!
-//! **Speed** (`cargo run --release -p sim-core --example delaunay_rate`): about
-//! 10⁵ points/s for the plain triangulation at N = 1000–20 000 (CGAL's regular
-//! triangulation: ≈ 8·10⁴); the periodic one also triangulates the ghosts
-//! (0.6–2.2 per sphere with the 5a band, from N = 20 000 down to 1000).
+//! **Speed** (`cargo run --release -p sim-core --example delaunay_rate`, and
+//! `-- phases` for the work counters): about 1.2·10⁵ points/s for the plain
+//! triangulation at N = 1000–20 000 on a loaded 2-core host (CGAL's regular
+//! triangulation: ≈ 8·10⁴), with 44 power tests and 13 orientation tests per
+//! point; the periodic one also triangulates the ghosts (0.35–1.11 per sphere
+//! with the default 3a band, 0.6–2.2 with 5a, from N = 20 000 down to 1000).
+//! Figures against the earlier code: `docs/benchmarks.md`.
 //! Exactly degenerate inputs are slow: on a simple cubic lattice most power
 //! tests are exactly zero and go through the expansion arithmetic and the
 //! perturbation, ≈ 6·10³ points/s (`-- lattice 17`).
@@ -69,6 +72,9 @@ pub enum DelaunayError {
     /// A coordinate or weight is NaN or infinite.
     #[error("triangulation input: point {0} has a non-finite coordinate or radius")]
     NotFinite(usize),
+    /// A point added by [`Regular::extend`] is too far from the first points.
+    #[error("triangulation input: added point {0} is beyond 100 × the first points' extent")]
+    OutOfReach(usize),
     /// The ghost band needed exceeds the images the keys can index.
     #[error(
         "periodic triangulation: ghost band {pad} a exceeds the limit {limit} a (cell too small for its spheres?)"

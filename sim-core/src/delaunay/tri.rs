@@ -17,7 +17,7 @@
 //! convex hull a few tetrahedra of the input's own regular triangulation may be
 //! replaced by dummy tetrahedra; the periodic layer discards that region.
 
-use super::predicates::{in_conflict, orient, P3};
+use super::predicates::{exact_conflict, in_conflict, orient, power_filter_packed, P3};
 use super::DelaunayError;
 
 const NONE: u32 = u32::MAX;
@@ -27,6 +27,9 @@ const NONE: u32 = u32::MAX;
 struct Tet {
     v: [u32; 4],
     n: [u32; 4],
+    /// 2 × the insertion during which it was last visited, plus 1 if it was
+    /// in conflict then (next to the vertices: a visit reads both).
+    stamp: u32,
 }
 
 /// A face of the conflict region's boundary: the new tetrahedron's vertices,
@@ -52,10 +55,8 @@ pub struct Regular {
     tets: Vec<Tet>,
     free: Vec<u32>,
     hidden: Vec<bool>,
-    /// Per tetrahedron: the insertion during which it was last visited, and
-    /// whether it was in conflict then.
-    stamp: Vec<u32>,
-    conflict: Vec<bool>,
+    /// Position and weight of each point, packed for the power tests.
+    pw: Vec<[f64; 4]>,
     vstamp: Vec<u32>,
     round: u32,
     last: u32,
@@ -76,6 +77,8 @@ pub struct Stats {
     pub walk_orients: u64,
     /// Power tests.
     pub power_tests: u64,
+    /// Power tests the floating-point filter left to the exact arithmetic.
+    pub exact_tests: u64,
 }
 
 impl Regular {
@@ -120,16 +123,16 @@ impl Regular {
             None => (0..n as u64).collect(),
         };
         key.extend((0..4).map(|k| u64::MAX - 3 + k));
+        let pw = pts.iter().zip(&w).map(|(p, &w)| [p[0], p[1], p[2], w]).collect();
         let mut t = Regular {
             pts,
             w,
+            pw,
             key,
             n,
             tets: Vec::with_capacity(7 * n + 16),
             free: vec![],
             hidden: vec![false; n + 4],
-            stamp: vec![],
-            conflict: vec![],
             vstamp: vec![0; n + 4],
             round: 0,
             last: 0,
@@ -142,13 +145,77 @@ impl Regular {
         };
         let (a, b, cc, d) = (n as u32, n as u32 + 1, n as u32 + 2, n as u32 + 3);
         let v = if t.orient_ids([a, b, cc, d]) > 0.0 { [a, b, cc, d] } else { [b, a, cc, d] };
-        t.tets.push(Tet { v, n: [NONE; 4] });
-        t.stamp.push(0);
-        t.conflict.push(false);
-        for i in hilbert_order(points, lo, hi) {
+        t.tets.push(Tet { v, n: [NONE; 4], stamp: 0 });
+        for i in brio_order(points, lo, hi) {
             t.insert(i as u32);
         }
         Ok(t)
+    }
+
+    /// Inserts more points (ids n..n + m after the current n input points;
+    /// the four dummies move to ids n + m..n + m + 4). The result is the
+    /// triangulation that [`Regular::new`] would give for all points with the
+    /// same dummies (it does not depend on the insertion order). The dummies
+    /// stay where the first points put them, so the new points must lie within
+    /// 100 × the first points' extent of their centre.
+    pub fn extend(&mut self, points: &[P3], weights: &[f64], keys: Option<&[u64]>) -> Result<(), DelaunayError> {
+        let (n0, m) = (self.n, points.len());
+        if weights.len() != m || keys.is_some_and(|k| k.len() != m) {
+            return Err(DelaunayError::Length { points: m, other: weights.len() });
+        }
+        if n0 + m >= (u32::MAX / 2) as usize {
+            return Err(DelaunayError::TooMany(n0 + m));
+        }
+        let dummies: Vec<P3> = self.pts[n0..].to_vec();
+        let c: P3 = std::array::from_fn(|k| 0.25 * dummies.iter().map(|d| d[k]).sum::<f64>());
+        // The dummies are at c + s (±1, ±1, ±1) with s = 10³ × the extent.
+        let reach = 0.1 * (0..3).map(|k| (dummies[0][k] - c[k]).abs()).fold(0.0, f64::max);
+        let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+        for (i, p) in points.iter().enumerate() {
+            if !p.iter().all(|x| x.is_finite()) || !weights[i].is_finite() {
+                return Err(DelaunayError::NotFinite(n0 + i));
+            }
+            if (0..3).any(|k| (p[k] - c[k]).abs() > reach) {
+                return Err(DelaunayError::OutOfReach(n0 + i));
+            }
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        if m == 0 {
+            return Ok(());
+        }
+        let shift = m as u32;
+        for t in self.tets.iter_mut().filter(|t| t.v[0] != NONE) {
+            for x in t.v.iter_mut() {
+                if *x as usize >= n0 {
+                    *x += shift;
+                }
+            }
+        }
+        self.pts.truncate(n0);
+        self.pts.extend_from_slice(points);
+        self.pts.extend(dummies);
+        self.w.truncate(n0);
+        self.w.extend_from_slice(weights);
+        self.w.extend([0.0; 4]);
+        self.pw = self.pts.iter().zip(&self.w).map(|(p, &w)| [p[0], p[1], p[2], w]).collect();
+        let dkeys: Vec<u64> = self.key[n0..].to_vec();
+        self.key.truncate(n0);
+        match keys {
+            Some(k) => self.key.extend_from_slice(k),
+            None => self.key.extend(n0 as u64..(n0 + m) as u64),
+        }
+        self.key.extend(dkeys);
+        self.hidden.truncate(n0);
+        self.hidden.resize(n0 + m + 4, false);
+        self.vstamp.resize(n0 + m + 4, 0);
+        self.n = n0 + m;
+        for i in brio_order(points, lo, hi) {
+            self.insert((n0 + i) as u32);
+        }
+        Ok(())
     }
 
     fn orient_ids(&self, v: [u32; 4]) -> f64 {
@@ -156,18 +223,25 @@ impl Regular {
         orient(p(0), p(1), p(2), p(3))
     }
 
+    #[inline]
     fn conflicts(&mut self, t: u32, q: u32) -> bool {
         self.stats.power_tests += 1;
         let v = self.tets[t as usize].v;
-        let (p, w, key) = (&self.pts, &self.w, &self.key);
+        let pw = &self.pw;
         let q = q as usize;
-        in_conflict(
-            std::array::from_fn(|k| &p[v[k] as usize]),
-            std::array::from_fn(|k| w[v[k] as usize]),
-            &p[q],
-            w[q],
-            [key[v[0] as usize], key[v[1] as usize], key[v[2] as usize], key[v[3] as usize], key[q]],
-        )
+        let (d, bound) = power_filter_packed(std::array::from_fn(|k| &pw[v[k] as usize]), &pw[q]);
+        if d > bound {
+            return true;
+        }
+        if d < -bound {
+            return false;
+        }
+        self.stats.exact_tests += 1;
+        let (p, w, key) = (&self.pts, &self.w, &self.key);
+        let pv = std::array::from_fn(|k| &p[v[k] as usize]);
+        let wv = std::array::from_fn(|k| w[v[k] as usize]);
+        let keys = [key[v[0] as usize], key[v[1] as usize], key[v[2] as usize], key[v[3] as usize], key[q]];
+        exact_conflict(pv, wv, &p[q], w[q], keys)
     }
 
     /// A tetrahedron whose closure contains point q (visibility walk).
@@ -208,8 +282,6 @@ impl Regular {
             }
             None => {
                 self.tets.push(tet);
-                self.stamp.push(0);
-                self.conflict.push(false);
                 (self.tets.len() - 1) as u32
             }
         }
@@ -223,8 +295,7 @@ impl Regular {
             self.hidden[q as usize] = true;
             return;
         }
-        self.stamp[t0 as usize] = round;
-        self.conflict[t0 as usize] = true;
+        self.tets[t0 as usize].stamp = 2 * round + 1;
         self.stack.clear();
         self.cavity.clear();
         self.boundary.clear();
@@ -236,12 +307,11 @@ impl Regular {
                 let nb = tet.n[i];
                 let inside = if nb == NONE {
                     false
-                } else if self.stamp[nb as usize] == round {
-                    self.conflict[nb as usize]
+                } else if self.tets[nb as usize].stamp >> 1 == round {
+                    self.tets[nb as usize].stamp & 1 == 1
                 } else {
                     let x = self.conflicts(nb, q);
-                    self.stamp[nb as usize] = round;
-                    self.conflict[nb as usize] = x;
+                    self.tets[nb as usize].stamp = 2 * round + x as u32;
                     if x {
                         self.stack.push(nb);
                     }
@@ -279,18 +349,18 @@ impl Regular {
         // Cone the boundary to q; link the new tetrahedra through the edges
         // opposite q in their shared faces (open addressing on the edge key).
         let nb_faces = self.boundary.len();
-        let size = (4 * 3 * nb_faces).next_power_of_two();
+        // 3F/2 distinct edges: load ≤ 3/8.
+        let size = (4 * nb_faces).next_power_of_two().max(16);
         self.table.clear();
         self.table.resize(size, (u64::MAX, NONE, 0));
         let mask = size - 1;
         for k in 0..nb_faces {
             let b = self.boundary[k];
-            let id = self.alloc(Tet { v: b.v, n: [NONE; 4] });
+            let id = self.alloc(Tet { v: b.v, n: [NONE; 4], stamp: 2 * round });
             self.tets[id as usize].n[b.slot as usize] = b.outer;
             if b.outer != NONE {
                 self.tets[b.outer as usize].n[b.outer_slot as usize] = id;
             }
-            self.stamp[id as usize] = 0;
             for j in 0..4 {
                 if j == b.slot as usize {
                     continue;
@@ -342,6 +412,17 @@ impl Regular {
     /// All live tetrahedra, dummy ones included (positively oriented).
     pub fn all_tets(&self) -> impl Iterator<Item = [u32; 4]> + '_ {
         self.tets.iter().filter(|t| t.v[0] != NONE).map(|t| t.v)
+    }
+
+    /// Insertions so far (a mark for [`Regular::tets_visited_since`]).
+    pub fn insertions(&self) -> u32 {
+        self.round
+    }
+
+    /// Live tetrahedra created or tested during an insertion after `mark`
+    /// ([`Regular::insertions`]): every tetrahedron created since is among them.
+    pub fn tets_visited_since(&self, mark: u32) -> impl Iterator<Item = [u32; 4]> + '_ {
+        self.tets.iter().filter(move |t| t.v[0] != NONE && t.stamp >> 1 > mark).map(|t| t.v)
     }
 
     /// Tetrahedra with four input vertices.
@@ -445,8 +526,36 @@ impl Regular {
     }
 }
 
-/// Insertion order: the points sorted along a Hilbert curve of 2¹⁰ cells per axis.
-fn hilbert_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
+/// Insertion order (BRIO, Amenta, Choi & Rote 2003, as CGAL's `spatial_sort`):
+/// the points in a fixed pseudo-random order, then the last 7/8 sorted along a
+/// Hilbert curve, and the first 1/8 recursively alike. Each round fills the
+/// space evenly, so an insertion does not meet the frontier of the points
+/// inserted so far (whose tetrahedra reach the far dummies and are all in
+/// conflict with a point just outside it), and within a round consecutive
+/// points are close, so the walks are short. The triangulation does not depend
+/// on the order (exact predicates with symbolic perturbation).
+fn brio_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
+    let keys = hilbert_keys(points, lo, hi);
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    // Fisher–Yates with a fixed xorshift seed.
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    for i in (1..order.len()).rev() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        order.swap(i, (s % (i as u64 + 1)) as usize);
+    }
+    let mut end = order.len();
+    while end > 0 {
+        let start = if end > 64 { end / 8 } else { 0 };
+        order[start..end].sort_unstable_by_key(|&i| keys[i]);
+        end = start;
+    }
+    order
+}
+
+/// Hilbert index of each point on a curve of 2¹⁰ cells per axis over the box.
+fn hilbert_keys(points: &[P3], lo: P3, hi: P3) -> Vec<u64> {
     const BITS: u32 = 10;
     let scale: [f64; 3] = std::array::from_fn(|k| {
         let e = hi[k] - lo[k];
@@ -456,16 +565,13 @@ fn hilbert_order(points: &[P3], lo: P3, hi: P3) -> Vec<usize> {
             0.0
         }
     });
-    let mut keyed: Vec<(u64, usize)> = points
+    points
         .iter()
-        .enumerate()
-        .map(|(i, p)| {
+        .map(|p| {
             let x: [u32; 3] = std::array::from_fn(|k| ((p[k] - lo[k]) * scale[k]) as u32);
-            (hilbert_index(x, BITS), i)
+            hilbert_index(x, BITS)
         })
-        .collect();
-    keyed.sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+        .collect()
 }
 
 /// Hilbert index of a 3D cell (Skilling 2004, "Programming the Hilbert curve").

@@ -136,7 +136,12 @@ mod tests {
         let (x, y, z) = (V3::x(), V3::y(), V3::z());
         assert!((solid_angle(&o, &x, &y, &z) - PI / 2.0).abs() < 1e-12);
         // A large triangle around the apex, nearly flat: close to 2π.
-        let t = solid_angle(&V3::new(0.0, 0.0, 1e-6), &V3::new(1e3, 0.0, 0.0), &V3::new(-5e2, 8.7e2, 0.0), &V3::new(-5e2, -8.7e2, 0.0));
+        let t = solid_angle(
+            &V3::new(0.0, 0.0, 1e-6),
+            &V3::new(1e3, 0.0, 0.0),
+            &V3::new(-5e2, 8.7e2, 0.0),
+            &V3::new(-5e2, -8.7e2, 0.0),
+        );
         assert!((t - 2.0 * PI).abs() < 1e-3, "{t}");
     }
 

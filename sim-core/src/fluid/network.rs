@@ -44,7 +44,14 @@ pub struct NetworkConfig {
 
 impl Default for NetworkConfig {
     fn default() -> Self {
-        NetworkConfig { eta: 1.0, permeability_factor: 1.0, walls: Walls::Impervious, clamp: (1e-4, 1e2), nested_dissection: true, grad_p: V3::zeros() }
+        NetworkConfig {
+            eta: 1.0,
+            permeability_factor: 1.0,
+            walls: Walls::Impervious,
+            clamp: (1e-4, 1e2),
+            nested_dissection: true,
+            grad_p: V3::zeros(),
+        }
     }
 }
 
@@ -174,18 +181,21 @@ impl Network {
         // (body, image) vertex is the original image. Every tetrahedron of the
         // periodic triangulation has exactly one such copy, and it touches an
         // original body, so the band check verified it.
-        let mut pores: Vec<[u32; 4]> = vec![];
-        let mut beyond: Vec<[Option<[u32; 4]>; 4]> = vec![];
+        // They are numbered in the order of their (body, image) vertices, so that
+        // the network does not depend on the triangulation's internal order.
+        let mut real: Vec<([Tag; 4], [u32; 4], [Option<[u32; 4]>; 4])> = vec![];
         for (v, nb) in tri.adjacency() {
             if v.iter().any(|&x| tri.is_dummy(x)) || !v.iter().any(|&x| mobile(x)) {
                 continue;
             }
-            let (_, rep) = canonical(v.map(tag));
+            let (key, rep) = canonical(v.map(tag));
             if rep == [0; 3] {
-                pores.push(v);
-                beyond.push(nb);
+                real.push((key, v, nb));
             }
         }
+        real.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        let pores: Vec<[u32; 4]> = real.iter().map(|r| r.1).collect();
+        let beyond: Vec<[Option<[u32; 4]>; 4]> = real.iter().map(|r| r.2).collect();
         let n = pores.len();
         let centre: Vec<V3> = pores.iter().map(|&v| power_centre(v)).collect();
         let r_mean = p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
@@ -217,7 +227,13 @@ impl Network {
         };
         // The pressure on the sectors of every face of a pore, and the drag of
         // the conducting ones, at the pore's vertices.
-        let add_forces = |u_p: &mut Vec<[V3; 4]>, u_v: &mut Vec<[V3; 4]>, i: usize, f: &Facet, loc: &[usize; 3], into: &V3, drag: bool| {
+        let add_forces = |u_p: &mut Vec<[V3; 4]>,
+                          u_v: &mut Vec<[V3; 4]>,
+                          i: usize,
+                          f: &Facet,
+                          loc: &[usize; 3],
+                          into: &V3,
+                          drag: bool| {
             let chi: f64 = f.wetted.iter().sum();
             for s in 0..3 {
                 u_p[i][loc[s]] -= into * f.sectors[s];
@@ -333,10 +349,8 @@ impl Network {
         let x0: Vec<V3> = (0..nv as u32).map(pt).collect();
         let vimage_y = per.image.iter().map(|i| i[1] as f64).collect();
         let vjump = per.image.iter().map(|&i| config.grad_p.dot(&lattice(cell, i))).collect();
-        let sign = pores
-            .iter()
-            .map(|v| if signed_volume(&v.map(pt)) >= 0.0 { 1.0 } else { -1.0 })
-            .collect::<Vec<f64>>();
+        let sign =
+            pores.iter().map(|v| if signed_volume(&v.map(pt)) >= 0.0 { 1.0 } else { -1.0 }).collect::<Vec<f64>>();
         let volume0 = pores.iter().map(|v| signed_volume(&v.map(pt)).abs()).collect();
         Ok(Network {
             config,
@@ -436,7 +450,13 @@ impl Network {
         self.follow(p, cell);
         let nb = p.len();
         let mut v: Vec<V3> = (0..nb)
-            .map(|k| if k < n_mobile { V3::new(1.0, 0.7 - (k % 7) as f64 * 0.2, 0.3 * ((k % 3) as f64 - 1.0)) } else { V3::zeros() })
+            .map(|k| {
+                if k < n_mobile {
+                    V3::new(1.0, 0.7 - (k % 7) as f64 * 0.2, 0.3 * ((k % 3) as f64 - 1.0))
+                } else {
+                    V3::zeros()
+                }
+            })
             .collect();
         let norm = |v: &[V3]| (0..n_mobile).map(|k| v[k].norm_squared() / p.inv_mass[k]).sum::<f64>().sqrt();
         let (mut rates, mut pr) = (vec![], vec![]);

@@ -126,7 +126,12 @@ impl Factor {
         assert_eq!(b.len(), self.n);
         let m = MatMut::from_column_major_slice_mut(b, self.n, 1);
         let mut mem = self.solve_mem.borrow_mut();
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, m, Par::Seq, MemStack::new(&mut mem));
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            m,
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
     }
 }
 

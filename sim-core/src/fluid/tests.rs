@@ -23,7 +23,7 @@ fn dense(l: f64, seed: u64) -> (Particles, Cell) {
 
 fn network(p: &Particles, cell: &Cell, config: NetworkConfig) -> Network {
     let checked = vec![true; p.len()];
-    let per = Periodic::build(&p.pos, &p.radius, &checked, cell, 5.0).unwrap();
+    let per = Periodic::build(&p.pos, &p.radius, &checked, cell, crate::delaunay::periodic::DEFAULT_PAD).unwrap();
     Network::build(&per, p, cell, config).unwrap()
 }
 
@@ -157,7 +157,10 @@ fn permeability_of_a_random_dense_packing_against_kozeny_carman() {
     let d = 2.0;
     let kc = d * d * n.powi(3) / (180.0 * (1.0 - n).powi(2));
     let k = permeability(&p, &cell);
-    eprintln!("fluid: random dense packing, porosity {n:.3}: k = {k:.5} a², Kozeny–Carman {kc:.5} a², ratio {:.3}", k / kc);
+    eprintln!(
+        "fluid: random dense packing, porosity {n:.3}: k = {k:.5} a², Kozeny–Carman {kc:.5} a², ratio {:.3}",
+        k / kc
+    );
     assert!((k / kc - 1.0).abs() < 0.3, "k = {k}, Kozeny–Carman {kc}");
 }
 
@@ -237,8 +240,9 @@ fn drained_plates_ground_the_system() {
     }
     let cell = Cell::plates(8.0, 8.0, 0.5, 7.5);
     let checked: Vec<bool> = q.kind.iter().map(|&k| k == Kind::Mobile).collect();
-    let per = Periodic::build(&q.pos, &q.radius, &checked, &cell, 5.0).unwrap();
-    let drained = Network::build(&per, &q, &cell, NetworkConfig { walls: Walls::Drained, ..Default::default() }).unwrap();
+    let per = Periodic::build(&q.pos, &q.radius, &checked, &cell, crate::delaunay::periodic::DEFAULT_PAD).unwrap();
+    let drained =
+        Network::build(&per, &q, &cell, NetworkConfig { walls: Walls::Drained, ..Default::default() }).unwrap();
     assert!(drained.stats.reservoir_faces > 0 && !drained.stats.pinned);
     assert_eq!(drained.stats.unpaired_faces, 0);
     let closed = Network::build(&per, &q, &cell, NetworkConfig::default()).unwrap();
