@@ -135,7 +135,10 @@ pub(crate) fn take(
         let parts = f.parts();
         // Body i feels F towards j along l = d; body j feels −F along −d: the same F ⊗ l.
         for (family, stress) in &mut s.stress {
-            let ff = family.parts().map(|q| parts[q.index()]).reduce(|a, b| a + b).unwrap_or_default();
+            // The pair laws give the first parts (`Part::PAIR`); the fluid's are not pair forces
+            // (its family's field stays zero here).
+            let ff =
+                family.parts().filter_map(|q| parts.get(q.index()).copied()).reduce(|a, b| a + b).unwrap_or_default();
             let t = outer_half(&ff, &d);
             add9(&mut stress[i], &t);
             add9(&mut stress[j], &t);
