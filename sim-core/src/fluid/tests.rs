@@ -290,3 +290,110 @@ fn renumbered_bodies_keep_their_forces() {
         assert!((after[new_of_old[k] as usize] - before[k]).norm() < 1e-9 * (1.0 + before[k].norm()), "{k}");
     }
 }
+
+/// The periodic (and Lees–Edwards) network against a non-periodic reference:
+/// the plain regular triangulation of the 27 copies of the cell (the copies one
+/// period up shifted by δ), whose pores with their smallest (body, copy) vertex
+/// in the central copy are the cell's pores. Same pores, same volumes, same
+/// conductances (each facet seen from both sides).
+#[test]
+fn periodic_and_lees_edwards_pores_match_a_non_periodic_reference() {
+    use super::geometry::{signed_volume, Facet};
+    use crate::delaunay::Regular;
+    let (p, mut cell) = dense(8.0, 12);
+    for offset in [0.0, 2.3] {
+        cell.shift.offset = offset;
+        let checked = vec![true; p.len()];
+        let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, crate::delaunay::periodic::DEFAULT_PAD).unwrap();
+        let net = Network::build(&per, &p, &cell, NetworkConfig::default()).unwrap();
+        // The reference: 27 copies, triangulated without any periodic logic.
+        let (mut pts, mut w, mut tags) = (vec![], vec![], vec![]);
+        for a in -1i8..=1 {
+            for b in -1i8..=1 {
+                for c in -1i8..=1 {
+                    let t = V3::new(a as f64 * cell.lx + b as f64 * offset, b as f64 * cell.gap(), c as f64 * cell.lz);
+                    for k in 0..p.len() {
+                        let x = p.pos[k] + t;
+                        pts.push([x.x, x.y, x.z]);
+                        w.push(p.radius[k] * p.radius[k]);
+                        tags.push((k as u32, [a, b, c]));
+                    }
+                }
+            }
+        }
+        let tri = Regular::new(&pts, &w, None).unwrap();
+        let pt = |v: u32| V3::new(tri.point(v)[0], tri.point(v)[1], tri.point(v)[2]);
+        let centre = |v: [u32; 4]| {
+            let (c, _) = tri.power_sphere(v);
+            V3::new(c[0], c[1], c[2])
+        };
+        let key = |v: [u32; 4]| {
+            let t = v.map(|x| tags[x as usize]);
+            let rep = *t.iter().min().unwrap();
+            let mut k = t.map(|(b, i)| (b, [i[0] - rep.1[0], i[1] - rep.1[1], i[2] - rep.1[2]]));
+            k.sort_unstable();
+            (k, rep.1)
+        };
+        let mut want: Vec<([(u32, [i8; 3]); 4], f64)> = vec![];
+        let mut g_want: Vec<f64> = vec![];
+        for (v, nb) in tri.adjacency() {
+            if v.iter().any(|&x| tri.is_dummy(x)) {
+                continue;
+            }
+            let (k, rep) = key(v);
+            if rep != [0; 3] {
+                continue;
+            }
+            want.push((k, signed_volume(&v.map(pt)).abs()));
+            for l in 0..4 {
+                let f = [v[(l + 1) % 4], v[(l + 2) % 4], v[(l + 3) % 4]];
+                let other = nb[l].expect("an inner pore has four neighbours");
+                let facet = Facet::new(
+                    &f.map(pt),
+                    &f.map(|x| p.radius[tags[x as usize].0 as usize]),
+                    &centre(v),
+                    &centre(other),
+                );
+                g_want.push(facet.conductance(1.0, 1.0, 1e-6 * 2.0).0);
+            }
+        }
+        want.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut got: Vec<([(u32, [i8; 3]); 4], f64)> = net
+            .pores
+            .iter()
+            .zip(&net.volume0)
+            .map(|(v, &vol)| {
+                let t = v.map(|x| (per.body[x as usize], per.image[x as usize]));
+                let rep = *t.iter().min().unwrap();
+                let mut k = t.map(|(b, i)| (b, [i[0] - rep.1[0], i[1] - rep.1[1], i[2] - rep.1[2]]));
+                k.sort_unstable();
+                (k, vol)
+            })
+            .collect();
+        got.sort_by(|a, b| a.0.cmp(&b.0));
+        assert_eq!(got.len(), want.len(), "δ = {offset}: pores");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g.0, w.0, "δ = {offset}");
+            assert!((g.1 - w.1).abs() < 1e-9 * w.1, "δ = {offset}: volume {} vs {}", g.1, w.1);
+        }
+        // Conductances: the reference clamped by the same rule (the window around the
+        // median of the positive ones: with δ ≠ 0 the images overlap across y, and
+        // facets with no positive void have g = 0), each facet twice.
+        let mut sorted: Vec<f64> = g_want.iter().copied().filter(|g| *g > 0.0).collect();
+        sorted.sort_unstable_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        assert!(
+            (net.stats.median_g - median).abs() < 1e-12 * median,
+            "δ = {offset}: median {} vs {median}",
+            net.stats.median_g
+        );
+        let mut g_want: Vec<f64> = g_want.iter().map(|g| g.clamp(1e-4 * median, 1e2 * median)).collect();
+        g_want.sort_unstable_by(f64::total_cmp);
+        let mut g_got: Vec<f64> = net.faces.iter().flat_map(|f| [f.g, f.g]).collect();
+        g_got.sort_unstable_by(f64::total_cmp);
+        assert_eq!(g_got.len(), g_want.len(), "δ = {offset}: facets");
+        for (a, b) in g_got.iter().zip(&g_want) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-300), "δ = {offset}: g {a} vs {b}");
+        }
+    }
+}
