@@ -14,8 +14,10 @@ use super::{Campaign, Point, Settings, WarmFrom, FORMAT_VERSION};
 mod axes;
 mod chain;
 mod hints;
+mod values;
 
 use hints::suggestion;
+use values::{accepts, kind, param_keys, settable, text_value, Kind, Scalar};
 
 /// Most points one campaign may expand to (a typo in a count should not eat memory).
 const MAX_POINTS: usize = 1_000_000;
@@ -32,47 +34,6 @@ const CLUSTER_KEYS: &str = "checkpoint_dir, partition, time_minutes, cpus_per_ta
 const BLOCK_KEYS: &str = "name, description, replicas, warm_start, grid, zip, points, or a simulation parameter";
 const WARM_FORMS: &str = "`false`, `true` (from the next lower I_v), `\"from_higher_iv\"` or `\"from_lower_iv\"`";
 const AXIS_FORMS: &str = "an axis is a number, a list `[a, b, …]`, `{ logspace = [from_exponent, to_exponent, count] }` or `{ linspace = [from, to, count] }`";
-
-/// A value as written: integers stay integers (for integer parameters such as
-/// `n`); text only for parameters that take text (`boundary`, `neighbours`), and only as an
-/// override, never as an axis (axes are numeric coordinates).
-#[derive(Clone, Debug, PartialEq)]
-enum Scalar {
-    Int(i64),
-    Float(f64),
-    Bool(bool),
-    Text(String),
-}
-
-impl Scalar {
-    fn json(&self) -> serde_json::Value {
-        match self {
-            Scalar::Int(i) => serde_json::Value::from(*i),
-            Scalar::Float(x) => serde_json::Value::from(*x),
-            Scalar::Bool(b) => serde_json::Value::from(*b),
-            Scalar::Text(t) => serde_json::Value::from(t.as_str()),
-        }
-    }
-    fn as_f64(&self) -> f64 {
-        match self {
-            Scalar::Int(i) => *i as f64,
-            Scalar::Float(x) => *x,
-            Scalar::Bool(b) => *b as u8 as f64,
-            Scalar::Text(_) => f64::NAN,
-        }
-    }
-}
-
-impl Display for Scalar {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Scalar::Int(i) => write!(f, "{i}"),
-            Scalar::Float(x) => f.write_str(&display_f64(*x)),
-            Scalar::Bool(b) => write!(f, "{b}"),
-            Scalar::Text(t) => write!(f, "{t:?}"),
-        }
-    }
-}
 
 /// One `key = value` of simulation parameters, with where it was written.
 #[derive(Clone, Debug)]
@@ -96,72 +57,6 @@ struct Block {
     warm_at: Option<Span>,
     overrides: Vec<Setting>,
     factors: Vec<Factor>,
-}
-
-/// The kind of value a `Params` field takes, found by asking serde.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Kind {
-    Float,
-    Unsigned,
-    Integer,
-    Bool,
-    Other,
-}
-
-impl Kind {
-    fn describe(self) -> &'static str {
-        match self {
-            Kind::Float => "a number",
-            Kind::Unsigned => "a non-negative integer",
-            Kind::Integer => "an integer",
-            Kind::Bool => "true or false",
-            Kind::Other => "a value of another type",
-        }
-    }
-}
-
-/// Names of every `Params` field (including those that default to `None`).
-fn param_keys() -> Vec<String> {
-    match serde_json::to_value(Params::default()) {
-        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
-        _ => Vec::new(),
-    }
-}
-
-/// The parameter names a file may set, for messages (`seed` is derived).
-fn settable(params: &[String]) -> String {
-    params.iter().filter(|p| *p != "seed").cloned().collect::<Vec<_>>().join(", ")
-}
-
-/// Whether `{key: value}` alone deserializes into `Params`.
-fn accepts(key: &str, value: serde_json::Value) -> bool {
-    let mut m = serde_json::Map::new();
-    m.insert(key.to_owned(), value);
-    serde_json::from_value::<Params>(serde_json::Value::Object(m)).is_ok()
-}
-
-/// A text value for a text parameter, or the allowed values (serde's message).
-fn text_value(key: &str, text: &str) -> Result<Scalar, String> {
-    let mut m = serde_json::Map::new();
-    m.insert(key.to_owned(), serde_json::Value::from(text));
-    match serde_json::from_value::<Params>(serde_json::Value::Object(m)) {
-        Ok(_) => Ok(Scalar::Text(text.to_owned())),
-        Err(e) => Err(e.to_string()),
-    }
-}
-
-fn kind(key: &str) -> Kind {
-    if accepts(key, serde_json::json!(0.5)) {
-        Kind::Float
-    } else if accepts(key, serde_json::json!(-1)) {
-        Kind::Integer
-    } else if accepts(key, serde_json::json!(1)) {
-        Kind::Unsigned
-    } else if accepts(key, serde_json::json!(true)) {
-        Kind::Bool
-    } else {
-        Kind::Other
-    }
 }
 
 /// Rounds to [`RANGE_DIGITS`] significant digits.
