@@ -63,11 +63,12 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
     net.rates(w.parts, w.cell, &mut st.rates);
     net.solve(&st.rates, &mut st.pressure);
     for i in 0..net.len() {
-        let c = net.current_centre(i);
+        // The pore's centre is needed only for the virial.
+        let c = cx.virial.then(|| net.current_centre(i));
         for k in 0..4 {
             let (fp, fd) = net.pore_force(i, k, st.pressure[i]);
             w.parts.force[net.body(i, k)] += fp + fd;
-            if cx.virial {
+            if let Some(c) = c {
                 let x = net.vertex(i, k);
                 let weight = cx.slab.fraction(c.y, x.y);
                 // The pore is body 1 of the "pair": the force on it is −F.
