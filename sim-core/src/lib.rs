@@ -90,7 +90,12 @@ pub use sim::{Simulation, StageTimings, WarmStartError};
 /// the parts `fluid_pressure` and `fluid_drag`, so samples and checkpoints carry
 /// six parts and the fluid's statistics, and the step has a `fluid` stage.
 /// Without `pore_pressure` the trajectory's bits are those of version 10.
-pub const MODEL_VERSION: &str = "11";
+///
+/// 12: the parameter `permeability_factor` (the pore conductances' m) and the
+/// fluid sample's mean pressure gradient (`p_pore_grad`) change the layout of
+/// parameters, samples and checkpoints; the trajectories' bits are those of
+/// version 11.
+pub const MODEL_VERSION: &str = "12";
 
 /// Errors of the simulation library.
 #[derive(Debug, thiserror::Error)]

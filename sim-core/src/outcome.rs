@@ -113,6 +113,8 @@ observables! {
     P_PORE = "p_pore", Stress;
     /// Volume-weighted rms of the pore pressure about its mean (units η γ̇).
     P_PORE_RMS = "p_pore_rms", Stress;
+    /// Volume-weighted mean |∇p| ā of the pores (units η γ̇): the local seepage stress of the paper's Fig. 2 (there 10–20 % of τ).
+    P_PORE_GRAD = "p_pore_grad", Stress;
     /// Share of the pore network's facets whose conductance was floored or clamped (crate::fluid).
     FLUID_TREATED_SHARE = "fluid_treated_share", One;
     /// Bulk particle pressure P_p = −σ_yy (units η γ̇).

@@ -147,6 +147,11 @@ pub struct Params {
     /// volume). Plates are impervious at imposed volume and drained at imposed pressure.
     #[serde(deserialize_with = "false_is_absent")]
     pub pore_pressure: Option<bool>,
+    /// Yade's `permeabilityFactor` m of the pore conductances g = m A^f R_h²/(2ηL)
+    /// ([`crate::fluid`]): absent = 1 (Poiseuille in a duct of the facet's
+    /// hydraulic radius); larger m is a more permeable packing, a weaker
+    /// coupling (the pressures scale as 1/m). With `pore_pressure` only, in [1e-3, 1e4].
+    pub permeability_factor: Option<f64>,
     /// θ of the implicit normal lubrication scheme (docs/model.md §5), in [0.5, 1].
     /// Default 1 (backward Euler: a positive root always exists).
     pub theta: f64,
@@ -227,6 +232,7 @@ impl Default for Params {
             twisting: None,
             stick_lubrication: None,
             pore_pressure: None,
+            permeability_factor: None,
             theta: 1.0,
             dt_rule: None,
             dt_safety: DT_SAFETY_DEFAULT,
@@ -467,6 +473,12 @@ impl Params {
                     "not with `boundary = \"lees_edwards\"` at imposed pressure (`iv`): an incompressible pore fluid keeps the periodic cell's volume; use plates (drained) or `phi`",
                 ));
             }
+        }
+        if let Some(m) = self.permeability_factor {
+            if !self.pore_pressure() {
+                return Err(err("permeability_factor", m, "only valid with `pore_pressure = true`"));
+            }
+            range("permeability_factor", m, 1e-3, 1e4, "must be in [1e-3, 1e4]")?;
         }
         range("mu_m", self.mu_m, 0.0, 10.0, "must be in [0, 10]")?;
         range("roughness", self.roughness, 1e-4, 0.5, "must be in [1e-4, 0.5]")?;

@@ -29,6 +29,15 @@ fn pore_pressure_needs_the_triangulation_and_a_cell_that_can_drain() {
     assert!(e.contains("pore_pressure") && e.contains("lees_edwards"), "{e}");
     coupled(None).validate().unwrap();
     Params { phi: None, iv: Some(0.1), ..coupled(None) }.validate().unwrap();
+    // The conductances' factor: with the fluid only, within its range.
+    let e = Params { pore_pressure: None, permeability_factor: Some(10.0), ..coupled(None) }
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("permeability_factor") && e.contains("pore_pressure"), "{e}");
+    let e = Params { permeability_factor: Some(0.0), ..coupled(None) }.validate().unwrap_err().to_string();
+    assert!(e.contains("permeability_factor") && e.contains("[1e-3, 1e4]"), "{e}");
+    Params { permeability_factor: Some(100.0), ..coupled(None) }.validate().unwrap();
 }
 
 /// Shears a coupled system for `strain` after the preparation: it stays
@@ -51,7 +60,7 @@ fn shear(p: Params, strain: f64) -> Simulation {
     assert!(f.pressure.iter().any(|p| p.abs() > 0.0));
     assert!(sim.dt() <= dry_dt * 1.0001 || f.dt_bound.is_some());
     let s = sim.samples().last().expect("samples");
-    assert!(s.fluid.rms > 0.0);
+    assert!(s.fluid.rms > 0.0 && s.fluid.grad > 0.0);
     sim
 }
 

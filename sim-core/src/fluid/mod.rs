@@ -109,18 +109,64 @@ pub struct FluidSample {
     pub rms: f64,
     /// Share of the conducting facets whose conductance was floored or clamped.
     pub treated_share: f64,
+    /// Volume-weighted mean of |∇p| ā over the pores [ηγ̇] (ā: the mean
+    /// radius), ∇p_i the least-squares gradient of the pressures of pore i's
+    /// neighbours (the reservoir at 0) at their power centres: the local seepage
+    /// stress that the paper's Fig. 2 maps and finds 10–20 % of τ.
+    pub grad: f64,
 }
 
 impl FluidSample {
-    /// The statistics of the pressures `p` of `net`.
-    pub fn of(net: &Network, p: &[f64]) -> FluidSample {
+    /// The statistics of the pressures `p` of `net`, among spheres of mean radius `radius`.
+    pub fn of(net: &Network, p: &[f64], radius: f64) -> FluidSample {
         let v: f64 = net.volume0.iter().sum();
         if v <= 0.0 || p.is_empty() {
             return FluidSample::default();
         }
         let mean = p.iter().zip(&net.volume0).map(|(x, w)| x * w).sum::<f64>() / v;
         let var = p.iter().zip(&net.volume0).map(|(x, w)| (x - mean).powi(2) * w).sum::<f64>() / v;
-        FluidSample { mean, rms: var.sqrt(), treated_share: net.stats.treated_share() }
+        FluidSample { mean, rms: var.sqrt(), treated_share: net.stats.treated_share(), grad: mean_gradient(net, p) * radius }
+    }
+}
+
+/// The volume-weighted mean of |∇p_i| ([`FluidSample::grad`] over ā): per pore,
+/// ∇p_i = M⁻¹ Σ_f b_f (p_j + jump_f − p_i) with M = Σ_f b_f b_fᵀ over its
+/// conducting faces (b_f = c_j − c_i); pores whose faces do not span three
+/// directions (det M below 10⁻⁶ (tr M / 3)³) are left out.
+fn mean_gradient(net: &Network, p: &[f64]) -> f64 {
+    use crate::state::V3;
+    use nalgebra::Matrix3;
+    let n = net.len();
+    let mut m = vec![Matrix3::<f64>::zeros(); n];
+    let mut r = vec![V3::zeros(); n];
+    for f in &net.faces {
+        let (i, b) = (f.i as usize, f.branch);
+        let pj = if f.j == network::RESERVOIR { 0.0 } else { p[f.j as usize] + f.jump };
+        let bb = b * b.transpose();
+        m[i] += bb;
+        r[i] += b * (pj - p[i]);
+        if f.j != network::RESERVOIR {
+            // Seen from j the branch is −b and the difference p_i − (p_j + jump).
+            let j = f.j as usize;
+            m[j] += bb;
+            r[j] += b * (pj - p[i]);
+        }
+    }
+    let (mut sum, mut vol) = (0.0, 0.0);
+    for i in 0..n {
+        let t = m[i].trace() / 3.0;
+        if !(t > 0.0) || m[i].determinant() < 1e-6 * t * t * t {
+            continue;
+        }
+        if let Some(inv) = m[i].try_inverse() {
+            sum += (inv * r[i]).norm() * net.volume0[i];
+            vol += net.volume0[i];
+        }
+    }
+    if vol > 0.0 {
+        sum / vol
+    } else {
+        0.0
     }
 }
 

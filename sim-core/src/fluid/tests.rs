@@ -397,3 +397,43 @@ fn periodic_and_lees_edwards_pores_match_a_non_periodic_reference() {
         }
     }
 }
+
+/// A linear pressure field p = G·c (the images carrying G's jump) has the
+/// gradient G in every pore whose faces span space: `FluidSample::grad` = |G| ā.
+#[test]
+fn the_mean_gradient_of_a_linear_field_is_its_slope() {
+    let (p, cell) = dense(8.0, 3);
+    let g = V3::new(0.3, -1.2, 0.5);
+    let net = network(&p, &cell, NetworkConfig { grad_p: g, ..Default::default() });
+    let pr: Vec<f64> = net.centre.iter().map(|c| g.dot(c)).collect();
+    let s = super::FluidSample::of(&net, &pr, 1.5);
+    assert!((s.grad - 1.5 * g.norm()).abs() < 1e-9 * g.norm(), "{} vs {}", s.grad, 1.5 * g.norm());
+    // A uniform field (no jumps) has none.
+    let net = network(&p, &cell, NetworkConfig::default());
+    let s = super::FluidSample::of(&net, &vec![2.0; net.len()], 1.0);
+    assert!(s.grad.abs() < 1e-12, "{}", s.grad);
+}
+
+/// m × the conductances (Yade's `permeabilityFactor`) divides the pressures of
+/// the same rates by m (the clamp window follows the median).
+#[test]
+fn the_permeability_factor_scales_the_pressures() {
+    let (mut p, cell) = dense(8.0, 4);
+    let mut rng = Rng::new(9);
+    for v in &mut p.vel {
+        *v = V3::new(rng.normal(), rng.normal(), rng.normal());
+    }
+    let mut pressures = vec![];
+    for m in [1.0, 10.0] {
+        let mut net = network(&p, &cell, NetworkConfig { permeability_factor: m, ..Default::default() });
+        let (mut rates, mut pr) = (vec![], vec![]);
+        net.rates(&p, &cell, &mut rates);
+        net.solve(&rates, &mut pr);
+        pressures.push(pr);
+    }
+    let scale = pressures[0].iter().map(|x| x.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for (a, b) in pressures[0].iter().zip(&pressures[1]) {
+        assert!((a - 10.0 * b).abs() < 1e-9 * scale, "{a} {b}");
+    }
+}

@@ -43,6 +43,7 @@ pub fn observables(w: &[Sample]) -> BTreeMap<String, Estimate> {
         put(names::P_PORE, stats::estimate(&series(w, |s| s.fluid.mean)));
         put(names::P_PORE_RMS, stats::estimate(&series(w, |s| s.fluid.rms)));
         put(names::FLUID_TREATED_SHARE, stats::estimate(&series(w, |s| s.fluid.treated_share)));
+        put(names::P_PORE_GRAD, stats::estimate(&series(w, |s| s.fluid.grad)));
     }
     put(names::PHI, stats::estimate(&series(w, |s| s.phi)));
     put(names::IV, stats::ratio(&gd, &p));

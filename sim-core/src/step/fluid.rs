@@ -28,6 +28,7 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
         let t0 = std::time::Instant::now();
         let config = NetworkConfig {
             eta: cx.law.eta,
+            permeability_factor: w.params.permeability_factor.unwrap_or(1.0),
             walls: if w.params.iv.is_some() { Walls::Drained } else { Walls::Impervious },
             ..Default::default()
         };
@@ -78,6 +79,8 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
         }
     }
     if cx.sampling {
-        cx.fluid = FluidSample::of(net, &st.pressure);
+        let mobile = &w.parts.radius[..w.n_mobile];
+        let radius = mobile.iter().sum::<f64>() / mobile.len().max(1) as f64;
+        cx.fluid = FluidSample::of(net, &st.pressure, radius);
     }
 }
