@@ -55,8 +55,12 @@ pub fn select<'a>(rows: &'a [ResultRow], query: &str) -> Result<&'a ResultRow, S
             .filter(|r| {
                 let p = serde_json::to_value(&r.params).unwrap_or_default();
                 want.iter().all(|(k, v)| {
-                    let got =
-                        if k == "replica" { Some(f64::from(r.replica)) } else { p.get(k).and_then(|x| x.as_f64()) };
+                    let got = if k == "replica" {
+                        Some(f64::from(r.replica))
+                    } else {
+                        // Booleans (`pore_pressure`) as 0 and 1.
+                        p.get(k).and_then(|x| x.as_f64().or_else(|| x.as_bool().map(f64::from)))
+                    };
                     got.is_some_and(|g| (g - v).abs() <= 1e-9 * v.abs().max(1e-300))
                 })
             })
@@ -155,8 +159,32 @@ fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
-/// Draws the figures of `row` into `dir` (created if missing).
-pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
+/// The row of `rows` that is `row`'s point with the pore fluid toggled: the same
+/// parameters and replica apart from `pore_pressure`, `permeability_factor`
+/// and the seed (a campaign derives each point's seed from its key, so the twin
+/// starts from another packing of the same statistics); a coupled row's twin is
+/// the dry one, a dry row's the coupled one with the default factor.
+pub fn fluid_twin<'a>(rows: &'a [ResultRow], row: &ResultRow) -> Option<&'a ResultRow> {
+    let core = |p: &sim_core::Params| sim_core::Params {
+        pore_pressure: None,
+        permeability_factor: None,
+        seed: 0,
+        ..p.clone()
+    };
+    let want = core(&row.params);
+    let coupled = row.params.pore_pressure();
+    rows.iter().find(|r| {
+        r.replica == row.replica
+            && r.params.pore_pressure() != coupled
+            && (coupled || r.params.permeability_factor.is_none())
+            && core(&r.params) == want
+    })
+}
+
+/// Draws the figures of `row` into `dir` (created if missing); with `twin` (its
+/// point with the pore fluid toggled, [`fluid_twin`]) also `<key>-fluid-phi` and
+/// `<key>-fluid-mu`: both against strain, the transient the coupling changes.
+pub fn figures(row: &ResultRow, twin: Option<&ResultRow>, dir: &Path) -> Result<Drawn, ShowError> {
     let draw_err = |name: &str, message: String| ShowError::Draw { name: name.into(), message };
     std::fs::create_dir_all(dir).map_err(|e| draw_err(&dir.display().to_string(), e.to_string()))?;
     let key = &row.point_key[..12.min(row.point_key.len())];
@@ -238,6 +266,9 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
         }
         None => out.missing.push("time series (result stored before series were recorded)".into()),
     }
+    for f in twin.map(|t| fluid_figures(row, t, key)).unwrap_or_default() {
+        put(f, &mut out)?;
+    }
 
     match &r.profiles {
         Some(pr) => {
@@ -298,6 +329,56 @@ pub fn figures(row: &ResultRow, dir: &Path) -> Result<Drawn, ShowError> {
     std::fs::write(&table, observables_text(r)).map_err(|e| draw_err(&table.display().to_string(), e.to_string()))?;
     out.table = Some(table);
     Ok(out)
+}
+
+/// φ and μ against strain of a point with and without the pore fluid (both
+/// rows' series; none if either lacks them): `<key>-fluid-phi`, `<key>-fluid-mu`.
+fn fluid_figures(row: &ResultRow, twin: &ResultRow, key: &str) -> Vec<Figure> {
+    let (coupled, dry) = if row.params.pore_pressure() { (row, twin) } else { (twin, row) };
+    let (Some(sc), Some(sd)) = (coupled.result.series.as_ref(), dry.result.series.as_ref()) else { return vec![] };
+    let pts = |s: &sim_core::profiles::Series, v: &[f32]| -> Vec<(f64, f64)> {
+        s.strain.iter().zip(v).map(|(a, b)| (f64::from(*a), f64::from(*b))).collect()
+    };
+    let m = coupled.params.permeability_factor.map(|m| format!(", m = {m}")).unwrap_or_default();
+    let short = |r: &ResultRow| r.point_key[..12.min(r.point_key.len())].to_string();
+    let caption = |name: &str| {
+        format!(
+            "Coupled {} ({name} = {}), dry {} ({name} = {}): the same point with and without the pore fluid{m}.",
+            short(coupled),
+            est_text(coupled, name),
+            short(dry),
+            est_text(dry, name)
+        )
+    };
+    let mut out = vec![];
+    for (stem, name, label, get) in [
+        (
+            "phi",
+            names::PHI,
+            "φ (bulk)",
+            (|s: &sim_core::profiles::Series| s.phi.clone()) as fn(&sim_core::profiles::Series) -> Vec<f32>,
+        ),
+        ("mu", names::MU, "μ = τ/P_p", |s| s.mu.clone()),
+    ] {
+        let (vc, vd) = (get(sc), get(sd));
+        let mut f = figure(
+            format!("{key}-fluid-{stem}"),
+            format!("{key}: {label} with and without the pore fluid"),
+            "strain γ",
+            label,
+        );
+        f.yrange = Some(span(vc.iter().chain(&vd).map(|&v| f64::from(v))));
+        f.series.push(line(Some("pore fluid"), PALETTE[0], Style::Line, pts(sc, &vc)));
+        f.series.push(line(Some("dry"), PALETTE[1], Style::Line, pts(sd, &vd)));
+        f.legend = SeriesLabelPosition::LowerRight;
+        f.caption = caption(name);
+        out.push(f);
+    }
+    out
+}
+
+fn est_text(r: &ResultRow, name: &str) -> String {
+    r.result.observables.get(name).map(|e| crate::fit::fmt::pm(e.mean, e.sem)).unwrap_or_else(|| "–".into())
 }
 
 /// Marks the end of the transient, the averaging window and the result's mean ± SE.
@@ -387,7 +468,7 @@ mod tests {
     fn show_draws_every_figure_of_a_full_result() {
         let dir = tempfile::tempdir().unwrap();
         let r = row("abcdef0123456789", 0.01, true);
-        let d = figures(&r, dir.path()).unwrap();
+        let d = figures(&r, None, dir.path()).unwrap();
         let names: Vec<String> = d.png.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
         for want in ["series", "phi", "iv", "blocking", "profiles", "shear-rate"] {
             let f = format!("abcdef012345-{want}.png");
@@ -398,9 +479,32 @@ mod tests {
     }
 
     #[test]
+    fn a_point_with_its_fluid_twin_draws_both_transients() {
+        let dir = tempfile::tempdir().unwrap();
+        let dry = row("dd00112233445566", 0.01, true);
+        let mut wet = row("ee00112233445566", 0.01, true);
+        wet.params.pore_pressure = Some(true);
+        let mut other = row("ff00112233445566", 0.01, true);
+        other.params.mu_m += 0.1;
+        other.params.pore_pressure = Some(true);
+        let rows = vec![other, dry.clone(), wet.clone()];
+        assert_eq!(fluid_twin(&rows, &dry).unwrap().point_key, wet.point_key);
+        assert_eq!(fluid_twin(&rows, &wet).unwrap().point_key, dry.point_key);
+        assert!(fluid_twin(&rows, &rows[0]).is_none());
+        let d = figures(&wet, fluid_twin(&rows, &wet), dir.path()).unwrap();
+        for stem in ["phi", "mu"] {
+            let f = dir.path().join(format!("ee0011223344-fluid-{stem}.png"));
+            assert!(d.png.contains(&f) && std::fs::metadata(&f).unwrap().len() > 5000);
+        }
+        assert!(matches!(select(&rows, "pore_pressure=1"), Err(ShowError::Ambiguous { n: 2, .. })));
+        let mu_m = wet.params.mu_m;
+        assert_eq!(select(&rows, &format!("pore_pressure=1,mu_m={mu_m}")).unwrap().point_key, wet.point_key);
+    }
+
+    #[test]
     fn show_says_what_an_old_result_lacks() {
         let dir = tempfile::tempdir().unwrap();
-        let d = figures(&row("0123", 0.01, false), dir.path()).unwrap();
+        let d = figures(&row("0123", 0.01, false), None, dir.path()).unwrap();
         assert!(d.png.is_empty());
         assert_eq!(d.missing.len(), 2, "{:?}", d.missing);
     }

@@ -130,7 +130,7 @@ pub fn main(a: FitArgs, campaign_file: Option<&Path>) -> Result<u8> {
         let points = dir.join("points");
         let mut drawn = 0;
         for r in rows.iter().filter(|r| r.result.series.is_some() && r.result.outcome == sim_core::Outcome::Steady) {
-            drawn += crate::show::figures(r, &points)?.png.len();
+            drawn += crate::show::figures(r, crate::show::fluid_twin(&rows, r), &points)?.png.len();
         }
         crate::errln!(
             "report: {} ({} files, {drawn} point figures in {})",

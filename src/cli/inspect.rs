@@ -32,7 +32,7 @@ pub fn show_main(a: ShowArgs) -> Result<u8> {
         bail!("the store {} holds no result yet", db.display());
     }
     let row = crate::show::select(&rows, &a.point)?;
-    let drawn = crate::show::figures(row, &a.out)?;
+    let drawn = crate::show::figures(row, crate::show::fluid_twin(&rows, row), &a.out)?;
     for p in drawn.png.iter().chain(&drawn.table) {
         crate::outln!("{}", p.display())?;
     }

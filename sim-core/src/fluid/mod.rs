@@ -125,7 +125,12 @@ impl FluidSample {
         }
         let mean = p.iter().zip(&net.volume0).map(|(x, w)| x * w).sum::<f64>() / v;
         let var = p.iter().zip(&net.volume0).map(|(x, w)| (x - mean).powi(2) * w).sum::<f64>() / v;
-        FluidSample { mean, rms: var.sqrt(), treated_share: net.stats.treated_share(), grad: mean_gradient(net, p) * radius }
+        FluidSample {
+            mean,
+            rms: var.sqrt(),
+            treated_share: net.stats.treated_share(),
+            grad: mean_gradient(net, p) * radius,
+        }
     }
 }
 
