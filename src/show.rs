@@ -117,6 +117,23 @@ pub fn observables_text(r: &sim_core::RunResult) -> String {
     s
 }
 
+/// The step stages' wall-clock seconds of the attempt that finished the point and
+/// their shares (the `fluid` stage's is the pore fluid's cost share); empty if
+/// the result predates their recording.
+pub fn stages_text(row: &ResultRow) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    if row.stages.is_empty() {
+        return s;
+    }
+    let total: f64 = row.stages.iter().map(|x| x.1).sum();
+    let _ = writeln!(s, "\nstep stages of the finishing attempt ({total:.1} s):");
+    for ((name, secs), (_, share)) in row.stages.iter().zip(row.stage_shares()) {
+        let _ = writeln!(s, "  {name:<16} {secs:>10.2} s  {:>5.1} %", 100.0 * share);
+    }
+    s
+}
+
 fn figure(name: String, title: String, xlabel: &str, ylabel: &str) -> Figure {
     Figure {
         name,
@@ -326,7 +343,8 @@ pub fn figures(row: &ResultRow, twin: Option<&ResultRow>, dir: &Path) -> Result<
         }
     }
     let table = dir.join(format!("{key}-observables.txt"));
-    std::fs::write(&table, observables_text(r)).map_err(|e| draw_err(&table.display().to_string(), e.to_string()))?;
+    std::fs::write(&table, observables_text(r) + &stages_text(row))
+        .map_err(|e| draw_err(&table.display().to_string(), e.to_string()))?;
     out.table = Some(table);
     Ok(out)
 }
@@ -461,6 +479,7 @@ mod tests {
             git_revision: "test".into(),
             wall_seconds: 1.0,
             warm_from: None,
+            stages: Vec::new(),
         }
     }
 
@@ -476,6 +495,10 @@ mod tests {
             assert!(std::fs::metadata(dir.path().join(&f)).unwrap().len() > 5000, "{f} has content");
         }
         assert!(d.missing.is_empty(), "{:?}", d.missing);
+        let mut r = r;
+        r.stages = vec![("pair_forces".into(), 3.0), ("fluid".into(), 1.0)];
+        let t = stages_text(&r);
+        assert!(t.contains("fluid") && t.contains("25.0 %") && t.contains("75.0 %"), "{t}");
     }
 
     #[test]

@@ -50,6 +50,7 @@ fn add_campaign(db: &Path, name: &str, rows: &[ResultRow], done: usize) {
                 attempt_seconds: 1.0,
                 params: &r.params,
                 result: &r.result,
+                stages: &[],
             };
             assert!(store.finish_with_result(&nr).await.unwrap());
         }

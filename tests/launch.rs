@@ -186,8 +186,14 @@ fn launch_runs_a_tiny_campaign_to_completion_and_relaunch_runs_nothing() {
     let st = env.status();
     assert_eq!(state(&st, "done"), 4, "{st}");
     assert_eq!(attempts(&st, "ok"), 4);
-    let first = results(&env.export());
+    let export = env.export();
+    let first = results(&export);
     assert_eq!(first.len(), 4);
+    // Each result keeps the wall seconds of its step stages (the cost shares).
+    for r in export["rows"].as_array().unwrap() {
+        let stages = r["stages"].as_array().unwrap_or_else(|| panic!("no stages in {r}"));
+        assert!(stages.iter().any(|s| s[0] == "pair_forces" && s[1].as_f64().unwrap() > 0.0), "{stages:?}");
+    }
     assert!(env.checkpoints().is_empty(), "checkpoints of finished points are removed");
     let finals = std::fs::read_dir(env.dir.path().join("s.db.d/checkpoints")).unwrap().count();
     assert_eq!(finals, 4, "the final state of every finished point is kept");

@@ -79,6 +79,7 @@ fn status_of_a_store_with_100k_points_is_fast() {
                     attempt_seconds: 60.0,
                     params: &params,
                     result: &result,
+                    stages: &[],
                 };
                 store.finish_with_result(&nr).await.unwrap();
             } else if i < DONE + 100 {

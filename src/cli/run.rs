@@ -160,6 +160,7 @@ pub fn main(a: RunArgs) -> Result<u8> {
         "params": sim.params(),
         "result": result,
         "wall_seconds": t0.elapsed().as_secs_f64(),
+        "stages": sim.timings().stages,
         "git_revision": crate::GIT_REVISION,
         "model_version": sim_core::MODEL_VERSION,
     });

@@ -132,6 +132,7 @@ pub fn rows(s: &SynthSpec) -> Vec<ResultRow> {
             };
             out.push(ResultRow {
                 warm_from: None,
+                stages: Vec::new(),
                 campaign: s.campaign.clone(),
                 point_key: format!("synthetic-mu{mu_m}-iv{iv:e}"),
                 replica: 0,

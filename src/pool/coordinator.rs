@@ -639,7 +639,7 @@ async fn handle_event(
                     }
                 }
                 Msg::Checkpoint { .. } => {}
-                Msg::Result { result } => {
+                Msg::Result { result, stages } => {
                     let secs = s.started.elapsed().as_secs_f64();
                     let nr = NewResult {
                         point_id: s.point.id,
@@ -647,6 +647,7 @@ async fn handle_event(
                         attempt_seconds: secs,
                         params: &s.params,
                         result: &result,
+                        stages: &stages,
                     };
                     let inserted = store.finish_with_result(&nr).await?;
                     if !inserted {
@@ -667,7 +668,7 @@ async fn handle_event(
                         result.strain,
                         wall_text(total, secs)
                     ));
-                    s.terminal = Some(Msg::Result { result });
+                    s.terminal = Some(Msg::Result { result, stages });
                 }
                 m @ (Msg::Interrupted { .. } | Msg::Invalid { .. } | Msg::Error { .. }) => s.terminal = Some(m),
             }

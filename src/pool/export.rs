@@ -298,6 +298,7 @@ pub fn read_csv(text: &str) -> Result<Vec<ResultRow>, CsvError> {
             git_revision: f[c[11]].clone(),
             wall_seconds: num(c[10], "wall_seconds")?,
             warm_from: col("warm_from").map(|i| f[i].clone()).filter(|k| !k.is_empty()),
+            stages: Vec::new(),
         });
     }
     Ok(rows)

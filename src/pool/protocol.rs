@@ -101,8 +101,13 @@ pub enum Msg {
     Progress { progress: sim_core::Progress, fraction: f64 },
     /// A checkpoint at `steps` has been renamed into place.
     Checkpoint { steps: u64, strain: f64, bytes: u64 },
-    /// The run finished (any physics outcome).
-    Result { result: sim_core::RunResult },
+    /// The run finished (any physics outcome); `stages`: the wall-clock seconds of
+    /// each step stage in this attempt (`sim_core::StageTimings`, the order they run).
+    Result {
+        result: sim_core::RunResult,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        stages: Vec<(String, f64)>,
+    },
     /// Stopped by a signal or by the end of stdin, after writing a checkpoint at `steps`.
     Interrupted { steps: u64, strain: f64 },
     /// The parameters were rejected: the point fails, it is not retried.

@@ -229,7 +229,7 @@ pub fn run(cfg: &WorkerConfig) -> u8 {
                 return 1;
             }
             match sim.result() {
-                Some(r) => emit(&Msg::Result { result: r.clone() }),
+                Some(r) => emit(&Msg::Result { result: r.clone(), stages: sim.timings().stages }),
                 None => {
                     emit(&Msg::Error { error: "simulation is done but reports no result".into() });
                     return 1;

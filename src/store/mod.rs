@@ -70,6 +70,19 @@ pub struct ResultRow {
     /// (`warm_start`); `None` for a cold start.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warm_from: Option<String>,
+    /// Wall seconds per step stage of the attempt that finished the point (empty
+    /// for results stored before they were recorded); [`ResultRow::stage_shares`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<(String, f64)>,
+}
+
+impl ResultRow {
+    /// Each stage's share of the stages' total time (e.g. the `fluid` stage's
+    /// cost share of a `pore_pressure` run), in the order they run.
+    pub fn stage_shares(&self) -> Vec<(&str, f64)> {
+        let total: f64 = self.stages.iter().map(|s| s.1).sum();
+        self.stages.iter().map(|(n, t)| (n.as_str(), if total > 0.0 { t / total } else { 0.0 })).collect()
+    }
 }
 
 /// Errors of the store.
@@ -482,16 +495,19 @@ impl Store {
             let params: String = row.try_get(3)?;
             let result: String = row.try_get(4)?;
             let replica: i64 = row.try_get(2)?;
+            let value: serde_json::Value = serde_json::from_str(&result).map_err(json_err("result_json"))?;
+            let stages = value.get("stages").and_then(|s| serde_json::from_value(s.clone()).ok()).unwrap_or_default();
             out.push((
                 ResultRow {
                     campaign: row.try_get(0)?,
                     point_key: row.try_get(1)?,
                     replica: replica as u32,
                     params: serde_json::from_str(&params).map_err(json_err("params"))?,
-                    result: serde_json::from_str(&result).map_err(json_err("result_json"))?,
+                    result: serde_json::from_value(value).map_err(json_err("result_json"))?,
                     git_revision: row.try_get(5)?,
                     wall_seconds: row.try_get(6)?,
                     warm_from: row.try_get(8)?,
+                    stages,
                 },
                 row.try_get(7)?,
             ));

@@ -75,6 +75,9 @@ pub struct NewResult<'a> {
     pub attempt_seconds: f64,
     pub params: &'a sim_core::Params,
     pub result: &'a sim_core::RunResult,
+    /// Wall seconds per step stage of the finishing attempt (kept in the result JSON
+    /// as `"stages": [[name, seconds], …]`; empty: not recorded).
+    pub stages: &'a [(String, f64)],
 }
 
 /// How an attempt ended (other than with a result).
@@ -666,6 +669,9 @@ impl Store {
         // The result JSON carries the provenance too: `"warm_start": {"from": key | null, "note": …}`.
         if let serde_json::Value::Object(m) = &mut result_value {
             m.insert("warm_start".into(), serde_json::json!({ "from": warm_from, "note": warm_note }));
+            if !r.stages.is_empty() {
+                m.insert("stages".into(), serde_json::json!(r.stages));
+            }
         }
         let result_json = serde_json::to_string(&result_value).map_err(json_err("result"))?;
         let id = next_id(&mut tx, "results").await?;

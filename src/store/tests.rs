@@ -79,7 +79,14 @@ fn store_result_roundtrip_is_exact_and_never_duplicated() {
         let res = result();
         for _ in 0..2 {
             let att = store.start_attempt(p.id, Some(1), "h", false).await.unwrap();
-            let nr = NewResult { point_id: p.id, attempt_id: att, attempt_seconds: 1.5, params: &params, result: &res };
+            let nr = NewResult {
+                point_id: p.id,
+                attempt_id: att,
+                attempt_seconds: 1.5,
+                params: &params,
+                result: &res,
+                stages: &[],
+            };
             store.finish_with_result(&nr).await.unwrap();
         }
         let rows = store.results(Some("c")).await.unwrap();
@@ -237,7 +244,14 @@ fn a_warm_point_waits_for_its_predecessor_and_its_result_records_it() {
         assert_eq!((pred.state.as_str(), pred.outcome), ("running", None));
         let params: sim_core::Params = serde_json::from_str(&b.params).unwrap();
         let res = result();
-        let nr = NewResult { point_id: b.id, attempt_id: att_b, attempt_seconds: 1.0, params: &params, result: &res };
+        let nr = NewResult {
+            point_id: b.id,
+            attempt_id: att_b,
+            attempt_seconds: 1.0,
+            params: &params,
+            result: &res,
+            stages: &[],
+        };
         store.finish_with_result(&nr).await.unwrap();
         assert_eq!(store.count_waiting(id).await.unwrap(), 0);
         let pred = store.predecessor(id, "b").await.unwrap().unwrap();
@@ -245,7 +259,14 @@ fn a_warm_point_waits_for_its_predecessor_and_its_result_records_it() {
         let (a, att_a) = store.claim(id, "h").await.unwrap().unwrap();
         assert_eq!((a.key.as_str(), a.warm_from.as_deref()), ("a", Some("b")));
         store.set_warm_provenance(a.id, Some("b"), None).await.unwrap();
-        let nr = NewResult { point_id: a.id, attempt_id: att_a, attempt_seconds: 1.0, params: &params, result: &res };
+        let nr = NewResult {
+            point_id: a.id,
+            attempt_id: att_a,
+            attempt_seconds: 1.0,
+            params: &params,
+            result: &res,
+            stages: &[],
+        };
         store.finish_with_result(&nr).await.unwrap();
         let rows = store.results(Some("c")).await.unwrap();
         let warm: Vec<(&str, Option<&str>)> =
