@@ -2,12 +2,14 @@
 """The pore-pressure study (campaigns/studies/pore-pressure.toml): the paper's Fig. 3 and
 the start-up transient, from the campaign's JSON export (with its series).
 
-    python3 docs/validation/pore_pressure.py pore-pressure.json docs/validation/studies
+    python3 docs/validation/pore_pressure.py pore-pressure.json docs/validation/studies [pore-pressure-permeability.json]
 
 prints the Fig. 3 table (η_r with and without the coupling, and their difference in units
 of the combined standard error) and the start-up table, and writes
-`pore-pressure-fig3.svg` and `pore-pressure-startup.svg` into the output directory.
-Standard library only (the figures are plain SVG)."""
+`pore-pressure-fig3.svg` and `pore-pressure-startup.svg` into the output directory. With the
+export of campaigns/studies/pore-pressure-permeability.toml it also prints the coupled η_r
+against the conductance factor m, beside the dry η_r of the first export at the same bulk φ,
+with the paper's Fig. 2 statistic |∇p| a / τ (`p_pore_grad`). Standard library only (the figures are plain SVG)."""
 
 import json
 import math
@@ -64,7 +66,7 @@ def svg(path, title, xlabel, ylabel, series, ylog=False):
         fh.write("\n".join(out) + "\n")
 
 
-def main(export, outdir):
+def main(export, outdir, permeability=None):
     rows = json.load(open(export))["rows"]
     fig3 = [r for r in rows if r["params"].get("phi") is not None]
     startup = [r for r in rows if r["params"].get("iv") is not None]
@@ -99,6 +101,20 @@ def main(export, outdir):
         svg(f"{outdir}/pore-pressure-fig3.svg", "Fig. 3: η_r with and without the pore-pressure coupling, μm = 0.3",
             "bulk solid fraction φ", "η_r", [("without the coupling", "#1f77b4", curves[False], False),
                                             ("with the coupling", "#d62728", curves[True], True)], ylog=True)
+    if permeability:
+        print()
+        print("The coupling's strength: coupled η_r against the conductance factor m (imposed volume):")
+        print("| φ (nominal) | m | φ bulk | η_r, coupled | η_r, dry at that φ | coupled / dry | |∇p| a / τ | |∇p| a / P_p | p_rms / P_p |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        prow = json.load(open(permeability))["rows"]
+        key = lambda r: (r["params"]["phi"], r["params"].get("permeability_factor") or 1.0)
+        for r in sorted(prow, key=key):
+            phi, m = key(r)
+            (e, se), fb = obs(r, "eta_r"), obs(r, "phi")[0]
+            d = dry_at(fb)
+            g, tau, p = obs(r, "p_pore_grad")[0], obs(r, "tau")[0], obs(r, "p_p")[0]
+            print(f"| {phi} | {m:g} | {fb:.4f} | {e:.2f} ± {se:.2f} | {d:.2f} | {e / d:.3f} | {g / tau:.3f} | "
+                  f"{g / p:.3f} | {obs(r, 'p_pore_rms')[0] / p:.3f} |")
     print()
     print("Start-up of shear at imposed pressure (drained plates), I_v = 1e-2:")
     series = []
@@ -120,4 +136,4 @@ def main(export, outdir):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else ".")
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else ".", sys.argv[3] if len(sys.argv) > 3 else None)
