@@ -39,9 +39,17 @@
 //! fully periodic cell change volume, so `pore_pressure` with the Lees–Edwards
 //! servo is refused ([`crate::params::Params::validate`]).
 //!
-//! **System.** A p = b with A_ii = Σ_j g_ij, A_ij = −g_ij, b_i = −dV_i/dt,
-//! factorised once per triangulation ([`solve::Factor`], sparse Cholesky),
-//! one substitution per step.
+//! **System.** A p = b with A_ii = Σ_j g_ij, A_ij = −g_ij, b_i = −dV_i/dt, an
+//! SPD M-matrix (the pin, or the reservoir) with at most five entries per row.
+//! [`NetworkConfig::solver`] chooses how it is solved: by default
+//! ([`PressureSolver::Cholesky`]) factorised once per triangulation
+//! ([`solve::Factor`], sparse Cholesky), one substitution per step; or
+//! ([`PressureSolver::Amg`]) an algebraic-multigrid hierarchy set up once per
+//! triangulation ([`amg::Amg`], classical Ruge–Stüben AMG) preconditioning a
+//! conjugate gradient that starts from the previous step's pressures and stops
+//! at a relative residual `tol` (10⁻⁸ suggested: pressures within 2 × 10⁻⁸ of
+//! Cholesky's). Both are exact to rounding or to `tol`; Cholesky is the
+//! default because its substitution is faster per step at N ≤ 5000.
 //!
 //! **Forces** on sphere k from pore i (no torque): the pressure on its surface
 //! inside the pore, −p_i Σ_f s_{f,k} n_f (s: the disk sector of k in face f,
@@ -64,11 +72,12 @@
 //! boundary reads the wall forces: rates from x(t_n), v(t_n − dt/2); solve; add
 //! the forces. Explicit, with the one-step lag of the velocities.
 
+pub mod amg;
 pub mod geometry;
 pub mod network;
 pub mod solve;
 
-pub use network::{Network, NetworkConfig, NetworkStats, Walls};
+pub use network::{Network, NetworkConfig, NetworkStats, PressureSolver, Walls};
 pub use solve::SolveError;
 
 /// Power iterations of the damping rate at each network build.
@@ -85,11 +94,12 @@ pub struct FluidState {
     /// Networks built.
     pub rebuilds: u64,
     /// Wall-clock seconds spent building networks (triangulation when the
-    /// finder had none, conductances, factor), part of the stage's time.
+    /// finder had none, conductances, factor or AMG hierarchy), part of the stage's time.
     pub build_seconds: f64,
     /// dV/dt per pore (scratch).
     pub rates: Vec<f64>,
-    /// Pressures per pore of the last step.
+    /// Pressures per pore of the last step (the initial guess of an iterative
+    /// solve; cleared when the network is rebuilt).
     pub pressure: Vec<f64>,
     /// The time step the explicit coupling allows with the last network:
     /// 1/λ of [`Network::damping_rate`] (half the stability limit 2/λ, for the

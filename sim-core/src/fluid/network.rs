@@ -3,10 +3,12 @@
 //! cache, and the factorised system; rebuilt at every triangulation, followed
 //! by the spheres in between (volumes, rates and image shifts).
 
+use super::amg::{Amg, SolveCounts};
 use super::geometry::{signed_volume, volume_gradients, Facet};
 use super::solve::{Factor, SolveError};
 use crate::delaunay::Periodic;
 use crate::state::{Cell, Kind, Particles, V3};
+use std::cell::RefCell;
 use std::collections::HashMap;
 
 /// No pore (a facet towards a drained reservoir).
@@ -19,6 +21,48 @@ pub enum Walls {
     Impervious,
     /// Those pores are a reservoir at p = 0 (imposed pressure: the gap drains).
     Drained,
+}
+
+/// How the pressures are solved for ([`Network::solve`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PressureSolver {
+    /// A sparse Cholesky factor per triangulation, one substitution per step ([`Factor`]).
+    Cholesky,
+    /// Smoothed-aggregation AMG-preconditioned conjugate gradient ([`Amg`]), set
+    /// up per triangulation, warm-started from the given pressures, to
+    /// ‖b − A p‖ ≤ `tol` ‖b‖.
+    Amg {
+        /// The relative residual at which PCG stops.
+        tol: f64,
+    },
+}
+
+/// The suggested relative tolerance of [`PressureSolver::Amg`]: the pressures
+/// and the forces then differ from the Cholesky ones by at most 2 × 10⁻⁸ of
+/// their largest value (`examples/fluid_rate.rs`, N = 1000 and 5000; 10⁻⁶ of it
+/// at a tolerance of 10⁻⁶).
+pub const AMG_TOL: f64 = 1e-8;
+
+/// Cholesky: its substitution is faster per step than the AMG-PCG at N ≤ 5000
+/// spheres (1.0 against 3.9 ms at N = 1000, 14 against 22 ms at N = 5000, see
+/// [`super::amg`]), and the network is rebuilt rarely.
+impl Default for PressureSolver {
+    fn default() -> Self {
+        PressureSolver::Cholesky
+    }
+}
+
+/// The solver of a network's system.
+pub enum System {
+    /// See [`PressureSolver::Cholesky`].
+    Cholesky(Factor),
+    /// See [`PressureSolver::Amg`].
+    Amg {
+        /// The hierarchy.
+        amg: Amg,
+        /// Its tolerance.
+        tol: f64,
+    },
 }
 
 /// Inputs of a network that are not geometry.
@@ -37,6 +81,8 @@ pub struct NetworkConfig {
     /// Order the factor by a nested dissection of the pore centres
     /// ([`super::solve::nested_dissection`]) instead of minimum degree.
     pub nested_dissection: bool,
+    /// The solver of the pressures.
+    pub solver: PressureSolver,
     /// Macroscopic pressure gradient carried by the periodic images
     /// (p of an image = p + ∇P·shift; zero in simulations, set by permeameters).
     pub grad_p: V3,
@@ -50,6 +96,7 @@ impl Default for NetworkConfig {
             walls: Walls::Impervious,
             clamp: (1e-4, 1e2),
             nested_dissection: true,
+            solver: PressureSolver::default(),
             grad_p: V3::zeros(),
         }
     }
@@ -93,6 +140,8 @@ pub struct NetworkStats {
     pub pinned: bool,
     /// Whether the factor needed the tiny diagonal shift.
     pub regularised: bool,
+    /// Levels of the AMG hierarchy (0 with Cholesky).
+    pub amg_levels: usize,
 }
 
 impl NetworkStats {
@@ -137,8 +186,10 @@ pub struct Network {
     vs: Vec<V3>,
     /// Counts.
     pub stats: NetworkStats,
-    /// The factorised system.
-    pub factor: Factor,
+    /// The factorised system or the AMG hierarchy.
+    pub system: System,
+    /// The right-hand side (scratch of [`Network::solve`]).
+    rhs: RefCell<Vec<f64>>,
 }
 
 /// (body, image) of a vertex.
@@ -338,9 +389,17 @@ impl Network {
         if pinned {
             diag[0] = 1.0;
         }
-        let factor = Factor::new(&diag, &off, config.nested_dissection.then_some(centre.as_slice()))?;
+        let system = match config.solver {
+            PressureSolver::Cholesky => {
+                System::Cholesky(Factor::new(&diag, &off, config.nested_dissection.then_some(centre.as_slice()))?)
+            }
+            PressureSolver::Amg { tol } => System::Amg { amg: Amg::new(&diag, &off)?, tol },
+        };
         stats.pinned = pinned;
-        stats.regularised = factor.regularised;
+        (stats.regularised, stats.amg_levels) = match &system {
+            System::Cholesky(f) => (f.regularised, 0),
+            System::Amg { amg, .. } => (amg.regularised, amg.sizes().len()),
+        };
         // The vertices the pores use, and the state at the build.
         let mut used: Vec<u32> = pores.iter().flatten().copied().collect();
         used.sort_unstable();
@@ -371,7 +430,8 @@ impl Network {
             xs: vec![V3::zeros(); nv],
             vs: vec![V3::zeros(); nv],
             stats,
-            factor,
+            system,
+            rhs: RefCell::new(vec![]),
         })
     }
 
@@ -471,6 +531,8 @@ impl Network {
                 self.vs[k as usize] = v[self.vbody[k as usize] as usize];
             }
             self.rates_here(&mut rates);
+            // From zero: the previous iterate's pressures are no guess for this one.
+            pr.clear();
             self.solve(&rates, &mut pr);
             fp.iter_mut().chain(fv.iter_mut()).for_each(|f| *f = V3::zeros());
             self.forces(&pr, &mut fp, &mut fv);
@@ -493,37 +555,69 @@ impl Network {
     }
 
     /// Solves continuity Σ_j g_ij (p_i − p_j − jump_ij) = −dV_i/dt for the pore
-    /// pressures (`rates` in, pressures out). Without a reservoir the pressure is
+    /// pressures (`rates` in; `p` in: with one value per pore, the initial guess
+    /// of [`PressureSolver::Amg`], e.g. the previous step's pressures, else
+    /// ignored; out: the pressures). Without a reservoir the pressure is
     /// defined up to a constant and the sources must sum to zero: their sum is
     /// removed in proportion to the pore volumes (a uniform source, as a
     /// reservoir would be; it is the rounding of Σ dV/dt = 0 at constant cell
     /// volume, and the dilatancy of a closed cell, which an incompressible fluid
-    /// cannot follow), and the pressures are returned with zero volume-weighted mean.
+    /// cannot follow), pore 0 is pinned at 0 (an initial guess is shifted so),
+    /// and the pressures are returned with zero volume-weighted mean.
     pub fn solve(&self, rates: &[f64], p: &mut Vec<f64>) {
         let n = self.len();
-        p.clear();
-        p.extend(rates.iter().map(|r| -r));
+        let mut b = self.rhs.borrow_mut();
+        b.clear();
+        b.extend(rates.iter().map(|r| -r));
         for f in &self.faces {
             if f.jump != 0.0 && f.j != RESERVOIR {
-                p[f.i as usize] += f.g * f.jump;
-                p[f.j as usize] -= f.g * f.jump;
+                b[f.i as usize] += f.g * f.jump;
+                b[f.j as usize] -= f.g * f.jump;
             }
         }
         if n == 0 {
+            p.clear();
             return;
         }
         let total_v: f64 = self.volume0.iter().sum();
-        if self.stats.pinned {
-            let s: f64 = p.iter().sum();
-            for (b, v) in p.iter_mut().zip(&self.volume0) {
+        let pinned = self.stats.pinned;
+        if pinned {
+            let s: f64 = b.iter().sum();
+            for (b, v) in b.iter_mut().zip(&self.volume0) {
                 *b -= s * v / total_v;
             }
-            p[0] = 0.0;
+            b[0] = 0.0;
         }
-        self.factor.solve(p);
-        if self.stats.pinned {
+        match &self.system {
+            System::Cholesky(factor) => {
+                p.clear();
+                p.extend_from_slice(&b);
+                factor.solve(p);
+            }
+            System::Amg { amg, tol } => {
+                if p.len() == n {
+                    if pinned {
+                        let p0 = p[0];
+                        p.iter_mut().for_each(|x| *x -= p0);
+                    }
+                } else {
+                    p.clear();
+                    p.resize(n, 0.0);
+                }
+                amg.solve(&b, p, *tol);
+            }
+        }
+        if pinned {
             let mean = p.iter().zip(&self.volume0).map(|(x, v)| x * v).sum::<f64>() / total_v;
             p.iter_mut().for_each(|x| *x -= mean);
+        }
+    }
+
+    /// The PCG iterations of the solves so far ([`PressureSolver::Amg`]; `None` with Cholesky).
+    pub fn solve_counts(&self) -> Option<SolveCounts> {
+        match &self.system {
+            System::Amg { amg, .. } => Some(amg.counts()),
+            System::Cholesky(_) => None,
         }
     }
 

@@ -1,5 +1,7 @@
-//! The pore-pressure system A p = b: assembled and factorised once per
-//! triangulation, one forward and back substitution per step.
+//! The pore-pressure system A p = b by sparse Cholesky
+//! ([`super::network::PressureSolver::Cholesky`], the default): assembled and
+//! factorised once per triangulation, one forward and back substitution per
+//! step. The iterative alternative is [`super::amg`].
 //!
 //! **Why `faer`.** A is a symmetric M-matrix with at most five non-zeros per
 //! row (a pore and its four neighbours), 6–7 pores per sphere. `faer`'s sparse

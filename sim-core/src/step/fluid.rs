@@ -44,6 +44,8 @@ pub(super) fn run(w: &mut World, cx: &mut StepCtx) {
         };
         st.builds = builds;
         st.rebuilds += 1;
+        // The last step's pressures belong to the old pores: no warm start.
+        st.pressure.clear();
         st.build_seconds += t0.elapsed().as_secs_f64();
         match built {
             Ok(mut net) => {
