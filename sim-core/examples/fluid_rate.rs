@@ -37,7 +37,11 @@ fn main() {
         let l = (n as f64 * 4.0 / 3.0 * std::f64::consts::PI / 0.6).cbrt();
         let mut rng = Rng::new(1);
         let mut p0 = Particles::default();
-        for (x, r) in sim_core::walls::dense_packing(l, l, l, 0.05, &mut rng) {
+        // Spatially sorted, as the neighbour stage keeps the bodies of a run.
+        let mut spheres = sim_core::walls::dense_packing(l, l, l, 0.05, &mut rng);
+        let key = |x: &V3| ((x.z / 2.0) as i64, (x.y / 2.0) as i64, (x.x / 2.0) as i64);
+        spheres.sort_by_key(|(x, _)| key(x));
+        for (x, r) in spheres {
             p0.push(x, r, 0.01, Kind::Mobile);
         }
         for v in &mut p0.vel {
