@@ -213,6 +213,9 @@ pub struct BenchRow {
     pub fluid_rebuilds: u64,
     /// Seconds of the fluid stage spent building networks during the timed steps.
     pub fluid_build_s: f64,
+    /// Mean PCG iterations per warm-started pressure solve of the last network
+    /// (the AMG solver only), and per solve from zero (the damping-rate estimate's).
+    pub fluid_iterations: Option<(f64, f64)>,
 }
 
 /// The reference system of `n` spheres, prepared and warmed up (at least 200
@@ -353,6 +356,10 @@ pub fn measure(n: usize, threads: usize, a: &BenchArgs) -> Result<Vec<BenchRow>>
             pores: sim.fluid().net.as_ref().map_or(0, |n| n.len()),
             fluid_rebuilds: sim.fluid().rebuilds - t.fluid0.0,
             fluid_build_s: sim.fluid().build_seconds - t.fluid0.1,
+            fluid_iterations: sim.fluid().net.as_ref().and_then(|n| n.solve_counts()).map(|c| {
+                let cold = (c.iterations - c.warm_iterations) as f64 / (c.solves - c.warm_solves).max(1) as f64;
+                (c.mean_warm(), cold)
+            }),
         });
     }
     Ok(rows)
@@ -485,6 +492,11 @@ pub fn main(a: BenchArgs) -> Result<u8> {
             1e6 * (stage - r.fluid_build_s) / steps,
             100.0 * stage / r.stages.iter().map(|s| s.1).sum::<f64>()
         )?;
+        if let Some((warm, cold)) = r.fluid_iterations {
+            crate::outln!(
+                "    AMG-PCG: {warm:.1} iterations per warm-started solve, {cold:.1} from zero (last network)"
+            )?;
+        }
     }
     if a.neighbours.len() > 1 {
         let first = a.neighbours[0].kind_and_name().1;

@@ -99,12 +99,10 @@ fn main() {
                 ),
             };
             println!("  {what}; {} pores", net.len());
-            let iters =
-                |c: Option<sim_core::fluid::amg::SolveCounts>| c.map_or(String::new(), |c| format!("{:.1}", c.mean()));
-            let steps_counts = net.solve_counts().zip(damp_counts).map(|(a, b)| sim_core::fluid::amg::SolveCounts {
-                solves: a.solves - b.solves,
-                iterations: a.iterations - b.iterations,
-                ..a
+            // Over the steps: one solve from zero (no previous pressures), the rest warm.
+            let steps_counts = net.solve_counts().zip(damp_counts).map(|(a, b)| {
+                let iterations = a.iterations - b.iterations;
+                (iterations as f64 / (a.solves - b.solves).max(1) as f64, a.mean_warm(), a.max_iterations)
             });
             println!(
                 "    network build {:.0} ms; damping rate ({DAMPING_ITERATIONS} solves{}) {:.0} ms (λ = {lambda:.4e})",
@@ -116,10 +114,8 @@ fn main() {
                 "    per step: rates {:.2} ms, solve {:.2} ms{}, forces {:.2} ms",
                 k * tr,
                 k * ts,
-                steps_counts.map_or(String::new(), |c| format!(
-                    " ({} iterations per solve, at most {})",
-                    iters(Some(c)),
-                    c.max_iterations
+                steps_counts.map_or(String::new(), |(all, warm, max)| format!(
+                    " ({all:.1} iterations per solve, {warm:.1} per warm-started one, at most {max} in any solve)"
                 )),
                 k * tf
             );

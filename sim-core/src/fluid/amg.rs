@@ -333,12 +333,21 @@ pub struct SolveCounts {
     pub max_iterations: u64,
     /// Solves that stopped at [`MAX_ITERATIONS`] above the tolerance.
     pub unconverged: u64,
+    /// Solves from a non-zero initial guess (warm starts), and their iterations.
+    pub warm_solves: u64,
+    /// See `warm_solves`.
+    pub warm_iterations: u64,
 }
 
 impl SolveCounts {
     /// Mean iterations per solve.
     pub fn mean(&self) -> f64 {
         self.iterations as f64 / self.solves.max(1) as f64
+    }
+
+    /// Mean iterations per warm-started solve.
+    pub fn mean_warm(&self) -> f64 {
+        self.warm_iterations as f64 / self.warm_solves.max(1) as f64
     }
 }
 
@@ -472,6 +481,7 @@ impl Amg {
         if b_norm == 0.0 || !x.iter().all(|x| x.is_finite()) {
             x.fill(0.0);
         }
+        let warm = x.iter().any(|&x| x != 0.0);
         if b_norm == 0.0 {
             x.fill(0.0);
         } else {
@@ -505,6 +515,10 @@ impl Amg {
         c.iterations += iterations as u64;
         c.max_iterations = c.max_iterations.max(iterations as u64);
         c.unconverged += (!converged) as u64;
+        if warm {
+            c.warm_solves += 1;
+            c.warm_iterations += iterations as u64;
+        }
         self.counts.set(c);
         iterations
     }
