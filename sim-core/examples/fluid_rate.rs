@@ -1,14 +1,15 @@
 //! Cost of the pore network on a random dense periodic packing (φ = 0.60):
 //! triangulation, network build (conductances, force cache, factor or AMG
 //! hierarchy), the damping-rate estimate, and steps (rates, solve, forces),
-//! with each pressure solver; the velocities get 10⁻³ × a normal deviate per
-//! step, so that the AMG solver starts from the previous step's pressures as
+//! with each pressure solver; the velocities (normal deviates) get 10⁻³ × a
+//! normal deviate per step, so that the AMG solver starts from the previous step's pressures as
 //! in a run. The AMG pressures and forces are compared with the Cholesky ones.
 //!
 //!     cargo run --release -p sim-core --example fluid_rate -- 1000 5000
 //!
 //! `AMD=1` orders the factor by minimum degree instead of the nested
-//! dissection; `TOL=1e-6` sets the AMG tolerance; `STEPS=50` the steps.
+//! dissection; `TOL=1e-6` sets the AMG tolerance; `STEPS=50` the steps;
+//! `KICK=1e-2` the velocities' change per step (10⁻³).
 use sim_core::delaunay::Periodic;
 use sim_core::fluid::amg::Amg;
 use sim_core::fluid::network::{System, AMG_TOL};
@@ -33,6 +34,7 @@ fn main() {
     let tol = env("TOL", AMG_TOL);
     let steps: usize = env("STEPS", 20);
     let nd = std::env::var_os("AMD").is_none();
+    let kick: f64 = env("KICK", 1e-3);
     for n in if sizes.is_empty() { vec![1000, 5000] } else { sizes } {
         let l = (n as f64 * 4.0 / 3.0 * std::f64::consts::PI / 0.6).cbrt();
         let mut rng = Rng::new(1);
@@ -71,7 +73,7 @@ fn main() {
             let mut noise = Rng::new(7);
             for _ in 0..steps {
                 for v in &mut p.vel {
-                    *v += V3::new(noise.normal(), noise.normal(), noise.normal()) * 1e-3;
+                    *v += V3::new(noise.normal(), noise.normal(), noise.normal()) * kick;
                 }
                 let t = Instant::now();
                 net.rates(&p, &cell, &mut rates);

@@ -8,10 +8,13 @@
 //! its cost per step grows faster than n, and the factorisation costs more than
 //! the rest of the network's build (0.46 s of 0.53 s at N = 5000 spheres). The
 //! AMG hierarchy has ≈ 2.4 × the entries of A (≈ 12 per pore), is set up in a
-//! tenth of the factor's time, and a warm-started PCG needs a handful of
-//! V-cycles. Per step it is still slower than the substitution at N ≤ 5000
-//! (`examples/fluid_rate.rs`), which is why [`super::network::PressureSolver`]
-//! defaults to Cholesky.
+//! tenth of the factor's time. But a PCG iteration costs ≈ 2 ms at 31 000
+//! pores (one core), and it takes 15 iterations from zero to 10⁻⁸ and still
+//! 10–13 from the previous step's pressures (the warm start removes only the
+//! 2–3 decades by which the right-hand side changed), so that per step it is
+//! slower than the substitution at N ≤ 5000 (`examples/fluid_rate.rs`, `sweep
+//! bench`), which is why [`super::network::PressureSolver`] defaults to
+//! Cholesky.
 //!
 //! **Hierarchy:** classical (Ruge–Stüben) AMG, Ruge & Stüben 1987, *Algebraic
 //! multigrid*, in *Multigrid Methods* (SIAM), and Stüben 2001, *A review of

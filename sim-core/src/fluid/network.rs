@@ -44,8 +44,11 @@ pub enum PressureSolver {
 pub const AMG_TOL: f64 = 1e-8;
 
 /// Cholesky: its substitution is faster per step than the AMG-PCG at N ≤ 5000
-/// spheres (1.0 against 3.9 ms at N = 1000, 14 against 22 ms at N = 5000, see
-/// [`super::amg`]), and the network is rebuilt rarely.
+/// spheres (`sweep bench`, sheared Lees–Edwards packing, one core: the fluid
+/// stage besides the builds takes 2.1 against 4.8 ms per step at N = 1000, 16.7
+/// against 27.8 ms at N = 5000), and the network is rebuilt rarely (2 builds
+/// in 1500 steps), so the AMG's cheaper setup (28 against 54 ms, 173 against
+/// 570 ms per build) does not make up for it.
 impl Default for PressureSolver {
     fn default() -> Self {
         PressureSolver::Cholesky
