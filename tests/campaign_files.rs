@@ -111,7 +111,7 @@ fn study_campaigns_load() {
             ("couples.toml", 39),
             ("periodic.toml", 35),
             ("pore-pressure.toml", 10),
-            ("pore-pressure-permeability.toml", 14),
+            ("pore-pressure-permeability.toml", 32),
             ("size.toml", 30),
             ("walls.toml", 3),
         ],
