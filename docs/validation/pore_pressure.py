@@ -107,6 +107,8 @@ def main(export, outdir, permeability=None):
         print("| φ (nominal) | m | φ bulk | η_r, coupled | η_r, dry at that φ | coupled / dry | |∇p| a / τ | |∇p| a / P_p | p_rms / P_p |")
         print("|---|---|---|---|---|---|---|---|---|")
         prow = json.load(open(permeability))["rows"]
+        seeds = [r for r in prow if r["params"].get("permeability_factor") is None]
+        prow = [r for r in prow if r["params"].get("permeability_factor") is not None]
         key = lambda r: (r["params"]["phi"], r["params"].get("permeability_factor") or 1.0)
         for r in sorted(prow, key=key):
             phi, m = key(r)
@@ -115,6 +117,28 @@ def main(export, outdir, permeability=None):
             g, tau, p = obs(r, "p_pore_grad")[0], obs(r, "tau")[0], obs(r, "p_p")[0]
             print(f"| {phi} | {m:g} | {fb:.4f} | {e:.2f} ± {se:.2f} | {d:.2f} | {e / d:.3f} | {g / tau:.3f} | "
                   f"{g / p:.3f} | {obs(r, 'p_pore_rms')[0] / p:.3f} |")
+        if seeds:
+            print()
+            print("Seeds: with and without the fluid (m = 1), mean ± standard error over the seeds;")
+            print("η_r, coupled at dry φ: the coupled mean moved to the dry mean φ along the dry η_r(φ) of the first export.")
+            print("| φ (nominal) | seeds, dry / coupled | φ bulk, dry | φ bulk, coupled | η_r, dry | η_r, coupled | η_r, coupled at dry φ | ratio | difference / σ |")
+            print("|---|---|---|---|---|---|---|---|---|")
+
+            def mean_se(v):
+                m = sum(v) / len(v)
+                se = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1) / len(v)) if len(v) > 1 else math.nan
+                return m, se
+            for phi in sorted({r["params"]["phi"] for r in seeds}):
+                grp = {c: [r for r in seeds if r["params"]["phi"] == phi and coupled(r) == c] for c in (False, True)}
+                if not grp[False] or not grp[True]:
+                    continue
+                (fd, sfd), (fc, sfc) = (mean_se([obs(r, "phi")[0] for r in grp[c]]) for c in (False, True))
+                (ed, sed), (ec, sec) = (mean_se([obs(r, "eta_r")[0] for r in grp[c]]) for c in (False, True))
+                shift = dry_at(fd) / dry_at(fc)
+                ecd, secd = ec * shift, sec * shift
+                z = (ecd - ed) / math.hypot(sed, secd)
+                print(f"| {phi} | {len(grp[False])} / {len(grp[True])} | {fd:.4f} ± {sfd:.4f} | {fc:.4f} ± {sfc:.4f} | "
+                      f"{ed:.2f} ± {sed:.2f} | {ec:.2f} ± {sec:.2f} | {ecd:.2f} ± {secd:.2f} | {ecd / ed:.3f} | {z:+.2f} |")
     print()
     print("Start-up of shear at imposed pressure (drained plates), I_v = 1e-2:")
     series = []
