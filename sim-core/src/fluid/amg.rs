@@ -42,11 +42,11 @@
 //! down to at most [`COARSE_SIZE`] unknowns, where a dense Cholesky solves.
 //! Smoothed aggregation (Vaněk, Mandel & Brezina 1996, *Algebraic multigrid by
 //! smoothed aggregation for second and fourth order elliptic problems*,
-//! Computing 56) was tried first: on these networks it needed 28–60 PCG
-//! iterations to 10⁻⁸ (strength |a_ij| ≥ θ √(a_ii a_jj) or θ max, θ =
-//! 0.04–0.5, one Jacobi step on the filtered matrix; plain aggregation worse),
-//! against 10–16 here: one Jacobi step of the tentative prolongator does not
-//! follow conductances that jump by 10³ between neighbouring facets.
+//! Computing 56) is not used: on these networks it needs 28–60 PCG iterations
+//! to 10⁻⁸ (strength |a_ij| ≥ θ √(a_ii a_jj) or θ max, θ = 0.04–0.5, one
+//! Jacobi step on the filtered matrix; plain aggregation more), against 10–16
+//! here: one Jacobi step of the tentative prolongator does not follow
+//! conductances that jump by 10³ between neighbouring facets.
 //!
 //! **Cycle.** A V-cycle with one forward Gauss–Seidel sweep before the coarse
 //! correction and one backward sweep after it: the preconditioner is then a
