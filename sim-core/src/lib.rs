@@ -93,8 +93,10 @@ pub use sim::{Simulation, StageTimings, WarmStartError};
 ///
 /// 12: the parameter `permeability_factor` (the pore conductances' m) and the
 /// fluid sample's mean pressure gradient (`p_pore_grad`) change the layout of
-/// parameters, samples and checkpoints; the trajectories' bits are those of
-/// version 11.
+/// parameters, samples and checkpoints; drained plates read their reservoir
+/// facets' wall side from the facet's central copy ([`fluid::network`]), which
+/// changes coupled runs at imposed pressure. Other trajectories keep the bits
+/// of version 11.
 pub const MODEL_VERSION: &str = "12";
 
 /// Errors of the simulation library.

@@ -234,12 +234,36 @@ impl Network {
         // The real pores: finite tetrahedra with a mobile vertex whose smallest
         // (body, image) vertex is the original image. Every tetrahedron of the
         // periodic triangulation has exactly one such copy, and it touches an
-        // original body, so the band check verified it.
+        // original body, so the band check verified it (the bodies are mobile
+        // first, as in a simulation, so that this body is a mobile, checked one).
         // They are numbered in the order of their (body, image) vertices, so that
         // the network does not depend on the triangulation's internal order.
         let mut real: Vec<([Tag; 4], [u32; 4], [Option<[u32; 4]>; 4])> = vec![];
+        // Drained plates: the wall-side power centre of each all-wall facet, in
+        // the facet's canonical frame, from the copy nearest the middle of the
+        // cell in x and z (wall spheres are not band-checked, so the padded
+        // triangulation's tetrahedron beyond a real pore's facet near the x/z
+        // edges may be wrong; a copy in the middle is not).
+        let middle = V3::new(0.5 * cell.lx, 0.0, 0.5 * cell.lz);
+        let off_middle = |x: &V3| (x.x - middle.x).powi(2) + (x.z - middle.z).powi(2);
+        let mut wall_side: HashMap<[Tag; 3], (f64, V3)> = HashMap::new();
         for (v, nb) in tri.adjacency() {
-            if v.iter().any(|&x| tri.is_dummy(x)) || !v.iter().any(|&x| mobile(x)) {
+            if v.iter().any(|&x| tri.is_dummy(x)) {
+                continue;
+            }
+            if !v.iter().any(|&x| mobile(x)) {
+                if config.walls == Walls::Drained {
+                    let c = power_centre(v);
+                    for l in 0..4 {
+                        let f = [v[(l + 1) % 4], v[(l + 2) % 4], v[(l + 3) % 4]];
+                        let (key, rep) = canonical(f.map(tag));
+                        let d = off_middle(&((pt(f[0]) + pt(f[1]) + pt(f[2])) / 3.0));
+                        let e = wall_side.entry(key).or_insert((f64::INFINITY, c));
+                        if d < e.0 {
+                            *e = (d, c - lattice(cell, rep));
+                        }
+                    }
+                }
                 continue;
             }
             let (key, rep) = canonical(v.map(tag));
@@ -298,7 +322,7 @@ impl Network {
         };
         let mut keys: Vec<_> = by_key.into_iter().collect();
         keys.sort_unstable_by_key(|(_, occ)| (occ[0].0, occ[0].1));
-        for (_key, occ) in keys {
+        for (key, occ) in keys {
             match occ.as_slice() {
                 [(i, l, ri), (j, m, rj)] => {
                     let (i, l, j, m) = (*i as usize, *l as usize, *j as usize, *m as usize);
@@ -323,13 +347,16 @@ impl Network {
                     }
                     stats.interior_faces += 1;
                 }
-                [(i, l, _)] => {
+                [(i, l, ri)] => {
                     let (i, l) = (*i as usize, *l as usize);
                     let other = beyond[i][l].filter(|w| !w.iter().any(|&x| tri.is_dummy(x)));
-                    let wall = other.filter(|w| !w.iter().any(|&x| mobile(x)));
+                    let v = pores[i];
+                    let all_wall = (1..4).all(|k| !mobile(v[(l + k) % 4]));
+                    // The wall side of an all-wall facet from its central copy.
+                    let side = if all_wall { wall_side.get(&key).map(|&(_, c)| c + lattice(cell, *ri)) } else { None };
+                    let wall = side.or_else(|| other.filter(|w| !w.iter().any(|&x| mobile(x))).map(power_centre));
                     match (wall, config.walls) {
-                        (Some(w), Walls::Drained) => {
-                            let cj = power_centre(w);
+                        (Some(cj), Walls::Drained) => {
                             let (f, loc, into) = facet_of(i, l, &cj);
                             add_forces(&mut u_p, &mut u_v, i, &f, &loc, &into, true);
                             let (g, deg) = f.conductance(config.eta, config.permeability_factor, l_min);

@@ -257,6 +257,66 @@ fn drained_plates_ground_the_system() {
     assert!(pr.iter().all(|&x| x.abs() < 1e-12));
 }
 
+/// The drained plates' network does not depend on the verified ghost band: the
+/// pores, volumes and conductances of the default band (3a) and of 4a and 5a
+/// are those of an 8a band, the reservoir facets near the x and z edges
+/// included (their wall side is read from the all-wall facet's central copy,
+/// not from the unchecked tetrahedron beside the pore).
+#[test]
+fn the_drained_network_does_not_depend_on_the_ghost_band() {
+    for seed in [12, 8, 5] {
+        let (mut p0, _) = dense(8.0, seed);
+        for k in 0..p0.len() {
+            p0.kind[k] = if p0.pos[k].y < 1.5 {
+                Kind::Bottom
+            } else if p0.pos[k].y > 6.5 {
+                Kind::Top
+            } else {
+                Kind::Mobile
+            };
+        }
+        let mut order: Vec<usize> = (0..p0.len()).collect();
+        order.sort_by_key(|&k| (p0.kind[k] != Kind::Mobile, k));
+        let mut p = particles(&order.iter().map(|&k| (p0.pos[k], p0.radius[k])).collect::<Vec<_>>());
+        for (n, &k) in order.iter().enumerate() {
+            p.kind[n] = p0.kind[k];
+        }
+        let cell = Cell::plates(8.0, 8.0, 0.5, 7.5);
+        let checked: Vec<bool> = p.kind.iter().map(|&k| k == Kind::Mobile).collect();
+        let build = |pad: f64| {
+            let per = Periodic::build(&p.pos, &p.radius, &checked, &cell, pad).unwrap();
+            Network::build(&per, &p, &cell, NetworkConfig { walls: Walls::Drained, ..Default::default() }).unwrap()
+        };
+        let b = build(8.0);
+        assert!(b.stats.reservoir_faces > 0 && b.stats.closed_faces == 0 && b.stats.unpaired_faces == 0);
+        for pad in [crate::delaunay::periodic::DEFAULT_PAD, 4.0, 5.0] {
+            let a = build(pad);
+            assert_eq!((a.len(), a.faces.len()), (b.len(), b.faces.len()), "seed {seed}, band {pad}");
+            assert_eq!(
+                (a.stats.reservoir_faces, a.stats.closed_faces, a.stats.unpaired_faces),
+                (b.stats.reservoir_faces, 0, 0),
+                "seed {seed}, band {pad}"
+            );
+            for i in 0..a.len() {
+                assert!((a.volume0[i] - b.volume0[i]).abs() < 1e-9, "band {pad}, pore {i}");
+            }
+            let sorted = |n: &Network| {
+                let mut f: Vec<_> = n.faces.iter().map(|f| ((f.i, f.j), f.g)).collect();
+                f.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+                f
+            };
+            let bad = sorted(&a)
+                .iter()
+                .zip(&sorted(&b))
+                .filter(|(x, y)| x.0 != y.0 || (x.1 - y.1).abs() > 1e-9 * x.1.abs())
+                .count();
+            // One facet in a thousand may differ: a tie between two valid
+            // triangulations (five spheres on one power sphere) near the plates.
+            assert!(bad <= b.faces.len() / 500, "seed {seed}, band {pad}: {bad} of {} facets differ", b.faces.len());
+        }
+    }
+}
+
 /// A renumbering of the bodies (the spatial sort) leaves every sphere's fluid force as it was.
 #[test]
 fn renumbered_bodies_keep_their_forces() {
