@@ -5,8 +5,7 @@ use crate::delaunay::Periodic;
 use crate::fluid::network::{Network, NetworkConfig, PressureSolver, Walls};
 use crate::fluid::solve::Factor;
 use crate::rng::Rng;
-use crate::state::{Cell, Kind, Particles, V3};
-use crate::walls::dense_packing;
+use crate::state::{Cell, Kind, V3};
 
 /// The Laplacian of an m³ grid with conductances log-uniform over
 /// [1, 10^decades], every node of the faces x, y, z = 0 coupled to p = 0 by a
@@ -53,25 +52,7 @@ fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
 }
 
-// The packing helpers of `super::super::tests`.
-fn particles(spheres: &[(V3, f64)]) -> Particles {
-    let mut p = Particles::default();
-    for &(x, r) in spheres {
-        p.push(x, r, 1.0, Kind::Mobile);
-    }
-    p
-}
-
-fn dense(l: f64, seed: u64) -> (Particles, Cell) {
-    let mut rng = Rng::new(seed);
-    (particles(&dense_packing(l, l, l, 0.05, &mut rng)), Cell::lees_edwards(l, l, l))
-}
-
-fn network(p: &Particles, cell: &Cell, config: NetworkConfig) -> Network {
-    let checked = vec![true; p.len()];
-    let per = Periodic::build(&p.pos, &p.radius, &checked, cell, crate::delaunay::periodic::DEFAULT_PAD).unwrap();
-    Network::build(&per, p, cell, config).unwrap()
-}
+use crate::fluid::tests::{dense, network, particles};
 
 fn amg_config(tol: f64) -> NetworkConfig {
     NetworkConfig { solver: PressureSolver::Amg { tol }, ..Default::default() }

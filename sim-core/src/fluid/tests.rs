@@ -7,7 +7,7 @@ use crate::rng::Rng;
 use crate::state::{Cell, Kind, Particles, V3};
 use crate::walls::dense_packing;
 
-fn particles(spheres: &[(V3, f64)]) -> Particles {
+pub(super) fn particles(spheres: &[(V3, f64)]) -> Particles {
     let mut p = Particles::default();
     for &(x, r) in spheres {
         p.push(x, r, 1.0, Kind::Mobile);
@@ -16,12 +16,12 @@ fn particles(spheres: &[(V3, f64)]) -> Particles {
 }
 
 /// A random dense periodic packing (φ ≈ 0.60, 5 % polydispersity) in a cube of side `l`.
-fn dense(l: f64, seed: u64) -> (Particles, Cell) {
+pub(super) fn dense(l: f64, seed: u64) -> (Particles, Cell) {
     let mut rng = Rng::new(seed);
     (particles(&dense_packing(l, l, l, 0.05, &mut rng)), Cell::lees_edwards(l, l, l))
 }
 
-fn network(p: &Particles, cell: &Cell, config: NetworkConfig) -> Network {
+pub(super) fn network(p: &Particles, cell: &Cell, config: NetworkConfig) -> Network {
     let checked = vec![true; p.len()];
     let per = Periodic::build(&p.pos, &p.radius, &checked, cell, crate::delaunay::periodic::DEFAULT_PAD).unwrap();
     Network::build(&per, p, cell, config).unwrap()
