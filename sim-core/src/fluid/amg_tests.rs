@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::delaunay::Periodic;
-use crate::fluid::network::{Network, NetworkConfig, PressureSolver, Walls};
+use crate::fluid::network::{Network, NetworkConfig, PressureSolver, System, Walls};
 use crate::fluid::solve::Factor;
 use crate::rng::Rng;
 use crate::state::{Cell, Kind, V3};
@@ -104,7 +104,11 @@ fn a_periodic_packing_pinned_solves_as_cholesky_and_warm_starts() {
     }
     let mut chol = network(&p, &cell, cholesky());
     let mut amg = network(&p, &cell, amg_config(1e-8));
-    assert!(amg.stats.pinned && amg.stats.amg_levels >= 3, "{:?}", amg.stats);
+    let levels = match &amg.system {
+        System::Amg { amg, .. } => amg.sizes().len(),
+        System::Cholesky(_) => 0,
+    };
+    assert!(amg.stats.pinned && levels >= 3, "{:?}, {levels} levels", amg.stats);
     let mut rates = vec![];
     chol.rates(&p, &cell, &mut rates);
     let (mut exact, mut pr) = (vec![], vec![1.0; 3]);

@@ -28,8 +28,8 @@ pub enum Walls {
 pub enum PressureSolver {
     /// A sparse Cholesky factor per triangulation, one substitution per step ([`Factor`]).
     Cholesky,
-    /// Smoothed-aggregation AMG-preconditioned conjugate gradient ([`Amg`]), set
-    /// up per triangulation, warm-started from the given pressures, to
+    /// Conjugate gradient preconditioned by a classical (Ruge–Stüben) AMG
+    /// V-cycle ([`Amg`]), set up per triangulation, warm-started from the given pressures, to
     /// ‖b − A p‖ ≤ `tol` ‖b‖.
     Amg {
         /// The relative residual at which PCG stops.
@@ -143,8 +143,6 @@ pub struct NetworkStats {
     pub pinned: bool,
     /// Whether the factor needed the tiny diagonal shift.
     pub regularised: bool,
-    /// Levels of the AMG hierarchy (0 with Cholesky).
-    pub amg_levels: usize,
 }
 
 impl NetworkStats {
@@ -191,7 +189,7 @@ pub struct Network {
     pub stats: NetworkStats,
     /// The factorised system or the AMG hierarchy.
     pub system: System,
-    /// The right-hand side (scratch of [`Network::solve`]).
+    /// The right-hand side (scratch of [`Network::solve`] with [`PressureSolver::Amg`]).
     rhs: RefCell<Vec<f64>>,
 }
 
@@ -426,9 +424,9 @@ impl Network {
             PressureSolver::Amg { tol } => System::Amg { amg: Amg::new(&diag, &off)?, tol },
         };
         stats.pinned = pinned;
-        (stats.regularised, stats.amg_levels) = match &system {
-            System::Cholesky(f) => (f.regularised, 0),
-            System::Amg { amg, .. } => (amg.regularised, amg.sizes().len()),
+        stats.regularised = match &system {
+            System::Cholesky(f) => f.regularised,
+            System::Amg { amg, .. } => amg.regularised,
         };
         // The vertices the pores use, and the state at the build.
         let mut used: Vec<u32> = pores.iter().flatten().copied().collect();
@@ -596,7 +594,42 @@ impl Network {
     /// and the pressures are returned with zero volume-weighted mean.
     pub fn solve(&self, rates: &[f64], p: &mut Vec<f64>) {
         let n = self.len();
-        let mut b = self.rhs.borrow_mut();
+        let pinned = self.stats.pinned;
+        match &self.system {
+            System::Cholesky(factor) => {
+                self.rhs_into(rates, p);
+                if n > 0 {
+                    factor.solve(p);
+                }
+            }
+            System::Amg { amg, tol } => {
+                let mut b = self.rhs.borrow_mut();
+                self.rhs_into(rates, &mut b);
+                if p.len() == n {
+                    if pinned && n > 0 {
+                        let p0 = p[0];
+                        p.iter_mut().for_each(|x| *x -= p0);
+                    }
+                } else {
+                    p.clear();
+                    p.resize(n, 0.0);
+                }
+                if n > 0 {
+                    amg.solve(&b, p, *tol);
+                }
+            }
+        }
+        if pinned && n > 0 {
+            let total_v: f64 = self.volume0.iter().sum();
+            let mean = p.iter().zip(&self.volume0).map(|(x, v)| x * v).sum::<f64>() / total_v;
+            p.iter_mut().for_each(|x| *x -= mean);
+        }
+    }
+
+    /// The right-hand side of [`Network::solve`] into `b`: −dV/dt, the images'
+    /// pressure jumps, and without a reservoir the sources' sum removed in
+    /// proportion to the pore volumes and pore 0 pinned.
+    fn rhs_into(&self, rates: &[f64], b: &mut Vec<f64>) {
         b.clear();
         b.extend(rates.iter().map(|r| -r));
         for f in &self.faces {
@@ -605,41 +638,13 @@ impl Network {
                 b[f.j as usize] -= f.g * f.jump;
             }
         }
-        if n == 0 {
-            p.clear();
-            return;
-        }
-        let total_v: f64 = self.volume0.iter().sum();
-        let pinned = self.stats.pinned;
-        if pinned {
+        if self.stats.pinned && !b.is_empty() {
+            let total_v: f64 = self.volume0.iter().sum();
             let s: f64 = b.iter().sum();
             for (b, v) in b.iter_mut().zip(&self.volume0) {
                 *b -= s * v / total_v;
             }
             b[0] = 0.0;
-        }
-        match &self.system {
-            System::Cholesky(factor) => {
-                p.clear();
-                p.extend_from_slice(&b);
-                factor.solve(p);
-            }
-            System::Amg { amg, tol } => {
-                if p.len() == n {
-                    if pinned {
-                        let p0 = p[0];
-                        p.iter_mut().for_each(|x| *x -= p0);
-                    }
-                } else {
-                    p.clear();
-                    p.resize(n, 0.0);
-                }
-                amg.solve(&b, p, *tol);
-            }
-        }
-        if pinned {
-            let mean = p.iter().zip(&self.volume0).map(|(x, v)| x * v).sum::<f64>() / total_v;
-            p.iter_mut().for_each(|x| *x -= mean);
         }
     }
 
